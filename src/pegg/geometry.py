@@ -1,0 +1,302 @@
+"""Grasp geometry: the single source of truth for grasp conventions in ``pegg``.
+
+Conventions (``shared/PROTOCOL.md`` section 1):
+
+- Points are ``(row, col)`` in pixels; rows grow downward.
+- A grasp has a centre ``(row, col)``, an angle ``theta`` in radians wrapped to ``[-pi/2, pi/2)``,
+  measured from the image's horizontal axis, positive anticlockwise *as seen on screen*, an
+  opening ``length`` (along the grasp axis, pixels) and a jaw size ``width`` (pixels).
+- A rectangle is 4 corners ``(4, 2)`` in ``(row, col)``; corner 0 -> corner 1 is the grasp axis
+  (its direction is ``theta``, its length is ``length``), corner 1 -> corner 2 is the jaw size.
+- Grasps are symmetric under ``pi``.
+
+Every function is vectorised over a leading batch of rectangles ``(N, 4, 2)`` and accepts numpy
+arrays or torch tensors (the result has the input's type), so training, evaluation, inference and
+the controller all share this one implementation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+try:  # torch is a hard dependency of the package, but geometry stays importable without it
+    import torch
+except ImportError:  # pragma: no cover
+    torch = None
+
+Array = Any  # numpy.ndarray or torch.Tensor
+
+__all__ = [
+    "Grasps",
+    "angle_difference",
+    "draw_grasp_maps",
+    "grasps_to_rectangles",
+    "offset_rectangles",
+    "points_in_polygon",
+    "polygon_mask",
+    "rectangle_centers",
+    "rectangle_iou_raster",
+    "rectangles_to_grasps",
+    "rotate_rectangles",
+    "scale_rectangles",
+    "wrap_angle",
+    "zoom_rectangles",
+]
+
+
+def _is_torch(x: Array) -> bool:
+    return torch is not None and isinstance(x, torch.Tensor)
+
+
+def _stack(items: list[Array], axis: int) -> Array:
+    if _is_torch(items[0]):
+        return torch.stack(items, dim=axis)
+    return np.stack(items, axis=axis)
+
+
+def _atan2(y: Array, x: Array) -> Array:
+    return torch.atan2(y, x) if _is_torch(y) else np.arctan2(y, x)
+
+
+def _sin(x: Array) -> Array:
+    return torch.sin(x) if _is_torch(x) else np.sin(x)
+
+
+def _cos(x: Array) -> Array:
+    return torch.cos(x) if _is_torch(x) else np.cos(x)
+
+
+def _as_float(x: Array) -> Array:
+    """Floating-point view of ``x``, keeping its kind (numpy or torch) and float precision."""
+    if _is_torch(x):
+        return x if x.is_floating_point() else x.float()
+    x = np.asarray(x)
+    return x if np.issubdtype(x.dtype, np.floating) else x.astype(np.float64)
+
+
+def _check_rects(rects: Array) -> Array:
+    rects = _as_float(rects)
+    if rects.ndim != 3 or tuple(rects.shape[1:]) != (4, 2):
+        raise ValueError(
+            f"rectangles must have shape (N, 4, 2) in (row, col); got {tuple(rects.shape)}"
+        )
+    return rects
+
+
+def wrap_angle(theta: Array) -> Array:
+    """Wrap angles (radians) to ``[-pi/2, pi/2)``, using the grasp's symmetry under ``pi``."""
+    return (theta + math.pi / 2) % math.pi - math.pi / 2
+
+
+def angle_difference(a: Array, b: Array) -> Array:
+    """Absolute difference of grasp angles modulo ``pi``, in ``[0, pi/2]`` radians."""
+    return abs(wrap_angle(a - b))
+
+
+def grasps_to_rectangles(centers: Array, angles: Array, lengths: Array, widths: Array) -> Array:
+    """Corners ``(N, 4, 2)`` of grasps with centres ``(N, 2)`` (row, col), angles ``(N,)`` (rad),
+    openings ``lengths`` and jaw sizes ``widths`` ``(N,)`` in pixels."""
+    centers = _as_float(centers)
+    angles = _as_float(angles)
+    # Grasp axis in (row, col): rows grow down, so an anticlockwise angle moves up (-row).
+    lengths = _as_float(lengths)
+    widths = _as_float(widths)
+    axis = _stack([-_sin(angles), _cos(angles)], axis=-1) * (lengths / 2)[..., None]
+    perp = _stack([_cos(angles), _sin(angles)], axis=-1) * (widths / 2)[..., None]
+    return _stack(
+        [
+            centers - axis - perp,
+            centers + axis - perp,
+            centers + axis + perp,
+            centers - axis + perp,
+        ],
+        axis=-2,
+    )
+
+
+def rectangle_centers(rects: Array) -> Array:
+    """Centres ``(N, 2)`` (row, col) of rectangles ``(N, 4, 2)``: the mean of the corners."""
+    return _check_rects(rects).mean(-2)
+
+
+def rectangles_to_grasps(rects: Array) -> tuple[Array, Array, Array, Array]:
+    """Inverse of :func:`grasps_to_rectangles`: ``(centers, angles, lengths, widths)``."""
+    rects = _check_rects(rects)
+    axis = rects[:, 1] - rects[:, 0]
+    jaw = rects[:, 2] - rects[:, 1]
+    angles = wrap_angle(_atan2(-axis[:, 0], axis[:, 1]))
+    lengths = (axis**2).sum(-1) ** 0.5
+    widths = (jaw**2).sum(-1) ** 0.5
+    return rects.mean(-2), angles, lengths, widths
+
+
+def _like(value: Array, rects: Array) -> Array:
+    """``value`` as a ``(1, 1, 2)`` array of the same kind, dtype and device as ``rects``."""
+    if _is_torch(rects):
+        return torch.as_tensor(value, dtype=rects.dtype, device=rects.device).reshape(1, 1, 2)
+    return np.asarray(value, dtype=rects.dtype).reshape(1, 1, 2)
+
+
+def offset_rectangles(rects: Array, offset: Array) -> Array:
+    """Translate rectangles by ``offset`` ``(row, col)`` pixels."""
+    rects = _check_rects(rects)
+    return rects + _like(offset, rects)
+
+
+def scale_rectangles(rects: Array, factor: float) -> Array:
+    """Scale coordinates by ``factor`` about the image origin (for resizing a whole image)."""
+    return _check_rects(rects) * factor
+
+
+def rotate_rectangles(rects: Array, angle: float, center: Array) -> Array:
+    """Rotate rectangles by ``angle`` radians anticlockwise on screen about ``center`` (row, col).
+
+    Matches rotating the image the same way (e.g. ``np.rot90(image, k)`` is ``angle = k * pi/2``
+    about the image centre ``((H - 1) / 2, (W - 1) / 2)`` for a square image).
+    """
+    rects = _check_rects(rects)
+    c, s = math.cos(angle), math.sin(angle)
+    center = _like(center, rects)
+    d = rects - center
+    rotated = _stack([c * d[..., 0] - s * d[..., 1], s * d[..., 0] + c * d[..., 1]], axis=-1)
+    return rotated + center
+
+
+def zoom_rectangles(rects: Array, crop_fraction: float, center: Array) -> Array:
+    """Rectangles after cropping the centred fraction ``crop_fraction`` of an image around
+    ``center`` (row, col) and resizing the crop back to the full size: ``p -> c + (p - c) / f``.
+
+    Lengths and jaw sizes grow by ``1 / crop_fraction``.
+    """
+    if not 0 < crop_fraction <= 1:
+        raise ValueError(f"crop_fraction must be in (0, 1]; got {crop_fraction}")
+    rects = _check_rects(rects)
+    center = _like(center, rects)
+    return center + (rects - center) / crop_fraction
+
+
+def points_in_polygon(rows: Array, cols: Array, polygon: Array) -> Array:
+    """Whether points ``(rows, cols)`` lie inside or on the boundary of polygons.
+
+    ``polygon`` is ``(..., V, 2)`` (row, col); ``rows`` and ``cols`` are ``(..., P)`` with the same
+    leading dimensions (or broadcastable to them). Interior points are found by ray crossing and
+    points exactly on an edge or vertex count as inside, which reproduces ``skimage.draw.polygon``
+    (scikit-image >= 0.16) pixel for pixel, the rasterisation of the reference implementations.
+    Works on numpy arrays and torch tensors alike.
+    """
+    n_vertices = polygon.shape[-2]
+    inside = None
+    on_edge = None
+    for i in range(n_vertices):
+        j = (i - 1) % n_vertices
+        ri, ci = polygon[..., i, 0][..., None], polygon[..., i, 1][..., None]
+        rj, cj = polygon[..., j, 0][..., None], polygon[..., j, 1][..., None]
+        dr, dc = rj - ri, cj - ci
+        spans = ((ri <= rows) & (rows < rj)) | ((rj <= rows) & (rows < ri))
+        # cols < dc * (rows - ri) / dr + ci, written without the division (dr == 0 never spans)
+        lhs = (cols - ci) * dr
+        rhs = dc * (rows - ri)
+        crosses = spans & (((dr > 0) & (lhs < rhs)) | ((dr < 0) & (lhs > rhs)))
+        touches = (
+            (lhs == rhs)
+            & (((ri <= rows) & (rows <= rj)) | ((rj <= rows) & (rows <= ri)))
+            & (((ci <= cols) & (cols <= cj)) | ((cj <= cols) & (cols <= ci)))
+        )
+        inside = crosses if inside is None else inside ^ crosses
+        on_edge = touches if on_edge is None else on_edge | touches
+    return inside | on_edge
+
+
+def polygon_mask(polygon: Array, shape: tuple[int, int]) -> np.ndarray:
+    """Boolean mask ``shape`` (H, W) of the pixels inside a polygon ``(V, 2)`` (row, col).
+
+    Pixel ``(r, c)`` is inside when the point ``(r, c)`` is (see :func:`points_in_polygon`);
+    parts outside the image are cut off.
+    """
+    poly = np.asarray(polygon.detach().cpu() if _is_torch(polygon) else polygon, dtype=np.float64)
+    height, width = int(shape[0]), int(shape[1])
+    mask = np.zeros((height, width), dtype=bool)
+    r0 = max(0, int(math.floor(poly[:, 0].min())))
+    r1 = min(height - 1, int(math.ceil(poly[:, 0].max())))
+    c0 = max(0, int(math.floor(poly[:, 1].min())))
+    c1 = min(width - 1, int(math.ceil(poly[:, 1].max())))
+    if r1 < r0 or c1 < c0:
+        return mask
+    rr, cc = np.mgrid[r0 : r1 + 1, c0 : c1 + 1]
+    inside = points_in_polygon(
+        rr.reshape(1, -1).astype(np.float64), cc.reshape(1, -1).astype(np.float64), poly[None]
+    )
+    mask[r0 : r1 + 1, c0 : c1 + 1] = inside.reshape(rr.shape)
+    return mask
+
+
+def rectangle_iou_raster(a: Array, b: Array) -> float:
+    """IoU of two polygons ``(V, 2)`` as pixel sets (the reference implementations' rule).
+
+    Pixels are the non-negative integer points inside each polygon (no upper image bound).
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    both = np.concatenate([a, b])
+    shape = (
+        max(int(math.ceil(both[:, 0].max())) + 1, 1),
+        max(int(math.ceil(both[:, 1].max())) + 1, 1),
+    )
+    ma, mb = polygon_mask(a, shape), polygon_mask(b, shape)
+    union = np.count_nonzero(ma | mb)
+    return float(np.count_nonzero(ma & mb) / union) if union else 0.0
+
+
+def draw_grasp_maps(
+    rects: Array, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Training targets of ``shared/PROTOCOL.md`` section 4 as float32 maps of ``shape`` (H, W).
+
+    For each rectangle in order, its centre third (same centre and angle, ``length / 3``, full
+    jaw size) is painted with quality 1, its angle (radians) and its full opening ``length``
+    (pixels); later rectangles overwrite earlier ones. Returns ``(quality, angle, width)``.
+    """
+    rects = np.asarray(rects.detach().cpu() if _is_torch(rects) else rects, dtype=np.float64)
+    quality = np.zeros(shape, dtype=np.float32)
+    angle = np.zeros(shape, dtype=np.float32)
+    width = np.zeros(shape, dtype=np.float32)
+    if rects.size == 0:
+        return quality, angle, width
+    centers, angles, lengths, widths = rectangles_to_grasps(rects)
+    thirds = grasps_to_rectangles(centers, angles, lengths / 3, widths)
+    for third, theta, length in zip(thirds, angles, lengths, strict=True):
+        mask = polygon_mask(third, shape)
+        quality[mask] = 1.0
+        angle[mask] = theta
+        width[mask] = length
+    return quality, angle, width
+
+
+@dataclass
+class Grasps:
+    """A set of image grasps: centres ``(N, 2)`` (row, col) px, angles ``(N,)`` rad, openings
+    ``lengths`` ``(N,)`` px, jaw sizes ``widths`` ``(N,)`` px and optional ``quality`` ``(N,)``.
+
+    Fields are numpy arrays or torch tensors (all of one kind).
+    """
+
+    centers: Array
+    angles: Array
+    lengths: Array
+    widths: Array
+    quality: Array | None = None
+
+    def __len__(self) -> int:
+        return int(self.centers.shape[0])
+
+    def rectangles(self) -> Array:
+        """Corners ``(N, 4, 2)`` (row, col)."""
+        return grasps_to_rectangles(self.centers, self.angles, self.lengths, self.widths)
+
+    @classmethod
+    def from_rectangles(cls, rects: Array) -> Grasps:
+        return cls(*rectangles_to_grasps(rects))
