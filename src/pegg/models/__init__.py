@@ -1,0 +1,29 @@
+"""Grasp networks: PEGG-Net and the GG-CNN, GG-CNN2, GR-ConvNet baselines, built by name.
+
+`build_model("pegg", in_channels=4, activation="mish")(x)` returns `GraspMaps(quality, cos, sin,
+width)`, each `(B, 1, H, W)`.
+"""
+
+from . import ggcnn, ggcnn2, grconvnet, pegg_net  # noqa: F401  (register the models)
+from .blocks import GraspMaps, make_activation
+from .registry import (
+    available_models,
+    build_model,
+    get_model_class,
+    model_options,
+    register_model,
+)
+from .summary import count_flops, count_parameters, model_summary
+
+__all__ = [
+    "GraspMaps",
+    "available_models",
+    "build_model",
+    "count_flops",
+    "count_parameters",
+    "get_model_class",
+    "make_activation",
+    "model_options",
+    "model_summary",
+    "register_model",
+]
