@@ -1,0 +1,53 @@
+# pegg: set-up, demo, tests and benchmarks. `make demo` and `make test` install what they need.
+PYTHON ?= python3
+VENV ?= .venv
+# torch first, from this spec: a plain `torch` requirement would pull a multi-GB CUDA build.
+TORCH_SPEC ?= torch==2.13.0
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.pegg-installed
+DATA_DIR ?= data
+DEMO_DIR ?= logs/demo
+DEMO_SCENES ?= 240
+
+export WANDB_MODE ?= offline
+export WANDB_SILENT ?= true
+
+.PHONY: install data demo test test-all lint bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q "$(TORCH_SPEC)"
+	$(PY) -m pip install -q -e ".[dev]"
+	touch $(STAMP)
+
+# The embedded default dataset: complex synthetic scenes in Jacquard's layout (a few minutes).
+data: install
+	test -f $(DATA_DIR)/synthetic_jacquard/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_jacquard \
+		--scenes $(DEMO_SCENES) --size 320 --seed 0 --background cluttered --objects 1-4
+
+# Train PEGG-Net briefly on the synthetic data, evaluate the best checkpoint, write pictures.
+demo: data
+	$(PY) train.py experiment=demo hydra.run.dir=$(DEMO_DIR)/train
+	$(PY) eval.py ckpt_path=$(DEMO_DIR)/train/checkpoints/best.ckpt hydra.run.dir=$(DEMO_DIR)/eval
+	@echo "demo pictures: $(DEMO_DIR)/eval/pictures.png  per-image results: $(DEMO_DIR)/eval/results.csv"
+
+test: install
+	$(PY) -m pytest -q
+
+test-all: install
+	$(PY) -m pytest -q -m ""
+
+lint: install
+	$(VENV)/bin/ruff check src tests bench train.py eval.py
+	$(VENV)/bin/ruff format --check src tests bench train.py eval.py
+
+bench: install
+	$(PY) bench/bench_models.py
+	$(PY) bench/bench_metric.py
+	$(PY) bench/bench_loaders.py
+	$(PY) bench/bench_synthetic.py
+
+clean:
+	rm -rf $(VENV) logs outputs multirun .pytest_cache

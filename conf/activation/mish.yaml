@@ -1,0 +1,3 @@
+# @package model
+# PEGG-Net activation (the paper ablates mish against relu)
+activation: mish

@@ -1,0 +1,13 @@
+# @package _global_
+# CPU budget: what the README's tables used on a 2-core machine (bf16-mixed + channels_last).
+# Pass a small input_size with it (e.g. input_size=96): the paper's 480 px is a GPU budget.
+data:
+  batch_size: 8
+  num_workers: 1
+  batches_per_epoch: 40
+trainer:
+  max_epochs: 6
+  precision: bf16-mixed
+  num_sanity_val_steps: 0
+  log_every_n_steps: 10
+channels_last: true

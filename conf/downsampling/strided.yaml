@@ -1,0 +1,3 @@
+# @package model
+# stride-2 convolutions between encoder stages (the paper default)
+downsampling: strided

@@ -1,0 +1,16 @@
+# @package _global_
+# `make demo`: PEGG-Net, RGB-D, on the synthetic default, a CPU-sized schedule (bf16 + channels_last).
+defaults:
+  - override /data: synthetic
+  - override /model: pegg
+  - override /input_size: "128"
+  - override /trainer: cpu
+
+task_name: demo
+data:
+  batch_size: 8
+  num_workers: 1
+  batches_per_epoch: 30
+trainer:
+  max_epochs: 8
+  num_sanity_val_steps: 0

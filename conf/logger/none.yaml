@@ -1,0 +1,2 @@
+# no logger at all (quick debugging); metrics still show in the progress bar
+{}

@@ -1,0 +1,2 @@
+# Mean squared error summed over the four maps
+name: mse

@@ -1,0 +1,3 @@
+# Smooth L1 (Huber) loss summed over the four maps (the paper default)
+name: smooth_l1
+beta: 1.0

@@ -1,0 +1,1 @@
+"""Console entry points: ``pegg-train``, ``pegg-eval`` (Hydra apps) and ``pegg-synth``."""

@@ -1,0 +1,1 @@
+"""Training logic: the LightningModule (``module``), callbacks, config checks, run entry points."""

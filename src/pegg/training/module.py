@@ -1,0 +1,150 @@
+"""``GraspModule``: any registered grasp network and loss as a LightningModule."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import lightning as L
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from pegg.inference import detect_grasps, postprocess
+from pegg.losses import build_loss
+from pegg.metrics import RectangleMetric
+from pegg.models import build_model
+
+
+def _plain(value: Any) -> Any:
+    """Config nodes as plain containers, so checkpoints hold no OmegaConf objects."""
+    if isinstance(value, DictConfig):
+        return OmegaConf.to_container(value, resolve=True)
+    return dict(value) if isinstance(value, Mapping) else value
+
+
+class GraspModule(L.LightningModule):
+    """Trains a grasp network on ``(x, target)`` batches and scores it with the rectangle metric.
+
+    Args:
+        model: ``build_model`` keyword arguments: ``name``, ``in_channels`` and model options.
+        loss: ``build_loss`` keyword arguments: ``name`` (``smooth_l1`` or ``mse``) and options.
+        lr: Adam learning rate.
+        weight_decay: Adam weight decay.
+        lr_step: epochs between learning-rate decays (``None``: constant rate).
+        lr_gamma: decay factor of each step.
+        modality: input modality the network is trained on (``d``, ``rgb``, ``rgbd``); stored
+            in the checkpoint so evaluation can refuse data of another modality.
+        input_size: side of the square input in pixels (stored for the same reason).
+        channels_last: keep the network and its inputs in ``channels_last`` memory format
+            (faster with bf16 on CPUs with AMX and on tensor-core GPUs).
+        detection: ``detect_grasps`` options for scoring and prediction (``k``,
+            ``min_distance``, ``threshold``).
+        metric: ``RectangleMetric`` options (``iou_threshold``, ``angle_threshold``, ``iou``).
+    """
+
+    def __init__(
+        self,
+        model: Mapping[str, Any],
+        loss: Mapping[str, Any] | None = None,
+        lr: float = 1e-3,
+        weight_decay: float = 0.0,
+        lr_step: int | None = None,
+        lr_gamma: float = 0.5,
+        modality: str = "rgbd",
+        input_size: int = 224,
+        channels_last: bool = False,
+        detection: Mapping[str, Any] | None = None,
+        metric: Mapping[str, Any] | None = None,
+    ) -> None:
+        super().__init__()
+        model, loss = _plain(model), _plain(loss) or {"name": "smooth_l1"}
+        detection, metric = _plain(detection) or {}, _plain(metric) or {}
+        self.save_hyperparameters(
+            {
+                "model": model,
+                "loss": loss,
+                "lr": lr,
+                "weight_decay": weight_decay,
+                "lr_step": lr_step,
+                "lr_gamma": lr_gamma,
+                "modality": modality,
+                "input_size": input_size,
+                "channels_last": channels_last,
+                "detection": detection,
+                "metric": metric,
+            }
+        )
+        self.net = build_model(**model)
+        self.criterion = build_loss(**loss)
+        if channels_last:
+            self.net = self.net.to(memory_format=torch.channels_last)
+        self.val_metric = RectangleMetric(**metric)
+        self.test_metric = RectangleMetric(**metric)
+
+    def forward(self, x: torch.Tensor):
+        if self.hparams.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        return self.net(x)
+
+    def _shared_step(self, batch: Mapping[str, Any], stage: str):
+        pred = self(batch["x"])
+        total, terms = self.criterion(pred, batch["target"])
+        batch_size = batch["x"].shape[0]
+        on_step = stage == "train"
+        self.log(
+            f"{stage}/loss",
+            total,
+            prog_bar=True,
+            on_step=on_step,
+            on_epoch=True,
+            batch_size=batch_size,
+        )
+        for name, value in terms.items():
+            self.log(
+                f"{stage}/loss_{name}", value, on_step=False, on_epoch=True, batch_size=batch_size
+            )
+        return total, pred
+
+    def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        total, _ = self._shared_step(batch, "train")
+        return total
+
+    def _score(self, batch: Mapping[str, Any], stage: str, metric: RectangleMetric) -> dict:
+        _, pred = self._shared_step(batch, stage)
+        quality, angle, width = postprocess(*(p.float() for p in pred))
+        metric.update(quality, angle, width, batch["rects"])
+        self.log(
+            f"{stage}/acc",
+            metric,
+            prog_bar=True,
+            on_step=False,
+            on_epoch=True,
+            batch_size=batch["x"].shape[0],
+        )
+        return {"quality": quality, "angle": angle, "width": width}
+
+    def validation_step(self, batch: Mapping[str, Any], batch_idx: int) -> dict:
+        return self._score(batch, "val", self.val_metric)
+
+    def test_step(self, batch: Mapping[str, Any], batch_idx: int) -> dict:
+        return self._score(batch, "test", self.test_metric)
+
+    def predict_step(self, batch: Mapping[str, Any], batch_idx: int) -> list:
+        """Detected grasps (one ``pegg.geometry.Grasps`` per image, best first)."""
+        x = batch["x"] if isinstance(batch, Mapping) else batch
+        quality, angle, width = postprocess(*(p.float() for p in self(x)))
+        return detect_grasps(quality, angle, width, **self.hparams.detection)
+
+    def configure_optimizers(self):
+        optimizer = torch.optim.Adam(
+            self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
+        )
+        if not self.hparams.lr_step:
+            return optimizer
+        scheduler = torch.optim.lr_scheduler.StepLR(
+            optimizer, step_size=self.hparams.lr_step, gamma=self.hparams.lr_gamma
+        )
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"},
+        }
