@@ -35,7 +35,8 @@ def report_config_errors(task: Callable[[Any], Any]) -> Callable[[Any], Any]:
 
 #: Config groups whose options are numbers (``conf/input_size/480.yaml``). Hydra reads
 #: ``input_size=480`` as an integer, which cannot name a group option, so the entry points quote
-#: such values (``input_size='480'``, ``input_size='224','480'`` in a sweep) before Hydra parses them.
+#: such values (``input_size='480'``, ``input_size='224','480'`` in a sweep) before Hydra
+#: parses them.
 NUMERIC_GROUPS = ("input_size",)
 _NUMERIC_CHOICE = re.compile(rf"^(\+{{0,2}}(?:{'|'.join(NUMERIC_GROUPS)}))=(\d+(?:,\d+)*)$")
 

@@ -17,7 +17,7 @@ from pegg.viz import save_png
 
 
 class NetworkSummary(L.Callback):
-    """Prints parameters and FLOPs of the network at the configured input size when fitting starts."""
+    """Prints parameters and FLOPs of the network at its input size when fitting starts."""
 
     def on_fit_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         hp = pl_module.hparams

@@ -73,7 +73,8 @@ def check_checkpoint_matches(hparams: dict, modality: str | None) -> None:
     if modality is not None and trained is not None and modality != trained:
         raise ConfigError(
             f"data.modality={modality!r} but the checkpoint was trained with modality {trained!r} "
-            f"({channels_for(trained)} input channels); use modality={trained} or another checkpoint"
+            f"({channels_for(trained)} input channels); use modality={trained} or another "
+            "checkpoint"
         )
 
 
