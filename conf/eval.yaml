@@ -1,11 +1,10 @@
 # Evaluation entry point: python eval.py ckpt_path=/path/to/best.ckpt data=cornell data.root=...
 # data.modality and data.input_size default to the checkpoint's; setting another modality is an error.
 defaults:
-  - _self_
   - paths: default
   - data: synthetic
-  - trainer: cpu
   - hydra: default
+  - _self_
 
 task_name: eval
 seed: 42
@@ -24,5 +23,5 @@ data:
   input_size: null
   augment: false
 
-trainer:
-  logger: false
+# where the network runs: auto (cuda when available), cpu or cuda
+device: auto

@@ -7,4 +7,3 @@ num_nodes: 1
 strategy: ddp
 sync_batchnorm: true
 precision: bf16-mixed
-use_distributed_sampler: true

@@ -78,8 +78,13 @@ class GraspModule(L.LightningModule):
         self.criterion = build_loss(**loss)
         if channels_last:
             self.net = self.net.to(memory_format=torch.channels_last)
-        self.val_metric = RectangleMetric(**metric)
-        self.test_metric = RectangleMetric(**metric)
+        self.val_metric = self.make_metric()
+        self.test_metric = self.make_metric()
+
+    def make_metric(self, **overrides: Any) -> RectangleMetric:
+        """A fresh ``RectangleMetric`` with this module's metric and peak-detection settings."""
+        detection = {k: v for k, v in self.hparams.detection.items() if k != "k"}
+        return RectangleMetric(**{**detection, **self.hparams.metric, **overrides})
 
     def forward(self, x: torch.Tensor):
         if self.hparams.channels_last:

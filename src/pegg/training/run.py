@@ -15,11 +15,10 @@ from hydra.types import RunMode
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from pegg.training.checks import ConfigError, validate_train_config
+from pegg.sweeps import RESULT_FILE
+from pegg.training.checks import validate_train_config
 
 log = logging.getLogger(__name__)
-
-RESULT_FILE = "result.json"
 
 
 def instantiate_group(group: DictConfig | None) -> list[Any]:
@@ -110,7 +109,7 @@ def train(cfg: DictConfig) -> float:
             },
         )
         _finish_wandb()
-        if _is_multirun() and not isinstance(error, ConfigError):
+        if _is_multirun():
             log.error("run failed, recorded in %s: %s", output_dir(cfg) / RESULT_FILE, error)
             return float("nan")
         raise

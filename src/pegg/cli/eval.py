@@ -1,0 +1,38 @@
+"""``pegg-eval`` / ``python eval.py``: score a checkpoint with the rectangle metric.
+
+Example::
+
+    python eval.py ckpt_path=logs/train/runs/.../checkpoints/best.ckpt data=cornell data.root=...
+
+Prints the accuracy; writes ``results.csv`` (one row per image), ``summary.json`` and
+``pictures.png`` (the most confident images with their grasps and maps) to the run folder.
+"""
+
+from __future__ import annotations
+
+import hydra
+from omegaconf import DictConfig
+
+import pegg.training.resolvers  # noqa: F401  (registers ${pegg.channels:...})
+from pegg.cli.common import CONFIG_DIR, hydra_entry, report_config_errors
+
+
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="eval")
+@report_config_errors
+def _main(cfg: DictConfig) -> float:
+    from pegg.evaluation import evaluate
+
+    summary = evaluate(cfg)
+    print(
+        f"accuracy {summary['accuracy'] * 100:.1f} % ({summary['correct']}/{summary['images']} "
+        f"images, {summary['model']}, {summary['modality']}, {summary['input_size']} px, "
+        f"{summary['split']} split)\nper-image results: {summary['results_csv']}\n"
+        f"pictures: {summary['pictures']}"
+    )
+    return summary["accuracy"]
+
+
+main = hydra_entry(_main)
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,183 @@
+"""Tiny real trainings through the composed configs: every model, both loggers, checkpoints,
+evaluation of the saved checkpoint, resuming, and the configuration errors."""
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+import pegg.training.resolvers  # noqa: F401
+from datasets_fixtures import make_jacquard
+from pegg.cli.common import CONFIG_DIR
+from pegg.training.checks import ConfigError
+from pegg.training.run import fit
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def jacquard_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("jacquard")
+    make_jacquard(root, count=10, size=96)
+    return root
+
+
+def tiny(root, out, *extra):
+    return [
+        "data=jacquard",
+        f"data.root={root}",
+        "data.input_size=64",
+        "data.batch_size=2",
+        "data.num_workers=0",
+        "data.batches_per_epoch=2",
+        "trainer.max_epochs=1",
+        "trainer.limit_val_batches=2",
+        "trainer.limit_test_batches=2",
+        "trainer.num_sanity_val_steps=0",
+        "trainer.log_every_n_steps=1",
+        "trainer.enable_progress_bar=false",
+        f"paths.output_dir={out}",
+        "logger=csv",
+        "callbacks.grasp_images.num_images=1",
+        *extra,
+    ]
+
+
+def compose_cfg(name, overrides):
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose(name, overrides=overrides)
+
+
+@pytest.mark.parametrize("model", ["pegg", "ggcnn", "ggcnn2", "grconvnet"])
+def test_every_model_trains_checkpoints_and_logs(model, jacquard_root, tmp_path):
+    result = fit(compose_cfg("train", tiny(jacquard_root, tmp_path, f"model={model}")))
+    metrics = result["metrics"]
+    assert 0.0 <= metrics["test/acc"] <= 1.0 and torch.isfinite(
+        torch.tensor(metrics["train/loss_epoch"])
+    )
+    assert Path(result["best_checkpoint"]).name == "best.ckpt"
+    assert (tmp_path / "checkpoints" / "last.ckpt").is_file()
+    assert (tmp_path / "config.yaml").read_text().count(f"name: {model}") >= 1
+    with open(tmp_path / "csv" / "metrics.csv") as f:
+        header = next(csv.reader(f))
+    assert {"train/loss_step", "val/acc", "val/loss_quality", "test/acc"} <= set(header)
+    picture = cv2.imread(str(tmp_path / "images" / "val_epoch000.png"))
+    assert picture is not None and picture.std() > 0
+
+
+def test_offline_wandb_logger_writes_a_local_run(jacquard_root, tmp_path, monkeypatch):
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    cfg = compose_cfg("train", tiny(jacquard_root, tmp_path, "logger=wandb", "test=false"))
+    fit(cfg)
+    runs = list((tmp_path / "wandb").glob("offline-run-*"))
+    assert len(runs) == 1 and any(runs[0].rglob("*.wandb"))
+
+
+def test_checkpoint_evaluates_and_resumes(jacquard_root, tmp_path):
+    from pegg.evaluation import evaluate
+
+    train_dir = tmp_path / "train"
+    result = fit(compose_cfg("train", tiny(jacquard_root, train_dir, "test=false")))
+    best = result["best_checkpoint"]
+
+    summary = evaluate(
+        compose_cfg(
+            "eval",
+            [
+                f"ckpt_path={best}",
+                "data=jacquard",
+                f"data.root={jacquard_root}",
+                "data.num_workers=0",
+                f"paths.output_dir={tmp_path / 'eval'}",
+                "num_pictures=2",
+            ],
+        )
+    )
+    assert summary["modality"] == "rgbd" and summary["input_size"] == 64
+    with open(tmp_path / "eval" / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == summary["images"] > 0
+    assert summary["correct"] == sum(r["correct"] == "True" for r in rows)
+    assert (
+        json.loads((tmp_path / "eval" / "summary.json").read_text())["accuracy"]
+        == summary["accuracy"]
+    )
+    assert cv2.imread(str(tmp_path / "eval" / "pictures.png")) is not None
+
+    resumed = fit(
+        compose_cfg(
+            "train",
+            tiny(
+                jacquard_root,
+                tmp_path / "resumed",
+                "test=false",
+                f"ckpt_path={result['last_checkpoint']}",
+                "trainer.max_epochs=2",
+            ),
+        )
+    )
+    state = torch.load(resumed["last_checkpoint"], map_location="cpu", weights_only=False)
+    assert state["epoch"] == 1  # continued from epoch 0 into epoch 1, not restarted
+
+
+def test_input_size_not_multiple_of_eight_is_refused(jacquard_root, tmp_path):
+    cfg = compose_cfg("train", tiny(jacquard_root, tmp_path, "data.input_size=100"))
+    with pytest.raises(
+        ConfigError, match=r"data.input_size=100 .* multiples of 8 \(try 96 or 104\)"
+    ):
+        fit(cfg)
+    assert not (tmp_path / "checkpoints").exists()
+
+
+def test_missing_data_root_is_refused(tmp_path):
+    cfg = compose_cfg("train", tiny(tmp_path / "nowhere", tmp_path))
+    with pytest.raises(ConfigError, match=r"data.root=.*nowhere.* does not exist"):
+        fit(cfg)
+
+
+def test_checkpoint_of_another_modality_is_refused(jacquard_root, tmp_path):
+    from pegg.evaluation import evaluate
+
+    result = fit(compose_cfg("train", tiny(jacquard_root, tmp_path / "t", "test=false")))
+    cfg = compose_cfg(
+        "eval",
+        [
+            f"ckpt_path={result['best_checkpoint']}",
+            "data=jacquard",
+            f"data.root={jacquard_root}",
+            "data.modality=d",
+            f"paths.output_dir={tmp_path / 'e'}",
+        ],
+    )
+    with pytest.raises(
+        ConfigError,
+        match=r"data.modality='d' but the checkpoint was trained "
+        r"with modality 'rgbd'",
+    ):
+        evaluate(cfg)
+
+
+def test_command_line_reports_config_errors_in_one_line(tmp_path):
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "train.py"),
+            f"data.root={tmp_path}/none",
+            "data=cornell",
+            "logger=none",
+            f"hydra.run.dir={tmp_path}/run",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
+    assert proc.returncode == 2
+    assert "pegg: configuration error: data.root=" in proc.stderr
+    assert "Traceback" not in proc.stderr
