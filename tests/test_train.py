@@ -10,10 +10,10 @@ from pathlib import Path
 import cv2
 import pytest
 import torch
+from datasets_fixtures import make_jacquard
 from hydra import compose, initialize_config_dir
 
 import pegg.training.resolvers  # noqa: F401
-from datasets_fixtures import make_jacquard
 from pegg.cli.common import CONFIG_DIR
 from pegg.training.checks import ConfigError
 from pegg.training.run import fit

@@ -7,7 +7,6 @@ import heapq
 import json
 import logging
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
