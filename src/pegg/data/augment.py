@@ -1,0 +1,88 @@
+"""Training augmentation of ``shared/PROTOCOL.md`` section 4: a random rotation by a multiple of
+90 degrees and a random zoom (crop the centred fraction ``f ~ U(0.5, 1.0)``, resize back), applied
+identically to a square image and its rectangles ``(N, 4, 2)`` (row, col).
+
+The image is rotated about its centre ``((S - 1) / 2, (S - 1) / 2)`` and zoomed about the same
+point, exactly the maps of :func:`pegg.geometry.rotate_rectangles` and
+:func:`pegg.geometry.zoom_rectangles`, so a rectangle keeps covering the same image content.
+Randomness comes from a ``numpy.random.Generator``; :func:`sample_rng` derives one per sample from
+``(seed, index, epoch, draw)`` so that every sample's augmentation is reproducible whatever the
+number of loader workers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pegg.geometry import rotate_rectangles, zoom_rectangles
+
+__all__ = ["Augmentation", "rotate90", "sample_rng", "zoom"]
+
+
+def sample_rng(seed: int, index: int, *stream: int) -> np.random.Generator:
+    """Generator for sample ``index`` under ``seed`` and extra stream numbers (epoch, draw)."""
+    return np.random.default_rng([int(seed), int(index), *(int(s) for s in stream)])
+
+
+def _center(image: np.ndarray) -> tuple[float, float]:
+    height, width = image.shape[-2:]
+    if height != width:
+        raise ValueError(f"augmentation needs a square image; got {height}x{width}")
+    return ((height - 1) / 2, (width - 1) / 2)
+
+
+def rotate90(image: np.ndarray, rects: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rotate a square image ``(..., S, S)`` and its rectangles by ``k * 90`` degrees
+    anticlockwise on screen about the image centre."""
+    center = _center(image)
+    rotated = np.ascontiguousarray(np.rot90(image, k, axes=(-2, -1)))
+    return rotated, rotate_rectangles(rects, k * math.pi / 2, center)
+
+
+def zoom(image: np.ndarray, rects: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Crop the centred ``fraction`` of a square image ``(..., S, S)`` and resize it back to
+    ``S`` (bilinear); rectangles move as ``p -> c + (p - c) / fraction`` (sizes grow by
+    ``1 / fraction``)."""
+    center = _center(image)
+    rects = zoom_rectangles(rects, fraction, center)
+    if fraction == 1.0:
+        return image, rects
+    size = image.shape[-1]
+    scale = 1.0 / fraction
+    cy, cx = center
+    forward = np.array([[scale, 0.0, cx * (1 - scale)], [0.0, scale, cy * (1 - scale)]])
+    planes = np.ascontiguousarray(image).reshape(-1, size, size)
+    zoomed = np.empty_like(planes)
+    for plane, out in zip(planes, zoomed, strict=True):
+        cv2.warpAffine(
+            plane,
+            forward,
+            (size, size),
+            dst=out,
+            flags=cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        )
+    return zoomed.reshape(image.shape), rects
+
+
+@dataclass(frozen=True)
+class Augmentation:
+    """The published augmentation: rotation by ``k * 90`` degrees, ``k ~ U{0..3}`` (if
+    ``rotate``), then a zoom with crop fraction ``f ~ U(zoom_range)`` (``None``: no zoom)."""
+
+    rotate: bool = True
+    zoom_range: tuple[float, float] | None = (0.5, 1.0)
+
+    def __call__(
+        self, image: np.ndarray, rects: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Augmented ``(image, rects)`` for a square image ``(..., S, S)`` (any channels first)."""
+        if self.rotate:
+            image, rects = rotate90(image, rects, int(rng.integers(4)))
+        if self.zoom_range is not None:
+            image, rects = zoom(image, rects, float(rng.uniform(*self.zoom_range)))
+        return image, rects

@@ -1,0 +1,501 @@
+"""The Cornell grasping dataset (``shared/PROTOCOL.md`` section 2).
+
+Layout: ``ROOT/NN/`` (any two-digit folder) holding, per sample ``XXXX``, ``pcdXXXXr.png``
+(colour), ``pcdXXXX.txt`` (point cloud, PCD v0.7 ASCII) and ``pcdXXXXcpos.txt`` (positive
+rectangles). The depth image ``pcdXXXXd.tiff`` (float32, metres) is derived once from the point
+cloud: beside it when the folder is writable, otherwise under the cache folder
+(``$XDG_CACHE_HOME/pegg/cornell`` or ``~/.cache/pegg/cornell``, or ``depth_cache``) in a subfolder
+named by a hash of the dataset root. An existing ``pcdXXXXd.tiff`` beside the point cloud (e.g.
+from the lineage's ``generate_cornell_depth.py``) is used as is.
+
+Each sample is cropped to the ``S x S`` window centred on the mean of all its positive
+rectangles' corners, clamped to stay inside the image (640x480 in the real dataset; the size is
+read from the colour image, and the point-cloud index maps to ``(index // W, index % W)``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import multiprocessing
+import os
+import re
+import tempfile
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal, overload
+
+import cv2
+import numpy as np
+from tqdm.auto import tqdm
+
+from pegg.data.dataset import GraspDataset, GraspSample, View, png_size, read_depth, read_rgb
+from pegg.data.normalise import needs_depth
+from pegg.geometry import offset_rectangles
+
+__all__ = [
+    "CORNELL_LAYOUT",
+    "CornellDataset",
+    "CornellSample",
+    "PointCloud",
+    "crop_window",
+    "default_cache_dir",
+    "depth_path",
+    "derive_depth",
+    "find_cornell_samples",
+    "first_cornell_image",
+    "inpaint_holes",
+    "pcd_to_depth",
+    "prepare_cornell_depth",
+    "read_cornell_grasps",
+    "read_pcd",
+]
+
+log = logging.getLogger(__name__)
+
+CORNELL_LAYOUT = """\
+  ROOT/
+    01/                   (two-digit folders 01 .. 10)
+      pcd0100r.png        colour image, 640x480
+      pcd0100.txt         point cloud, PCD v0.7 ASCII (FIELDS x y z rgb index)
+      pcd0100cpos.txt     positive rectangles: 4 lines 'x y' (column row) each
+      pcd0100d.tiff       depth derived from the point cloud (written on first use)
+    02/
+      ..."""
+
+_FOLDER = re.compile(r"\d\d")
+_CPOS = re.compile(r"pcd(\d+)cpos\.txt")
+_PCD_FIELDS = ("x", "y", "z", "index")
+
+
+# --- rectangles --------------------------------------------------------------------------------
+
+
+@overload
+def read_cornell_grasps(path: Path | str, return_dropped: Literal[False] = ...) -> np.ndarray: ...
+
+
+@overload
+def read_cornell_grasps(
+    path: Path | str, return_dropped: Literal[True]
+) -> tuple[np.ndarray, int]: ...
+
+
+def read_cornell_grasps(
+    path: Path | str, return_dropped: bool = False
+) -> np.ndarray | tuple[np.ndarray, int]:
+    """Rectangles ``(N, 4, 2)`` float64 (row, col) px from a ``pcdXXXXc{pos,neg}.txt`` file.
+
+    Each line is ``x y`` = column, row; four lines make a rectangle (corner 0 -> 1 is the grasp
+    axis). Rectangles with a NaN coordinate are dropped; with ``return_dropped`` the result is
+    ``(rects, number_dropped)``. Blank lines are ignored. A malformed line or a number of corner
+    lines that is not a multiple of 4 raises ``ValueError`` naming the file (and line).
+    """
+    path = Path(path)
+    points = []
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        parts = line.split()
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            col, row = float(parts[0]), float(parts[1])
+        except ValueError:
+            raise ValueError(
+                f"{path} line {number}: expected two numbers 'x y' (column row), got {line!r}"
+            ) from None
+        points.append((row, col))
+    if len(points) % 4:
+        raise ValueError(
+            f"{path}: {len(points)} corner lines is not a multiple of 4 "
+            "(each rectangle is 4 lines 'x y')"
+        )
+    rects = np.asarray(points, dtype=np.float64).reshape(-1, 4, 2)
+    valid = np.isfinite(rects).all(axis=(1, 2))
+    rects = rects[valid]
+    return (rects, int((~valid).sum())) if return_dropped else rects
+
+
+def crop_window(rects: np.ndarray, shape: tuple[int, int], size: int) -> tuple[int, int]:
+    """``(top, left)`` of the ``size x size`` window centred on the mean of all corners of
+    ``rects`` ``(N, 4, 2)`` (row, col), clamped to stay inside an image of ``shape`` (H, W)."""
+    height, width = shape
+    if size > min(height, width):
+        raise ValueError(f"crop of {size} px does not fit a {width}x{height} image")
+    center = np.asarray(rects, dtype=np.float64).reshape(-1, 2).mean(axis=0)
+    top = int(np.floor(center[0] - (size - 1) / 2 + 0.5))
+    left = int(np.floor(center[1] - (size - 1) / 2 + 0.5))
+    return min(max(top, 0), height - size), min(max(left, 0), width - size)
+
+
+# --- point clouds and depth --------------------------------------------------------------------
+
+
+@dataclass
+class PointCloud:
+    """Points of a PCD file: ``data`` ``(P, K)`` float64, one column per field element."""
+
+    fields: tuple[str, ...]
+    counts: tuple[int, ...]
+    data: np.ndarray
+
+    def column(self, name: str) -> np.ndarray:
+        """The values ``(P,)`` of field ``name`` (its first element)."""
+        offset = 0
+        for field, count in zip(self.fields, self.counts, strict=True):
+            if field == name:
+                return self.data[:, offset]
+            offset += count
+        raise KeyError(f"point cloud has no field {name!r}; fields: {' '.join(self.fields)}")
+
+
+_PCD_KEYS = {"VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS"}
+
+
+def read_pcd(path: Path | str) -> PointCloud:
+    """Read an ASCII PCD v0.7 point cloud (Cornell's ``pcdXXXX.txt``).
+
+    The header (``# ...`` comments, ``FIELDS``, ``SIZE``, ``TYPE``, ``COUNT``, ``WIDTH``,
+    ``HEIGHT``, ``VIEWPOINT``, ``POINTS``, ending with ``DATA ascii``) must declare the fields
+    ``x y z`` and ``index``. Errors name the file and the field.
+    """
+    path = Path(path)
+    header: dict[str, list[str]] = {}
+    with open(path) as f:
+        lines_read = 0
+        while True:
+            line = f.readline()
+            lines_read += 1
+            if not line:
+                raise ValueError(f"{path}: no 'DATA ascii' header line; not a PCD v0.7 file")
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            key, *values = text.split()
+            if key == "DATA":
+                header[key] = values
+                break
+            if key not in _PCD_KEYS:
+                raise ValueError(
+                    f"{path} line {lines_read}: expected a PCD header field "
+                    f"({', '.join(sorted(_PCD_KEYS))} or DATA), got {text[:40]!r}"
+                )
+            header[key] = values
+        cloud = _check_pcd_header(path, header)
+        expected = sum(cloud.counts)
+        try:
+            data = np.loadtxt(f, dtype=np.float64, ndmin=2)
+        except ValueError as error:
+            raise ValueError(
+                f"{path}: bad point data after header line {lines_read}: {error}"
+            ) from None
+    if data.size == 0:
+        data = np.zeros((0, expected))
+    if data.shape[1] != expected:
+        raise ValueError(
+            f"{path}: points have {data.shape[1]} values but FIELDS/COUNT declare {expected}"
+        )
+    points = header.get("POINTS")
+    if points and int(points[0]) != len(data):
+        raise ValueError(f"{path}: POINTS says {points[0]} but the file has {len(data)} points")
+    cloud.data = data
+    return cloud
+
+
+def _check_pcd_header(path: Path, header: dict[str, list[str]]) -> PointCloud:
+    version = header.get("VERSION")
+    if version is not None and version[:1] not in (["0.7"], [".7"]):
+        raise ValueError(f"{path}: VERSION {' '.join(version)} is not supported; expected 0.7")
+    if header["DATA"][:1] != ["ascii"]:
+        raise ValueError(
+            f"{path}: DATA {' '.join(header['DATA'])} is not supported; expected DATA ascii"
+        )
+    if "FIELDS" not in header:
+        raise ValueError(
+            f"{path}: the header has no FIELDS line; expected e.g. 'FIELDS x y z rgb index'"
+        )
+    fields = tuple(header["FIELDS"])
+    missing = [name for name in _PCD_FIELDS if name not in fields]
+    if missing:
+        raise ValueError(
+            f"{path}: FIELDS '{' '.join(fields)}' lacks field {', '.join(missing)}; "
+            "expected x, y, z and index (e.g. 'FIELDS x y z rgb index')"
+        )
+    counts = tuple(int(c) for c in header.get("COUNT", ["1"] * len(fields)))
+    if len(counts) != len(fields):
+        raise ValueError(f"{path}: COUNT has {len(counts)} entries for {len(fields)} FIELDS")
+    return PointCloud(fields, counts, np.zeros((0, sum(counts))))
+
+
+def inpaint_holes(depth: np.ndarray) -> np.ndarray:
+    """Fill the zero pixels (holes) of a depth image ``(H, W)`` with OpenCV's Navier-Stokes
+    inpainting (radius 1) on a 1-pixel-padded copy scaled to [-1, 1], as the lineage does."""
+    padded = cv2.copyMakeBorder(depth.astype(np.float32), 1, 1, 1, 1, cv2.BORDER_DEFAULT)
+    mask = (padded == 0).astype(np.uint8)
+    scale = float(np.abs(padded).max())
+    if scale == 0:
+        raise ValueError("depth image has no valid (non-zero) pixel to inpaint from")
+    filled = cv2.inpaint(padded / scale, mask, 1, cv2.INPAINT_NS)
+    return (filled[1:-1, 1:-1] * scale).astype(np.float32)
+
+
+def pcd_to_depth(path: Path | str, shape: tuple[int, int] = (480, 640)) -> np.ndarray:
+    """Depth image ``shape`` (H, W) float32 in metres from a Cornell point cloud.
+
+    The point with index ``i`` lies at ``(i // W, i % W)``; its depth is the Euclidean norm of
+    ``(x, y, z)`` (millimetres in the file). Pixels without a point are inpainted.
+    """
+    path = Path(path)
+    cloud = read_pcd(path)
+    height, width = shape
+    index = cloud.column("index")
+    if len(index) == 0:
+        raise ValueError(f"{path}: the point cloud has no points")
+    if not np.all(index == np.round(index)) or index.min() < 0 or index.max() >= height * width:
+        raise ValueError(
+            f"{path}: field index must hold integer pixel indices in [0, {height * width}) "
+            f"for a {width}x{height} image; found values in [{index.min()}, {index.max()}]"
+        )
+    xyz = np.stack([cloud.column("x"), cloud.column("y"), cloud.column("z")], axis=1)
+    depth = np.zeros(height * width, dtype=np.float64)
+    depth[index.astype(np.int64)] = np.linalg.norm(xyz, axis=1) / 1000.0
+    try:
+        return inpaint_holes(depth.reshape(height, width))
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+
+
+def default_cache_dir() -> Path:
+    """Base folder of derived depth images when a dataset folder is read-only."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join("~", ".cache")
+    return Path(base).expanduser() / "pegg" / "cornell"
+
+
+def _cached(pcd_path: Path, root: Path, cache: Path | None) -> Path:
+    root = root.expanduser().resolve()
+    tag = hashlib.sha1(str(root).encode()).hexdigest()[:12]
+    relative = pcd_path.expanduser().resolve().relative_to(root)
+    name = relative.with_name(f"{pcd_path.stem}d.tiff")
+    return (Path(cache).expanduser() if cache else default_cache_dir()) / tag / name
+
+
+def depth_path(pcd_path: Path, root: Path, depth_cache: Path | str | None = None) -> Path:
+    """Where the depth image derived from ``pcd_path`` is (or will be written).
+
+    An existing ``pcdXXXXd.tiff`` beside the point cloud wins; then the cache (``depth_cache``
+    if given); else beside the point cloud if its folder is writable, else the default cache.
+    """
+    pcd_path = Path(pcd_path)
+    beside = pcd_path.with_name(f"{pcd_path.stem}d.tiff")
+    if beside.exists():
+        return beside
+    cached = _cached(pcd_path, Path(root), Path(depth_cache) if depth_cache else None)
+    if depth_cache is not None or cached.exists() or not os.access(pcd_path.parent, os.W_OK):
+        return cached
+    return beside
+
+
+def _write_tiff_atomically(path: Path, image: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tiff", dir=path.parent)
+    os.close(handle)
+    try:
+        if not cv2.imwrite(temp, image):
+            raise OSError(f"could not write depth image {temp}")
+        os.replace(temp, path)
+    except BaseException:
+        Path(temp).unlink(missing_ok=True)
+        raise
+
+
+def derive_depth(
+    pcd_path: Path,
+    shape: tuple[int, int],
+    root: Path,
+    depth_cache: Path | str | None = None,
+) -> Path:
+    """Path of the depth image of ``pcd_path``, deriving it first if it does not exist yet
+    (written atomically; falls back to the cache if writing beside the point cloud fails)."""
+    target = depth_path(pcd_path, root, depth_cache)
+    if target.exists():
+        return target
+    depth = pcd_to_depth(pcd_path, shape)
+    try:
+        _write_tiff_atomically(target, depth)
+    except OSError:
+        if target.parent != pcd_path.parent:
+            raise
+        target = _cached(pcd_path, Path(root), Path(depth_cache) if depth_cache else None)
+        log.warning("cannot write beside %s; writing the derived depth to %s", pcd_path, target)
+        _write_tiff_atomically(target, depth)
+    return target
+
+
+# --- samples -----------------------------------------------------------------------------------
+
+
+@dataclass
+class CornellSample(GraspSample):
+    """A Cornell sample: colour image, point cloud and image shape ``(H, W)``."""
+
+    rgb_path: Path
+    pcd_path: Path
+    shape: tuple[int, int]
+
+
+def _missing_root(root: Path, problem: str) -> FileNotFoundError:
+    return FileNotFoundError(
+        f"Cornell dataset root {root} {problem}. Expected layout:\n"
+        + CORNELL_LAYOUT.replace("ROOT", str(root))
+    )
+
+
+def _iter_label_files(root: Path) -> Iterator[tuple[int, Path]]:
+    if not root.is_dir():
+        raise _missing_root(root, "does not exist or is not a folder")
+    for folder in sorted(p for p in root.iterdir() if p.is_dir() and _FOLDER.fullmatch(p.name)):
+        for label in sorted(folder.iterdir()):
+            match = _CPOS.fullmatch(label.name)
+            if match:
+                yield int(match.group(1)), label
+
+
+def first_cornell_image(root: Path | str) -> Path:
+    """The colour image of the first sample under ``root`` (to check sizes without a full scan);
+    raises ``FileNotFoundError`` with the expected layout if there is none."""
+    root = Path(root).expanduser()
+    for _, label in _iter_label_files(root):
+        return label.with_name(label.name.replace("cpos.txt", "r.png"))
+    raise _missing_root(root, "holds no sample (no NN/pcdXXXXcpos.txt)")
+
+
+def find_cornell_samples(root: Path | str, need_point_cloud: bool = True) -> list[CornellSample]:
+    """All samples under ``root`` sorted by number, with their positive rectangles parsed.
+
+    Rectangles with NaN are dropped (the total is logged); samples left without a rectangle are
+    kept here (the dataset skips them). A missing colour image (or point cloud, when
+    ``need_point_cloud`` and no derived depth exists beside it) raises ``FileNotFoundError``.
+    """
+    root = Path(root).expanduser()
+    labels = sorted(_iter_label_files(root), key=lambda item: (item[0], str(item[1])))
+    if not labels:
+        raise _missing_root(root, "holds no sample (no NN/pcdXXXXcpos.txt)")
+    samples, dropped, files_with_nan = [], 0, 0
+    for _, label in labels:
+        stem = label.name[: -len("cpos.txt")]
+        rgb_path = label.with_name(f"{stem}r.png")
+        pcd_path = label.with_name(f"{stem}.txt")
+        if not rgb_path.is_file():
+            raise FileNotFoundError(f"{label} has no colour image: {rgb_path} is missing")
+        has_depth = pcd_path.is_file() or pcd_path.with_name(f"{stem}d.tiff").is_file()
+        if need_point_cloud and not has_depth:
+            raise FileNotFoundError(f"{label} has no point cloud: {pcd_path} is missing")
+        rects, bad = read_cornell_grasps(label, return_dropped=True)
+        dropped += bad
+        files_with_nan += bad > 0
+        samples.append(
+            CornellSample(
+                stem, label, rects.astype(np.float32), rgb_path, pcd_path, png_size(rgb_path)
+            )
+        )
+    if dropped:
+        log.info(
+            "Cornell: dropped %d rectangles containing NaN in %d files under %s",
+            dropped,
+            files_with_nan,
+            root,
+        )
+    return samples
+
+
+def prepare_cornell_depth(
+    samples: Sequence[CornellSample],
+    root: Path | str,
+    depth_cache: Path | str | None = None,
+    progress: bool = True,
+    workers: int = 1,
+) -> int:
+    """Derive the depth image of every sample that lacks one (in ``workers`` processes);
+    returns how many were written."""
+    root = Path(root).expanduser()
+    todo = [s for s in samples if not depth_path(s.pcd_path, root, depth_cache).exists()]
+    bar = tqdm(total=len(todo), desc="Cornell depth from point clouds", disable=not progress)
+    with bar:
+        if workers <= 1 or len(todo) <= 1:
+            for sample in todo:
+                derive_depth(sample.pcd_path, sample.shape, root, depth_cache)
+                bar.update()
+            return len(todo)
+        context = multiprocessing.get_context("spawn")  # safe whatever the parent holds
+        with ProcessPoolExecutor(min(workers, len(todo)), mp_context=context) as pool:
+            jobs = [pool.submit(derive_depth, s.pcd_path, s.shape, root, depth_cache) for s in todo]
+            for job in as_completed(jobs):
+                job.result()
+                bar.update()
+    return len(todo)
+
+
+class CornellDataset(GraspDataset):
+    """Cornell samples cropped to ``input_size`` around their rectangles (see the module doc).
+
+    Args:
+        root: dataset folder (``ROOT/01 .. ROOT/10``).
+        input_size: side of the crop, pixels (at most the image's smaller side, 480).
+        modality: ``d``, ``rgb`` or ``rgbd``.
+        augment: random rotation and zoom (training only).
+        seed: seed of the per-sample augmentation.
+        depth_cache: base folder for derived depth images (default: beside the point clouds, or
+            ``~/.cache/pegg/cornell`` when the dataset folder is read-only).
+    """
+
+    def __init__(
+        self,
+        root: Path | str,
+        input_size: int = 224,
+        modality: str = "rgbd",
+        augment: bool = False,
+        seed: int = 0,
+        depth_cache: Path | str | None = None,
+    ) -> None:
+        self.root = Path(root).expanduser()
+        self.depth_cache = depth_cache
+        samples = find_cornell_samples(self.root, need_point_cloud=needs_depth(modality))
+        super().__init__(samples, input_size, modality, augment, seed)
+        small = min(self.samples, key=lambda s: min(s.shape), default=None)
+        if small is not None and input_size > min(small.shape):
+            raise ValueError(
+                f"input_size={input_size} is larger than the image {small.rgb_path} "
+                f"({small.shape[1]}x{small.shape[0]}); use input_size <= {min(small.shape)}"
+            )
+
+    def prepare_depth(self, progress: bool = True, workers: int = 1) -> int:
+        """Derive the missing depth images (see :func:`prepare_cornell_depth`)."""
+        return prepare_cornell_depth(self.samples, self.root, self.depth_cache, progress, workers)
+
+    def _view(self, index: int, depth: bool, rgb: bool) -> View:
+        sample: CornellSample = self.samples[index]
+        size = self.input_size
+        top, left = crop_window(sample.rects, sample.shape, size)
+        window = (slice(top, top + size), slice(left, left + size))
+        rgb_view = depth_view = None
+        if rgb:
+            image = read_rgb(sample.rgb_path)
+            _check_shape(image, sample.shape, sample.rgb_path)
+            rgb_view = np.ascontiguousarray(image[window])
+        if depth:
+            path = derive_depth(sample.pcd_path, sample.shape, self.root, self.depth_cache)
+            image = read_depth(path)
+            _check_shape(image, sample.shape, path)
+            depth_view = np.ascontiguousarray(image[window])
+        return View(depth_view, rgb_view, offset_rectangles(sample.rects, (-top, -left)))
+
+
+def _check_shape(image: np.ndarray, shape: tuple[int, int], path: Path) -> None:
+    if image.shape[:2] != tuple(shape):
+        raise ValueError(
+            f"{path} is {image.shape[1]}x{image.shape[0]} but the sample's colour image is "
+            f"{shape[1]}x{shape[0]}"
+        )

@@ -1,0 +1,426 @@
+"""LightningDataModules for Cornell, Jacquard and the generated synthetic datasets.
+
+Following the lineage of the published results, the held-out part of the split (10 % by default)
+is both the validation and the test set. Training batches come from :class:`EpochSampler`
+(reshuffled and re-augmented every epoch, reproducibly from ``seed``); ``batches_per_epoch``
+fixes the epoch length (the lineage's 1000 batches) by drawing from successive permutations.
+Arguments are checked at construction, before any work, with messages saying what to change.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import lightning as L
+import torch
+from torch.utils.data import DataLoader
+
+from pegg.data.cornell import (
+    CornellDataset,
+    find_cornell_samples,
+    first_cornell_image,
+    prepare_cornell_depth,
+)
+from pegg.data.dataset import EpochSampler, GraspDataset, collate_grasps, png_size
+from pegg.data.jacquard import (
+    JacquardDataset,
+    check_depth_kind,
+    first_jacquard_sample,
+    image_side,
+)
+from pegg.data.normalise import channels_for, check_modality, needs_depth, needs_rgb
+from pegg.data.splits import SPLITS, split_indices
+
+__all__ = ["CornellDataModule", "GraspDataModule", "JacquardDataModule", "SyntheticDataModule"]
+
+SYNTHETIC_FORMATS = ("jacquard", "cornell")
+
+
+def _positive_int(name: str, value: Any, allow_none: bool = False) -> Any:
+    if allow_none and value is None:
+        return None
+    if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
+        raise ValueError(f"{name} must be a positive integer; got {value!r}")
+    return value
+
+
+def _check_size(input_size: int, side: int, path: Path) -> None:
+    if input_size > side:
+        raise ValueError(
+            f"input_size={input_size} is larger than the image {path} (smaller side {side} px); "
+            f"use input_size <= {side}"
+        )
+
+
+def _init_worker(worker_id: int) -> None:
+    cv2.setNumThreads(1)  # one OpenCV thread per loader worker: workers already run in parallel
+
+
+class GraspDataModule(L.LightningDataModule):
+    """Shared logic: checks, the held-out split as validation and test, dataloaders."""
+
+    def __init__(
+        self,
+        root: str | Path,
+        input_size: int,
+        modality: str,
+        train_fraction: float,
+        batch_size: int,
+        num_workers: int,
+        seed: int,
+        augment: bool,
+        batches_per_epoch: int | None,
+    ) -> None:
+        super().__init__()
+        self.root = Path(root).expanduser()
+        self.input_size = _positive_int("input_size", input_size)
+        self.modality = check_modality(modality)
+        if not 0.0 < float(train_fraction) < 1.0:
+            raise ValueError(f"train_fraction must be in (0, 1); got {train_fraction!r}")
+        self.train_fraction = float(train_fraction)
+        self.batch_size = _positive_int("batch_size", batch_size)
+        if not isinstance(num_workers, int) or num_workers < 0:
+            raise ValueError(f"num_workers must be a non-negative integer; got {num_workers!r}")
+        self.num_workers = num_workers
+        self.seed = int(seed)
+        self.augment = bool(augment)
+        self.batches_per_epoch = _positive_int("batches_per_epoch", batches_per_epoch, True)
+        self.train_dataset: GraspDataset | None = None
+        self.val_dataset: GraspDataset | None = None
+        self.test_dataset: GraspDataset | None = None
+        self.num_samples: int | None = None
+
+    @property
+    def in_channels(self) -> int:
+        """Network input channels of the modality (d 1, rgb 3, rgbd 4)."""
+        return channels_for(self.modality)
+
+    def _full_dataset(self) -> GraspDataset:
+        raise NotImplementedError
+
+    def _split(self, n: int) -> tuple[list[int], list[int], list[int]]:
+        """``(train, val, test)`` positions of ``n`` samples."""
+        train, held = split_indices(n, "object", self.train_fraction, 0, self.seed)
+        return train, held, held
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.train_dataset is not None:
+            return
+        full = self._full_dataset()
+        self.num_samples = len(full)
+        train, val, test = self._split(len(full))
+        self.train_dataset = full.subset(train, augment=self.augment)
+        self.test_dataset = full.subset(test, augment=False)
+        self.val_dataset = self.test_dataset if val == test else full.subset(val, augment=False)
+
+    def _loader(self, dataset: GraspDataset | None, sampler: EpochSampler | None) -> DataLoader:
+        if dataset is None:
+            raise RuntimeError(f"{type(self).__name__}.setup() must run before its dataloaders")
+        return DataLoader(
+            dataset,
+            batch_size=self.batch_size,
+            sampler=sampler,
+            shuffle=False,
+            num_workers=self.num_workers,
+            collate_fn=collate_grasps,
+            persistent_workers=self.num_workers > 0,
+            worker_init_fn=_init_worker if self.num_workers > 0 else None,
+            pin_memory=torch.cuda.is_available(),
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        dataset = self.train_dataset
+        draws = self.batches_per_epoch and self.batches_per_epoch * self.batch_size
+        sampler = EpochSampler(len(dataset), self.seed, draws) if dataset is not None else None
+        return self._loader(dataset, sampler)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader(self.val_dataset, None)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader(self.test_dataset, None)
+
+    def _split_text(self) -> str:
+        return "held-out split"
+
+    def describe(self) -> str:
+        """One line: data, split sizes (after :meth:`setup`) and input."""
+        head = (
+            f"{type(self).__name__}({self.root}, {self._split_text()}, input {self.input_size} px "
+            f"{self.modality} ({self.in_channels} channels), batch {self.batch_size})"
+        )
+        if self.train_dataset is None:
+            return f"{head}: not set up yet"
+        return (
+            f"{head}: {self.num_samples} samples, train {len(self.train_dataset)}, "
+            f"val {len(self.val_dataset)}, test {len(self.test_dataset)}"
+        )
+
+
+class CornellDataModule(GraspDataModule):
+    """The Cornell dataset (``ROOT/01 .. ROOT/10``) with an object- or image-wise split.
+
+    Args:
+        root: dataset folder.
+        input_size: crop side in pixels (at most 480).
+        modality: ``d``, ``rgb`` or ``rgbd``.
+        split: ``object`` (contiguous blocks of the sorted samples; the paper's table) or
+            ``image`` (shuffled with ``seed``).
+        train_fraction: training share of the samples (the rest is held out).
+        fold: cross-validation fold; rotates the start of the ordered list by whole held-out
+            blocks (see :mod:`pegg.data.splits`).
+        batch_size, num_workers: dataloader settings.
+        seed: seed of the image-wise shuffle, the epoch order and the augmentation.
+        augment: rotate and zoom training samples.
+        depth_cache: base folder for derived depth images (default beside the point clouds, or
+            ``~/.cache/pegg/cornell`` when the dataset folder is read-only).
+        val_as_test: validate on the held-out split (the lineage); if false, the validation set
+            is cut from the training part by the same rule.
+        batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        input_size: int = 224,
+        modality: str = "rgbd",
+        split: str = "object",
+        train_fraction: float = 0.9,
+        fold: int = 0,
+        batch_size: int = 8,
+        num_workers: int = 0,
+        seed: int = 0,
+        augment: bool = True,
+        depth_cache: str | Path | None = None,
+        val_as_test: bool = True,
+        batches_per_epoch: int | None = None,
+    ) -> None:
+        super().__init__(
+            root,
+            input_size,
+            modality,
+            train_fraction,
+            batch_size,
+            num_workers,
+            seed,
+            augment,
+            batches_per_epoch,
+        )
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; expected one of: {', '.join(SPLITS)}")
+        if not isinstance(fold, int) or isinstance(fold, bool) or fold < 0:
+            raise ValueError(f"fold must be a non-negative integer; got {fold!r}")
+        self.split, self.fold = split, fold
+        self.depth_cache = depth_cache
+        self.val_as_test = bool(val_as_test)
+        image = first_cornell_image(self.root)
+        _check_size(self.input_size, min(png_size(image)), image)
+        self.save_hyperparameters()
+
+    def prepare_data(self) -> None:
+        """Derive the depth images from the point clouds (once, in ``num_workers`` processes;
+        shows a progress bar)."""
+        if needs_depth(self.modality):
+            samples = find_cornell_samples(self.root)
+            prepare_cornell_depth(
+                samples, self.root, self.depth_cache, workers=max(1, self.num_workers)
+            )
+
+    def _full_dataset(self) -> GraspDataset:
+        return CornellDataset(
+            self.root, self.input_size, self.modality, False, self.seed, self.depth_cache
+        )
+
+    def _split(self, n: int) -> tuple[list[int], list[int], list[int]]:
+        train, held = split_indices(n, self.split, self.train_fraction, self.fold, self.seed)
+        if self.val_as_test:
+            return train, held, held
+        fit, val = split_indices(len(train), self.split, self.train_fraction, 0, self.seed)
+        return [train[i] for i in fit], [train[i] for i in val], held
+
+    def _split_text(self) -> str:
+        return f"{self.split}-wise split fold {self.fold}"
+
+
+class JacquardDataModule(GraspDataModule):
+    """The Jacquard dataset: files sorted, the last ``1 - train_fraction`` held out.
+
+    Args:
+        root: dataset folder (``ROOT/<part>/<object>/``).
+        input_size: side the whole image is resized to, pixels.
+        modality: ``d``, ``rgb`` or ``rgbd``.
+        depth: ``perfect`` or ``stereo`` depth images.
+        train_fraction: training share of the sorted samples.
+        batch_size, num_workers: dataloader settings.
+        seed: seed of the epoch order and the augmentation.
+        augment: rotate and zoom training samples.
+        limit: use only the first ``limit`` sorted samples (quick runs).
+        batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        input_size: int = 224,
+        modality: str = "rgbd",
+        depth: str = "perfect",
+        train_fraction: float = 0.9,
+        batch_size: int = 8,
+        num_workers: int = 0,
+        seed: int = 0,
+        augment: bool = True,
+        limit: int | None = None,
+        batches_per_epoch: int | None = None,
+    ) -> None:
+        super().__init__(
+            root,
+            input_size,
+            modality,
+            train_fraction,
+            batch_size,
+            num_workers,
+            seed,
+            augment,
+            batches_per_epoch,
+        )
+        self.depth = check_depth_kind(depth)
+        self.limit = _positive_int("limit", limit, allow_none=True)
+        first = first_jacquard_sample(self.root, self.depth)
+        use_rgb = needs_rgb(self.modality)
+        _check_size(
+            self.input_size,
+            image_side(first, rgb=use_rgb),
+            first.rgb_path if use_rgb else first.depth_path,
+        )
+        self.save_hyperparameters()
+
+    def _full_dataset(self) -> GraspDataset:
+        return JacquardDataset(
+            self.root, self.input_size, self.modality, self.depth, False, self.seed, self.limit
+        )
+
+    def _split_text(self) -> str:
+        limit = f", first {self.limit}" if self.limit else ""
+        return f"{self.depth} depth, last {1 - self.train_fraction:.0%} held out{limit}"
+
+
+class SyntheticDataModule(L.LightningDataModule):
+    """A synthetic dataset generated on first use, then loaded like the real one.
+
+    ``prepare_data`` calls ``pegg.data.synthetic.generate_dataset`` unless
+    ``pegg.data.synthetic.dataset_exists(format, root)``; afterwards this module behaves exactly
+    like :class:`JacquardDataModule` or :class:`CornellDataModule` (per ``format``) on ``root``,
+    built with ``**kwargs``. ``seed`` seeds both the generation and the wrapped module.
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        format: str = "jacquard",
+        scenes: int = 240,
+        seed: int = 0,
+        size: int = 320,
+        objects: Sequence[int] = (1, 3),
+        background: str = "cluttered",
+        **kwargs: Any,
+    ) -> None:
+        super().__init__()
+        if format not in SYNTHETIC_FORMATS:
+            raise ValueError(
+                f"unknown synthetic format {format!r}; expected one of: "
+                f"{', '.join(SYNTHETIC_FORMATS)}"
+            )
+        wrapped = JacquardDataModule if format == "jacquard" else CornellDataModule
+        allowed = set(inspect.signature(wrapped.__init__).parameters) - {"self", "root", "seed"}
+        unknown = sorted(set(kwargs) - allowed)
+        if unknown:
+            raise TypeError(
+                f"{wrapped.__name__} has no argument {', '.join(unknown)}; "
+                f"expected some of: {', '.join(sorted(allowed))}"
+            )
+        self.root = Path(root).expanduser()
+        self.format = format
+        self.scenes = _positive_int("scenes", scenes)
+        self.seed = int(seed)
+        self.size = _positive_int("size", size)
+        self.objects = tuple(int(n) for n in objects)
+        self.background = background
+        self.modality = check_modality(kwargs.get("modality", "rgbd"))
+        input_size = _positive_int("input_size", kwargs.get("input_size", 224))
+        if format == "jacquard" and input_size > size:
+            raise ValueError(
+                f"input_size={input_size} is larger than the synthetic images ({size}x{size}); "
+                f"use input_size <= {size} or generate with size >= {input_size}"
+            )
+        self._wrapped_class = wrapped
+        self._kwargs = kwargs
+        self._module: GraspDataModule | None = None
+        self.save_hyperparameters()
+
+    @property
+    def in_channels(self) -> int:
+        """Network input channels of the modality (d 1, rgb 3, rgbd 4)."""
+        return channels_for(self.modality)
+
+    @property
+    def module(self) -> GraspDataModule:
+        """The wrapped data module (built once the dataset exists)."""
+        if self._module is None:
+            self._module = self._wrapped_class(self.root, seed=self.seed, **self._kwargs)
+        return self._module
+
+    def prepare_data(self) -> None:
+        """Generate the dataset if it does not exist, then prepare it like the real one."""
+        synthetic = importlib.import_module("pegg.data.synthetic")
+        if not synthetic.dataset_exists(self.format, self.root):
+            synthetic.generate_dataset(
+                self.format,
+                out=self.root,
+                scenes=self.scenes,
+                seed=self.seed,
+                size=self.size,
+                objects=self.objects,
+                background=self.background,
+                progress=True,
+            )
+        self.module.prepare_data()
+
+    def setup(self, stage: str | None = None) -> None:
+        self.module.setup(stage)
+
+    def train_dataloader(self) -> DataLoader:
+        return self.module.train_dataloader()
+
+    def val_dataloader(self) -> DataLoader:
+        return self.module.val_dataloader()
+
+    def test_dataloader(self) -> DataLoader:
+        return self.module.test_dataloader()
+
+    @property
+    def train_dataset(self) -> GraspDataset | None:
+        return self._module.train_dataset if self._module else None
+
+    @property
+    def val_dataset(self) -> GraspDataset | None:
+        return self._module.val_dataset if self._module else None
+
+    @property
+    def test_dataset(self) -> GraspDataset | None:
+        return self._module.test_dataset if self._module else None
+
+    def describe(self) -> str:
+        """One line: the generation settings and the wrapped module's summary."""
+        head = (
+            f"synthetic {self.format} ({self.scenes} scenes, seed {self.seed}, "
+            f"{f'{self.size} px, ' if self.format == 'jacquard' else ''}"
+            f"{self.objects[0]}-{self.objects[-1]} objects, {self.background})"
+        )
+        if self._module is None:
+            return f"{head} at {self.root}: not prepared yet"
+        return f"{head}: {self._module.describe()}"

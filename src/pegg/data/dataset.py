@@ -1,0 +1,264 @@
+"""The shared grasp dataset: sample records, training targets, batching and epoch sampling.
+
+A :class:`GraspDataset` item is a dict::
+
+    {"x": FloatTensor (C, S, S),        # normalise.make_input for the modality
+     "target": FloatTensor (4, S, S),   # q, cos(2 theta), sin(2 theta), clip(width, 0, 150) / 150
+     "rects": FloatTensor (N, 4, 2),    # positive rectangles (row, col) px after crop/augmentation
+     "index": int}                      # position of the sample in this dataset
+
+Keys are a position ``i`` or ``(i, epoch, draw)`` (what :class:`EpochSampler` yields): the
+augmentation of a sample is drawn from ``(seed, i, epoch, draw)`` so it is reproducible with any
+number of workers and differs between epochs. Subclasses read the files of one dataset format and
+return the unaugmented view (crop or resize to ``S x S``) through ``_view``.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+from torch.utils.data import Dataset, Sampler
+
+from pegg.data.augment import Augmentation, sample_rng
+from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
+from pegg.geometry import draw_grasp_maps
+
+__all__ = [
+    "WIDTH_SCALE",
+    "EpochSampler",
+    "GraspDataset",
+    "GraspSample",
+    "View",
+    "collate_grasps",
+    "grasp_targets",
+    "png_size",
+    "read_depth",
+    "read_rgb",
+    "resize_square",
+]
+
+WIDTH_SCALE = 150.0
+"""Grasp openings (pixels) are regressed as ``clip(width, 0, WIDTH_SCALE) / WIDTH_SCALE``."""
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@dataclass
+class GraspSample:
+    """One sample: a name, its label file and its positive rectangles ``(N, 4, 2)`` (row, col) in
+    the pixels of its source image."""
+
+    name: str
+    label_path: Path
+    rects: np.ndarray
+
+
+@dataclass
+class View:
+    """The unaugmented ``S x S`` view of a sample: depth ``(S, S)`` float32 metres, colour
+    ``(S, S, 3)`` uint8 RGB (either ``None`` when not requested) and rectangles ``(N, 4, 2)``."""
+
+    depth: np.ndarray | None
+    rgb: np.ndarray | None
+    rects: np.ndarray
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    """``(height, width)`` of a PNG image from its header, without decoding it."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(24)
+    except OSError as error:
+        raise OSError(f"cannot read image {path}: {error.strerror or error}") from error
+    if len(head) < 24 or head[:8] != _PNG_SIGNATURE or head[12:16] != b"IHDR":
+        raise ValueError(f"cannot read image {path}: not a PNG file (bad or truncated header)")
+    return int.from_bytes(head[20:24], "big"), int.from_bytes(head[16:20], "big")
+
+
+def read_rgb(path: Path) -> np.ndarray:
+    """Colour image ``(H, W, 3)`` uint8 in RGB order; an unreadable file raises ``ValueError``."""
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        state = "is missing" if not Path(path).exists() else "is corrupt or not an image"
+        raise ValueError(f"cannot read image {path}: the file {state}")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def read_depth(path: Path) -> np.ndarray:
+    """Single-channel depth image ``(H, W)`` as float32 (a float TIFF: metres)."""
+    depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if depth is None:
+        state = "is missing" if not Path(path).exists() else "is corrupt or not an image"
+        raise ValueError(f"cannot read depth image {path}: the file {state}")
+    if depth.ndim != 2:
+        raise ValueError(f"depth image {path} has shape {depth.shape}; expected one channel (H, W)")
+    return depth.astype(np.float32, copy=False)
+
+
+def resize_square(image: np.ndarray, size: int) -> np.ndarray:
+    """Resize an image to ``size x size`` (area averaging when shrinking, bilinear otherwise)."""
+    if image.shape[:2] == (size, size):
+        return image
+    shrink = size < image.shape[0]
+    interpolation = cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
+    return cv2.resize(image, (size, size), interpolation=interpolation)
+
+
+def grasp_targets(rects: np.ndarray, size: int) -> np.ndarray:
+    """Training targets ``(4, S, S)`` float32 from rectangles ``(N, 4, 2)`` (row, col):
+    quality, ``cos(2 theta)``, ``sin(2 theta)`` and ``clip(width, 0, 150) / 150`` (width = the
+    opening in pixels). Pixels outside every rectangle have angle 0, so cos 1 and sin 0."""
+    quality, angle, width = draw_grasp_maps(rects, (size, size))
+    target = np.empty((4, size, size), dtype=np.float32)
+    target[0] = quality
+    np.cos(2 * angle, out=target[1])
+    np.sin(2 * angle, out=target[2])
+    np.clip(width / WIDTH_SCALE, 0.0, 1.0, out=target[3])
+    return target
+
+
+def collate_grasps(batch: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Batch dataset items: ``x`` ``(B, C, S, S)``, ``target`` ``(B, 4, S, S)``, ``index``
+    ``(B,)`` int64 stacked; ``rects`` a list of ``B`` tensors ``(N_i, 4, 2)``."""
+    return {
+        "x": torch.stack([item["x"] for item in batch]),
+        "target": torch.stack([item["target"] for item in batch]),
+        "rects": [item["rects"] for item in batch],
+        "index": torch.tensor([item["index"] for item in batch], dtype=torch.int64),
+    }
+
+
+class EpochSampler(Sampler):
+    """Shuffling sampler yielding keys ``(index, epoch, draw)`` for augmented training.
+
+    Each epoch draws ``num_samples`` positions (default: ``n``, one pass) from successive
+    permutations of ``0 .. n-1`` seeded by ``(seed, epoch, draw)``. Lightning calls
+    :meth:`set_epoch` before every epoch; without it the epoch advances by one per iteration.
+    """
+
+    def __init__(self, n: int, seed: int = 0, num_samples: int | None = None) -> None:
+        if n < 1:
+            raise ValueError(f"cannot sample from an empty dataset (n={n})")
+        if num_samples is not None and num_samples < 1:
+            raise ValueError(f"num_samples must be positive or None; got {num_samples}")
+        self.n = n
+        self.seed = seed
+        self.num_samples = num_samples or n
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.num_samples
+
+    def __iter__(self) -> Iterator[tuple[int, int, int]]:
+        epoch, self.epoch = self.epoch, self.epoch + 1
+        emitted, draw = 0, 0
+        while emitted < self.num_samples:
+            order = np.random.default_rng([self.seed, epoch, draw]).permutation(self.n)
+            for index in order[: self.num_samples - emitted].tolist():
+                yield (index, epoch, draw)
+            emitted += min(self.n, self.num_samples - emitted)
+            draw += 1
+
+
+class GraspDataset(Dataset):
+    """Base of the grasp datasets (see the module docstring for the items).
+
+    Args:
+        samples: the sample records; samples without a rectangle are skipped with one warning.
+        input_size: side ``S`` of the square network input, pixels.
+        modality: ``d``, ``rgb`` or ``rgbd`` (see :mod:`pegg.data.normalise`).
+        augment: apply :class:`~pegg.data.augment.Augmentation` (training only).
+        seed: seed of the per-sample augmentation.
+    """
+
+    def __init__(
+        self,
+        samples: Sequence[GraspSample],
+        input_size: int,
+        modality: str,
+        augment: bool = False,
+        seed: int = 0,
+    ) -> None:
+        if not isinstance(input_size, int) or isinstance(input_size, bool) or input_size <= 0:
+            raise ValueError(f"input_size must be a positive integer (pixels); got {input_size!r}")
+        self.input_size = input_size
+        self.modality = check_modality(modality)
+        self.augment = bool(augment)
+        self.augmentation = Augmentation()
+        self.seed = int(seed)
+        self.samples = self._drop_empty(list(samples))
+
+    def _drop_empty(self, samples: list[GraspSample]) -> list[GraspSample]:
+        kept = [s for s in samples if len(s.rects)]
+        empty = [s for s in samples if not len(s.rects)]
+        if empty:
+            shown = ", ".join(str(s.label_path) for s in empty[:3])
+            more = f" and {len(empty) - 3} more" if len(empty) > 3 else ""
+            warnings.warn(
+                f"{type(self).__name__}: skipped {len(empty)} of {len(samples)} samples with no "
+                f"valid grasp rectangle: {shown}{more}",
+                stacklevel=3,
+            )
+        return kept
+
+    def _view(self, index: int, depth: bool, rgb: bool) -> View:
+        """The unaugmented view of sample ``index``; implemented by each dataset format."""
+        raise NotImplementedError
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def sample_name(self, index: int) -> str:
+        """Name of sample ``index`` (e.g. ``pcd0100`` or ``0_<object>``)."""
+        return self.samples[self._position(index)].name
+
+    def _position(self, index: Any) -> int:
+        position = int(index)
+        if not 0 <= position < len(self.samples):
+            raise IndexError(f"index {index} out of range for {len(self.samples)} samples")
+        return position
+
+    def __getitem__(self, key: int | tuple[int, ...]) -> dict[str, Any]:
+        index, *stream = key if isinstance(key, tuple) else (key,)
+        index = self._position(index)
+        view = self._view(index, needs_depth(self.modality), needs_rgb(self.modality))
+        x = make_input(view.depth, view.rgb, self.modality)
+        rects = view.rects
+        if self.augment:
+            x, rects = self.augmentation(x, rects, sample_rng(self.seed, index, *stream))
+        return {
+            "x": torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)),
+            "target": torch.from_numpy(grasp_targets(rects, self.input_size)),
+            "rects": torch.from_numpy(np.asarray(rects, dtype=np.float32)),
+            "index": index,
+        }
+
+    def load_rgb(self, index: int) -> np.ndarray:
+        """Colour view ``(S, S, 3)`` uint8 RGB of sample ``index`` (cropped or resized,
+        unaugmented), for pictures."""
+        return self._view(self._position(index), depth=False, rgb=True).rgb
+
+    def load_depth(self, index: int) -> np.ndarray:
+        """Depth view ``(S, S)`` float32 metres of sample ``index`` (cropped or resized,
+        unaugmented), for pictures."""
+        return self._view(self._position(index), depth=True, rgb=False).depth
+
+    def subset(self, indices: Sequence[int], augment: bool | None = None) -> GraspDataset:
+        """A dataset of the samples at ``indices`` (renumbered ``0 ..``), optionally changing
+        ``augment``; the files are not read again."""
+        subset = copy.copy(self)
+        subset.samples = [self.samples[self._position(i)] for i in indices]
+        if augment is not None:
+            subset.augment = bool(augment)
+        return subset

@@ -1,0 +1,109 @@
+"""``pegg-synth``: generate a synthetic Jacquard- or Cornell-format grasp dataset.
+
+Examples (the demo set, then the preview in the docs)::
+
+    pegg-synth --format jacquard --out data/synthetic_jacquard --scenes 240 --size 320 \
+        --seed 0 --objects 1-4
+    pegg-synth --format jacquard --scenes 6 --size 320 --objects 1-4 \
+        --preview docs/images/synthetic_preview.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from pegg.data.synthetic.generator import check_objects, generate_dataset
+from pegg.data.synthetic.preview import write_preview
+from pegg.data.synthetic.scene import BACKGROUNDS, MAX_OBJECTS, OBJECT_SETS
+from pegg.data.synthetic.writers import FORMATS
+
+DEFAULT_PREVIEW = "synthetic_preview.png"
+PREVIEW_SCENES = 6
+
+
+def parse_objects(text: str) -> tuple[int, int]:
+    """``"3"`` -> ``(3, 3)``, ``"1-3"`` -> ``(1, 3)``, within ``1..MAX_OBJECTS``."""
+    try:
+        lo, _, hi = text.partition("-")
+        return check_objects((int(lo), int(hi or lo)))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(
+            f"expected a count K or a range MIN-MAX within 1..{MAX_OBJECTS}; got {text!r}"
+        ) from err
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pegg-synth",
+        description="Render tabletop scenes with pybullet (CPU) and label antipodal grasps, "
+        "written in the Jacquard or Cornell layout.",
+    )
+    parser.add_argument("--format", required=True, choices=FORMATS, help="dataset layout")
+    parser.add_argument("--out", help="output folder (omit with --preview to only preview)")
+    parser.add_argument("--scenes", type=int, default=240, help="number of scenes (default 240)")
+    parser.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
+    parser.add_argument(
+        "--size",
+        type=int,
+        default=1024,
+        help="Jacquard image side in pixels (default 1024); Cornell is always 640x480",
+    )
+    parser.add_argument(
+        "--objects",
+        type=parse_objects,
+        default=(1, 3),
+        metavar="K|MIN-MAX",
+        help=f"objects per scene, 1..{MAX_OBJECTS} (default 1-3)",
+    )
+    parser.add_argument("--background", choices=BACKGROUNDS, default="cluttered")
+    parser.add_argument("--object-set", choices=OBJECT_SETS, default="mixed")
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a dataset this generator wrote in --out (deletes only its own files)",
+    )
+    parser.add_argument(
+        "--preview",
+        nargs="?",
+        const=DEFAULT_PREVIEW,
+        metavar="PATH",
+        help=f"write a PNG grid of the first scenes with their grasps (default {DEFAULT_PREVIEW})",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.out is None and args.preview is None:
+        parser.error("--out is required (or pass --preview alone to only write a preview)")
+    common = dict(
+        fmt=args.format,
+        seed=args.seed,
+        size=args.size,
+        objects=args.objects,
+        background=args.background,
+        object_set=args.object_set,
+    )
+    try:
+        if args.out is not None:
+            report = generate_dataset(
+                out=args.out,
+                scenes=args.scenes,
+                overwrite=args.overwrite,
+                progress=not args.quiet,
+                **common,
+            )
+            print(report.summary())
+        if args.preview is not None:
+            path = write_preview(args.preview, scenes=min(args.scenes, PREVIEW_SCENES), **common)
+            print(f"preview -> {path}")
+    except (ValueError, FileExistsError, NotADirectoryError) as err:
+        parser.error(str(err))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,256 @@
+"""Generate whole synthetic datasets: scenes, sensor depth, grasp labels and files on disk.
+
+Scene ``i`` of a dataset with seed ``s`` draws everything from one generator seeded with
+``(s, i, attempt)``, so scenes are independent of each other and of how many are generated; a
+scene in which no grasp is found is rendered again with the next ``attempt``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from pegg.data.synthetic.labels import GraspLabels, Gripper, sample_grasps
+from pegg.data.synthetic.scene import (
+    BACKGROUNDS,
+    MAX_OBJECTS,
+    OBJECT_SETS,
+    Camera,
+    RenderedScene,
+    SceneSimulator,
+    camera_for,
+)
+from pegg.data.synthetic.sensor import stereo_depth
+from pegg.data.synthetic.writers import (
+    CAMERA_FILE,
+    FORMATS,
+    CornellWriter,
+    layout_files,
+    make_writer,
+    read_manifest,
+    remove_generated,
+    write_manifest,
+)
+
+MAX_ATTEMPTS = 20
+
+
+@dataclass
+class GenerationReport:
+    """What :func:`generate_dataset` did: scenes written, scenes re-rendered because no grasp was
+    found, positive and negative grasps written, and wall-clock seconds."""
+
+    fmt: str
+    out: Path
+    scenes_written: int
+    scenes_regenerated: int
+    grasps_written: int
+    negatives_written: int
+    seconds: float
+
+    def summary(self) -> str:
+        rate = self.scenes_written / self.seconds if self.seconds > 0 else float("inf")
+        return (
+            f"{self.fmt}: {self.scenes_written} scenes, {self.grasps_written} grasps "
+            f"({self.negatives_written} negatives), {self.scenes_regenerated} scenes regenerated "
+            f"for lack of grasps, {self.seconds:.1f} s ({rate:.2f} scenes/s) -> {self.out}"
+        )
+
+
+@dataclass
+class LabelledScene:
+    """A rendered scene, its stereo-like depth (metres, holes 0) and its grasp labels."""
+
+    scene: RenderedScene
+    stereo: np.ndarray
+    labels: GraspLabels
+    attempts: int
+
+
+def scene_rng(seed: int, index: int, attempt: int) -> np.random.Generator:
+    """The generator of scene ``index`` (its ``attempt``-th try) in a dataset with ``seed``."""
+    return np.random.default_rng(np.random.SeedSequence([seed, index, attempt]))
+
+
+def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
+
+
+def check_objects(objects: tuple[int, int]) -> tuple[int, int]:
+    """Validate an object-count range ``(min, max)`` with ``1 <= min <= max <= MAX_OBJECTS``."""
+    lo, hi = (int(v) for v in objects)
+    if not 1 <= lo <= hi <= MAX_OBJECTS:
+        raise ValueError(
+            f"objects must be a range MIN-MAX with 1 <= MIN <= MAX <= {MAX_OBJECTS}; got {objects}"
+        )
+    return lo, hi
+
+
+def make_scene(
+    sim: SceneSimulator,
+    camera: Camera,
+    seed: int,
+    index: int,
+    objects: tuple[int, int] = (1, 3),
+    background: str = "cluttered",
+    object_set: str = "mixed",
+    gripper: Gripper | None = None,
+) -> LabelledScene:
+    """Render and label scene ``index``; re-render (next attempt) until a grasp is found.
+
+    ``cluttered`` scenes take the larger of two draws of the object count.
+    """
+    lo, hi = objects
+    for attempt in range(MAX_ATTEMPTS):
+        rng = scene_rng(seed, index, attempt)
+        count = int(rng.integers(lo, hi + 1))
+        if background == "cluttered":
+            count = max(count, int(rng.integers(lo, hi + 1)))
+        scene = sim.render(rng, camera, count, object_set, background)
+        stereo = stereo_depth(scene.depth, camera.fx, rng)
+        labels = sample_grasps(scene.depth, scene.labels, camera.height_m, camera.fx, rng, gripper)
+        if len(labels.positives) > 0:
+            return LabelledScene(scene, stereo, labels, attempt + 1)
+    raise RuntimeError(
+        f"scene {index} (seed {seed}): no grasp found in {MAX_ATTEMPTS} renders; "
+        "check the gripper range against the object sizes"
+    )
+
+
+def dataset_exists(fmt: str, out: str | Path) -> bool:
+    """Whether ``out`` holds a ``fmt`` dataset: a complete one from this generator, or (without a
+    generator manifest) any grasp file of the real layout."""
+    check_choice("format", fmt, FORMATS)
+    root = Path(out)
+    if not root.is_dir():
+        return False
+    manifest = read_manifest(root)
+    if manifest is not None and manifest.get("format") == fmt:
+        return bool(manifest.get("complete"))
+    return bool(layout_files(root, fmt))
+
+
+def _prepare_output(root: Path, overwrite: bool) -> None:
+    """Refuse a folder holding a dataset unless ``overwrite``; then delete only our own files."""
+    if root.exists() and not root.is_dir():
+        raise NotADirectoryError(f"output {root} exists and is not a folder")
+    if not root.exists():
+        return
+    manifest = read_manifest(root)
+    ours = set(manifest.get("files", [])) if manifest else set()
+    foreign = [f for fmt in FORMATS for f in layout_files(root, fmt) if f not in ours]
+    if foreign:
+        raise FileExistsError(
+            f"output {root} holds a dataset not written by pegg-synth (e.g. {foreign[0]}); "
+            "refusing to write into it, even with --overwrite: choose another folder"
+        )
+    if manifest is None:
+        return
+    if not overwrite:
+        state = "a complete" if manifest.get("complete") else "an incomplete"
+        raise FileExistsError(
+            f"output {root} already holds {state} pegg-synth {manifest.get('format')} dataset "
+            f"({manifest.get('scenes')} scenes); pass --overwrite (overwrite=True) to replace it"
+        )
+    remove_generated(root, manifest)
+
+
+def generate_dataset(
+    fmt: str,
+    out: str | Path,
+    scenes: int,
+    seed: int = 0,
+    size: int = 1024,
+    objects: tuple[int, int] = (1, 3),
+    background: str = "cluttered",
+    object_set: str = "mixed",
+    overwrite: bool = False,
+    progress: bool = True,
+) -> GenerationReport:
+    """Write ``scenes`` synthetic scenes in the ``fmt`` layout (``jacquard`` or ``cornell``) under
+    ``out``.
+
+    ``size`` is Jacquard's image side in pixels (Cornell is always 640x480); ``objects`` the
+    range of objects dropped per scene; ``background`` one of ``plain``, ``textured``,
+    ``cluttered``; ``object_set`` one of ``random``, ``everyday``, ``mixed``. The same arguments
+    give the same grasp files byte for byte. A folder already holding a dataset is refused unless
+    ``overwrite``, which deletes only the files this generator wrote there.
+    """
+    check_choice("format", fmt, FORMATS)
+    check_choice("background", background, BACKGROUNDS)
+    check_choice("object set", object_set, OBJECT_SETS)
+    objects = check_objects(objects)
+    if scenes < 1:
+        raise ValueError(f"scenes must be >= 1; got {scenes}")
+    if seed < 0:
+        raise ValueError(f"seed must be >= 0; got {seed}")
+    if fmt == "jacquard" and not 32 <= size <= 4096:
+        raise ValueError(f"size must be within 32..4096 pixels; got {size}")
+    if fmt == "cornell" and scenes > CornellWriter.max_scenes:
+        raise ValueError(
+            f"scenes must be <= {CornellWriter.max_scenes} for cornell (pcd0100..pcd9999)"
+        )
+
+    root = Path(out)
+    _prepare_output(root, overwrite)
+    camera = camera_for(fmt, size)
+    writer = make_writer(fmt, root, camera)
+    files = [f for i in range(scenes) for f in writer.scene_files(i)] + [CAMERA_FILE]
+    clashes = [f for f in files if (root / f).exists()]
+    if clashes:
+        raise FileExistsError(f"output {root}: {clashes[0]} exists and would be overwritten")
+
+    gripper = Gripper()
+    manifest = {
+        "generator": "pegg-synth",
+        "format": fmt,
+        "scenes": scenes,
+        "seed": seed,
+        "size": [camera.width, camera.height],
+        "objects": list(objects),
+        "background": background,
+        "object_set": object_set,
+        "complete": False,
+        "files": files,
+        "derived": [f for i in range(scenes) for f in writer.derived_files(i)],
+        "dirs": writer.scene_dirs(scenes),
+    }
+    root.mkdir(parents=True, exist_ok=True)
+    write_manifest(root, manifest)
+
+    start = time.perf_counter()
+    regenerated = grasps = negatives = 0
+    with SceneSimulator() as sim:
+        for index in tqdm(
+            range(scenes), desc=f"pegg-synth {fmt}", unit="scene", disable=not progress
+        ):
+            sample = make_scene(sim, camera, seed, index, objects, background, object_set, gripper)
+            writer.write(index, sample.scene, sample.stereo, sample.labels)
+            regenerated += sample.attempts - 1
+            grasps += len(sample.labels.positives)
+            negatives += len(sample.labels.negatives)
+    info = {**camera.to_json(), "gripper": gripper.to_json(), "stereo_depth_holes": 0.0}
+    if fmt == "cornell":
+        info["point_cloud"] = "camera frame, millimetres; holes of the stereo depth are omitted"
+    (root / CAMERA_FILE).write_text(json.dumps(info, indent=2) + "\n")
+    manifest["complete"] = True
+    write_manifest(root, manifest)
+    return GenerationReport(
+        fmt, root, scenes, regenerated, grasps, negatives, time.perf_counter() - start
+    )
+
+
+__all__ = [
+    "GenerationReport",
+    "LabelledScene",
+    "dataset_exists",
+    "generate_dataset",
+    "make_scene",
+    "scene_rng",
+]

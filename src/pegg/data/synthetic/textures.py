@@ -1,0 +1,168 @@
+"""Procedural table textures and flat distractor patches for synthetic scenes.
+
+Every function draws from the ``numpy.random.Generator`` it is given, so a scene's texture is
+fixed by the scene's seed. Images are ``uint8`` RGB ``(S, S, 3)``; texture pixels are tied to the
+table through ``px_per_m`` (texture pixels per metre of table).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+TEXTURE_KINDS = ("noise", "stripes", "checkers", "blobs")
+
+
+def random_colour(
+    rng: np.random.Generator, saturation: tuple[float, float] = (0.2, 1.0)
+) -> np.ndarray:
+    """A random RGB colour ``(3,)`` in ``[0, 255]`` (float), drawn in HSV space."""
+    hsv = np.uint8(
+        [[[rng.uniform(0, 180), rng.uniform(*saturation) * 255, rng.uniform(0.25, 1.0) * 255]]]
+    )
+    return cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)[0, 0].astype(np.float64)
+
+
+def _value_noise(rng: np.random.Generator, size: int, octaves: int = 4) -> np.ndarray:
+    """Fractal value noise in ``[0, 1]``, ``(size, size)`` float32."""
+    total = np.zeros((size, size), np.float32)
+    cells = int(rng.integers(2, 6))
+    amplitude, norm = 1.0, 0.0
+    for _ in range(octaves):
+        grid = rng.random((cells + 1, cells + 1)).astype(np.float32)
+        total += amplitude * cv2.resize(grid, (size, size), interpolation=cv2.INTER_CUBIC)
+        norm += amplitude
+        amplitude *= 0.5
+        cells *= 2
+    total /= norm
+    lo, hi = float(total.min()), float(total.max())
+    return (total - lo) / max(hi - lo, 1e-6)
+
+
+def _blend(weight: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per-pixel mix ``a * (1 - w) + b * w`` of two colours with weights ``(S, S)`` in [0, 1]."""
+    w = weight[..., None].astype(np.float64)
+    return np.clip(a * (1.0 - w) + b * w, 0, 255).astype(np.uint8)
+
+
+def _rotated_coordinates(rng: np.random.Generator, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel coordinates of a ``(size, size)`` grid rotated by a random angle."""
+    phi = rng.uniform(0, math.pi)
+    yy, xx = np.mgrid[0:size, 0:size].astype(np.float32)
+    return xx * math.cos(phi) + yy * math.sin(phi), -xx * math.sin(phi) + yy * math.cos(phi)
+
+
+def _noise(rng: np.random.Generator, size: int) -> np.ndarray:
+    return _blend(_value_noise(rng, size), random_colour(rng), random_colour(rng))
+
+
+def _stripes(rng: np.random.Generator, size: int) -> np.ndarray:
+    u, _ = _rotated_coordinates(rng, size)
+    period = rng.uniform(size / 40, size / 6)
+    wave = 0.5 + 0.5 * np.sin(2 * math.pi * u / period)
+    sharpness = rng.uniform(1.0, 12.0)  # soft sine to hard bars
+    weight = np.clip((wave - 0.5) * sharpness + 0.5, 0, 1)
+    return _blend(weight, random_colour(rng), random_colour(rng))
+
+
+def _checkers(rng: np.random.Generator, size: int) -> np.ndarray:
+    u, v = _rotated_coordinates(rng, size)
+    period = rng.uniform(size / 30, size / 5)
+    weight = ((np.floor(u / period) + np.floor(v / period)) % 2).astype(np.float32)
+    return _blend(weight, random_colour(rng), random_colour(rng))
+
+
+def _blobs(rng: np.random.Generator, size: int) -> np.ndarray:
+    image = np.empty((size, size, 3), np.uint8)
+    image[:] = random_colour(rng).astype(np.uint8)
+    for _ in range(int(rng.integers(20, 60))):
+        centre = (int(rng.integers(0, size)), int(rng.integers(0, size)))
+        axes = (
+            int(rng.integers(size // 60 + 1, size // 8)),
+            int(rng.integers(size // 60 + 1, size // 8)),
+        )
+        colour = tuple(float(c) for c in random_colour(rng))
+        cv2.ellipse(image, centre, axes, rng.uniform(0, 180), 0, 360, colour, -1, cv2.LINE_AA)
+    sigma = rng.uniform(0.0, 3.0)
+    return cv2.GaussianBlur(image, (0, 0), sigma) if sigma > 0.5 else image
+
+
+_KINDS = {"noise": _noise, "stripes": _stripes, "checkers": _checkers, "blobs": _blobs}
+
+
+def plain_texture(rng: np.random.Generator, size: int) -> np.ndarray:
+    """A uniform table colour with a faint low-frequency shading, ``(size, size, 3)`` uint8."""
+    base = random_colour(rng, saturation=(0.0, 0.5))
+    shade = 0.92 + 0.08 * _value_noise(rng, size, octaves=1)
+    return np.clip(base * shade[..., None], 0, 255).astype(np.uint8)
+
+
+def procedural_texture(rng: np.random.Generator, size: int, kind: str | None = None) -> np.ndarray:
+    """A random procedural texture ``(size, size, 3)`` uint8 of one of :data:`TEXTURE_KINDS`
+    (``kind=None`` picks one at random)."""
+    if kind is None:
+        kind = TEXTURE_KINDS[int(rng.integers(len(TEXTURE_KINDS)))]
+    if kind not in _KINDS:
+        raise ValueError(f"texture kind must be one of {TEXTURE_KINDS}; got {kind!r}")
+    image = _KINDS[kind](rng, size)
+    contrast = rng.uniform(0.4, 1.0)  # keep some tables calm and others loud
+    mean = image.reshape(-1, 3).mean(0)
+    return np.clip(mean + (image - mean) * contrast, 0, 255).astype(np.uint8)
+
+
+def add_distractors(
+    rng: np.random.Generator, texture: np.ndarray, px_per_m: float, count: int
+) -> np.ndarray:
+    """Paint ``count`` flat object-like patches (polygons, ellipses, bars, rings) of 2-12 cm onto
+    a copy of ``texture``: they look like objects in RGB but have no depth relief."""
+    image = texture.copy()
+    size = image.shape[0]
+    for _ in range(count):
+        colour = tuple(float(c) for c in random_colour(rng, saturation=(0.3, 1.0)))
+        centre = rng.uniform(0.1, 0.9, 2) * size
+        extent = rng.uniform(0.02, 0.12) * px_per_m
+        shape = int(rng.integers(4))
+        if shape == 0:  # convex polygon
+            angles = np.sort(rng.uniform(0, 2 * math.pi, int(rng.integers(3, 8))))
+            radii = extent / 2 * rng.uniform(0.5, 1.0, angles.size)
+            pts = centre + np.stack([np.cos(angles), np.sin(angles)], 1) * radii[:, None]
+            cv2.fillPoly(image, [np.round(pts).astype(np.int32)], colour, cv2.LINE_AA)
+        elif shape == 1:  # ellipse
+            axes = (int(extent / 2), int(extent / 2 * rng.uniform(0.3, 1.0)))
+            cv2.ellipse(
+                image,
+                tuple(int(c) for c in centre),
+                axes,
+                rng.uniform(0, 180),
+                0,
+                360,
+                colour,
+                -1,
+                cv2.LINE_AA,
+            )
+        elif shape == 2:  # bar
+            phi = rng.uniform(0, math.pi)
+            half = extent / 2 * np.array([math.cos(phi), math.sin(phi)])
+            thickness = max(1, int(extent * rng.uniform(0.1, 0.35)))
+            a, b = np.round(centre - half).astype(int), np.round(centre + half).astype(int)
+            cv2.line(
+                image,
+                tuple(int(v) for v in a),
+                tuple(int(v) for v in b),
+                colour,
+                thickness,
+                cv2.LINE_AA,
+            )
+        else:  # ring
+            thickness = max(1, int(extent * rng.uniform(0.05, 0.2)))
+            cv2.circle(
+                image,
+                tuple(int(c) for c in centre),
+                max(2, int(extent / 2)),
+                colour,
+                thickness,
+                cv2.LINE_AA,
+            )
+    return image

@@ -1,0 +1,152 @@
+"""Jacquard reader: grasp lines (angle flip), discovery, resizing, depth kind, bad input."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+from datasets_fixtures import jacquard_line, make_jacquard, write_jacquard_sample
+
+from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
+from pegg.geometry import rectangles_to_grasps
+
+# Line 50;40;30;20;10: centre row 40, col 50, image angle -30 deg, opening 20, jaw 10.
+# Axis (row, col) = (-sin, cos)(-30 deg) * 10 = (5, 8.660254); jaw = (cos, sin)(-30 deg) * 5
+# = (4.330127, -2.5); corners c - axis - jaw, c + axis - jaw, c + axis + jaw, c - axis + jaw.
+HAND_CORNERS = [
+    [30.669873, 43.839746],
+    [40.669873, 61.160254],
+    [49.330127, 56.160254],
+    [39.330127, 38.839746],
+]
+
+
+def test_jacquard_line_gives_hand_computed_corners(tmp_path):
+    path = tmp_path / "0_obj_grasps.txt"
+    path.write_text("50;40;30;20;10\n")
+    np.testing.assert_allclose(read_jacquard_grasps(path), [HAND_CORNERS], atol=1e-5)
+
+
+def test_jacquard_angle_is_flipped(tmp_path):
+    path = tmp_path / "0_obj_grasps.txt"
+    path.write_text("50;40;30;20;10\n")
+    centers, angles, lengths, widths = rectangles_to_grasps(read_jacquard_grasps(path))
+    assert angles[0] == pytest.approx(-np.pi / 6)
+    np.testing.assert_allclose(
+        [centers[0, 0], centers[0, 1], lengths[0], widths[0]], [40, 50, 20, 10]
+    )
+
+
+def test_scale_multiplies_coordinates_and_sizes(tmp_path):
+    path = tmp_path / "0_obj_grasps.txt"
+    path.write_text("50;40;30;20;10\n\n")
+    np.testing.assert_allclose(
+        read_jacquard_grasps(path, scale=0.5), [np.array(HAND_CORNERS) / 2], atol=1e-5
+    )
+
+
+def test_malformed_jacquard_line_names_file_and_line(tmp_path):
+    path = tmp_path / "3_obj_grasps.txt"
+    path.write_text("50;40;30;20;10\n50;40;30;20\n")
+    with pytest.raises(ValueError, match=r"3_obj_grasps\.txt line 2: expected 5 numbers"):
+        read_jacquard_grasps(path)
+
+
+@pytest.fixture
+def jacquard_root(tmp_path):
+    root = tmp_path / "jacquard"
+    make_jacquard(root, count=6, size=64)
+    return root
+
+
+def test_samples_are_files_sorted_by_path(jacquard_root):
+    dataset = JacquardDataset(jacquard_root, input_size=32)
+    assert [s.name for s in dataset.samples] == [
+        "0_obj0",
+        "1_obj0",
+        "0_obj1",
+        "1_obj1",
+        "0_obj2",
+        "1_obj2",
+    ]
+
+
+def test_whole_image_is_resized_and_rectangles_scaled(jacquard_root):
+    dataset = JacquardDataset(jacquard_root, input_size=32)
+    item = dataset[2]
+    np.testing.assert_allclose(item["rects"].numpy(), dataset.samples[2].rects * 0.5, atol=1e-5)
+    assert dataset.load_rgb(2).shape == (32, 32, 3)
+    # area-averaged gradient (R = column): output column j averages input columns 2j, 2j + 1
+    np.testing.assert_allclose(dataset.load_rgb(2)[5, :, 0], np.arange(32) * 2 + 0.5, atol=0.51)
+
+
+def test_image_size_is_read_from_the_file(tmp_path):
+    write_jacquard_sample(tmp_path, "p", "o", 0, [jacquard_line(24, 20, 0, 12, 4)], size=48)
+    dataset = JacquardDataset(tmp_path, input_size=24)
+    centers, _, lengths, _ = rectangles_to_grasps(dataset[0]["rects"].numpy())
+    np.testing.assert_allclose([centers[0, 0], centers[0, 1], lengths[0]], [10, 12, 6], atol=1e-5)
+
+
+def test_depth_kind_selects_perfect_or_stereo_files(jacquard_root):
+    perfect = JacquardDataset(jacquard_root, input_size=32, depth="perfect").load_depth(0)
+    stereo = JacquardDataset(jacquard_root, input_size=32, depth="stereo").load_depth(0)
+    np.testing.assert_allclose(stereo - perfect, 0.01, atol=1e-5)
+    assert perfect[0, 0] == pytest.approx(1.001, abs=1e-4)  # rows 0 and 1 of 1 + 0.002 * row
+
+
+def test_limit_keeps_the_first_sorted_samples(jacquard_root):
+    dataset = JacquardDataset(jacquard_root, input_size=32, limit=2)
+    assert [s.name for s in dataset.samples] == ["0_obj0", "1_obj0"]
+
+
+def test_unknown_depth_kind_lists_the_choices(jacquard_root):
+    with pytest.raises(ValueError, match=r"unknown depth 'fake'; expected one of: perfect, stereo"):
+        JacquardDataset(jacquard_root, depth="fake")
+
+
+def test_missing_root_names_the_path_and_the_layout(tmp_path):
+    with pytest.raises(FileNotFoundError) as error:
+        JacquardDataset(tmp_path / "nowhere")
+    assert str(tmp_path / "nowhere") in str(error.value)
+    assert "_grasps.txt" in str(error.value) and "<object>/" in str(error.value)
+
+
+def test_empty_root_names_the_path_and_the_layout(tmp_path):
+    (tmp_path / "part0" / "obj").mkdir(parents=True)
+    with pytest.raises(FileNotFoundError, match=r"holds no sample[\s\S]*_perfect_depth\.tiff"):
+        JacquardDataset(tmp_path)
+
+
+def test_missing_depth_file_is_named(jacquard_root):
+    (jacquard_root / "part0" / "obj1" / "1_obj1_stereo_depth.tiff").unlink()
+    with pytest.raises(FileNotFoundError, match=r"1_obj1_stereo_depth\.tiff is missing"):
+        JacquardDataset(jacquard_root, input_size=32, depth="stereo")
+    assert len(JacquardDataset(jacquard_root, input_size=32, depth="perfect")) == 6
+
+
+def test_corrupt_depth_file_is_named_when_read(jacquard_root):
+    (jacquard_root / "part0" / "obj0" / "1_obj0_perfect_depth.tiff").write_bytes(b"II*\x00junk")
+    dataset = JacquardDataset(jacquard_root, input_size=32)
+    with pytest.raises(ValueError, match=r"1_obj0_perfect_depth\.tiff: the file is corrupt"):
+        dataset[1]
+
+
+def test_non_square_image_is_refused_by_name(tmp_path):
+    paths = write_jacquard_sample(tmp_path, "p", "o", 0, [jacquard_line(24, 20, 0, 12, 4)])
+    write_jacquard_sample(tmp_path, "p", "o", 1, [jacquard_line(24, 20, 0, 12, 4)])
+    cv2.imwrite(str(paths["rgb"].with_name("1_o_RGB.png")), np.zeros((64, 80, 3), np.uint8))
+    dataset = JacquardDataset(tmp_path, input_size=32)
+    with pytest.raises(ValueError, match=r"1_o_RGB\.png is 80x64; expected square images"):
+        dataset[1]
+
+
+def test_empty_grasp_file_is_skipped_with_one_warning(jacquard_root):
+    (jacquard_root / "part1" / "obj2" / "0_obj2_grasps.txt").write_text("")
+    with pytest.warns(UserWarning, match=r"skipped 1 of 6 samples .*0_obj2_grasps\.txt"):
+        dataset = JacquardDataset(jacquard_root, input_size=32)
+    assert len(dataset) == 5
+
+
+def test_input_size_larger_than_the_images_is_refused(jacquard_root):
+    with pytest.raises(ValueError, match=r"input_size=96 is larger than the images .*64x64"):
+        JacquardDataset(jacquard_root, input_size=96)
