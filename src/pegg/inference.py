@@ -1,0 +1,266 @@
+"""From raw network maps to grasps (``shared/PROTOCOL.md`` section 5), batched in torch.
+
+Training, evaluation, prediction and the controller all use these functions:
+
+- :func:`postprocess`: ``(quality, cos, sin, width)`` network maps to smoothed quality, angle
+  (radians, ``atan2(sin, cos) / 2``) and width (pixels, ``width * 150``), as the reference
+  implementations do with ``skimage.filters.gaussian(x, sigma, preserve_range=True)``.
+- :func:`detect_grasps`: the best local maxima of quality with the semantics of
+  ``skimage.feature.peak_local_max(q, min_distance, threshold_abs, num_peaks=k)``.
+- :func:`predict_grasps`: both at once.
+
+Maps are ``(B, H, W)`` (or ``(B, 1, H, W)`` for the raw maps); points are ``(row, col)`` pixels.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+import torch.nn.functional as F
+
+from pegg.geometry import Grasps
+
+__all__ = [
+    "WIDTH_SCALE",
+    "detect_grasps",
+    "gaussian_blur",
+    "gaussian_kernel1d",
+    "max_filter",
+    "postprocess",
+    "predict_grasps",
+]
+
+WIDTH_SCALE = 150.0  # the width map regresses the opening in pixels divided by this
+_CPU_CHUNK_PIXELS = 1 << 18
+
+
+def _as_maps(x: torch.Tensor, name: str) -> torch.Tensor:
+    """``x`` as float32 ``(B, H, W)`` from ``(B, H, W)`` or ``(B, 1, H, W)``."""
+    if not isinstance(x, torch.Tensor):
+        raise TypeError(f"{name}: expected a torch.Tensor, got {type(x).__name__}")
+    if x.dim() == 4 and x.shape[1] == 1:
+        x = x[:, 0]
+    if x.dim() != 3:
+        raise ValueError(f"{name}: expected a map (B, H, W) or (B, 1, H, W), got {tuple(x.shape)}")
+    return x.float()
+
+
+def _check_same_shape(**maps: torch.Tensor) -> None:
+    shapes = {name: tuple(m.shape) for name, m in maps.items()}
+    if len(set(shapes.values())) > 1:
+        raise ValueError(f"maps must share one shape (B, H, W); got {shapes}")
+
+
+def gaussian_kernel1d(sigma: float, truncate: float = 4.0) -> torch.Tensor:
+    """Normalised float64 Gaussian taps of radius ``int(truncate * sigma + 0.5)`` (scipy's rule)."""
+    radius = int(truncate * float(sigma) + 0.5)
+    x = torch.arange(-radius, radius + 1, dtype=torch.float64)
+    phi = torch.exp(-0.5 / (float(sigma) ** 2) * x**2)
+    return phi / phi.sum()
+
+
+def gaussian_blur(x: torch.Tensor, sigma: float, truncate: float = 4.0) -> torch.Tensor:
+    """Gaussian smoothing of maps ``(B, H, W)``: ``scipy.ndimage.gaussian_filter(x, sigma,
+    mode="nearest", truncate=truncate)`` per image (``skimage.filters.gaussian``'s defaults)."""
+    taps = gaussian_kernel1d(sigma, truncate).to(dtype=x.dtype, device=x.device)
+    radius = (len(taps) - 1) // 2
+    if radius == 0:
+        return x.clone()
+    padded = F.pad(x[:, None], (radius, radius, radius, radius), mode="replicate")[:, 0]
+    for dim in (1, 2):
+        n = padded.shape[dim] - 2 * radius
+        out = padded.narrow(dim, radius, n) * taps[radius]
+        for k in range(1, radius + 1):
+            pair = padded.narrow(dim, radius - k, n) + padded.narrow(dim, radius + k, n)
+            out = out + pair * taps[radius + k]
+        padded = out
+    return padded
+
+
+def postprocess(
+    quality: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, width: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Raw network maps to ``(quality, angle, width_px)``, each float32 ``(B, H, W)``.
+
+    ``angle = atan2(sin, cos) / 2`` in radians and ``width_px = width * 150`` in pixels; quality
+    and angle are smoothed with a Gaussian of sigma 2, width with sigma 1 (the angle is smoothed
+    as a plain map, as the reference implementations do).
+    """
+    maps = {
+        n: _as_maps(m, n)
+        for n, m in zip(("quality", "cos", "sin", "width"), (quality, cos, sin, width), strict=True)
+    }
+    _check_same_shape(**maps)
+    angle = torch.atan2(maps["sin"], maps["cos"]) / 2
+    return (
+        gaussian_blur(maps["quality"], 2.0),
+        gaussian_blur(angle, 2.0),
+        gaussian_blur(maps["width"] * WIDTH_SCALE, 1.0),
+    )
+
+
+def _max_filter_1d(x: torch.Tensor, radius: int, dim: int) -> torch.Tensor:
+    """Maximum over windows of ``2 * radius + 1`` along ``dim`` (out-of-image samples ignored),
+    by doubling: a window of ``2w`` is the maximum of two shifted windows of ``w``."""
+    pad = [0, 0] * (x.dim() - 1 - dim) + [radius, radius]
+    m = F.pad(x, pad, value=-math.inf)
+    size, w = 2 * radius + 1, 1
+    while w < size:
+        step = min(w, size - w)
+        n = m.shape[dim] - step
+        m = torch.maximum(m.narrow(dim, 0, n), m.narrow(dim, step, n))
+        w += step
+    return m
+
+
+def max_filter(x: torch.Tensor, radius: int) -> torch.Tensor:
+    """Maximum of maps ``(B, H, W)`` over square windows of side ``2 * radius + 1``.
+
+    Equals ``scipy.ndimage.maximum_filter(x, size=2 * radius + 1, mode="nearest")`` per image.
+    """
+    return _max_filter_1d(_max_filter_1d(x, radius, 2), radius, 1)
+
+
+def _peak_mask(q: torch.Tensor, min_distance: int, threshold: torch.Tensor) -> torch.Tensor:
+    """Candidate peaks ``(B, H, W)``: window maxima above ``threshold``, off the border."""
+    if min_distance == 0:
+        return q > threshold[:, None, None]
+    mask = (q == max_filter(q, min_distance)) & (q > threshold[:, None, None])
+    mask[:, :min_distance] = False
+    mask[:, -min_distance:] = False
+    mask[:, :, :min_distance] = False
+    mask[:, :, -min_distance:] = False
+    # A constant image (every pixel equal to its window maximum) has no peak.
+    flat = q.flatten(1)
+    mask &= (flat.amax(1) > flat.amin(1))[:, None, None]
+    return mask
+
+
+def _sorted_candidates(
+    mask: torch.Tensor, q: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Candidates per image, highest first (ties in row-major order), padded to ``(B, M)``:
+    positions ``(B, M, 2)`` (row, col), values and validity ``(B, M)``."""
+    b, r, c = mask.nonzero(as_tuple=True)
+    v = q[b, r, c]
+    order = torch.sort(v, descending=True, stable=True).indices
+    order = order[torch.sort(b[order], stable=True).indices]
+    b, r, c, v = b[order], r[order], c[order], v[order]
+    counts = torch.bincount(b, minlength=q.shape[0])
+    width = int(counts.max()) if len(b) else 0
+    slot = torch.arange(len(b), device=q.device) - (counts.cumsum(0) - counts)[b]
+    pos = torch.zeros(q.shape[0], width, 2, dtype=torch.long, device=q.device)
+    val = torch.full((q.shape[0], width), -math.inf, dtype=q.dtype, device=q.device)
+    valid = torch.zeros(q.shape[0], width, dtype=torch.bool, device=q.device)
+    pos[b, slot] = torch.stack([r, c], dim=1)
+    val[b, slot] = v
+    valid[b, slot] = True
+    return pos, val, valid
+
+
+def _spaced_peaks(
+    pos: torch.Tensor, valid: torch.Tensor, k: int, min_distance: int, p_norm: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Greedy spacing in candidate order (``skimage``'s ``ensure_spacing``): each accepted peak
+    removes the later candidates closer than ``min_distance`` (Minkowski ``p_norm``).
+
+    Returns the accepted slots ``(B, k)`` and whether each exists ``(B, k)``.
+    """
+    alive = valid.clone()
+    rows = torch.arange(pos.shape[0], device=pos.device)
+    slots, found = [], []
+    posf = pos.to(torch.float64)
+    for i in range(k):
+        slot = alive.to(torch.uint8).argmax(1)  # first live candidate (the highest)
+        found.append(alive[rows, slot])
+        slots.append(slot)
+        if i + 1 == k:
+            break
+        gap = (posf - posf[rows, slot][:, None]).abs()
+        dist = gap.amax(-1) if math.isinf(p_norm) else (gap**p_norm).sum(-1) ** (1 / p_norm)
+        alive &= dist >= min_distance
+        alive[rows, slot] = False
+    return torch.stack(slots, 1), torch.stack(found, 1)
+
+
+def detect_grasps(
+    quality: torch.Tensor,
+    angle: torch.Tensor,
+    width: torch.Tensor,
+    k: int = 1,
+    min_distance: int = 20,
+    threshold: float | None = 0.2,
+    p_norm: float = math.inf,
+) -> list[Grasps]:
+    """The best ``k`` grasps of each image from post-processed maps ``(B, H, W)``.
+
+    Peaks follow ``skimage.feature.peak_local_max(quality, min_distance, threshold_abs=threshold,
+    num_peaks=k, p_norm=p_norm)``: pixels equal to the maximum of their
+    ``(2 * min_distance + 1)``-square window, above ``threshold`` (``None``: the image minimum),
+    at least ``min_distance`` pixels from the border, none in a constant image; highest first
+    (ties in row-major order), skipping those closer than ``min_distance`` to a better one.
+
+    Each image gives a :class:`pegg.geometry.Grasps` of torch tensors (possibly empty: a
+    failure): centre = peak (row, col), angle = ``angle[peak]`` (rad), opening ``length =
+    width[peak]`` (px), jaw size ``length / 2`` and ``quality[peak]``.
+    """
+    maps = {
+        n: _as_maps(m, n)
+        for n, m in zip(("quality", "angle", "width"), (quality, angle, width), strict=True)
+    }
+    _check_same_shape(**maps)
+    if k < 1 or min_distance < 0:
+        raise ValueError(
+            f"detect_grasps: need k >= 1 and min_distance >= 0; got {k}, {min_distance}"
+        )
+    q = maps["quality"]
+    if threshold is None:
+        thr = q.flatten(1).amin(1)
+    else:
+        thr = torch.full((q.shape[0],), float(threshold), dtype=q.dtype, device=q.device)
+    # On CPUs, a few images at a time keep the window maxima in cache.
+    step = q.shape[0] if q.is_cuda else max(1, _CPU_CHUNK_PIXELS // (q.shape[1] * q.shape[2]))
+    mask = torch.cat(
+        [
+            _peak_mask(qc, int(min_distance), tc)
+            for qc, tc in zip(q.split(step), thr.split(step), strict=True)
+        ]
+    )
+    pos, _, valid = _sorted_candidates(mask, q)
+    if pos.shape[1] == 0:
+        found = torch.zeros(q.shape[0], k, dtype=torch.bool, device=q.device)
+        image, peaks = found.nonzero()[:, 0], pos.new_zeros(0, 2)
+    else:
+        slots, found = _spaced_peaks(pos, valid, k, int(min_distance), p_norm)
+        image, rank = found.nonzero(as_tuple=True)  # per image, best first
+        peaks = pos[image, slots[image, rank]]
+    r, c = peaks[:, 0], peaks[:, 1]
+    counts = found.sum(1).tolist()
+    centers = peaks.to(q.dtype).split(counts)
+    quality = q[image, r, c].split(counts)
+    angles = maps["angle"][image, r, c].split(counts)
+    length = maps["width"][image, r, c]
+    lengths, widths = length.split(counts), (length / 2).split(counts)
+    return [
+        Grasps(centers=ce, angles=an, lengths=le, widths=wi, quality=qu)
+        for ce, an, le, wi, qu in zip(centers, angles, lengths, widths, quality, strict=True)
+    ]
+
+
+def predict_grasps(
+    outputs: Sequence[torch.Tensor],
+    k: int = 1,
+    min_distance: int = 20,
+    threshold: float | None = 0.2,
+) -> list[Grasps]:
+    """Grasps from raw network outputs ``(quality, cos, sin, width)`` (e.g. a ``GraspMaps``):
+    :func:`postprocess` then :func:`detect_grasps`."""
+    if len(outputs) != 4:
+        raise ValueError(
+            f"predict_grasps: expected 4 maps (quality, cos, sin, width), got {len(outputs)}"
+        )
+    return detect_grasps(
+        *postprocess(*outputs), k=k, min_distance=min_distance, threshold=threshold
+    )

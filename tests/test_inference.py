@@ -1,0 +1,164 @@
+"""Post-processing of network maps and peak detection (PROTOCOL section 5)."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from scipy import ndimage as ndi
+from skimage.feature import peak_local_max
+from skimage.filters import gaussian
+
+from pegg.inference import (
+    detect_grasps,
+    gaussian_blur,
+    max_filter,
+    postprocess,
+    predict_grasps,
+)
+
+
+def const(value: float, shape=(1, 1, 48, 48)) -> torch.Tensor:
+    return torch.full(shape, value)
+
+
+@pytest.mark.parametrize("theta", [-1.2, -0.5, 0.0, 0.7, 1.5])
+def test_postprocess_angle_is_half_the_atan2_of_sin_and_cos(theta):
+    _, angle, _ = postprocess(
+        const(0.5), const(math.cos(2 * theta)), const(math.sin(2 * theta)), const(0.3)
+    )
+    assert angle.shape == (1, 48, 48)
+    np.testing.assert_allclose(angle.numpy(), theta, atol=1e-6)
+
+
+def test_postprocess_width_is_150_pixels_per_unit_and_quality_is_kept():
+    quality, _, width = postprocess(const(0.7), const(1.0), const(0.0), const(0.4))
+    np.testing.assert_allclose(width.numpy(), 60.0, rtol=1e-6)
+    np.testing.assert_allclose(quality.numpy(), 0.7, rtol=1e-6)
+    assert quality.dtype == torch.float32 and width.dtype == torch.float32
+
+
+def test_postprocess_smooths_like_the_reference_pipeline():
+    rng = np.random.default_rng(0)
+    q, c, s, w = (rng.uniform(-1, 1, (2, 40, 52)).astype(np.float32) for _ in range(4))
+    quality, angle, width = postprocess(*(torch.from_numpy(x) for x in (q, c, s, w)))
+    for i in range(2):
+        ang = (torch.atan2(torch.from_numpy(s[i]), torch.from_numpy(c[i])) / 2).numpy()
+        np.testing.assert_allclose(quality[i], gaussian(q[i], 2.0, preserve_range=True), atol=1e-5)
+        np.testing.assert_allclose(angle[i], gaussian(ang, 2.0, preserve_range=True), atol=1e-5)
+        np.testing.assert_allclose(
+            width[i], gaussian(w[i] * 150, 1.0, preserve_range=True), atol=1e-4
+        )
+
+
+@pytest.mark.parametrize("sigma", [1.0, 2.0])
+@pytest.mark.parametrize("shape", [(30, 41), (6, 7)])
+def test_gaussian_blur_matches_scipy_nearest_truncate_4(sigma, shape):
+    x = np.random.default_rng(1).normal(size=(3, *shape)).astype(np.float32)
+    got = gaussian_blur(torch.from_numpy(x), sigma).numpy()
+    for i in range(3):
+        want = ndi.gaussian_filter(x[i], sigma, mode="nearest", truncate=4.0)
+        np.testing.assert_allclose(got[i], want, atol=1e-5)
+
+
+def test_postprocess_rejects_maps_of_the_wrong_shape():
+    with pytest.raises(ValueError, match="quality"):
+        postprocess(torch.zeros(2, 3, 8, 8), *(torch.zeros(2, 1, 8, 8) for _ in range(3)))
+    with pytest.raises(ValueError, match="share one shape"):
+        postprocess(torch.zeros(2, 1, 8, 8), torch.zeros(2, 1, 8, 9), *(torch.zeros(2, 8, 8),) * 2)
+
+
+def test_max_filter_matches_scipy():
+    x = np.random.default_rng(2).normal(size=(2, 37, 45)).astype(np.float32)
+    got = max_filter(torch.from_numpy(x), 6).numpy()
+    for i in range(2):
+        np.testing.assert_array_equal(got[i], ndi.maximum_filter(x[i], size=13, mode="nearest"))
+
+
+def blob_map(peaks, size=96, sigma=4.0) -> torch.Tensor:
+    """(1, size, size) sum of Gaussian blobs ``(row, col, height)``."""
+    rr, cc = np.mgrid[0:size, 0:size]
+    q = sum(h * np.exp(-((rr - r) ** 2 + (cc - c) ** 2) / (2 * sigma**2)) for r, c, h in peaks)
+    return torch.from_numpy(np.asarray(q, dtype=np.float32))[None]
+
+
+def test_detected_grasp_takes_its_values_at_the_peak():
+    q = blob_map([(40, 55, 0.9)])
+    angle = torch.linspace(-1, 1, 96 * 96).reshape(1, 96, 96)
+    width = torch.arange(96 * 96, dtype=torch.float32).reshape(1, 96, 96) / 100
+    (g,) = detect_grasps(q, angle, width)
+    assert g.centers.tolist() == [[40.0, 55.0]]
+    assert g.angles.item() == angle[0, 40, 55].item()
+    assert g.lengths.item() == width[0, 40, 55].item()
+    assert g.widths.item() == pytest.approx(width[0, 40, 55].item() / 2)
+    assert g.quality.item() == pytest.approx(0.9)
+
+
+def test_peak_closer_than_min_distance_to_the_border_is_ignored():
+    q = blob_map([(10, 48, 1.0), (50, 48, 0.6)])
+    (g,) = detect_grasps(q, q, q, k=5)
+    assert g.centers.tolist() == [[50.0, 48.0]]
+
+
+def test_no_peak_above_threshold_gives_an_empty_result():
+    low = blob_map([(32, 32, 0.15)], size=64)
+    q = torch.cat([low, torch.zeros(1, 64, 64), torch.full((1, 64, 64), 0.5)])
+    grasps = detect_grasps(q, q, q, k=3)  # below the threshold; constant; constant
+    assert [len(g) for g in grasps] == [0, 0, 0]
+    assert grasps[0].centers.shape == (0, 2) and grasps[0].quality.shape == (0,)
+
+
+def test_images_of_a_batch_are_detected_independently():
+    q = torch.cat([blob_map([(30, 30, 0.8)]), torch.zeros(1, 96, 96), blob_map([(60, 70, 0.5)])])
+    grasps = detect_grasps(q, q, q)
+    assert [g.centers.tolist() for g in grasps] == [[[30.0, 30.0]], [], [[60.0, 70.0]]]
+
+
+def test_equal_peaks_closer_than_min_distance_keep_the_first_in_row_major_order():
+    q = torch.zeros(1, 96, 96)
+    q[0, 40, 50] = q[0, 40, 35] = q[0, 70, 70] = 0.5
+    (g,) = detect_grasps(q, q, q, k=5)
+    assert g.centers.tolist() == [[40.0, 35.0], [70.0, 70.0]]
+
+
+def random_maps(n: int, seed: int):
+    """Smoothed random maps in [0, 1], a third with plateaus and a third quantised (ties)."""
+    rng = np.random.default_rng(seed)
+    for i in range(n):
+        size = int(rng.integers(48, 97))
+        x = ndi.gaussian_filter(rng.normal(size=(size, size)), rng.uniform(1, 4))
+        x = (x - x.min()) / (x.max() - x.min())
+        if i % 3 == 1:
+            x = np.clip(1.6 * x, 0, 1)
+        elif i % 3 == 2:
+            x = np.round(x * 6) / 6
+        yield x.astype(np.float32), int(rng.choice([3, 8, 20])), float(rng.choice([0.2, 0.5]))
+
+
+@pytest.mark.parametrize("k", [1, 5])
+def test_peaks_match_scikit_image_peak_local_max(k):
+    for x, min_distance, threshold in random_maps(60, seed=k):
+        want = peak_local_max(x, min_distance=min_distance, threshold_abs=threshold, num_peaks=k)
+        t = torch.from_numpy(x)[None]
+        (g,) = detect_grasps(t, t, t, k=k, min_distance=min_distance, threshold=threshold)
+        np.testing.assert_array_equal(g.centers.long().numpy().reshape(-1, 2), want)
+
+
+def test_protocol_defaults_match_scikit_image():
+    for x, _, _ in random_maps(12, seed=7):
+        want = peak_local_max(x, min_distance=20, threshold_abs=0.2, num_peaks=1)
+        t = torch.from_numpy(x)[None]
+        np.testing.assert_array_equal(
+            detect_grasps(t, t, t)[0].centers.numpy().reshape(-1, 2), want
+        )
+
+
+def test_predict_grasps_is_postprocess_then_detect():
+    rng = np.random.default_rng(3)
+    raw = [torch.from_numpy(rng.uniform(0, 1, (2, 1, 64, 64)).astype(np.float32)) for _ in range(4)]
+    raw[0] = torch.cat([blob_map([(30, 33, 0.9)], size=64), blob_map([(25, 40, 0.8)], size=64)])
+    got = predict_grasps(raw, k=2)
+    want = detect_grasps(*postprocess(*raw), k=2)
+    for g, w in zip(got, want, strict=True):
+        assert torch.equal(g.centers, w.centers) and torch.equal(g.lengths, w.lengths)
+    assert got[0].centers.tolist()[0] == [30.0, 33.0]
