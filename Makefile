@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.pegg-installed
 DATA_DIR ?= data
 DEMO_DIR ?= logs/demo
-DEMO_SCENES ?= 240
+DEMO_SCENES ?= 300
 
 export WANDB_MODE ?= offline
 export WANDB_SILENT ?= true
@@ -24,8 +24,8 @@ $(STAMP): pyproject.toml
 
 # The embedded default dataset: complex synthetic scenes in Jacquard's layout (a few minutes).
 data: install
-	test -f $(DATA_DIR)/synthetic_jacquard/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_jacquard \
-		--scenes $(DEMO_SCENES) --size 320 --seed 0 --background cluttered --objects 1-4
+	test -f $(DATA_DIR)/synthetic_jacquard_480/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_jacquard_480 \
+		--scenes $(DEMO_SCENES) --size 480 --seed 0 --background cluttered --objects 1-4
 
 # Train PEGG-Net briefly on the synthetic data, evaluate the best checkpoint, write pictures.
 demo: data

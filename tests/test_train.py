@@ -28,9 +28,10 @@ def jacquard_root(tmp_path_factory):
     return root
 
 
-def tiny(root, out, *extra):
+def tiny(root, out, *extra, data="jacquard"):
+    """Overrides for a run of two steps at 64 px on ``data`` (a dataset folder at ``root``)."""
     return [
-        "data=jacquard",
+        f"data={data}",
         f"data.root={root}",
         "data.input_size=64",
         "data.batch_size=2",
@@ -69,6 +70,21 @@ def test_every_model_trains_checkpoints_and_logs(model, jacquard_root, tmp_path)
     assert {"train/loss_step", "val/acc", "val/loss_quality", "test/acc"} <= set(header)
     picture = cv2.imread(str(tmp_path / "images" / "val_epoch000.png"))
     assert picture is not None and picture.std() > 0
+
+
+def test_synthetic_default_generates_on_first_use_and_tests_best_checkpoint(tmp_path):
+    root = tmp_path / "synthetic"
+    overrides = tiny(
+        root,
+        tmp_path / "run",
+        "data.scenes=12",
+        "data.size=96",
+        "data.objects=[1,2]",
+        data="synthetic",
+    )
+    result = fit(compose_cfg("train", overrides))
+    assert (root / "camera.json").is_file() and len(list(root.rglob("*_grasps.txt"))) == 12
+    assert "test/acc" in result["metrics"]  # the best checkpoint reloaded for testing
 
 
 def test_offline_wandb_logger_writes_a_local_run(jacquard_root, tmp_path, monkeypatch):

@@ -1,10 +1,11 @@
 # The embedded default: complex synthetic scenes rendered with pybullet in Jacquard's file layout.
-# Generated on first use into root (about 3 minutes on 2 cores); `make data` does the same.
+# Generated on first use into root (about 2 minutes on 2 cores); `make data` does the same.
+# Images are 480 px so every input size of the paper's study (224-480) can be read from them.
 _target_: pegg.data.datamodules.SyntheticDataModule
-root: ${paths.data_dir}/synthetic_jacquard
+root: ${paths.data_dir}/synthetic_jacquard_480
 format: jacquard
-scenes: 240
-size: 320
+scenes: 300
+size: 480
 objects: [1, 4]
 background: cluttered
 input_size: 224

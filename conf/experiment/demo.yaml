@@ -12,5 +12,5 @@ data:
   num_workers: 1
   batches_per_epoch: 30
 trainer:
-  max_epochs: 8
+  max_epochs: 15
   num_sanity_val_steps: 0

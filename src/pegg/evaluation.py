@@ -82,7 +82,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     check_input_size(cfg.data.input_size, hp.model["name"], input_multiple(hp.model["name"]))
     check_data_root(cfg.data)
 
-    datamodule = instantiate(cfg.data)
+    datamodule = instantiate(cfg.data, _convert_="all")
     loader = _loader(datamodule, str(cfg.split))
     metric = module.make_metric()
     device = _device(str(cfg.get("device", "auto")))
