@@ -3,6 +3,7 @@
 defaults:
   - _self_
   - paths: default
+  - hydra: default
   - data: synthetic
   - model: pegg
   - loss: smooth_l1
@@ -17,7 +18,6 @@ defaults:
   - budget: null
   - sweep: null
   - experiment: null
-  - hydra: default
 
 task_name: train
 seed: 42

@@ -4,9 +4,9 @@
 data:
   batch_size: 8
   num_workers: 1
-  batches_per_epoch: 40
+  batches_per_epoch: 30
 trainer:
-  max_epochs: 6
+  max_epochs: 5
   precision: bf16-mixed
   num_sanity_val_steps: 0
   log_every_n_steps: 10
