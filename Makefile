@@ -45,6 +45,7 @@ lint: install
 
 bench: install
 	$(PY) bench/bench_models.py
+	$(PY) bench/bench_precision.py
 	$(PY) bench/bench_metric.py
 	$(PY) bench/bench_loaders.py
 	$(PY) bench/bench_synthetic.py

@@ -73,6 +73,7 @@ def test_every_model_trains_checkpoints_and_logs(model, jacquard_root, tmp_path)
 
 
 def test_synthetic_default_generates_on_first_use_and_tests_best_checkpoint(tmp_path):
+    """Also runs the loaders in a worker process (train, validation and test)."""
     root = tmp_path / "synthetic"
     overrides = tiny(
         root,
@@ -80,6 +81,7 @@ def test_synthetic_default_generates_on_first_use_and_tests_best_checkpoint(tmp_
         "data.scenes=12",
         "data.size=96",
         "data.objects=[1,2]",
+        "data.num_workers=1",
         data="synthetic",
     )
     result = fit(compose_cfg("train", overrides))

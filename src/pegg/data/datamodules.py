@@ -130,6 +130,9 @@ class GraspDataModule(L.LightningDataModule):
             collate_fn=collate_grasps,
             persistent_workers=self.num_workers > 0,
             worker_init_fn=_init_worker if self.num_workers > 0 else None,
+            # fresh worker processes: a worker forked from a parent whose OpenCV thread pool is
+            # running can deadlock inside OpenCV (seen in the test loader after training)
+            multiprocessing_context="spawn" if self.num_workers > 0 else None,
             pin_memory=torch.cuda.is_available(),
         )
 
