@@ -199,3 +199,23 @@ def test_command_line_reports_config_errors_in_one_line(tmp_path):
     assert proc.returncode == 2
     assert "pegg: configuration error: data.root=" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_predict_step_returns_best_grasps_per_image(jacquard_root, tmp_path):
+    from pegg.data.datamodules import JacquardDataModule
+    from pegg.geometry import Grasps
+    from pegg.training.run import load_module
+
+    result = fit(compose_cfg("train", tiny(jacquard_root, tmp_path, "test=false")))
+    module = load_module(result["best_checkpoint"]).eval()
+    dm = JacquardDataModule(jacquard_root, input_size=64, batch_size=3, augment=False)
+    dm.setup("predict")
+    batch = next(iter(dm.test_dataloader()))
+    with torch.inference_mode():
+        grasps = module.predict_step(batch, 0)
+    assert len(grasps) == batch["x"].shape[0] and all(isinstance(g, Grasps) for g in grasps)
+    for g in grasps:  # at most k=1 grasp, inside the image, jaw half the opening
+        assert len(g) <= 1
+        if len(g):
+            assert 0 <= float(g.centers[0, 0]) < 64 and 0 <= float(g.centers[0, 1]) < 64
+            assert torch.isclose(g.widths[0], g.lengths[0] / 2)
