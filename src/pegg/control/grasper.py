@@ -1,0 +1,396 @@
+"""The closed-loop grasp controller: camera images in, a velocity command out, every cycle.
+
+One :meth:`ClosedLoopGrasper.step`:
+
+1. ``input``: the camera image's centred square (the largest) is resized to the network input
+   with :func:`pegg.data.dataset.resize_square` (Jacquard's rule) and normalised with
+   :func:`pegg.data.normalise.make_input`, exactly as for training;
+2. ``network``: a predictor turns it into raw maps ``(quality, cos, sin, width)``;
+3. ``postprocess``: :func:`pegg.inference.postprocess`, then :class:`GraspTracker` picks the
+   grasp, mapped back to camera pixels with :mod:`pegg.geometry`;
+4. ``control``: the grasp goes into the world (:func:`image_grasp_to_world`), the pre-grasp pose
+   ``approach_m`` before it along the approach axis is the PBVS target, and
+   :class:`PBVSController` gives the world-frame velocity ``(v, omega)``.
+
+Predictors: :class:`NetworkPredictor` runs a grasp network (or a trained ``GraspModule``);
+:class:`OraclePredictor` plays a perfect network in simulation: it labels the simulated depth and
+segmentation with the synthetic data's antipodal labeller and returns the mean training target
+of those grasps, so the closed loop runs without a network.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from pegg.control.pbvs import PBVSController
+from pegg.control.tracking import GraspTracker
+from pegg.control.transforms import (
+    CameraIntrinsics,
+    WorldGrasp,
+    axis_angle_to_matrix,
+    image_grasp_to_world,
+    make_pose,
+    matrix_to_axis_angle,
+    nearest_grasp_rotation,
+    world_to_pixel,
+    yaw_of,
+)
+from pegg.data.dataset import WIDTH_SCALE, resize_square
+from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
+from pegg.data.synthetic.labels import Gripper, Sampling, sample_grasps
+from pegg.geometry import Grasps, draw_grasp_maps, offset_rectangles, scale_rectangles
+from pegg.inference import postprocess
+
+__all__ = [
+    "STAGES",
+    "ClosedLoopGrasper",
+    "Command",
+    "InputCrop",
+    "NetworkPredictor",
+    "Observation",
+    "OraclePredictor",
+    "Predictor",
+]
+
+STAGES = ("input", "network", "postprocess", "control")
+"""The timed stages of one :meth:`ClosedLoopGrasper.step` (see the module docstring)."""
+
+
+@dataclass
+class Observation:
+    """One camera frame: ``rgb`` ``(H, W, 3)`` uint8 (or ``None``), ``depth`` ``(H, W)`` z-depth
+    metres (holes ``<= 0``), the poses ``T_world_camera`` and ``T_world_ee`` ``4x4`` and, in
+    simulation, ``segmentation`` ``(H, W)`` int (0 background, ``k > 0`` objects) and
+    ``true_depth``, the noise-free depth when ``depth`` is a simulated sensor's (metres)."""
+
+    rgb: np.ndarray | None
+    depth: np.ndarray
+    T_world_camera: np.ndarray
+    T_world_ee: np.ndarray
+    segmentation: np.ndarray | None = None
+    true_depth: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class InputCrop:
+    """The network's view of a camera image: the square of side ``side`` at ``(top, left)``
+    resized to ``size`` pixels (coordinates scale as in :func:`pegg.geometry.scale_rectangles`)."""
+
+    top: int
+    left: int
+    side: int
+    size: int
+
+    @classmethod
+    def centred(cls, shape: tuple[int, int], size: int) -> InputCrop:
+        """The largest centred square of an image of ``shape`` (H, W), resized to ``size``."""
+        height, width = int(shape[0]), int(shape[1])
+        side = min(height, width)
+        return cls((height - side) // 2, (width - side) // 2, side, int(size))
+
+    def image(self, image: np.ndarray) -> np.ndarray:
+        """The cropped and resized image ``(size, size, ...)``."""
+        window = image[self.top : self.top + self.side, self.left : self.left + self.side]
+        return resize_square(np.ascontiguousarray(window), self.size)
+
+    def rects_to_input(self, rects: np.ndarray) -> np.ndarray:
+        """Rectangles ``(N, 4, 2)`` in camera pixels -> network-input pixels."""
+        return scale_rectangles(offset_rectangles(rects, (-self.top, -self.left)), self.factor)
+
+    def grasps_to_camera(self, grasps: Grasps) -> Grasps:
+        """Grasps in network-input pixels -> camera pixels (quality kept)."""
+        rects = scale_rectangles(grasps.rectangles(), 1 / self.factor)
+        out = Grasps.from_rectangles(offset_rectangles(rects, (self.top, self.left)))
+        out.quality = grasps.quality
+        return out
+
+    def point_to_input(self, row: float, col: float) -> tuple[float, float]:
+        """A camera pixel ``(row, col)`` in network-input pixels."""
+        return ((row - self.top) * self.factor, (col - self.left) * self.factor)
+
+    @property
+    def factor(self) -> float:
+        """Network-input pixels per camera pixel."""
+        return self.size / self.side
+
+
+Predictor = Callable[[torch.Tensor, Observation, InputCrop], Sequence[torch.Tensor]]
+"""``predict(x (1, C, S, S), observation, crop) -> (quality, cos, sin, width)``, each
+``(1, 1, S, S)``: raw network maps of the input ``x`` (which ``observation`` and ``crop``
+produced)."""
+
+
+class NetworkPredictor:
+    """A grasp network (``nn.Module`` returning ``GraspMaps``, e.g. a ``GraspModule``) as a
+    :data:`Predictor`, in evaluation mode and without gradients, on ``device``."""
+
+    def __init__(self, net: nn.Module, device: str | torch.device = "cpu") -> None:
+        self.device = torch.device(device)
+        self.net = net.to(self.device).eval()
+
+    def __call__(
+        self, x: torch.Tensor, observation: Observation, crop: InputCrop
+    ) -> Sequence[torch.Tensor]:
+        with torch.inference_mode():
+            maps = self.net(x.to(self.device))
+        return tuple(m.float().cpu() for m in maps)
+
+
+class OraclePredictor:
+    """The simulated perfect network: the expected training target of the current frame.
+
+    The frame's (noise-free) depth and segmentation are labelled with the synthetic data's
+    antipodal labeller (``pegg.data.synthetic.labels.sample_grasps``); the maps are what a
+    network trained with a squared loss on such labels would predict, the mean of the targets
+    of the positive grasps (``pegg.geometry.draw_grasp_maps`` of each): quality = how many
+    grasps cover a pixel
+    (normalised to 1 at the most covered), ``cos(2 theta)``, ``sin(2 theta)`` and width = the
+    means over the covering grasps (so the angle is their circular mean), background as in the
+    targets (cos 1, sin 0, width 0).
+
+    Needs ``observation.segmentation`` and a camera looking down on a table plane at world height
+    ``table_z`` (its z-depth is taken along the optical axis from the camera pose).
+
+    Args:
+        intrinsics: the camera's intrinsics (the labeller converts gripper metres with ``fx``).
+        rng: random generator of the labeller's candidates (one draw per frame).
+        gripper: the gripper the labels are made for (default: the synthetic data's).
+        sampling: the labeller's effort (default: 128 candidates per object).
+        table_z: world height of the table plane (metres).
+    """
+
+    def __init__(
+        self,
+        intrinsics: CameraIntrinsics,
+        rng: np.random.Generator,
+        gripper: Gripper | None = None,
+        sampling: Sampling | None = None,
+        table_z: float = 0.0,
+    ) -> None:
+        self.intrinsics = intrinsics
+        self.rng = rng
+        self.gripper = gripper or Gripper()
+        self.sampling = sampling or Sampling(candidates=128)
+        self.table_z = float(table_z)
+
+    def table_depth(self, T_world_camera: np.ndarray) -> float:
+        """z-depth (metres) of the table plane along the optical axis."""
+        height = T_world_camera[2, 3] - self.table_z
+        down = -T_world_camera[2, 2]  # cosine between the optical axis and world -z
+        if down <= 1e-3:
+            raise ValueError("OraclePredictor: the camera does not look down at the table")
+        return float(height / down)
+
+    def labels(self, observation: Observation) -> Grasps:
+        """Positive grasps of the frame (camera pixels)."""
+        if observation.segmentation is None:
+            raise ValueError("OraclePredictor needs observation.segmentation (simulation only)")
+        depth = observation.depth if observation.true_depth is None else observation.true_depth
+        depth = np.where(depth > 0, depth, np.inf).astype(np.float32)
+        return sample_grasps(
+            depth,
+            observation.segmentation,
+            self.table_depth(observation.T_world_camera),
+            self.intrinsics.fx,
+            self.rng,
+            self.gripper,
+            self.sampling,
+        ).positives
+
+    def __call__(
+        self, x: torch.Tensor, observation: Observation, crop: InputCrop
+    ) -> Sequence[torch.Tensor]:
+        shape = (crop.size, crop.size)
+        count = np.zeros(shape, np.float32)
+        sums = np.zeros((3, *shape), np.float32)  # cos(2 theta), sin(2 theta), width / 150
+        for rect in crop.rects_to_input(self.labels(observation).rectangles()):
+            covered, angle, width = draw_grasp_maps(rect[None], shape)
+            count += covered
+            sums += covered * np.stack([np.cos(2 * angle), np.sin(2 * angle), width / WIDTH_SCALE])
+        seen = count > 0
+        mean = np.where(seen, sums / np.maximum(count, 1), [[[1.0]], [[0.0]], [[0.0]]])
+        maps = np.concatenate([(count / max(count.max(), 1))[None], mean]).astype(np.float32)
+        maps[3] = np.clip(maps[3], 0.0, 1.0)
+        return tuple(torch.from_numpy(m)[None, None] for m in maps)
+
+
+@dataclass
+class Command:
+    """One control cycle's output.
+
+    ``velocity`` ``(6,)``: world-frame ``(v m/s, omega rad/s)`` (zero without a target);
+    ``target``: the tracked world grasp (``None`` before any); ``pregrasp``: the PBVS target pose
+    ``T_world_ee`` ``4x4``; ``done``: the pre-grasp pose is reached; ``lost``: this frame had no
+    usable grasp (the previous target is kept); ``grasp``: the tracked grasp in camera pixels
+    (``None`` when lost); ``timings``: seconds spent in each of :data:`STAGES`.
+    """
+
+    velocity: np.ndarray
+    target: WorldGrasp | None
+    pregrasp: np.ndarray | None
+    done: bool
+    lost: bool
+    grasp: Grasps | None
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+class ClosedLoopGrasper:
+    """Closed-loop grasp detection, tracking and PBVS (module docstring).
+
+    Args:
+        predictor: a :data:`Predictor`, or an ``nn.Module`` (wrapped in
+            :class:`NetworkPredictor`).
+        modality: network input, ``d``, ``rgb`` or ``rgbd``.
+        input_size: side of the square network input (pixels).
+        intrinsics: the camera's intrinsics (pixels of the full camera image).
+        tracker: grasp tracker (default ``GraspTracker()``: top 5, 20 px, threshold 0.2).
+        controller: PBVS controller (default ``PBVSController()``).
+        approach_m: distance (metres) of the pre-grasp pose before the grasp point along the
+            approach axis (the end effector's ``z``); the final approach is left to the caller.
+        depth_window: radius (pixels) of the median depth window at the grasp centre.
+        smoothing: weight of the previous target in an exponential filter of the world target
+            (position, orientation and opening; 0 = none), which damps the frame-to-frame jitter
+            of the detections; a new grasp farther than ``reset_m`` from the filtered one
+            replaces it outright.
+        reset_m: distance (metres) beyond which a new grasp is not filtered with the old one.
+    """
+
+    def __init__(
+        self,
+        predictor: Predictor | nn.Module,
+        modality: str,
+        input_size: int,
+        intrinsics: CameraIntrinsics,
+        tracker: GraspTracker | None = None,
+        controller: PBVSController | None = None,
+        approach_m: float = 0.2,
+        depth_window: int = 2,
+        smoothing: float = 0.5,
+        reset_m: float = 0.03,
+    ) -> None:
+        if not 0 <= smoothing < 1:
+            raise ValueError(f"ClosedLoopGrasper: smoothing must be in [0, 1); got {smoothing}")
+        if isinstance(predictor, nn.Module):
+            predictor = NetworkPredictor(predictor)
+        self.predictor = predictor
+        self.modality = check_modality(modality)
+        self.input_size = int(input_size)
+        self.intrinsics = intrinsics
+        self.tracker = tracker or GraspTracker()
+        self.controller = controller or PBVSController()
+        self.approach_m = float(approach_m)
+        self.depth_window = int(depth_window)
+        self.smoothing = float(smoothing)
+        self.reset_m = float(reset_m)
+        self.target: WorldGrasp | None = None
+
+    @classmethod
+    def from_checkpoint(
+        cls, ckpt_path: str | Path, intrinsics: CameraIntrinsics, device: str = "cpu", **kwargs
+    ) -> ClosedLoopGrasper:
+        """A grasper running a trained ``GraspModule`` checkpoint, with its modality and input
+        size (``hparams.modality`` / ``hparams.input_size``)."""
+        from pegg.training.run import load_module
+
+        module = load_module(ckpt_path)
+        return cls(
+            NetworkPredictor(module, device),
+            module.hparams.modality,
+            int(module.hparams.input_size),
+            intrinsics,
+            **kwargs,
+        )
+
+    def reset(self) -> None:
+        """Start a new attempt: forget the tracked grasp and target."""
+        self.tracker.reset()
+        self.target = None
+
+    def pregrasp_pose(self, target: WorldGrasp) -> np.ndarray:
+        """``T_world_ee`` of the pre-grasp: the grasp frame moved back ``approach_m`` along its
+        approach axis."""
+        return make_pose(target.rotation, target.position - self.approach_m * target.rotation[:, 2])
+
+    def _filtered(self, seen: WorldGrasp, T_world_ee: np.ndarray) -> WorldGrasp:
+        """The new target from grasp ``seen``: blended with the current target (see
+        ``smoothing``; of ``seen`` and its symmetric twin, the one nearer the current target),
+        then turned to the twin nearer the end effector, so PBVS never turns more than 90
+        degrees about the approach axis."""
+        old = self.target
+        if old is not None and np.linalg.norm(seen.position - old.position) <= self.reset_m:
+            keep = self.smoothing
+            near = nearest_grasp_rotation(seen.rotation, old.rotation)
+            turn = matrix_to_axis_angle(near @ old.rotation.T)
+            seen = dataclasses.replace(
+                seen,
+                position=keep * old.position + (1 - keep) * seen.position,
+                rotation=axis_angle_to_matrix((1 - keep) * turn) @ old.rotation,
+                opening_m=keep * old.opening_m + (1 - keep) * seen.opening_m,
+                jaw_m=keep * old.jaw_m + (1 - keep) * seen.jaw_m,
+            )
+        rotation = nearest_grasp_rotation(seen.rotation, T_world_ee[:3, :3])
+        return dataclasses.replace(seen, rotation=rotation, yaw=yaw_of(rotation))
+
+    def _reference(self, T_world_camera: np.ndarray, crop: InputCrop) -> tuple[float, float] | None:
+        """The current target's position in this frame's network-input pixels (or ``None``)."""
+        if self.target is None:
+            return None
+        pixel, z = world_to_pixel(self.target.position, self.intrinsics, T_world_camera)
+        if not z > 0:
+            return None
+        return crop.point_to_input(float(pixel[0]), float(pixel[1]))
+
+    def step(
+        self,
+        rgb: np.ndarray | None,
+        depth: np.ndarray,
+        T_world_camera: np.ndarray,
+        T_world_ee: np.ndarray,
+        segmentation: np.ndarray | None = None,
+        true_depth: np.ndarray | None = None,
+    ) -> Command:
+        """One control cycle on a camera frame (see :class:`Observation` for the arguments;
+        ``segmentation`` and ``true_depth`` exist in simulation only, for the oracle)."""
+        observation = Observation(rgb, depth, T_world_camera, T_world_ee, segmentation, true_depth)
+        t0 = time.perf_counter()
+        crop = InputCrop.centred(depth.shape, self.input_size)
+        x = make_input(
+            crop.image(depth) if needs_depth(self.modality) else None,
+            crop.image(rgb) if needs_rgb(self.modality) else None,
+            self.modality,
+        )
+        x = torch.from_numpy(x)[None]
+        t1 = time.perf_counter()
+        maps = self.predictor(x, observation, crop)
+        t2 = time.perf_counter()
+        quality, angle, width = postprocess(*maps)
+        track = self.tracker.update(
+            quality[0], angle[0], width[0], reference=self._reference(T_world_camera, crop)
+        )
+        grasp = None if track.lost else crop.grasps_to_camera(track.grasp)
+        t3 = time.perf_counter()
+        if grasp is not None:
+            seen = image_grasp_to_world(
+                grasp, depth, self.intrinsics, T_world_camera, self.depth_window
+            )
+            if seen is None:
+                grasp = None
+            else:
+                self.target = self._filtered(seen, T_world_ee)
+        pregrasp = None if self.target is None else self.pregrasp_pose(self.target)
+        if pregrasp is None:
+            velocity, done = np.zeros(6), False
+        else:
+            velocity = self.controller.command(T_world_ee, pregrasp)
+            done = self.controller.reached(T_world_ee, pregrasp)
+        t4 = time.perf_counter()
+        timings = dict(zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True))
+        return Command(velocity, self.target, pregrasp, done, grasp is None, grasp, timings)

@@ -1,0 +1,108 @@
+"""Grasp tracking across control cycles (``shared/PROTOCOL.md`` §9).
+
+At the start of an attempt the tracker takes the best grasp (the global quality maximum that
+:func:`pegg.inference.detect_grasps` accepts as a peak); afterwards, among the ``k`` best peaks
+it keeps the one nearest in the image to the previous grasp, so the target does not jump between
+similar grasps. A frame without any peak keeps the last target and reports it lost.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from pegg.geometry import Grasps
+from pegg.inference import detect_grasps
+
+__all__ = ["GraspTracker", "TrackResult", "grasp_row"]
+
+
+def grasp_row(grasps: Grasps, index: int) -> Grasps:
+    """Grasp ``index`` of ``grasps`` as a :class:`~pegg.geometry.Grasps` of length 1."""
+    part = slice(index, index + 1)
+    quality = grasps.quality[part] if grasps.quality is not None else None
+    return Grasps(
+        grasps.centers[part],
+        grasps.angles[part],
+        grasps.lengths[part],
+        grasps.widths[part],
+        quality,
+    )
+
+
+@dataclass
+class TrackResult:
+    """One tracking step: the tracked grasp (length 1, ``None`` before any was seen), whether
+    this frame had no peak (``lost``; the grasp is then the previous one) and the candidates
+    (the ``k`` best peaks, best first) with the index of the chosen one (``-1`` when lost)."""
+
+    grasp: Grasps | None
+    lost: bool
+    candidates: Grasps
+    index: int
+
+
+def _as_map(x: torch.Tensor) -> torch.Tensor:
+    """A post-processed map ``(H, W)`` or ``(1, H, W)`` as ``(1, H, W)``."""
+    x = torch.as_tensor(x)
+    if x.dim() == 2:
+        return x[None]
+    if x.dim() == 3 and x.shape[0] == 1:
+        return x
+    raise ValueError(f"GraspTracker: expected one map (H, W) or (1, H, W); got {tuple(x.shape)}")
+
+
+class GraspTracker:
+    """Tracks one grasp over post-processed maps (``pegg.inference.postprocess`` outputs).
+
+    Args:
+        k: number of best peaks considered after the first frame.
+        min_distance: minimum peak spacing and border margin (pixels), as in ``detect_grasps``.
+        threshold: absolute quality threshold of a peak.
+    """
+
+    def __init__(self, k: int = 5, min_distance: int = 20, threshold: float = 0.2) -> None:
+        if k < 1:
+            raise ValueError(f"GraspTracker: k must be >= 1; got {k}")
+        self.k = int(k)
+        self.min_distance = int(min_distance)
+        self.threshold = float(threshold)
+        self.previous: Grasps | None = None
+
+    def reset(self) -> None:
+        """Forget the tracked grasp: the next frame takes the best grasp again."""
+        self.previous = None
+
+    def update(
+        self,
+        quality: torch.Tensor,
+        angle: torch.Tensor,
+        width: torch.Tensor,
+        reference: tuple[float, float] | None = None,
+    ) -> TrackResult:
+        """Track on one frame's maps ``(H, W)`` (quality, angle rad, width px).
+
+        ``reference`` ``(row, col)`` replaces the previous grasp's centre as the point to stay
+        near (e.g. the previous world target projected into the current image of a moving
+        camera); it is ignored before the first grasp.
+        """
+        candidates = detect_grasps(
+            _as_map(quality),
+            _as_map(angle),
+            _as_map(width),
+            k=self.k,
+            min_distance=self.min_distance,
+            threshold=self.threshold,
+        )[0]
+        if len(candidates) == 0:
+            return TrackResult(self.previous, True, candidates, -1)
+        index = 0
+        if self.previous is not None:
+            if reference is None:
+                anchor = self.previous.centers[0].to(candidates.centers)
+            else:
+                anchor = torch.as_tensor(reference, dtype=candidates.centers.dtype)
+            index = int(torch.linalg.vector_norm(candidates.centers - anchor, dim=1).argmin())
+        self.previous = grasp_row(candidates, index)
+        return TrackResult(self.previous, False, candidates, index)

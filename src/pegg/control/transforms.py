@@ -1,0 +1,318 @@
+"""Camera model, rigid transforms and image grasps in the world (``shared/PROTOCOL.md`` §1, §9).
+
+Frames and units:
+
+- Camera frame (computer-vision convention): ``x`` right (``+col``), ``y`` down (``+row``), ``z``
+  forward along the optical axis; pixel centres at integer ``(col, row)``; metres.
+- Poses are ``4x4`` homogeneous matrices ``T_a_b`` mapping points of frame ``b`` into frame ``a``
+  (``p_a = T_a_b @ p_b``). Rotations are ``3x3``; axis-angle vectors are ``axis * angle`` (rad).
+- Grasp frame (also the gripper's end-effector frame): origin at the grasp point, ``x`` along the
+  closing axis of the fingers, ``z`` the approach direction (into the scene), ``y = z x x``. Seen
+  by a camera whose optical axis is the approach direction, a grasp at image angle ``theta``
+  (positive anticlockwise on screen, rows down) has ``x = (cos theta, -sin theta, 0)`` in the
+  camera frame, so ``R_camera_grasp = Rz(-theta)``.
+- For a top-down camera, ``R_world_camera = Rz(psi) @ diag(1, -1, -1)`` (``psi`` the camera's yaw:
+  image right is world ``(cos psi, sin psi)``) and the grasp's world yaw is ``psi + theta``: at
+  ``psi = 0`` image right is world ``+x``, image up is world ``+y`` and the on-screen angle is the
+  yaw about world ``+z``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pegg.geometry import Grasps, wrap_angle
+
+__all__ = [
+    "CameraIntrinsics",
+    "WorldGrasp",
+    "axis_angle_to_matrix",
+    "camera_to_world",
+    "grasp_rotation",
+    "image_grasp_to_world",
+    "invert_pose",
+    "make_pose",
+    "matrix_to_axis_angle",
+    "matrix_to_quaternion",
+    "nearest_grasp_rotation",
+    "pixel_to_camera",
+    "pose_error",
+    "quaternion_to_matrix",
+    "robust_depth",
+    "rotation_x",
+    "rotation_y",
+    "rotation_z",
+    "world_to_pixel",
+    "yaw_of",
+]
+
+TOP_DOWN = np.diag([1.0, -1.0, -1.0])
+"""``R_world_camera`` of a camera looking straight down with image right = world ``+x``."""
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics in pixels: focal lengths ``fx``, ``fy`` and principal point ``cx``
+    (column), ``cy`` (row), pixel centres at integer coordinates."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    @classmethod
+    def from_fov(cls, width: int, height: int, fov_y_deg: float) -> CameraIntrinsics:
+        """Square pixels, vertical field of view ``fov_y_deg``, principal point at the image
+        centre ``((width - 1) / 2, (height - 1) / 2)``."""
+        if width <= 0 or height <= 0 or not 0 < fov_y_deg < 180:
+            raise ValueError(
+                f"CameraIntrinsics.from_fov: need positive width/height and 0 < fov_y_deg < 180; "
+                f"got {width}, {height}, {fov_y_deg}"
+            )
+        f = (height / 2) / math.tan(math.radians(fov_y_deg) / 2)
+        return cls(fx=f, fy=f, cx=(width - 1) / 2, cy=(height - 1) / 2)
+
+
+# --- Rotations and poses ------------------------------------------------------------------------
+
+
+def rotation_x(angle: float) -> np.ndarray:
+    """Rotation by ``angle`` rad about ``x`` (right-handed)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rotation_y(angle: float) -> np.ndarray:
+    """Rotation by ``angle`` rad about ``y`` (right-handed)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rotation_z(angle: float) -> np.ndarray:
+    """Rotation by ``angle`` rad about ``z`` (right-handed)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def make_pose(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """``4x4`` pose from a ``3x3`` rotation and a ``(3,)`` translation (metres)."""
+    pose = np.eye(4)
+    pose[:3, :3] = np.asarray(rotation, dtype=np.float64)
+    pose[:3, 3] = np.asarray(translation, dtype=np.float64)
+    return pose
+
+
+def invert_pose(pose: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid ``4x4`` pose: ``T_b_a`` from ``T_a_b``."""
+    rotation = np.asarray(pose[:3, :3], dtype=np.float64)
+    return make_pose(rotation.T, -rotation.T @ np.asarray(pose[:3, 3], dtype=np.float64))
+
+
+def axis_angle_to_matrix(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation matrix of an axis-angle vector ``(3,)`` (Rodrigues' formula)."""
+    rotvec = np.asarray(rotvec, dtype=np.float64)
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = rotvec / angle
+    skew = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * skew + (1 - math.cos(angle)) * skew @ skew
+
+
+def matrix_to_axis_angle(rotation: np.ndarray) -> np.ndarray:
+    """Axis-angle vector ``(3,)`` of a rotation matrix, angle in ``[0, pi]`` (the log map)."""
+    r = np.asarray(rotation, dtype=np.float64)
+    cos_angle = float(np.clip((np.trace(r) - 1) / 2, -1.0, 1.0))
+    angle = math.acos(cos_angle)
+    vee = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]) / 2
+    if angle < 1e-6:
+        return vee
+    if angle < math.pi - 1e-3:
+        return vee * (angle / math.sin(angle))
+    # Near pi, sin(angle) vanishes: take the axis from the symmetric part,
+    # (R + R^T) / 2 = cos(angle) I + (1 - cos(angle)) k k^T.
+    k_outer = ((r + r.T) / 2 - cos_angle * np.eye(3)) / (1 - cos_angle)
+    axis = k_outer[int(np.argmax(np.diag(k_outer)))]
+    axis = axis / np.linalg.norm(axis)
+    if np.dot(axis, vee) < 0:
+        axis = -axis
+    return axis * angle
+
+
+def pose_error(current: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Error from pose ``current`` to pose ``target`` (both ``T_world_x``), in the world frame:
+    translation ``target - current`` (metres) and the axis-angle ``log(R_t R_c^T)`` (rad), the
+    rotation that brings ``current`` onto ``target``."""
+    current, target = np.asarray(current, np.float64), np.asarray(target, np.float64)
+    translation = target[:3, 3] - current[:3, 3]
+    rotation = matrix_to_axis_angle(target[:3, :3] @ current[:3, :3].T)
+    return translation, rotation
+
+
+def matrix_to_quaternion(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternion ``(x, y, z, w)`` (pybullet's order) of a rotation matrix, ``w >= 0``."""
+    r = np.asarray(rotation, dtype=np.float64)
+    trace = np.trace(r)
+    if trace > 0:
+        s = 2 * math.sqrt(trace + 1)
+        q = [(r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, s / 4]
+    else:
+        i = int(np.argmax(np.diag(r)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2 * math.sqrt(1 + r[i, i] - r[j, j] - r[k, k])
+        q = [0.0, 0.0, 0.0, (r[k, j] - r[j, k]) / s]
+        q[i] = s / 4
+        q[j] = (r[j, i] + r[i, j]) / s
+        q[k] = (r[k, i] + r[i, k]) / s
+    q = np.asarray(q)
+    return q if q[3] >= 0 else -q
+
+
+def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a quaternion ``(x, y, z, w)`` (normalised first)."""
+    x, y, z, w = np.asarray(quaternion, dtype=np.float64) / np.linalg.norm(quaternion)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def nearest_grasp_rotation(rotation: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Of a grasp frame ``rotation`` and its twin turned by ``pi`` about the approach axis (the
+    same grasp: grasps are symmetric under ``pi``), the one nearer to ``reference``."""
+    rotation = np.asarray(rotation, dtype=np.float64)
+    twin = rotation @ rotation_z(math.pi)
+    reference_t = np.asarray(reference, dtype=np.float64).T
+    angles = [np.linalg.norm(matrix_to_axis_angle(r @ reference_t)) for r in (rotation, twin)]
+    return rotation if angles[0] <= angles[1] else twin
+
+
+def yaw_of(rotation: np.ndarray) -> float:
+    """Yaw (rad, in ``[-pi/2, pi/2)``) about world ``z`` of a grasp frame's closing axis ``x``,
+    using the grasp's symmetry under ``pi``."""
+    x_axis = np.asarray(rotation, dtype=np.float64)[:, 0]
+    return float(wrap_angle(math.atan2(x_axis[1], x_axis[0])))
+
+
+# --- Pixels, camera and world -------------------------------------------------------------------
+
+
+def pixel_to_camera(row: np.ndarray, col: np.ndarray, depth: np.ndarray, K: CameraIntrinsics):
+    """Camera-frame points ``(..., 3)`` metres of pixels ``(row, col)`` at z-depth ``depth``
+    (metres); arrays broadcast together (scalars give a ``(3,)`` point)."""
+    row, col, depth = (np.asarray(a, dtype=np.float64) for a in (row, col, depth))
+    return np.stack(
+        np.broadcast_arrays((col - K.cx) * depth / K.fx, (row - K.cy) * depth / K.fy, depth),
+        axis=-1,
+    )
+
+
+def camera_to_world(points: np.ndarray, T_world_camera: np.ndarray) -> np.ndarray:
+    """World points ``(..., 3)`` of camera-frame points ``(..., 3)`` (metres)."""
+    points = np.asarray(points, dtype=np.float64)
+    pose = np.asarray(T_world_camera, dtype=np.float64)
+    return points @ pose[:3, :3].T + pose[:3, 3]
+
+
+def world_to_pixel(
+    points: np.ndarray, K: CameraIntrinsics, T_world_camera: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel ``(rows, cols)`` and z-depths ``(...,)`` of world points ``(..., 3)`` (metres):
+    the inverse of :func:`pixel_to_camera` followed by :func:`camera_to_world`."""
+    camera = camera_to_world(points, invert_pose(T_world_camera))
+    z = camera[..., 2]
+    rows = K.cy + K.fy * camera[..., 1] / z
+    cols = K.cx + K.fx * camera[..., 0] / z
+    return np.stack([rows, cols], axis=-1), z
+
+
+def robust_depth(depth: np.ndarray, row: float, col: float, radius: int = 2) -> float:
+    """Median z-depth (metres) of the ``(2 radius + 1)``-square window around pixel
+    ``(row, col)``, ignoring holes (zero, negative or non-finite); ``nan`` if all are holes."""
+    depth = np.asarray(depth)
+    r, c = int(round(float(row))), int(round(float(col)))
+    window = depth[
+        max(0, r - radius) : r + radius + 1,
+        max(0, c - radius) : c + radius + 1,
+    ]
+    valid = window[np.isfinite(window) & (window > 0)]
+    return float(np.median(valid)) if valid.size else math.nan
+
+
+def grasp_rotation(theta: float, R_world_camera: np.ndarray) -> np.ndarray:
+    """World rotation of the grasp frame (module docstring) of a grasp at image angle ``theta``
+    (rad) seen by a camera with orientation ``R_world_camera``: ``R_world_camera @ Rz(-theta)``.
+    The approach direction (grasp ``z``) is the camera's optical axis."""
+    return np.asarray(R_world_camera, dtype=np.float64) @ rotation_z(-float(theta))
+
+
+@dataclass(frozen=True)
+class WorldGrasp:
+    """A grasp in the world frame.
+
+    ``position`` ``(3,)``: the surface point seen at the grasp centre (metres); ``rotation``
+    ``(3, 3)``: the grasp frame (``x`` closing axis, ``z`` approach); ``yaw``: the closing
+    axis' angle about world ``z`` (rad, ``[-pi/2, pi/2)``); ``opening_m`` and ``jaw_m``: the
+    opening and jaw size (metres); ``quality``; ``pixel`` ``(row, col)`` and ``depth_m`` where it
+    was seen.
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    yaw: float
+    opening_m: float
+    jaw_m: float
+    quality: float
+    pixel: tuple[float, float]
+    depth_m: float
+
+    def pose(self) -> np.ndarray:
+        """``T_world_grasp`` ``4x4``."""
+        return make_pose(self.rotation, self.position)
+
+
+def _scalar(x) -> float:
+    return float(x.item() if hasattr(x, "item") else x)
+
+
+def image_grasp_to_world(
+    grasp: Grasps,
+    depth: np.ndarray,
+    K: CameraIntrinsics,
+    T_world_camera: np.ndarray,
+    window_radius: int = 2,
+) -> WorldGrasp | None:
+    """The world grasp of a single image grasp (a :class:`pegg.geometry.Grasps` of length 1,
+    pixels of the camera image described by ``K``).
+
+    The centre is back-projected with the median depth of a ``(2 window_radius + 1)`` window
+    (holes ignored) and moved into the world by ``T_world_camera``; pixel lengths become metres
+    through the same depth (``length_px * depth / fx``). Returns ``None`` when every depth in
+    the window is a hole.
+    """
+    if len(grasp) != 1:
+        raise ValueError(f"image_grasp_to_world: expected one grasp, got {len(grasp)}")
+    row, col = (_scalar(v) for v in grasp.centers[0])
+    z = robust_depth(depth, row, col, window_radius)
+    if not math.isfinite(z):
+        return None
+    pose = np.asarray(T_world_camera, dtype=np.float64)
+    position = camera_to_world(pixel_to_camera(row, col, z, K), pose)
+    rotation = grasp_rotation(_scalar(grasp.angles[0]), pose[:3, :3])
+    quality = _scalar(grasp.quality[0]) if grasp.quality is not None else math.nan
+    return WorldGrasp(
+        position=position,
+        rotation=rotation,
+        yaw=yaw_of(rotation),
+        opening_m=_scalar(grasp.lengths[0]) * z / K.fx,
+        jaw_m=_scalar(grasp.widths[0]) * z / K.fx,
+        quality=quality,
+        pixel=(row, col),
+        depth_m=z,
+    )

@@ -1,0 +1,140 @@
+"""``python -m pegg.sim``: closed-loop grasping trials in simulation.
+
+    python -m pegg.sim --scenario static --trials 10 --seed 0 --oracle --out logs/sim/static
+    python -m pegg.sim --scenario clutter --trials 3 --ckpt logs/demo/train/checkpoints/best.ckpt
+
+Prints each trial and the success rate (objects lifted / attempts), writes ``trials.csv`` and
+``episode.png`` (camera frames of the first trial's first attempt with the tracked grasp, and a
+side view after the lift) into ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pegg.control.grasper import ClosedLoopGrasper, OraclePredictor
+from pegg.control.transforms import CameraIntrinsics
+from pegg.data.synthetic.scene import OBJECT_SETS
+from pegg.sim.episodes import (
+    SCENARIOS,
+    SimConfig,
+    TrialResult,
+    episode_strip,
+    run_trial,
+    success_rate,
+)
+from pegg.viz import save_png
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="python -m pegg.sim", description="Closed-loop grasping trials in simulation."
+    )
+    parser.add_argument("--scenario", choices=SCENARIOS, default="static")
+    parser.add_argument("--trials", type=int, default=10, help="trials (scenes) to run")
+    parser.add_argument("--seed", type=int, default=0)
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--ckpt", type=Path, help="a trained GraspModule checkpoint")
+    source.add_argument(
+        "--oracle", action="store_true", help="the simulated labeller as the network (default)"
+    )
+    parser.add_argument("--size", type=int, default=160, help="camera image side (pixels)")
+    parser.add_argument("--objects", type=int, default=5, help="objects in a clutter scene")
+    parser.add_argument("--object-set", choices=OBJECT_SETS, default="everyday")
+    parser.add_argument("--stereo", action="store_true", help="stereo-like depth noise and holes")
+    parser.add_argument("--device", default="cpu", help="device of the network (--ckpt)")
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument("--out", type=Path, default=None, help="default: logs/sim/<scenario>")
+    args = parser.parse_args(argv)
+    if args.trials < 1:
+        parser.error(f"--trials must be at least 1; got {args.trials}")
+    if args.ckpt is not None and not args.ckpt.is_file():
+        parser.error(f"--ckpt {args.ckpt}: no such checkpoint file")
+    return args
+
+
+def make_grasper_factory(args: argparse.Namespace, config: SimConfig):
+    """``make_grasper(intrinsics, rng)`` for :func:`run_trial`: the oracle, or the network of
+    ``--ckpt`` (loaded once)."""
+    if args.ckpt is None:
+
+        def oracle(intrinsics: CameraIntrinsics, rng: np.random.Generator) -> ClosedLoopGrasper:
+            return ClosedLoopGrasper(
+                OraclePredictor(intrinsics, rng),
+                "d",
+                config.camera_size,
+                intrinsics,
+                approach_m=config.approach_m,
+            )
+
+        return oracle
+    loaded: dict[str, ClosedLoopGrasper] = {}
+
+    def network(intrinsics: CameraIntrinsics, rng: np.random.Generator) -> ClosedLoopGrasper:
+        if "grasper" not in loaded:
+            loaded["grasper"] = ClosedLoopGrasper.from_checkpoint(
+                args.ckpt, intrinsics, device=args.device, approach_m=config.approach_m
+            )
+        return loaded["grasper"]
+
+    return network
+
+
+def write_csv(results: list[TrialResult], path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = [r.row() for r in results]
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    torch.set_num_threads(max(1, args.threads))
+    config = SimConfig(
+        camera_size=args.size,
+        object_set=args.object_set,
+        clutter_objects=args.objects,
+        stereo=args.stereo,
+    )
+    out = args.out or Path("logs/sim") / args.scenario
+    make_grasper = make_grasper_factory(args, config)
+    source = f"checkpoint {args.ckpt}" if args.ckpt else "oracle (antipodal labeller)"
+    print(f"{args.scenario}: {args.trials} trial(s), seed {args.seed}, {source}, {args.size} px")
+    results = []
+    for trial in range(args.trials):
+        result, attempts = run_trial(
+            args.scenario, trial, args.seed, config, make_grasper, record=trial == 0
+        )
+        results.append(result)
+        moved = ""
+        if args.scenario == "dynamic":
+            moved = f", moved {100 * result.moved_m:.1f} cm / {result.turned_deg:.0f} deg"
+        print(
+            f"  trial {trial}: {result.objects}: {result.cleared}/{result.attempts} "
+            f"({result.outcomes}){moved}, {result.cycles} cycles, {result.wall_s:.1f} s"
+        )
+        if trial == 0 and attempts:
+            picture = save_png(episode_strip(attempts[0]), out / "episode.png")
+            print(f"  picture: {picture}")
+    write_csv(results, out / "trials.csv")
+    cleared = sum(r.cleared for r in results)
+    tried = sum(r.attempts for r in results)
+    cycle_ms = float(np.nanmean([r.ms_per_cycle for r in results]))
+    print(
+        f"{args.scenario}: success rate {cleared}/{tried} = {100 * success_rate(results):.1f} % "
+        f"(objects lifted / attempts); {cycle_ms:.0f} ms per control cycle on this CPU"
+    )
+    print(f"per-trial results: {out / 'trials.csv'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
