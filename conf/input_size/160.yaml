@@ -1,0 +1,2 @@
+# @package data
+input_size: 160
