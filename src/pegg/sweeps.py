@@ -52,10 +52,14 @@ Published = dict[str, dict[str, float]]
 
 
 def parse_overrides(overrides: Sequence[str]) -> dict[str, str]:
-    """``["+a.b=1", "modality=d"]`` -> ``{"a.b": "1", "modality": "d"}`` (values stay strings)."""
+    """``["+a.b=1", "modality=d", "input_size='480'"]`` -> ``{"a.b": "1", "modality": "d",
+    "input_size": "480"}``: values stay strings, without the quotes Hydra's grammar needs for
+    numeric group choices."""
     parsed = {}
     for override in overrides:
         key, _, value = str(override).partition("=")
+        if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
+            value = value[1:-1]
         parsed[key.lstrip("+")] = value
     return parsed
 
