@@ -57,7 +57,9 @@ def compose_cfg(name, overrides):
 
 @pytest.mark.parametrize("model", ["pegg", "ggcnn", "ggcnn2", "grconvnet"])
 def test_every_model_trains_checkpoints_and_logs(model, jacquard_root, tmp_path):
-    result = fit(compose_cfg("train", tiny(jacquard_root, tmp_path, f"model={model}")))
+    """With the default loggers: offline Weights & Biases plus CSV."""
+    overrides = tiny(jacquard_root, tmp_path, f"model={model}", "logger=wandb")
+    result = fit(compose_cfg("train", overrides))
     metrics = result["metrics"]
     assert 0.0 <= metrics["test/acc"] <= 1.0 and torch.isfinite(
         torch.tensor(metrics["train/loss_epoch"])
@@ -70,6 +72,9 @@ def test_every_model_trains_checkpoints_and_logs(model, jacquard_root, tmp_path)
     assert {"train/loss_step", "val/acc", "val/loss_quality", "test/acc"} <= set(header)
     picture = cv2.imread(str(tmp_path / "images" / "val_epoch000.png"))
     assert picture is not None and picture.std() > 0
+    runs = list((tmp_path / "wandb").glob("offline-run-*"))
+    assert len(runs) == 1 and any(runs[0].rglob("*.wandb"))
+    assert any(runs[0].rglob("val/grasps*.png"))  # the validation pictures reached the dashboard
 
 
 def test_synthetic_default_generates_on_first_use_and_tests_best_checkpoint(tmp_path):
@@ -87,14 +92,6 @@ def test_synthetic_default_generates_on_first_use_and_tests_best_checkpoint(tmp_
     result = fit(compose_cfg("train", overrides))
     assert (root / "camera.json").is_file() and len(list(root.rglob("*_grasps.txt"))) == 12
     assert "test/acc" in result["metrics"]  # the best checkpoint reloaded for testing
-
-
-def test_offline_wandb_logger_writes_a_local_run(jacquard_root, tmp_path, monkeypatch):
-    monkeypatch.setenv("WANDB_MODE", "offline")
-    cfg = compose_cfg("train", tiny(jacquard_root, tmp_path, "logger=wandb", "test=false"))
-    fit(cfg)
-    runs = list((tmp_path / "wandb").glob("offline-run-*"))
-    assert len(runs) == 1 and any(runs[0].rglob("*.wandb"))
 
 
 def test_checkpoint_evaluates_and_resumes(jacquard_root, tmp_path):

@@ -59,7 +59,18 @@ def _finish_wandb() -> None:
 
 
 def fit(cfg: DictConfig) -> dict[str, Any]:
-    """Train (and test) one configuration; returns the final metrics."""
+    """Train (and test) one configuration; returns the final metrics.
+
+    A Weights & Biases run it started is finished on the way out (also after an error), so the
+    next ``fit`` in the same process (a multirun, a test) starts a run of its own.
+    """
+    try:
+        return _fit(cfg)
+    finally:
+        _finish_wandb()
+
+
+def _fit(cfg: DictConfig) -> dict[str, Any]:
     validate_train_config(cfg)
     L.seed_everything(cfg.seed, workers=True)
     out = output_dir(cfg)
@@ -109,12 +120,10 @@ def train(cfg: DictConfig) -> float:
                 "traceback": traceback.format_exc(),
             },
         )
-        _finish_wandb()
         if _is_multirun():
             log.error("run failed, recorded in %s: %s", output_dir(cfg) / RESULT_FILE, error)
             return float("nan")
         raise
-    _finish_wandb()
     write_result(cfg, {"status": "ok", **result})
     objective = str(cfg.get("objective", "val/acc"))
     metrics = result["metrics"]
