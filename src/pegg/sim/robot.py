@@ -100,9 +100,7 @@ class EyeInHandCamera:
             physicsClientId=client,
         )
         rgb = np.asarray(rgba, np.uint8).reshape(cam.height, cam.width, 4)[..., :3].copy()
-        zbuffer = np.asarray(zbuffer, np.float64).reshape(cam.height, cam.width)
-        near, far = cam.near_m, cam.far_m
-        depth = (far * near / (far - (far - near) * zbuffer)).astype(np.float32)
+        depth = cam.depth_from_zbuffer(np.asarray(zbuffer).reshape(cam.height, cam.width))
         return Frame(rgb, depth, np.asarray(seg, np.int64).reshape(cam.height, cam.width))
 
 

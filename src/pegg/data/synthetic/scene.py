@@ -68,6 +68,12 @@ class Camera:
             far_m=height_m + 0.5,
         )
 
+    def depth_from_zbuffer(self, zbuffer: np.ndarray) -> np.ndarray:
+        """Metric z-depth (float32, metres) from an OpenGL z-buffer in [0, 1] of this camera."""
+        near, far = self.near_m, self.far_m
+        zbuffer = np.asarray(zbuffer, np.float64)
+        return (far * near / (far - (far - near) * zbuffer)).astype(np.float32)
+
     def view_half_extent_m(self) -> tuple[float, float]:
         """Half the table area seen by the camera, ``(x, y)`` metres."""
         return (self.width / 2) * self.height_m / self.fx, (
@@ -359,7 +365,5 @@ class SceneSimulator:
             physicsClientId=self._client,
         )
         rgb = np.asarray(rgba, np.uint8).reshape(h, w, 4)[..., :3].copy()
-        zbuffer = np.asarray(zbuffer, np.float64).reshape(h, w)
-        near, far = camera.near_m, camera.far_m
-        depth = (far * near / (far - (far - near) * zbuffer)).astype(np.float32)
+        depth = camera.depth_from_zbuffer(np.asarray(zbuffer).reshape(h, w))
         return rgb, depth, np.asarray(seg, np.int64).reshape(h, w)
