@@ -150,6 +150,16 @@ def test_input_size_not_multiple_of_eight_is_refused(jacquard_root, tmp_path):
     assert not (tmp_path / "checkpoints").exists()
 
 
+def test_unknown_modality_is_refused(jacquard_root, tmp_path):
+    cfg = compose_cfg("train", tiny(jacquard_root, tmp_path, "data.modality=depth"))
+    with pytest.raises(
+        ConfigError,
+        match=r"data.modality='depth' is not a modality; expected "
+        r"one of \('d', 'rgb', 'rgbd'\)",
+    ):
+        fit(cfg)
+
+
 def test_missing_data_root_is_refused(tmp_path):
     cfg = compose_cfg("train", tiny(tmp_path / "nowhere", tmp_path))
     with pytest.raises(ConfigError, match=r"data.root=.*nowhere.* does not exist"):

@@ -7,9 +7,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from pegg.data.normalise import channels_for
-
-MODALITIES = ("d", "rgb", "rgbd")
+from pegg.data.normalise import MODALITIES, channels_for
 
 
 class ConfigError(ValueError):
@@ -18,7 +16,9 @@ class ConfigError(ValueError):
 
 def check_modality(modality: Any, key: str = "data.modality") -> str:
     if modality not in MODALITIES:
-        raise ConfigError(f"{key}={modality!r} is not a modality; expected one of {MODALITIES}")
+        raise ConfigError(
+            f"{key}={modality!r} is not a modality; expected one of {tuple(MODALITIES)}"
+        )
     return str(modality)
 
 
