@@ -67,10 +67,10 @@ def write_jacquard(root: Path, samples: int, rng: np.random.Generator) -> None:
         prefix = folder / f"{i % 5}_{obj}"
         cv2.imwrite(f"{prefix}_RGB.png", _photo(rng, (size, size)))
         cv2.imwrite(f"{prefix}_perfect_depth.tiff", _depth(rng, (size, size)))
-        centers, angles, lengths, widths = _grasps(rng, 21, (512, 512), 80, 120)
+        centers, angles, openings, jaws = _grasps(rng, 21, (512, 512), 80, 120)
         lines = [
             f"{c:.2f};{r:.2f};{-np.degrees(a):.2f};{length:.2f};{w:.2f}"
-            for (r, c), a, length, w in zip(centers, angles, lengths, widths, strict=True)
+            for (r, c), a, length, w in zip(centers, angles, openings, jaws, strict=True)
         ]
         Path(f"{prefix}_grasps.txt").write_text("\n".join(lines) + "\n")
 

@@ -38,16 +38,16 @@ N_GT = 30
 def make_images(rng: np.random.Generator, size: int, n: int):
     """Post-processed maps ``(n, S, S)`` float32 and ``n`` ground-truth sets ``(30, 4, 2)``."""
     q = np.zeros((n, size, size), np.float32)
-    angle, width = np.zeros_like(q), np.zeros_like(q)
+    angle, opening = np.zeros_like(q), np.zeros_like(q)
     targets = []
     rr, cc = np.mgrid[0:size, 0:size]
     for i in range(n):
         obj = size / 2 + rng.normal(0, size * 0.06, 2)
         centers = obj + rng.normal(0, size * 0.06, (N_GT, 2))
         angles = rng.uniform(-math.pi / 2, math.pi / 2, N_GT)
-        lengths = rng.uniform(0.08, 0.2, N_GT) * size
+        openings = rng.uniform(0.08, 0.2, N_GT) * size
         targets.append(
-            grasps_to_rectangles(centers, angles, lengths, lengths * rng.uniform(0.3, 0.6, N_GT))
+            grasps_to_rectangles(centers, angles, openings, openings * rng.uniform(0.3, 0.6, N_GT))
         )
         # Quality blobs near three ground-truth centres; the strongest one decides.
         picks = rng.choice(N_GT, 3, replace=False)
@@ -57,19 +57,19 @@ def make_images(rng: np.random.Generator, size: int, n: int):
             q[i] = np.maximum(q[i], (0.9 - 0.2 * rank) * np.exp(-d2 / (2 * (size * 0.03) ** 2)))
         q[i] += ndi.gaussian_filter(rng.normal(0, 0.05, (size, size)), 2)
         angle[i] = angles[picks[0]] + rng.normal(0, 0.4)
-        width[i] = lengths[picks[0]] * rng.uniform(0.6, 1.4)
-    return q, angle, width, targets
+        opening[i] = openings[picks[0]] * rng.uniform(0.6, 1.4)
+    return q, angle, opening, targets
 
 
-def reference_detect(q: np.ndarray, angle: np.ndarray, width: np.ndarray):
-    """The lineage's detection: best peak, ``length = width[peak]``, jaw ``length / 2``."""
+def reference_detect(q: np.ndarray, angle: np.ndarray, opening: np.ndarray):
+    """The lineage's detection: best peak, ``length = opening[peak]``, jaw ``length / 2``."""
     out = []
     for i in range(len(q)):
         peaks = peak_local_max(q[i], min_distance=20, threshold_abs=0.2, num_peaks=1)
-        lengths = width[i][tuple(peaks.T)].astype(np.float64)
+        openings = opening[i][tuple(peaks.T)].astype(np.float64)
         angles = angle[i][tuple(peaks.T)].astype(np.float64)
         out.append(
-            (grasps_to_rectangles(peaks.astype(np.float64), angles, lengths, lengths / 2), angles)
+            (grasps_to_rectangles(peaks.astype(np.float64), angles, openings, openings / 2), angles)
         )
     return out
 
@@ -107,14 +107,14 @@ def best_rates(runs: dict[str, tuple[Callable[[], object], int]], repeats: int) 
 
 
 def bench_size(rng, size: int, batch: int, n_images: int, n_ref: int, device, repeats: int):
-    q, angle, width, targets = make_images(rng, size, n_images)
+    q, angle, opening, targets = make_images(rng, size, n_images)
     sync = torch.cuda.synchronize if device.type == "cuda" else (lambda: None)
     chunks = [slice(i, i + batch) for i in range(0, n_images, batch)]
-    maps = [tuple(torch.from_numpy(m[c]).to(device) for m in (q, angle, width)) for c in chunks]
+    maps = [tuple(torch.from_numpy(m[c]).to(device) for m in (q, angle, opening)) for c in chunks]
     gts = [[torch.from_numpy(t).to(device) for t in targets[c]] for c in chunks]
     metric = RectangleMetric().to(device)
     dets = [detect_grasps(*m) for m in maps]
-    ref_dets = reference_detect(q[:n_ref], angle[:n_ref], width[:n_ref])
+    ref_dets = reference_detect(q[:n_ref], angle[:n_ref], opening[:n_ref])
 
     def update():
         for m, t in zip(maps, gts, strict=True):
@@ -127,7 +127,9 @@ def bench_size(rng, size: int, batch: int, n_images: int, n_ref: int, device, re
         sync()
 
     def reference_update():
-        reference_score(reference_detect(q[:n_ref], angle[:n_ref], width[:n_ref]), targets[:n_ref])
+        reference_score(
+            reference_detect(q[:n_ref], angle[:n_ref], opening[:n_ref]), targets[:n_ref]
+        )
 
     def reference_scoring():
         reference_score(ref_dets, targets[:n_ref])

@@ -40,12 +40,12 @@ from pegg.inference import postprocess
 K = CameraIntrinsics(fx=500.0, fy=500.0, cx=49.5, cy=39.5)
 
 
-def one_grasp(row, col, theta, length=40.0, width=20.0, quality=0.9) -> Grasps:
+def one_grasp(row, col, theta, opening=40.0, jaw=20.0, quality=0.9) -> Grasps:
     return Grasps(
         np.array([[row, col]], float),
         np.array([theta]),
-        np.array([length]),
-        np.array([width]),
+        np.array([opening]),
+        np.array([jaw]),
         np.array([quality]),
     )
 
@@ -143,7 +143,7 @@ def test_the_world_closing_axis_joins_the_rectangle_jaws():
     """Corner 0 -> 1 of the image rectangle (pegg.geometry) is the world closing axis."""
     depth = np.full((80, 100), 0.5, np.float32)
     pose = top_down(x=0.02, yaw=0.4)
-    image = one_grasp(40, 50, math.radians(30), length=60.0)
+    image = one_grasp(40, 50, math.radians(30), opening=60.0)
     grasp = image_grasp_to_world(image, depth, K, pose)
     corners = image.rectangles()[0]
     axis_mid = [(corners[0] + corners[3]) / 2, (corners[1] + corners[2]) / 2]  # jaw midpoints
@@ -322,8 +322,8 @@ def test_input_crop_takes_the_centred_square_and_maps_grasps_back():
     crop = InputCrop.centred((80, 120), 40)
     assert (crop.top, crop.left, crop.side, crop.factor) == (0, 20, 80, 0.5)
     assert crop.image(np.zeros((80, 120, 3), np.uint8)).shape == (40, 40, 3)
-    back = crop.grasps_to_camera(one_grasp(10, 15, 0.3, length=20.0, width=10.0))
-    assert np.allclose(back.centers, [[20, 50]]) and np.allclose(back.lengths, [40])
+    back = crop.grasps_to_camera(one_grasp(10, 15, 0.3, opening=20.0, jaw=10.0))
+    assert np.allclose(back.centers, [[20, 50]]) and np.allclose(back.openings, [40])
     assert np.allclose(back.angles, [0.3]) and crop.point_to_input(20, 50) == (10, 15)
 
 
@@ -373,7 +373,7 @@ def test_oracle_grasps_an_elongated_object_across_its_short_side():
     grasp = GraspTracker().update(*(m[0] for m in postprocess(*maps))).grasp
     assert 30 <= float(grasp.centers[0, 0]) <= 66 and 44 <= float(grasp.centers[0, 1]) <= 52
     assert float(angle_difference(grasp.angles[0], torch.tensor(0.0))) < math.radians(15)
-    assert 8 < float(grasp.lengths[0]) < 22  # wider than the bar, within the 8 cm opening
+    assert 8 < float(grasp.openings[0]) < 22  # wider than the bar, within the 8 cm opening
 
 
 def test_oracle_labels_the_noise_free_depth_when_the_sensor_is_noisy():

@@ -37,8 +37,8 @@ def test_rotated_rectangle_covers_the_rotated_pixels_exactly(k):
 def test_zoom_moves_rectangles_away_from_the_centre_and_grows_them():
     rect = box((35.5, 21.5), 10, 4)  # 10 px left of the centre 31.5, 4 px below
     _, zoomed = zoom(np.zeros((SIZE, SIZE), np.float32), rect, 0.5)
-    centers, _, lengths, widths = rectangles_to_grasps(zoomed)
-    np.testing.assert_allclose([*centers[0], lengths[0], widths[0]], [39.5, 11.5, 20, 8])
+    centers, _, openings, jaws = rectangles_to_grasps(zoomed)
+    np.testing.assert_allclose([*centers[0], openings[0], jaws[0]], [39.5, 11.5, 20, 8])
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -53,14 +53,14 @@ def test_augmented_rectangle_covers_the_augmented_pixels(seed):
 def test_zoom_fraction_and_turns_are_drawn_in_the_published_ranges():
     rect = box((31.5, 31.5), 20, 8)
     augment = Augmentation()
-    lengths, turns = [], set()
+    openings, turns = [], set()
     for index in range(200):
         image = np.zeros((1, SIZE, SIZE), np.float32)
         image[0, 0, 0] = 1.0  # a marker in the top-left corner shows the quarter turn
         out, rects = augment(image, rect, sample_rng(0, index))
-        lengths.append(rectangles_to_grasps(rects)[2][0])
+        openings.append(rectangles_to_grasps(rects)[2][0])
         turns.add(np.unravel_index(np.argmax(out[0]), out[0].shape) == (0, 0))
-    growth = np.array(lengths) / 20  # 1 / f with f ~ U(0.5, 1)
+    growth = np.array(openings) / 20  # 1 / f with f ~ U(0.5, 1)
     assert growth.min() >= 1.0 and growth.max() <= 2.0 + 1e-6
     assert growth.min() < 1.05 and growth.max() > 1.95
     assert turns == {True, False}

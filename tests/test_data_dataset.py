@@ -18,17 +18,17 @@ from pegg.data.jacquard import JacquardDataset
 
 def test_horizontal_rectangle_paints_its_centre_third():
     target = grasp_targets(box((20.5, 30.5), 30, 12), 64)
-    q, cos, sin, width = target
+    q, cos, sin, opening = target
     expected = np.zeros((64, 64), bool)
     expected[15:27, 26:36] = True  # rows 20.5 +- 6, columns 30.5 +- 5 (a third of 30)
     assert np.array_equal(q == 1, expected) and np.all(q[~expected] == 0)
     assert np.all(cos == 1) and np.all(sin == 0)  # angle 0 inside, and 0 (cos 1) outside
-    np.testing.assert_allclose(width[expected], 30 / 150)
-    assert np.all(width[~expected] == 0)
+    np.testing.assert_allclose(opening[expected], 30 / 150)
+    assert np.all(opening[~expected] == 0)
 
 
 def test_vertical_rectangle_has_cos_minus_one():
-    q, cos, sin, width = grasp_targets(box((40.5, 10.5), 30, 12, np.pi / 2), 64)
+    q, cos, sin, opening = grasp_targets(box((40.5, 10.5), 30, 12, np.pi / 2), 64)
     inside = np.zeros((64, 64), bool)
     inside[36:46, 5:17] = True  # rows 40.5 +- 5, columns 10.5 +- 6
     assert np.array_equal(q == 1, inside)
@@ -37,16 +37,16 @@ def test_vertical_rectangle_has_cos_minus_one():
 
 
 def test_diagonal_rectangle_has_sin_one_and_wide_openings_are_clipped():
-    q, cos, sin, width = grasp_targets(box((32.0, 32.0), 300, 12, np.pi / 4), 64)
+    q, cos, sin, opening = grasp_targets(box((32.0, 32.0), 300, 12, np.pi / 4), 64)
     assert q[32, 32] == 1
     assert cos[32, 32] == pytest.approx(0, abs=1e-6) and sin[32, 32] == pytest.approx(1)
-    assert width[32, 32] == 1.0  # clip(300, 0, 150) / 150
+    assert opening[32, 32] == 1.0  # clip(300, 0, 150) / 150
 
 
 def test_later_rectangles_overwrite_earlier_ones():
     rects = np.concatenate([box((32.5, 32.5), 30, 12), box((32.5, 32.5), 60, 12, np.pi / 2)])
-    q, cos, sin, width = grasp_targets(rects, 64)
-    assert cos[32, 32] == pytest.approx(-1) and width[32, 32] == pytest.approx(60 / 150)
+    q, cos, sin, opening = grasp_targets(rects, 64)
+    assert cos[32, 32] == pytest.approx(-1) and opening[32, 32] == pytest.approx(60 / 150)
 
 
 # --- items, batches, sampling --------------------------------------------------------------------

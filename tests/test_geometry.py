@@ -33,12 +33,12 @@ def test_rectangles_round_trip_to_grasps():
     rng = np.random.default_rng(0)
     centers = rng.uniform(0, 100, (50, 2))
     angles = rng.uniform(-math.pi / 2, math.pi / 2, 50)
-    lengths, widths = rng.uniform(5, 60, 50), rng.uniform(2, 30, 50)
-    c, a, ln, w = g.rectangles_to_grasps(g.grasps_to_rectangles(centers, angles, lengths, widths))
+    openings, jaws = rng.uniform(5, 60, 50), rng.uniform(2, 30, 50)
+    c, a, ln, w = g.rectangles_to_grasps(g.grasps_to_rectangles(centers, angles, openings, jaws))
     np.testing.assert_allclose(c, centers)
     np.testing.assert_allclose(a, angles, atol=1e-12)
-    np.testing.assert_allclose(ln, lengths)
-    np.testing.assert_allclose(w, widths)
+    np.testing.assert_allclose(ln, openings)
+    np.testing.assert_allclose(w, jaws)
 
 
 def test_torch_and_numpy_agree():
@@ -126,17 +126,17 @@ def test_raster_iou_of_half_overlapping_squares():
 
 def test_grasp_maps_paint_centre_third():
     rect = one((20, 20), 0.0, 30, 6)  # centre third: cols 15..25, rows 17..23
-    quality, angle, width = g.draw_grasp_maps(rect, (40, 40))
+    quality, angle, opening = g.draw_grasp_maps(rect, (40, 40))
     assert quality.dtype == np.float32
     assert quality[17:24, 15:26].all() and quality.sum() == 7 * 11
-    assert np.all(width[quality > 0] == 30) and np.all(angle[quality > 0] == 0)
+    assert np.all(opening[quality > 0] == 30) and np.all(angle[quality > 0] == 0)
 
 
 def test_grasp_maps_later_rectangles_overwrite():
     rects = np.concatenate([one((20, 20), 0.0, 30, 6), one((20, 20), math.pi / 4, 15, 6)])
-    quality, angle, width = g.draw_grasp_maps(rects, (40, 40))
-    assert math.isclose(angle[20, 20], math.pi / 4, rel_tol=1e-6) and width[20, 20] == 15
-    assert angle[20, 16] == 0 and width[20, 16] == 30  # only the first covers this pixel
+    quality, angle, opening = g.draw_grasp_maps(rects, (40, 40))
+    assert math.isclose(angle[20, 20], math.pi / 4, rel_tol=1e-6) and opening[20, 20] == 15
+    assert angle[20, 16] == 0 and opening[20, 16] == 30  # only the first covers this pixel
 
 
 def test_grasps_dataclass_round_trip():

@@ -69,14 +69,14 @@ def random_pairs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     c = rng.uniform(-8, 50, (n, 2))
     angles = rng.uniform(-2, 2, n)
     angles[: n // 4] = rng.choice([0.0, math.pi / 2, -math.pi / 2, math.pi / 4, math.pi], n // 4)
-    lengths, widths = rng.uniform(0, 30, n), rng.uniform(0, 15, n)
-    lengths[:5] = 0.0
-    a = grasps_to_rectangles(c, angles, lengths, widths)
+    openings, jaws = rng.uniform(0, 30, n), rng.uniform(0, 15, n)
+    openings[:5] = 0.0
+    a = grasps_to_rectangles(c, angles, openings, jaws)
     b = grasps_to_rectangles(
         c + rng.normal(0, 4, (n, 2)),
         angles + rng.normal(0, 0.3, n),
-        lengths * rng.uniform(0.5, 1.5, n),
-        widths,
+        openings * rng.uniform(0.5, 1.5, n),
+        jaws,
     )
     third = n // 3
     a[third : 2 * third], b[third : 2 * third] = (

@@ -32,22 +32,22 @@ def test_postprocess_angle_is_half_the_atan2_of_sin_and_cos(theta):
 
 
 def test_postprocess_width_is_150_pixels_per_unit_and_quality_is_kept():
-    quality, _, width = postprocess(const(0.7), const(1.0), const(0.0), const(0.4))
-    np.testing.assert_allclose(width.numpy(), 60.0, rtol=1e-6)
+    quality, _, opening = postprocess(const(0.7), const(1.0), const(0.0), const(0.4))
+    np.testing.assert_allclose(opening.numpy(), 60.0, rtol=1e-6)
     np.testing.assert_allclose(quality.numpy(), 0.7, rtol=1e-6)
-    assert quality.dtype == torch.float32 and width.dtype == torch.float32
+    assert quality.dtype == torch.float32 and opening.dtype == torch.float32
 
 
 def test_postprocess_smooths_like_the_reference_pipeline():
     rng = np.random.default_rng(0)
     q, c, s, w = (rng.uniform(-1, 1, (2, 40, 52)).astype(np.float32) for _ in range(4))
-    quality, angle, width = postprocess(*(torch.from_numpy(x) for x in (q, c, s, w)))
+    quality, angle, opening = postprocess(*(torch.from_numpy(x) for x in (q, c, s, w)))
     for i in range(2):
         ang = (torch.atan2(torch.from_numpy(s[i]), torch.from_numpy(c[i])) / 2).numpy()
         np.testing.assert_allclose(quality[i], gaussian(q[i], 2.0, preserve_range=True), atol=1e-5)
         np.testing.assert_allclose(angle[i], gaussian(ang, 2.0, preserve_range=True), atol=1e-5)
         np.testing.assert_allclose(
-            width[i], gaussian(w[i] * 150, 1.0, preserve_range=True), atol=1e-4
+            opening[i], gaussian(w[i] * 150, 1.0, preserve_range=True), atol=1e-4
         )
 
 
@@ -85,12 +85,12 @@ def blob_map(peaks, size=96, sigma=4.0) -> torch.Tensor:
 def test_detected_grasp_takes_its_values_at_the_peak():
     q = blob_map([(40, 55, 0.9)])
     angle = torch.linspace(-1, 1, 96 * 96).reshape(1, 96, 96)
-    width = torch.arange(96 * 96, dtype=torch.float32).reshape(1, 96, 96) / 100
-    (g,) = detect_grasps(q, angle, width)
+    opening = torch.arange(96 * 96, dtype=torch.float32).reshape(1, 96, 96) / 100
+    (g,) = detect_grasps(q, angle, opening)
     assert g.centers.tolist() == [[40.0, 55.0]]
     assert g.angles.item() == angle[0, 40, 55].item()
-    assert g.lengths.item() == width[0, 40, 55].item()
-    assert g.widths.item() == pytest.approx(width[0, 40, 55].item() / 2)
+    assert g.openings.item() == opening[0, 40, 55].item()
+    assert g.jaws.item() == pytest.approx(opening[0, 40, 55].item() / 2)
     assert g.quality.item() == pytest.approx(0.9)
 
 
@@ -160,5 +160,5 @@ def test_predict_grasps_is_postprocess_then_detect():
     got = predict_grasps(raw, k=2)
     want = detect_grasps(*postprocess(*raw), k=2)
     for g, w in zip(got, want, strict=True):
-        assert torch.equal(g.centers, w.centers) and torch.equal(g.lengths, w.lengths)
+        assert torch.equal(g.centers, w.centers) and torch.equal(g.openings, w.openings)
     assert got[0].centers.tolist()[0] == [30.0, 33.0]

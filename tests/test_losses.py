@@ -10,7 +10,7 @@ from pegg.models import GraspMaps
 
 
 def _case() -> tuple[GraspMaps, torch.Tensor]:
-    """Prediction minus target: quality 0.5, cos 2.0, sin 0, width 0.5 on one half, 2.0 on the
+    """Prediction minus target: quality 0.5, cos 2.0, sin 0, opening 0.5 on one half, 2.0 on the
     other (2 x 2 maps, batch 1)."""
     target = torch.rand(1, 4, 2, 2)
     diff = torch.zeros(1, 4, 2, 2)
@@ -25,7 +25,7 @@ def _case() -> tuple[GraspMaps, torch.Tensor]:
 def test_smooth_l1_beta_1_on_known_differences():
     # |d| = 0.5 < beta: 0.5 * 0.5**2 = 0.125; |d| = 2.0: 2.0 - 0.5 = 1.5
     total, terms = GraspLoss("smooth_l1", beta=1.0)(*_case())
-    expected = {"quality": 0.125, "cos": 1.5, "sin": 0.0, "width": (0.125 + 1.5) / 2}
+    expected = {"quality": 0.125, "cos": 1.5, "sin": 0.0, "opening": (0.125 + 1.5) / 2}
     assert terms.keys() == expected.keys()
     for name, value in expected.items():
         assert terms[name].item() == pytest.approx(value, abs=1e-6), name
@@ -41,7 +41,7 @@ def test_smooth_l1_beta_scales_the_quadratic_zone():
 
 def test_mse_on_known_differences():
     total, terms = GraspLoss("mse")(*_case())
-    expected = {"quality": 0.25, "cos": 4.0, "sin": 0.0, "width": (0.25 + 4.0) / 2}
+    expected = {"quality": 0.25, "cos": 4.0, "sin": 0.0, "opening": (0.25 + 4.0) / 2}
     for name, value in expected.items():
         assert terms[name].item() == pytest.approx(value, abs=1e-6), name
     assert total.item() == pytest.approx(6.375, abs=1e-6)
@@ -68,9 +68,9 @@ def test_target_with_wrong_channel_count_is_rejected():
 
 def test_prediction_of_another_size_is_rejected():
     pred, target = _case()
-    pred = pred._replace(width=torch.zeros(1, 1, 3, 2))
+    pred = pred._replace(opening=torch.zeros(1, 1, 3, 2))
     with pytest.raises(
-        ValueError, match=r"prediction 'width' must be \(1, 1, 2, 2\).*\(1, 1, 3, 2\)"
+        ValueError, match=r"prediction 'opening' must be \(1, 1, 2, 2\).*\(1, 1, 3, 2\)"
     ):
         GraspLoss()(pred, target)
 

@@ -33,7 +33,7 @@ def rect(center=CENTRE, angle=0.0, length=LENGTH, jaw=LENGTH / 2) -> torch.Tenso
 
 def maps(peaks, size=SIZE):
     """Post-processed maps (1, S, S) with quality 1 (then 0.9, ...) at each ``(row, col, angle,
-    length)`` of ``peaks``; angle and width hold each peak's values at its pixel."""
+    length)`` of ``peaks``; angle and opening hold each peak's values at its pixel."""
     q, a, w = torch.zeros(3, 1, size, size)
     for i, (r, c, angle, length) in enumerate(peaks):
         q[0, r, c], a[0, r, c], w[0, r, c] = 1.0 - 0.1 * i, angle, length
@@ -144,7 +144,7 @@ def test_scores_equal_the_per_rectangle_reference_loop():
         )
         gt[: n // 2] = np.round(gt[: n // 2])
         m = int(rng.integers(0, 3))
-        centers, angles, lengths = (
+        centers, angles, openings = (
             torch.from_numpy(x.astype(np.float32))
             for x in (
                 rng.integers(30, 60, (m, 2)),
@@ -152,9 +152,9 @@ def test_scores_equal_the_per_rectangle_reference_loop():
                 rng.uniform(10, 40, m),
             )
         )
-        det = Grasps(centers, angles, lengths, lengths / 2)
+        det = Grasps(centers, angles, openings, openings / 2)
         rects = grasps_to_rectangles(
-            *(x.double().numpy() for x in (det.centers, det.angles, det.lengths, det.widths))
+            *(x.double().numpy() for x in (det.centers, det.angles, det.openings, det.jaws))
         )
         ious = [
             rectangle_iou_raster(p, g)

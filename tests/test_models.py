@@ -292,4 +292,4 @@ def test_count_flops_restores_the_training_mode():
 def test_model_summary_reports_parameters_gflops_and_output_shapes():
     text = model_summary(build_model("pegg", 4), 4, 64)
     assert "PEGGNet" in text and "1,384,324" in text
-    assert "GFLOPs" in text and "out width    (1, 1, 64, 64)" in text
+    assert "GFLOPs" in text and "out opening  (1, 1, 64, 64)" in text

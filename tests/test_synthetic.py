@@ -31,8 +31,8 @@ from pegg.geometry import Grasps, angle_difference, grasps_to_rectangles, polygo
 SIZE = 128  # Jacquard side used by the fast tests
 
 
-def _grasps(centers, angles, lengths, widths) -> Grasps:
-    return Grasps(*(np.asarray(v, dtype=np.float64) for v in (centers, angles, lengths, widths)))
+def _grasps(centers, angles, openings, jaws) -> Grasps:
+    return Grasps(*(np.asarray(v, dtype=np.float64) for v in (centers, angles, openings, jaws)))
 
 
 def _jacquard(root: Path, scenes: int, seed: int = 0, **kwargs) -> Path:
@@ -104,9 +104,9 @@ def test_a_bar_is_grasped_across_its_width_at_its_middle():
     # 20 / cos(phi) px and the 20 px jaws touch the faces with their corners first (up to
     # 20 tan(phi) more, less near the bar's ends where a jaw corner overhangs)
     phi = angle_difference(grasps.angles, math.pi / 2)
-    assert np.all(grasps.lengths >= 20 / np.cos(phi) + 10 - 1)
-    assert np.all(grasps.lengths <= 20 / np.cos(phi) + 20 * np.tan(phi) + 10 + 1)
-    assert np.all(grasps.widths == pytest.approx(20.0))  # 2 cm jaws
+    assert np.all(grasps.openings >= 20 / np.cos(phi) + 10 - 1)
+    assert np.all(grasps.openings <= 20 / np.cos(phi) + 20 * np.tan(phi) + 10 + 1)
+    assert np.all(grasps.jaws == pytest.approx(20.0))  # 2 cm jaws
 
 
 def test_no_finger_may_land_on_a_neighbouring_object():

@@ -225,4 +225,4 @@ def test_predict_step_returns_best_grasps_per_image(jacquard_root, tmp_path):
         assert len(g) <= 1
         if len(g):
             assert 0 <= float(g.centers[0, 0]) < 64 and 0 <= float(g.centers[0, 1]) < 64
-            assert torch.isclose(g.widths[0], g.lengths[0] / 2)
+            assert torch.isclose(g.jaws[0], g.openings[0] / 2)

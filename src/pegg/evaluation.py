@@ -95,9 +95,9 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     with torch.inference_mode():
         for batch in tqdm(loader, desc=f"evaluating {cfg.split}", unit="batch"):
             x = batch["x"].to(device)
-            quality, angle, width = postprocess(*(p.float() for p in module(x)))
+            quality, angle, opening = postprocess(*(p.float() for p in module(x)))
             rects = [r.to(device) for r in batch["rects"]]
-            scores = metric.score(quality, angle, width, rects)
+            scores = metric.score(quality, angle, opening, rects)
             for i, index in enumerate(batch["index"].tolist()):
                 grasp = scores.grasp[i].tolist()
                 conf = scores.grasps[i].quality
@@ -127,7 +127,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
                         "x": batch["x"][i],
                         "quality": quality[i],
                         "angle": angle[i],
-                        "width": width[i],
+                        "opening": opening[i],
                         "grasps": scores.grasps[i],
                         "rects": batch["rects"][i],
                         "correct": bool(scores.correct[i]),
@@ -152,7 +152,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
                 modality,
                 b["quality"],
                 b["angle"],
-                b["width"],
+                b["opening"],
                 b["grasps"],
                 b["rects"],
                 title=f"image {index}: quality {key:.2f}, {'correct' if b['correct'] else 'wrong'}",

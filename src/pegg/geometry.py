@@ -5,9 +5,9 @@ Conventions (``shared/PROTOCOL.md`` section 1):
 - Points are ``(row, col)`` in pixels; rows grow downward.
 - A grasp has a centre ``(row, col)``, an angle ``theta`` in radians wrapped to ``[-pi/2, pi/2)``,
   measured from the image's horizontal axis, positive anticlockwise *as seen on screen*, an
-  opening ``length`` (along the grasp axis, pixels) and a jaw size ``width`` (pixels).
+  opening (along the grasp axis, pixels) and a jaw size (pixels).
 - A rectangle is 4 corners ``(4, 2)`` in ``(row, col)``; corner 0 -> corner 1 is the grasp axis
-  (its direction is ``theta``, its length is ``length``), corner 1 -> corner 2 is the jaw size.
+  (its direction is ``theta``, its length is the opening), corner 1 -> corner 2 is the jaw size.
 - Grasps are symmetric under ``pi``.
 
 Every function is vectorised over a leading batch of rectangles ``(N, 4, 2)`` and accepts numpy
@@ -97,16 +97,16 @@ def angle_difference(a: Array, b: Array) -> Array:
     return abs(wrap_angle(a - b))
 
 
-def grasps_to_rectangles(centers: Array, angles: Array, lengths: Array, widths: Array) -> Array:
+def grasps_to_rectangles(centers: Array, angles: Array, openings: Array, jaws: Array) -> Array:
     """Corners ``(N, 4, 2)`` of grasps with centres ``(N, 2)`` (row, col), angles ``(N,)`` (rad),
-    openings ``lengths`` and jaw sizes ``widths`` ``(N,)`` in pixels."""
+    openings and jaw sizes ``(N,)`` in pixels."""
     centers = _as_float(centers)
     angles = _as_float(angles)
     # Grasp axis in (row, col): rows grow down, so an anticlockwise angle moves up (-row).
-    lengths = _as_float(lengths)
-    widths = _as_float(widths)
-    axis = _stack([-_sin(angles), _cos(angles)], axis=-1) * (lengths / 2)[..., None]
-    perp = _stack([_cos(angles), _sin(angles)], axis=-1) * (widths / 2)[..., None]
+    openings = _as_float(openings)
+    jaws = _as_float(jaws)
+    axis = _stack([-_sin(angles), _cos(angles)], axis=-1) * (openings / 2)[..., None]
+    perp = _stack([_cos(angles), _sin(angles)], axis=-1) * (jaws / 2)[..., None]
     return _stack(
         [
             centers - axis - perp,
@@ -124,14 +124,14 @@ def rectangle_centers(rects: Array) -> Array:
 
 
 def rectangles_to_grasps(rects: Array) -> tuple[Array, Array, Array, Array]:
-    """Inverse of :func:`grasps_to_rectangles`: ``(centers, angles, lengths, widths)``."""
+    """Inverse of :func:`grasps_to_rectangles`: ``(centers, angles, openings, jaws)``."""
     rects = _check_rects(rects)
     axis = rects[:, 1] - rects[:, 0]
     jaw = rects[:, 2] - rects[:, 1]
     angles = wrap_angle(_atan2(-axis[:, 0], axis[:, 1]))
-    lengths = (axis**2).sum(-1) ** 0.5
-    widths = (jaw**2).sum(-1) ** 0.5
-    return rects.mean(-2), angles, lengths, widths
+    openings = (axis**2).sum(-1) ** 0.5
+    jaws = (jaw**2).sum(-1) ** 0.5
+    return rects.mean(-2), angles, openings, jaws
 
 
 def _like(value: Array, rects: Array) -> Array:
@@ -256,38 +256,38 @@ def draw_grasp_maps(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Training targets of ``shared/PROTOCOL.md`` section 4 as float32 maps of ``shape`` (H, W).
 
-    For each rectangle in order, its centre third (same centre and angle, ``length / 3``, full
-    jaw size) is painted with quality 1, its angle (radians) and its full opening ``length``
-    (pixels); later rectangles overwrite earlier ones. Returns ``(quality, angle, width)``.
+    For each rectangle in order, its centre third (same centre and angle, ``opening / 3``, full
+    jaw size) is painted with quality 1, its angle (radians) and its full opening
+    (pixels); later rectangles overwrite earlier ones. Returns ``(quality, angle, opening)``.
     """
     rects = np.asarray(rects.detach().cpu() if _is_torch(rects) else rects, dtype=np.float64)
     quality = np.zeros(shape, dtype=np.float32)
     angle = np.zeros(shape, dtype=np.float32)
-    width = np.zeros(shape, dtype=np.float32)
+    opening = np.zeros(shape, dtype=np.float32)
     if rects.size == 0:
-        return quality, angle, width
-    centers, angles, lengths, widths = rectangles_to_grasps(rects)
-    thirds = grasps_to_rectangles(centers, angles, lengths / 3, widths)
-    for third, theta, length in zip(thirds, angles, lengths, strict=True):
+        return quality, angle, opening
+    centers, angles, openings, jaws = rectangles_to_grasps(rects)
+    thirds = grasps_to_rectangles(centers, angles, openings / 3, jaws)
+    for third, theta, length in zip(thirds, angles, openings, strict=True):
         mask = polygon_mask(third, shape)
         quality[mask] = 1.0
         angle[mask] = theta
-        width[mask] = length
-    return quality, angle, width
+        opening[mask] = length
+    return quality, angle, opening
 
 
 @dataclass
 class Grasps:
     """A set of image grasps: centres ``(N, 2)`` (row, col) px, angles ``(N,)`` rad, openings
-    ``lengths`` ``(N,)`` px, jaw sizes ``widths`` ``(N,)`` px and optional ``quality`` ``(N,)``.
+    ``openings`` ``(N,)`` px, jaw sizes ``jaws`` ``(N,)`` px and optional ``quality`` ``(N,)``.
 
     Fields are numpy arrays or torch tensors (all of one kind).
     """
 
     centers: Array
     angles: Array
-    lengths: Array
-    widths: Array
+    openings: Array
+    jaws: Array
     quality: Array | None = None
 
     def __len__(self) -> int:
@@ -295,7 +295,7 @@ class Grasps:
 
     def rectangles(self) -> Array:
         """Corners ``(N, 4, 2)`` (row, col)."""
-        return grasps_to_rectangles(self.centers, self.angles, self.lengths, self.widths)
+        return grasps_to_rectangles(self.centers, self.angles, self.openings, self.jaws)
 
     @classmethod
     def from_rectangles(cls, rects: Array) -> Grasps:

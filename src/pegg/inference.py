@@ -2,8 +2,8 @@
 
 Training, evaluation, prediction and the controller all use these functions:
 
-- :func:`postprocess`: ``(quality, cos, sin, width)`` network maps to smoothed quality, angle
-  (radians, ``atan2(sin, cos) / 2``) and width (pixels, ``width * 150``), as the reference
+- :func:`postprocess`: ``(quality, cos, sin, opening)`` network maps to smoothed quality, angle
+  (radians, ``atan2(sin, cos) / 2``) and opening (pixels, ``opening * 150``), as the reference
   implementations do with ``skimage.filters.gaussian(x, sigma, preserve_range=True)``.
 - :func:`detect_grasps`: the best local maxima of quality with the semantics of
   ``skimage.feature.peak_local_max(q, min_distance, threshold_abs, num_peaks=k)``.
@@ -23,7 +23,7 @@ import torch.nn.functional as F
 from pegg.geometry import Grasps
 
 __all__ = [
-    "WIDTH_SCALE",
+    "OPENING_SCALE",
     "detect_grasps",
     "gaussian_blur",
     "gaussian_kernel1d",
@@ -32,7 +32,7 @@ __all__ = [
     "predict_grasps",
 ]
 
-WIDTH_SCALE = 150.0  # the width map regresses the opening in pixels divided by this
+OPENING_SCALE = 150.0  # the opening map regresses the opening in pixels divided by this
 _CPU_CHUNK_PIXELS = 1 << 18
 
 
@@ -80,24 +80,26 @@ def gaussian_blur(x: torch.Tensor, sigma: float, truncate: float = 4.0) -> torch
 
 
 def postprocess(
-    quality: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, width: torch.Tensor
+    quality: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, opening: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Raw network maps to ``(quality, angle, width_px)``, each float32 ``(B, H, W)``.
 
-    ``angle = atan2(sin, cos) / 2`` in radians and ``width_px = width * 150`` in pixels; quality
-    and angle are smoothed with a Gaussian of sigma 2, width with sigma 1 (the angle is smoothed
+    ``angle = atan2(sin, cos) / 2`` in radians and ``opening_px = opening * 150`` in pixels; quality
+    and angle are smoothed with a Gaussian of sigma 2, opening with sigma 1 (the angle is smoothed
     as a plain map, as the reference implementations do).
     """
     maps = {
         n: _as_maps(m, n)
-        for n, m in zip(("quality", "cos", "sin", "width"), (quality, cos, sin, width), strict=True)
+        for n, m in zip(
+            ("quality", "cos", "sin", "opening"), (quality, cos, sin, opening), strict=True
+        )
     }
     _check_same_shape(**maps)
     angle = torch.atan2(maps["sin"], maps["cos"]) / 2
     return (
         gaussian_blur(maps["quality"], 2.0),
         gaussian_blur(angle, 2.0),
-        gaussian_blur(maps["width"] * WIDTH_SCALE, 1.0),
+        gaussian_blur(maps["opening"] * OPENING_SCALE, 1.0),
     )
 
 
@@ -188,7 +190,7 @@ def _spaced_peaks(
 def detect_grasps(
     quality: torch.Tensor,
     angle: torch.Tensor,
-    width: torch.Tensor,
+    opening: torch.Tensor,
     k: int = 1,
     min_distance: int = 20,
     threshold: float | None = 0.2,
@@ -204,11 +206,11 @@ def detect_grasps(
 
     Each image gives a :class:`pegg.geometry.Grasps` of torch tensors (possibly empty: a
     failure): centre = peak (row, col), angle = ``angle[peak]`` (rad), opening ``length =
-    width[peak]`` (px), jaw size ``length / 2`` and ``quality[peak]``.
+    opening[peak]`` (px), jaw size ``length / 2`` and ``quality[peak]``.
     """
     maps = {
         n: _as_maps(m, n)
-        for n, m in zip(("quality", "angle", "width"), (quality, angle, width), strict=True)
+        for n, m in zip(("quality", "angle", "opening"), (quality, angle, opening), strict=True)
     }
     _check_same_shape(**maps)
     if k < 1 or min_distance < 0:
@@ -241,11 +243,11 @@ def detect_grasps(
     centers = peaks.to(q.dtype).split(counts)
     quality = q[image, r, c].split(counts)
     angles = maps["angle"][image, r, c].split(counts)
-    length = maps["width"][image, r, c]
-    lengths, widths = length.split(counts), (length / 2).split(counts)
+    length = maps["opening"][image, r, c]
+    openings, jaws = length.split(counts), (length / 2).split(counts)
     return [
-        Grasps(centers=ce, angles=an, lengths=le, widths=wi, quality=qu)
-        for ce, an, le, wi, qu in zip(centers, angles, lengths, widths, quality, strict=True)
+        Grasps(centers=ce, angles=an, openings=le, jaws=wi, quality=qu)
+        for ce, an, le, wi, qu in zip(centers, angles, openings, jaws, quality, strict=True)
     ]
 
 
@@ -255,11 +257,11 @@ def predict_grasps(
     min_distance: int = 20,
     threshold: float | None = 0.2,
 ) -> list[Grasps]:
-    """Grasps from raw network outputs ``(quality, cos, sin, width)`` (e.g. a ``GraspMaps``):
+    """Grasps from raw network outputs ``(quality, cos, sin, opening)`` (e.g. a ``GraspMaps``):
     :func:`postprocess` then :func:`detect_grasps`."""
     if len(outputs) != 4:
         raise ValueError(
-            f"predict_grasps: expected 4 maps (quality, cos, sin, width), got {len(outputs)}"
+            f"predict_grasps: expected 4 maps (quality, cos, sin, opening), got {len(outputs)}"
         )
     return detect_grasps(
         *postprocess(*outputs), k=k, min_distance=min_distance, threshold=threshold

@@ -1,6 +1,6 @@
 """Grasp-map losses: the sum over the four maps of a mean-reduced Smooth L1 or MSE term.
 
-Targets are `(B, 4, H, W)` in channel order quality, cos(2 theta), sin(2 theta), width / 150.
+Targets are `(B, 4, H, W)` in channel order quality, cos(2 theta), sin(2 theta), opening / 150.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ LOSS_KINDS = ("smooth_l1", "mse")
 
 
 class GraspLoss(nn.Module):
-    """`total = sum(term_k)` over k in quality, cos, sin, width; each term is mean-reduced.
+    """`total = sum(term_k)` over k in quality, cos, sin, opening; each term is mean-reduced.
 
     `kind="smooth_l1"` (PEGG-Net's default, Huber-like with threshold `beta`) or `"mse"`
     (`beta` unused). Computed in float32 whatever the prediction's dtype (autocast-safe).
@@ -45,10 +45,10 @@ class GraspLoss(nn.Module):
     def forward(
         self, pred: GraspMaps, target: torch.Tensor
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """`(total, {"quality": ..., "cos": ..., "sin": ..., "width": ...})`, scalars."""
+        """`(total, {"quality": ..., "cos": ..., "sin": ..., "opening": ...})`, scalars."""
         if target.dim() != 4 or target.shape[1] != 4:
             raise ValueError(
-                f"GraspLoss: target must be (B, 4, H, W) (quality, cos, sin, width), "
+                f"GraspLoss: target must be (B, 4, H, W) (quality, cos, sin, opening), "
                 f"got {tuple(target.shape)}"
             )
         expected = (target.shape[0], 1, *target.shape[2:])

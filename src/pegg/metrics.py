@@ -115,7 +115,7 @@ def score_grasps(
     n_det, n_gt = max(det_counts + [1]), max(gt_counts + [1])
     fields = [
         torch.cat([getattr(g, f) for g in grasps]).to(f64)
-        for f in ("centers", "angles", "lengths", "widths")
+        for f in ("centers", "angles", "openings", "jaws")
     ]
     det_rows = torch.cat([fields[0], torch.stack(fields[1:], 1)], 1)  # row, col, angle, len, jaw
     det_rects = grasps_to_rectangles(*fields)
@@ -157,8 +157,8 @@ def score_grasps(
 class RectangleMetric(Metric):
     """Grasp-detection accuracy: correct images / images (``compute`` returns a float tensor).
 
-    ``update(quality, angle, width, targets)`` takes post-processed maps ``(B, H, W)`` (quality,
-    angle in radians, width in pixels, as ``pegg.inference.postprocess`` gives) and one
+    ``update(quality, angle, opening, targets)`` takes post-processed maps ``(B, H, W)`` (quality,
+    angle in radians, opening in pixels, as ``pegg.inference.postprocess`` gives) and one
     ground-truth corner set ``(N_i, 4, 2)`` (row, col) per image; it detects the ``top_k`` best
     grasps (``detect_grasps`` with ``min_distance`` and ``threshold``) and counts an image as
     correct when any of them matches. ``iou="raster"`` (default) reproduces the reference
@@ -202,13 +202,13 @@ class RectangleMetric(Metric):
                 self.add_state(name, [], dist_reduce_fx="cat")
 
     def score(
-        self, quality: torch.Tensor, angle: torch.Tensor, width: torch.Tensor, targets: Sequence
+        self, quality: torch.Tensor, angle: torch.Tensor, opening: torch.Tensor, targets: Sequence
     ) -> RectangleScores:
         """Per-image scores of a batch, without touching the metric's state."""
         grasps = detect_grasps(
             quality,
             angle,
-            width,
+            opening,
             k=self.top_k,
             min_distance=self.min_distance,
             threshold=self.threshold,
@@ -216,9 +216,9 @@ class RectangleMetric(Metric):
         return score_grasps(grasps, targets, self.iou_threshold, self.angle_threshold, self.iou)
 
     def update(
-        self, quality: torch.Tensor, angle: torch.Tensor, width: torch.Tensor, targets: Sequence
+        self, quality: torch.Tensor, angle: torch.Tensor, opening: torch.Tensor, targets: Sequence
     ) -> None:
-        scores = self.score(quality, angle, width, targets)
+        scores = self.score(quality, angle, opening, targets)
         self.correct += scores.correct.sum().to(self.correct.device)
         self.total += len(scores.correct)
         if self.keep_results:

@@ -5,7 +5,7 @@ One :meth:`ClosedLoopGrasper.step`:
 1. ``input``: the camera image's centred square (the largest) is resized to the network input
    with :func:`pegg.data.dataset.resize_square` (Jacquard's rule) and normalised with
    :func:`pegg.data.normalise.make_input`, exactly as for training;
-2. ``network``: a predictor turns it into raw maps ``(quality, cos, sin, width)``;
+2. ``network``: a predictor turns it into raw maps ``(quality, cos, sin, opening)``;
 3. ``postprocess``: :func:`pegg.inference.postprocess`, then :class:`GraspTracker` picks the
    grasp, mapped back to camera pixels with :mod:`pegg.geometry`;
 4. ``control``: the grasp goes into the world (:func:`image_grasp_to_world`), the pre-grasp pose
@@ -43,7 +43,7 @@ from pegg.control.transforms import (
     world_to_pixel,
     yaw_of,
 )
-from pegg.data.dataset import WIDTH_SCALE, resize_square
+from pegg.data.dataset import OPENING_SCALE, resize_square
 from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
 from pegg.data.synthetic.labels import Gripper, Sampling, sample_grasps
 from pegg.geometry import Grasps, draw_grasp_maps, offset_rectangles, scale_rectangles
@@ -123,7 +123,7 @@ class InputCrop:
 
 
 Predictor = Callable[[torch.Tensor, Observation, InputCrop], Sequence[torch.Tensor]]
-"""``predict(x (1, C, S, S), observation, crop) -> (quality, cos, sin, width)``, each
+"""``predict(x (1, C, S, S), observation, crop) -> (quality, cos, sin, opening)``, each
 ``(1, 1, S, S)``: raw network maps of the input ``x`` (which ``observation`` and ``crop``
 produced)."""
 
@@ -152,9 +152,9 @@ class OraclePredictor:
     network trained with a squared loss on such labels would predict, the mean of the targets
     of the positive grasps (``pegg.geometry.draw_grasp_maps`` of each): quality = how many
     grasps cover a pixel
-    (normalised to 1 at the most covered), ``cos(2 theta)``, ``sin(2 theta)`` and width = the
+    (normalised to 1 at the most covered), ``cos(2 theta)``, ``sin(2 theta)`` and opening = the
     means over the covering grasps (so the angle is their circular mean), background as in the
-    targets (cos 1, sin 0, width 0).
+    targets (cos 1, sin 0, opening 0).
 
     Needs ``observation.segmentation`` and a camera looking down on a table plane at world height
     ``table_z`` (its z-depth is taken along the optical axis from the camera pose).
@@ -210,11 +210,13 @@ class OraclePredictor:
     ) -> Sequence[torch.Tensor]:
         shape = (crop.size, crop.size)
         count = np.zeros(shape, np.float32)
-        sums = np.zeros((3, *shape), np.float32)  # cos(2 theta), sin(2 theta), width / 150
+        sums = np.zeros((3, *shape), np.float32)  # cos(2 theta), sin(2 theta), opening / 150
         for rect in crop.rects_to_input(self.labels(observation).rectangles()):
-            covered, angle, width = draw_grasp_maps(rect[None], shape)
+            covered, angle, opening = draw_grasp_maps(rect[None], shape)
             count += covered
-            sums += covered * np.stack([np.cos(2 * angle), np.sin(2 * angle), width / WIDTH_SCALE])
+            sums += covered * np.stack(
+                [np.cos(2 * angle), np.sin(2 * angle), opening / OPENING_SCALE]
+            )
         seen = count > 0
         mean = np.where(seen, sums / np.maximum(count, 1), [[[1.0]], [[0.0]], [[0.0]]])
         maps = np.concatenate([(count / max(count.max(), 1))[None], mean]).astype(np.float32)
@@ -371,9 +373,9 @@ class ClosedLoopGrasper:
         t1 = time.perf_counter()
         maps = self.predictor(x, observation, crop)
         t2 = time.perf_counter()
-        quality, angle, width = postprocess(*maps)
+        quality, angle, opening = postprocess(*maps)
         track = self.tracker.update(
-            quality[0], angle[0], width[0], reference=self._reference(T_world_camera, crop)
+            quality[0], angle[0], opening[0], reference=self._reference(T_world_camera, crop)
         )
         grasp = None if track.lost else crop.grasps_to_camera(track.grasp)
         t3 = time.perf_counter()

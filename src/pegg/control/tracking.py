@@ -25,8 +25,8 @@ def grasp_row(grasps: Grasps, index: int) -> Grasps:
     return Grasps(
         grasps.centers[part],
         grasps.angles[part],
-        grasps.lengths[part],
-        grasps.widths[part],
+        grasps.openings[part],
+        grasps.jaws[part],
         quality,
     )
 
@@ -78,10 +78,10 @@ class GraspTracker:
         self,
         quality: torch.Tensor,
         angle: torch.Tensor,
-        width: torch.Tensor,
+        opening: torch.Tensor,
         reference: tuple[float, float] | None = None,
     ) -> TrackResult:
-        """Track on one frame's maps ``(H, W)`` (quality, angle rad, width px).
+        """Track on one frame's maps ``(H, W)`` (quality, angle rad, opening px).
 
         ``reference`` ``(row, col)`` replaces the previous grasp's centre as the point to stay
         near (e.g. the previous world target projected into the current image of a moving
@@ -90,7 +90,7 @@ class GraspTracker:
         candidates = detect_grasps(
             _as_map(quality),
             _as_map(angle),
-            _as_map(width),
+            _as_map(opening),
             k=self.k,
             min_distance=self.min_distance,
             threshold=self.threshold,

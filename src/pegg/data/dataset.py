@@ -3,7 +3,7 @@
 A :class:`GraspDataset` item is a dict::
 
     {"x": FloatTensor (C, S, S),        # normalise.make_input for the modality
-     "target": FloatTensor (4, S, S),   # q, cos(2 theta), sin(2 theta), clip(width, 0, 150) / 150
+     "target": FloatTensor (4, S, S),   # q, cos(2 theta), sin(2 theta), clip(opening, 0, 150) / 150
      "rects": FloatTensor (N, 4, 2),    # positive rectangles (row, col) px after crop/augmentation
      "index": int}                      # position of the sample in this dataset
 
@@ -32,7 +32,7 @@ from pegg.data.normalise import check_modality, make_input, needs_depth, needs_r
 from pegg.geometry import draw_grasp_maps
 
 __all__ = [
-    "WIDTH_SCALE",
+    "OPENING_SCALE",
     "EpochSampler",
     "GraspDataset",
     "GraspSample",
@@ -45,8 +45,8 @@ __all__ = [
     "resize_square",
 ]
 
-WIDTH_SCALE = 150.0
-"""Grasp openings (pixels) are regressed as ``clip(width, 0, WIDTH_SCALE) / WIDTH_SCALE``."""
+OPENING_SCALE = 150.0
+"""Grasp openings (pixels) are regressed as ``clip(opening, 0, OPENING_SCALE) / OPENING_SCALE``."""
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -114,14 +114,14 @@ def resize_square(image: np.ndarray, size: int) -> np.ndarray:
 
 def grasp_targets(rects: np.ndarray, size: int) -> np.ndarray:
     """Training targets ``(4, S, S)`` float32 from rectangles ``(N, 4, 2)`` (row, col):
-    quality, ``cos(2 theta)``, ``sin(2 theta)`` and ``clip(width, 0, 150) / 150`` (width = the
+    quality, ``cos(2 theta)``, ``sin(2 theta)`` and ``clip(opening, 0, 150) / 150`` (opening = the
     opening in pixels). Pixels outside every rectangle have angle 0, so cos 1 and sin 0."""
-    quality, angle, width = draw_grasp_maps(rects, (size, size))
+    quality, angle, opening = draw_grasp_maps(rects, (size, size))
     target = np.empty((4, size, size), dtype=np.float32)
     target[0] = quality
     np.cos(2 * angle, out=target[1])
     np.sin(2 * angle, out=target[2])
-    np.clip(width / WIDTH_SCALE, 0.0, 1.0, out=target[3])
+    np.clip(opening / OPENING_SCALE, 0.0, 1.0, out=target[3])
     return target
 
 

@@ -1,7 +1,7 @@
 """Grasp networks: PEGG-Net and the GG-CNN, GG-CNN2, GR-ConvNet baselines, built by name.
 
 `build_model("pegg", in_channels=4, activation="mish")(x)` returns `GraspMaps(quality, cos, sin,
-width)`, each `(B, 1, H, W)`.
+opening)`, each `(B, 1, H, W)`.
 """
 
 from . import ggcnn, ggcnn2, grconvnet, pegg_net  # noqa: F401  (register the models)

@@ -30,13 +30,13 @@ class GraspMaps(NamedTuple):
     """Pixel-wise network output, each map `(B, 1, H, W)` at the input's size.
 
     Targets they are compared with: `quality` in [0, 1], `cos` = cos(2 theta) and `sin` =
-    sin(2 theta) in [-1, 1], `width` = opening in pixels / 150 in [0, 1].
+    sin(2 theta) in [-1, 1], `opening` = opening in pixels / 150 in [0, 1].
     """
 
     quality: torch.Tensor
     cos: torch.Tensor
     sin: torch.Tensor
-    width: torch.Tensor
+    opening: torch.Tensor
 
 
 # Element-wise activations of `torch.nn` that build without arguments; keys are the lower-case
@@ -177,7 +177,7 @@ class PixelShuffleUp(nn.Module):
 
 
 class GraspHeads(nn.Module):
-    """Four linear conv heads `in_channels -> 1` (with bias): quality, cos, sin, width.
+    """Four linear conv heads `in_channels -> 1` (with bias): quality, cos, sin, opening.
 
     `dropout > 0` applies an independent dropout mask before each head (GR-ConvNet's option).
     """

@@ -36,7 +36,7 @@ class LearningRateLogger(L.Callback):
 
 class GraspImageLogger(L.Callback):
     """Each validation epoch, draws the first ``num_images`` validation inputs with their predicted
-    and ground-truth grasps beside the quality, angle and width maps; writes them as one PNG
+    and ground-truth grasps beside the quality, angle and opening maps; writes them as one PNG
     (``out_dir/val_epoch{N}.png``) and logs them to Weights & Biases when it is a logger."""
 
     def __init__(self, num_images: int = 4, every_n_epochs: int = 1, out_dir: str | None = None):
@@ -69,14 +69,14 @@ class GraspImageLogger(L.Callback):
             return
         b, self._batch = self._batch, None
         hp = pl_module.hparams
-        grasps = detect_grasps(b["quality"], b["angle"], b["width"], **hp.detection)
+        grasps = detect_grasps(b["quality"], b["angle"], b["opening"], **hp.detection)
         figures = [
             prediction_figure(
                 b["x"][i],
                 hp.modality,
                 b["quality"][i],
                 b["angle"][i],
-                b["width"][i],
+                b["opening"][i],
                 grasps[i],
                 b["rects"][i],
                 title=f"epoch {trainer.current_epoch} image {i}",

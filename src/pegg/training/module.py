@@ -116,8 +116,8 @@ class GraspModule(L.LightningModule):
 
     def _score(self, batch: Mapping[str, Any], stage: str, metric: RectangleMetric) -> dict:
         _, pred = self._shared_step(batch, stage)
-        quality, angle, width = postprocess(*(p.float() for p in pred))
-        metric.update(quality, angle, width, batch["rects"])
+        quality, angle, opening = postprocess(*(p.float() for p in pred))
+        metric.update(quality, angle, opening, batch["rects"])
         self.log(
             f"{stage}/acc",
             metric,
@@ -126,7 +126,7 @@ class GraspModule(L.LightningModule):
             on_epoch=True,
             batch_size=batch["x"].shape[0],
         )
-        return {"quality": quality, "angle": angle, "width": width}
+        return {"quality": quality, "angle": angle, "opening": opening}
 
     def validation_step(self, batch: Mapping[str, Any], batch_idx: int) -> dict:
         return self._score(batch, "val", self.val_metric)
@@ -137,8 +137,8 @@ class GraspModule(L.LightningModule):
     def predict_step(self, batch: Mapping[str, Any], batch_idx: int) -> list:
         """Detected grasps (one ``pegg.geometry.Grasps`` per image, best first)."""
         x = batch["x"] if isinstance(batch, Mapping) else batch
-        quality, angle, width = postprocess(*(p.float() for p in self(x)))
-        return detect_grasps(quality, angle, width, **self.hparams.detection)
+        quality, angle, opening = postprocess(*(p.float() for p in self(x)))
+        return detect_grasps(quality, angle, opening, **self.hparams.detection)
 
     def configure_optimizers(self):
         optimizer = torch.optim.Adam(

@@ -30,7 +30,7 @@ def prediction_figure(
     modality: str,
     quality: torch.Tensor,
     angle: torch.Tensor,
-    width: torch.Tensor,
+    opening: torch.Tensor,
     grasps: Grasps | None,
     gt_rects: torch.Tensor | None,
     title: str | None = None,
@@ -47,8 +47,8 @@ def prediction_figure(
                 for v in (
                     grasps.centers,
                     grasps.angles,
-                    grasps.lengths,
-                    grasps.widths,
+                    grasps.openings,
+                    grasps.jaws,
                     grasps.quality,
                 )
             )
@@ -57,7 +57,7 @@ def prediction_figure(
         input_image(x, modality),
         arr(quality),
         arr(angle),
-        arr(width),
+        arr(opening),
         grasps=grasps,
         gt_rects=arr(gt_rects),
         title=title,

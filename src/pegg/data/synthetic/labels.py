@@ -86,8 +86,8 @@ def _concat(parts: list[Grasps]) -> Grasps:
     return Grasps(
         np.concatenate([g.centers for g in parts]),
         np.concatenate([g.angles for g in parts]),
-        np.concatenate([g.lengths for g in parts]),
-        np.concatenate([g.widths for g in parts]),
+        np.concatenate([g.openings for g in parts]),
+        np.concatenate([g.jaws for g in parts]),
     )
 
 
@@ -211,14 +211,14 @@ def _object_grasps(
     supported = (hit.sum(-1) >= (jaw_lines + 1) // 2).all(-1)  # the part fills half the jaw
     centred = _sample(labels, new_centers[:, 0], new_centers[:, 1], outside=-1) == label
     accepted = has_contacts & in_range & ~blocked & antipodal & supported & centred
-    lengths = np.clip(opening, min_open, max_open)
+    openings = np.clip(opening, min_open, max_open)
     score = alignment.min(-1)
 
     def select(which: np.ndarray, limit: int) -> Grasps:
         idx = np.nonzero(which)[0]
         order = idx[np.argsort(-score[idx], kind="stable")]
         keep = _suppress(new_centers, angles, order, jaw / 2, limit)
-        return Grasps(new_centers[keep], angles[keep], lengths[keep], np.full(len(keep), jaw))
+        return Grasps(new_centers[keep], angles[keep], openings[keep], np.full(len(keep), jaw))
 
     return (
         select(accepted, sampling.max_positives),

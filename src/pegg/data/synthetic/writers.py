@@ -69,7 +69,7 @@ def jacquard_lines(grasps: Grasps) -> list[str]:
     """``x;y;theta;w;h`` lines of image grasps (centre (row, col) px, angle rad)."""
     lines = []
     for (row, col), angle, length, width in zip(
-        grasps.centers, grasps.angles, grasps.lengths, grasps.widths, strict=True
+        grasps.centers, grasps.angles, grasps.openings, grasps.jaws, strict=True
     ):
         theta = -math.degrees(float(angle))
         fields = (col, row, theta, length, width)
