@@ -1,7 +1,7 @@
 """Images per second of ``RectangleMetric.update`` beside a per-rectangle reference loop.
 
 The reference is the lineage's scoring: ``skimage.feature.peak_local_max`` for the best peak,
-then for every ground-truth rectangle the angle test and ``pegg.geometry.rectangle_iou_raster``
+then for every ground-truth rectangle the angle test and ``pegg.iou.rectangle_iou_raster``
 (rasterise both rectangles on a canvas and count) in a Python loop. Both score the same
 synthetic batches (30 ground-truth rectangles scattered around an object, predictions near
 them) and must agree on every decision. "scoring" times the IoU part alone (detections given),
@@ -23,13 +23,9 @@ import torch
 from scipy import ndimage as ndi
 from skimage.feature import peak_local_max
 
-from pegg.geometry import (
-    angle_difference,
-    grasps_to_rectangles,
-    rectangle_iou_raster,
-    rectangles_to_grasps,
-)
-from pegg.inference import detect_grasps
+from pegg.detection import detect_grasps
+from pegg.geometry import angle_difference, grasps_to_rectangles, rectangles_to_grasps
+from pegg.iou import rectangle_iou_raster
 from pegg.metrics import RectangleMetric, score_grasps
 
 N_GT = 30

@@ -34,8 +34,8 @@ from pegg.control.transforms import (
     rotation_z,
     world_to_pixel,
 )
+from pegg.encoding import postprocess
 from pegg.geometry import Grasps, angle_difference
-from pegg.inference import postprocess
 
 K = CameraIntrinsics(fx=500.0, fy=500.0, cx=49.5, cy=39.5)
 

@@ -1,4 +1,4 @@
-"""Shared dataset machinery: target maps, items, batching, epoch sampling, workers."""
+"""Shared dataset machinery: items, batching, epoch sampling, workers."""
 
 from __future__ import annotations
 
@@ -7,47 +7,12 @@ import pickle
 import numpy as np
 import pytest
 import torch
-from datasets_fixtures import box, make_jacquard
+from datasets_fixtures import make_jacquard
 from torch.utils.data import DataLoader
 
-from pegg.data.dataset import EpochSampler, collate_grasps, grasp_targets
+from pegg.data.dataset import EpochSampler, collate_grasps
 from pegg.data.jacquard import JacquardDataset
-
-# --- targets -------------------------------------------------------------------------------------
-
-
-def test_horizontal_rectangle_paints_its_centre_third():
-    target = grasp_targets(box((20.5, 30.5), 30, 12), 64)
-    q, cos, sin, opening = target
-    expected = np.zeros((64, 64), bool)
-    expected[15:27, 26:36] = True  # rows 20.5 +- 6, columns 30.5 +- 5 (a third of 30)
-    assert np.array_equal(q == 1, expected) and np.all(q[~expected] == 0)
-    assert np.all(cos == 1) and np.all(sin == 0)  # angle 0 inside, and 0 (cos 1) outside
-    np.testing.assert_allclose(opening[expected], 30 / 150)
-    assert np.all(opening[~expected] == 0)
-
-
-def test_vertical_rectangle_has_cos_minus_one():
-    q, cos, sin, opening = grasp_targets(box((40.5, 10.5), 30, 12, np.pi / 2), 64)
-    inside = np.zeros((64, 64), bool)
-    inside[36:46, 5:17] = True  # rows 40.5 +- 5, columns 10.5 +- 6
-    assert np.array_equal(q == 1, inside)
-    np.testing.assert_allclose(cos[inside], -1, atol=1e-6)
-    np.testing.assert_allclose(sin[inside], 0, atol=1e-6)
-
-
-def test_diagonal_rectangle_has_sin_one_and_wide_openings_are_clipped():
-    q, cos, sin, opening = grasp_targets(box((32.0, 32.0), 300, 12, np.pi / 4), 64)
-    assert q[32, 32] == 1
-    assert cos[32, 32] == pytest.approx(0, abs=1e-6) and sin[32, 32] == pytest.approx(1)
-    assert opening[32, 32] == 1.0  # clip(300, 0, 150) / 150
-
-
-def test_later_rectangles_overwrite_earlier_ones():
-    rects = np.concatenate([box((32.5, 32.5), 30, 12), box((32.5, 32.5), 60, 12, np.pi / 2)])
-    q, cos, sin, opening = grasp_targets(rects, 64)
-    assert cos[32, 32] == pytest.approx(-1) and opening[32, 32] == pytest.approx(60 / 150)
-
+from pegg.encoding import grasp_targets
 
 # --- items, batches, sampling --------------------------------------------------------------------
 

@@ -1,4 +1,4 @@
-"""Grasp geometry: conventions of shared/PROTOCOL.md section 1, on numpy and torch alike."""
+"""Grasp geometry: conventions of docs/protocol.md section 1, on numpy and torch alike."""
 
 import math
 
@@ -115,28 +115,6 @@ def test_polygon_mask_matches_scikit_image():
         expected = np.zeros((64, 64), bool)
         expected[rr, cc] = True
         np.testing.assert_array_equal(g.polygon_mask(rect, (64, 64)), expected)
-
-
-def test_raster_iou_of_half_overlapping_squares():
-    a = np.array([[0.0, 0.0], [0.0, 9.0], [9.0, 9.0], [9.0, 0.0]])  # 10x10 pixels
-    b = a + [0.0, 5.0]  # shares 10x5 pixels
-    assert math.isclose(g.rectangle_iou_raster(a, b), 50 / 150)
-    assert g.rectangle_iou_raster(a, a) == 1.0
-
-
-def test_grasp_maps_paint_centre_third():
-    rect = one((20, 20), 0.0, 30, 6)  # centre third: cols 15..25, rows 17..23
-    quality, angle, opening = g.draw_grasp_maps(rect, (40, 40))
-    assert quality.dtype == np.float32
-    assert quality[17:24, 15:26].all() and quality.sum() == 7 * 11
-    assert np.all(opening[quality > 0] == 30) and np.all(angle[quality > 0] == 0)
-
-
-def test_grasp_maps_later_rectangles_overwrite():
-    rects = np.concatenate([one((20, 20), 0.0, 30, 6), one((20, 20), math.pi / 4, 15, 6)])
-    quality, angle, opening = g.draw_grasp_maps(rects, (40, 40))
-    assert math.isclose(angle[20, 20], math.pi / 4, rel_tol=1e-6) and opening[20, 20] == 15
-    assert angle[20, 16] == 0 and opening[20, 16] == 30  # only the first covers this pixel
 
 
 def test_grasps_dataclass_round_trip():

@@ -1,4 +1,5 @@
-"""The rectangle metric on cases whose answers are known by construction (PROTOCOL section 6)."""
+"""The rectangle metric on cases whose answers are known by construction (docs/protocol.md
+section 9)."""
 
 import math
 
@@ -6,13 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from pegg.geometry import (
-    Grasps,
-    angle_difference,
-    grasps_to_rectangles,
-    rectangle_iou_raster,
-    rectangles_to_grasps,
-)
+from pegg.geometry import Grasps, angle_difference, grasps_to_rectangles, rectangles_to_grasps
+from pegg.iou import rectangle_iou_raster
 from pegg.metrics import RectangleMetric, score_grasps
 
 SIZE = 96

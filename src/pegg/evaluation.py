@@ -15,7 +15,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, open_dict
 from tqdm import tqdm
 
-from pegg.inference import postprocess
+from pegg.encoding import postprocess
 from pegg.training.checks import (
     check_checkpoint,
     check_checkpoint_matches,

@@ -2,8 +2,8 @@
 
 A detection is correct when, for at least one ground-truth rectangle of its image, the angle
 difference (modulo pi) is at most ``angle_threshold`` degrees and the IoU is more than
-``iou_threshold`` (``shared/PROTOCOL.md`` section 6). The default IoU is the pixel-set IoU of
-the reference implementations (``pegg.geometry.rectangle_iou_raster``), computed in batches.
+``iou_threshold`` (``docs/protocol.md`` section 9). The default IoU is the pixel-set IoU of
+the reference implementations (``pegg.iou.rectangle_iou_raster``), computed in batches.
 """
 
 from __future__ import annotations
@@ -17,15 +17,9 @@ import torch
 from torchmetrics import Metric
 from torchmetrics.utilities import dim_zero_cat
 
-from pegg.geometry import (
-    Grasps,
-    angle_difference,
-    grasps_to_rectangles,
-    rectangle_iou_exact,
-    rectangle_iou_raster_pairs,
-    rectangles_to_grasps,
-)
-from pegg.inference import detect_grasps
+from pegg.detection import detect_grasps
+from pegg.geometry import Grasps, angle_difference, grasps_to_rectangles, rectangles_to_grasps
+from pegg.iou import rectangle_iou_exact, rectangle_iou_raster_pairs
 
 __all__ = ["IOU_KINDS", "RectangleMetric", "RectangleScores", "score_grasps"]
 
@@ -158,7 +152,7 @@ class RectangleMetric(Metric):
     """Grasp-detection accuracy: correct images / images (``compute`` returns a float tensor).
 
     ``update(quality, angle, opening, targets)`` takes post-processed maps ``(B, H, W)`` (quality,
-    angle in radians, opening in pixels, as ``pegg.inference.postprocess`` gives) and one
+    angle in radians, opening in pixels, as ``pegg.encoding.postprocess`` gives) and one
     ground-truth corner set ``(N_i, 4, 2)`` (row, col) per image; it detects the ``top_k`` best
     grasps (``detect_grasps`` with ``min_distance`` and ``threshold``) and counts an image as
     correct when any of them matches. ``iou="raster"`` (default) reproduces the reference

@@ -6,7 +6,7 @@ One :meth:`ClosedLoopGrasper.step`:
    with :func:`pegg.data.dataset.resize_square` (Jacquard's rule) and normalised with
    :func:`pegg.data.normalise.make_input`, exactly as for training;
 2. ``network``: a predictor turns it into raw maps ``(quality, cos, sin, opening)``;
-3. ``postprocess``: :func:`pegg.inference.postprocess`, then :class:`GraspTracker` picks the
+3. ``postprocess``: :func:`pegg.encoding.postprocess`, then :class:`GraspTracker` picks the
    grasp, mapped back to camera pixels with :mod:`pegg.geometry`;
 4. ``control``: the grasp goes into the world (:func:`image_grasp_to_world`), the pre-grasp pose
    ``approach_m`` before it along the approach axis is the PBVS target, and
@@ -43,11 +43,11 @@ from pegg.control.transforms import (
     world_to_pixel,
     yaw_of,
 )
-from pegg.data.dataset import OPENING_SCALE, resize_square
+from pegg.data.dataset import resize_square
 from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
 from pegg.data.synthetic.labels import Gripper, Sampling, sample_grasps
-from pegg.geometry import Grasps, draw_grasp_maps, offset_rectangles, scale_rectangles
-from pegg.inference import postprocess
+from pegg.encoding import OPENING_SCALE, draw_grasp_maps, postprocess
+from pegg.geometry import Grasps, offset_rectangles, scale_rectangles
 
 __all__ = [
     "STAGES",
@@ -150,7 +150,7 @@ class OraclePredictor:
     The frame's (noise-free) depth and segmentation are labelled with the synthetic data's
     antipodal labeller (``pegg.data.synthetic.labels.sample_grasps``); the maps are what a
     network trained with a squared loss on such labels would predict, the mean of the targets
-    of the positive grasps (``pegg.geometry.draw_grasp_maps`` of each): quality = how many
+    of the positive grasps (``pegg.encoding.draw_grasp_maps`` of each): quality = how many
     grasps cover a pixel
     (normalised to 1 at the most covered), ``cos(2 theta)``, ``sin(2 theta)`` and opening = the
     means over the covering grasps (so the angle is their circular mean), background as in the

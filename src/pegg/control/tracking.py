@@ -1,7 +1,7 @@
 """Grasp tracking across control cycles (``shared/PROTOCOL.md`` §9).
 
 At the start of an attempt the tracker takes the best grasp (the global quality maximum that
-:func:`pegg.inference.detect_grasps` accepts as a peak); afterwards, among the ``k`` best peaks
+:func:`pegg.detection.detect_grasps` accepts as a peak); afterwards, among the ``k`` best peaks
 it keeps the one nearest in the image to the previous grasp, so the target does not jump between
 similar grasps. A frame without any peak keeps the last target and reports it lost.
 """
@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import torch
 
+from pegg.detection import detect_grasps
 from pegg.geometry import Grasps
-from pegg.inference import detect_grasps
 
 __all__ = ["GraspTracker", "TrackResult", "grasp_row"]
 
@@ -54,7 +54,7 @@ def _as_map(x: torch.Tensor) -> torch.Tensor:
 
 
 class GraspTracker:
-    """Tracks one grasp over post-processed maps (``pegg.inference.postprocess`` outputs).
+    """Tracks one grasp over post-processed maps (``pegg.encoding.postprocess`` outputs).
 
     Args:
         k: number of best peaks considered after the first frame.

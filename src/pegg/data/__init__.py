@@ -1,5 +1,5 @@
 """Grasp datasets: Cornell and Jacquard readers, normalisation, augmentation, splits and
-LightningDataModules (``shared/PROTOCOL.md`` sections 2-4).
+LightningDataModules (``docs/protocol.md`` sections 2-5).
 
 The data modules import Lightning, so they load on first use:
 ``from pegg.data import CornellDataModule`` works as usual.
@@ -11,7 +11,7 @@ from typing import Any
 
 from pegg.data.augment import Augmentation
 from pegg.data.cornell import CornellDataset, pcd_to_depth, read_cornell_grasps, read_pcd
-from pegg.data.dataset import EpochSampler, GraspDataset, collate_grasps, grasp_targets
+from pegg.data.dataset import EpochSampler, GraspDataset, collate_grasps
 from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
 from pegg.data.normalise import MODALITIES, channels_for, make_input
 from pegg.data.splits import image_wise_split, object_wise_split, split_indices
@@ -27,7 +27,6 @@ __all__ = [
     "JacquardDataset",
     "channels_for",
     "collate_grasps",
-    "grasp_targets",
     "image_wise_split",
     "make_input",
     "object_wise_split",

@@ -3,7 +3,7 @@
 A :class:`GraspDataset` item is a dict::
 
     {"x": FloatTensor (C, S, S),        # normalise.make_input for the modality
-     "target": FloatTensor (4, S, S),   # q, cos(2 theta), sin(2 theta), clip(opening, 0, 150) / 150
+     "target": FloatTensor (4, S, S),   # pegg.encoding.grasp_targets of the rects
      "rects": FloatTensor (N, 4, 2),    # positive rectangles (row, col) px after crop/augmentation
      "index": int}                      # position of the sample in this dataset
 
@@ -29,24 +29,19 @@ from torch.utils.data import Dataset, Sampler
 
 from pegg.data.augment import Augmentation, sample_rng
 from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
-from pegg.geometry import draw_grasp_maps
+from pegg.encoding import grasp_targets
 
 __all__ = [
-    "OPENING_SCALE",
     "EpochSampler",
     "GraspDataset",
     "GraspSample",
     "View",
     "collate_grasps",
-    "grasp_targets",
     "png_size",
     "read_depth",
     "read_rgb",
     "resize_square",
 ]
-
-OPENING_SCALE = 150.0
-"""Grasp openings (pixels) are regressed as ``clip(opening, 0, OPENING_SCALE) / OPENING_SCALE``."""
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -110,19 +105,6 @@ def resize_square(image: np.ndarray, size: int) -> np.ndarray:
     shrink = size < image.shape[0]
     interpolation = cv2.INTER_AREA if shrink else cv2.INTER_LINEAR
     return cv2.resize(image, (size, size), interpolation=interpolation)
-
-
-def grasp_targets(rects: np.ndarray, size: int) -> np.ndarray:
-    """Training targets ``(4, S, S)`` float32 from rectangles ``(N, 4, 2)`` (row, col):
-    quality, ``cos(2 theta)``, ``sin(2 theta)`` and ``clip(opening, 0, 150) / 150`` (opening = the
-    opening in pixels). Pixels outside every rectangle have angle 0, so cos 1 and sin 0."""
-    quality, angle, opening = draw_grasp_maps(rects, (size, size))
-    target = np.empty((4, size, size), dtype=np.float32)
-    target[0] = quality
-    np.cos(2 * angle, out=target[1])
-    np.sin(2 * angle, out=target[2])
-    np.clip(opening / OPENING_SCALE, 0.0, 1.0, out=target[3])
-    return target
 
 
 def collate_grasps(batch: Sequence[dict[str, Any]]) -> dict[str, Any]:

@@ -10,7 +10,7 @@ import numpy as np
 from lightning.pytorch.loggers import WandbLogger
 from lightning.pytorch.utilities import rank_zero_info
 
-from pegg.inference import detect_grasps
+from pegg.detection import detect_grasps
 from pegg.models.summary import model_summary
 from pegg.training.pictures import prediction_figure
 from pegg.viz import save_png

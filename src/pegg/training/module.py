@@ -9,7 +9,8 @@ import lightning as L
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from pegg.inference import detect_grasps, postprocess
+from pegg.detection import predict_grasps
+from pegg.encoding import postprocess
 from pegg.losses import build_loss
 from pegg.metrics import RectangleMetric
 from pegg.models import build_model
@@ -137,8 +138,7 @@ class GraspModule(L.LightningModule):
     def predict_step(self, batch: Mapping[str, Any], batch_idx: int) -> list:
         """Detected grasps (one ``pegg.geometry.Grasps`` per image, best first)."""
         x = batch["x"] if isinstance(batch, Mapping) else batch
-        quality, angle, opening = postprocess(*(p.float() for p in self(x)))
-        return detect_grasps(quality, angle, opening, **self.hparams.detection)
+        return predict_grasps(self(x), **self.hparams.detection)
 
     def configure_optimizers(self):
         optimizer = torch.optim.Adam(

@@ -1,71 +1,14 @@
-"""Post-processing of network maps and peak detection (PROTOCOL section 5)."""
-
-import math
+"""Peak detection on post-processed maps and the raw-maps-to-grasps path (docs/protocol.md
+section 8)."""
 
 import numpy as np
 import pytest
 import torch
 from scipy import ndimage as ndi
 from skimage.feature import peak_local_max
-from skimage.filters import gaussian
 
-from pegg.inference import (
-    detect_grasps,
-    gaussian_blur,
-    max_filter,
-    postprocess,
-    predict_grasps,
-)
-
-
-def const(value: float, shape=(1, 1, 48, 48)) -> torch.Tensor:
-    return torch.full(shape, value)
-
-
-@pytest.mark.parametrize("theta", [-1.2, -0.5, 0.0, 0.7, 1.5])
-def test_postprocess_angle_is_half_the_atan2_of_sin_and_cos(theta):
-    _, angle, _ = postprocess(
-        const(0.5), const(math.cos(2 * theta)), const(math.sin(2 * theta)), const(0.3)
-    )
-    assert angle.shape == (1, 48, 48)
-    np.testing.assert_allclose(angle.numpy(), theta, atol=1e-6)
-
-
-def test_postprocess_width_is_150_pixels_per_unit_and_quality_is_kept():
-    quality, _, opening = postprocess(const(0.7), const(1.0), const(0.0), const(0.4))
-    np.testing.assert_allclose(opening.numpy(), 60.0, rtol=1e-6)
-    np.testing.assert_allclose(quality.numpy(), 0.7, rtol=1e-6)
-    assert quality.dtype == torch.float32 and opening.dtype == torch.float32
-
-
-def test_postprocess_smooths_like_the_reference_pipeline():
-    rng = np.random.default_rng(0)
-    q, c, s, w = (rng.uniform(-1, 1, (2, 40, 52)).astype(np.float32) for _ in range(4))
-    quality, angle, opening = postprocess(*(torch.from_numpy(x) for x in (q, c, s, w)))
-    for i in range(2):
-        ang = (torch.atan2(torch.from_numpy(s[i]), torch.from_numpy(c[i])) / 2).numpy()
-        np.testing.assert_allclose(quality[i], gaussian(q[i], 2.0, preserve_range=True), atol=1e-5)
-        np.testing.assert_allclose(angle[i], gaussian(ang, 2.0, preserve_range=True), atol=1e-5)
-        np.testing.assert_allclose(
-            opening[i], gaussian(w[i] * 150, 1.0, preserve_range=True), atol=1e-4
-        )
-
-
-@pytest.mark.parametrize("sigma", [1.0, 2.0])
-@pytest.mark.parametrize("shape", [(30, 41), (6, 7)])
-def test_gaussian_blur_matches_scipy_nearest_truncate_4(sigma, shape):
-    x = np.random.default_rng(1).normal(size=(3, *shape)).astype(np.float32)
-    got = gaussian_blur(torch.from_numpy(x), sigma).numpy()
-    for i in range(3):
-        want = ndi.gaussian_filter(x[i], sigma, mode="nearest", truncate=4.0)
-        np.testing.assert_allclose(got[i], want, atol=1e-5)
-
-
-def test_postprocess_rejects_maps_of_the_wrong_shape():
-    with pytest.raises(ValueError, match="quality"):
-        postprocess(torch.zeros(2, 3, 8, 8), *(torch.zeros(2, 1, 8, 8) for _ in range(3)))
-    with pytest.raises(ValueError, match="share one shape"):
-        postprocess(torch.zeros(2, 1, 8, 8), torch.zeros(2, 1, 8, 9), *(torch.zeros(2, 8, 8),) * 2)
+from pegg.detection import detect_grasps, max_filter, predict_grasps
+from pegg.encoding import postprocess
 
 
 def test_max_filter_matches_scipy():

@@ -6,16 +6,22 @@ import numpy as np
 import pytest
 import torch
 
-from pegg.geometry import (
+from pegg.geometry import grasps_to_rectangles, polygon_mask
+from pegg.iou import (
     convex_intersection_areas,
-    grasps_to_rectangles,
     polygon_areas,
-    polygon_mask,
     raster_areas,
     rectangle_iou_exact,
     rectangle_iou_raster,
     rectangle_iou_raster_pairs,
 )
+
+
+def test_raster_iou_of_half_overlapping_squares():
+    a = np.array([[0.0, 0.0], [0.0, 9.0], [9.0, 9.0], [9.0, 0.0]])  # 10x10 pixels
+    b = a + [0.0, 5.0]  # shares 10x5 pixels
+    assert math.isclose(rectangle_iou_raster(a, b), 50 / 150)
+    assert rectangle_iou_raster(a, a) == 1.0
 
 
 def box(r0: float, c0: float, r1: float, c1: float) -> np.ndarray:

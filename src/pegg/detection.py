@@ -1,13 +1,9 @@
-"""From raw network maps to grasps (``shared/PROTOCOL.md`` section 5), batched in torch.
+"""Peak detection: the best grasps of post-processed maps (``docs/protocol.md`` section 8).
 
-Training, evaluation, prediction and the controller all use these functions:
-
-- :func:`postprocess`: ``(quality, cos, sin, opening)`` network maps to smoothed quality, angle
-  (radians, ``atan2(sin, cos) / 2``) and opening (pixels, ``opening * 150``), as the reference
-  implementations do with ``skimage.filters.gaussian(x, sigma, preserve_range=True)``.
 - :func:`detect_grasps`: the best local maxima of quality with the semantics of
-  ``skimage.feature.peak_local_max(q, min_distance, threshold_abs, num_peaks=k)``.
-- :func:`predict_grasps`: both at once.
+  ``skimage.feature.peak_local_max(q, min_distance, threshold_abs, num_peaks=k)``;
+- :func:`predict_grasps`: raw network maps to grasps, :func:`pegg.encoding.postprocess` then
+  :func:`detect_grasps`, the one path that training, evaluation and prediction share.
 
 Maps are ``(B, H, W)`` (or ``(B, 1, H, W)`` for the raw maps); points are ``(row, col)`` pixels.
 """
@@ -20,87 +16,12 @@ from collections.abc import Sequence
 import torch
 import torch.nn.functional as F
 
+from pegg.encoding import MAP_NAMES, check_maps, postprocess
 from pegg.geometry import Grasps
 
-__all__ = [
-    "OPENING_SCALE",
-    "detect_grasps",
-    "gaussian_blur",
-    "gaussian_kernel1d",
-    "max_filter",
-    "postprocess",
-    "predict_grasps",
-]
+__all__ = ["detect_grasps", "max_filter", "predict_grasps"]
 
-OPENING_SCALE = 150.0  # the opening map regresses the opening in pixels divided by this
 _CPU_CHUNK_PIXELS = 1 << 18
-
-
-def _as_maps(x: torch.Tensor, name: str) -> torch.Tensor:
-    """``x`` as float32 ``(B, H, W)`` from ``(B, H, W)`` or ``(B, 1, H, W)``."""
-    if not isinstance(x, torch.Tensor):
-        raise TypeError(f"{name}: expected a torch.Tensor, got {type(x).__name__}")
-    if x.dim() == 4 and x.shape[1] == 1:
-        x = x[:, 0]
-    if x.dim() != 3:
-        raise ValueError(f"{name}: expected a map (B, H, W) or (B, 1, H, W), got {tuple(x.shape)}")
-    return x.float()
-
-
-def _check_same_shape(**maps: torch.Tensor) -> None:
-    shapes = {name: tuple(m.shape) for name, m in maps.items()}
-    if len(set(shapes.values())) > 1:
-        raise ValueError(f"maps must share one shape (B, H, W); got {shapes}")
-
-
-def gaussian_kernel1d(sigma: float, truncate: float = 4.0) -> torch.Tensor:
-    """Normalised float64 Gaussian taps of radius ``int(truncate * sigma + 0.5)`` (scipy's rule)."""
-    radius = int(truncate * float(sigma) + 0.5)
-    x = torch.arange(-radius, radius + 1, dtype=torch.float64)
-    phi = torch.exp(-0.5 / (float(sigma) ** 2) * x**2)
-    return phi / phi.sum()
-
-
-def gaussian_blur(x: torch.Tensor, sigma: float, truncate: float = 4.0) -> torch.Tensor:
-    """Gaussian smoothing of maps ``(B, H, W)``: ``scipy.ndimage.gaussian_filter(x, sigma,
-    mode="nearest", truncate=truncate)`` per image (``skimage.filters.gaussian``'s defaults)."""
-    taps = gaussian_kernel1d(sigma, truncate).to(dtype=x.dtype, device=x.device)
-    radius = (len(taps) - 1) // 2
-    if radius == 0:
-        return x.clone()
-    padded = F.pad(x[:, None], (radius, radius, radius, radius), mode="replicate")[:, 0]
-    for dim in (1, 2):
-        n = padded.shape[dim] - 2 * radius
-        out = padded.narrow(dim, radius, n) * taps[radius]
-        for k in range(1, radius + 1):
-            pair = padded.narrow(dim, radius - k, n) + padded.narrow(dim, radius + k, n)
-            out = out + pair * taps[radius + k]
-        padded = out
-    return padded
-
-
-def postprocess(
-    quality: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, opening: torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Raw network maps to ``(quality, angle, width_px)``, each float32 ``(B, H, W)``.
-
-    ``angle = atan2(sin, cos) / 2`` in radians and ``opening_px = opening * 150`` in pixels; quality
-    and angle are smoothed with a Gaussian of sigma 2, opening with sigma 1 (the angle is smoothed
-    as a plain map, as the reference implementations do).
-    """
-    maps = {
-        n: _as_maps(m, n)
-        for n, m in zip(
-            ("quality", "cos", "sin", "opening"), (quality, cos, sin, opening), strict=True
-        )
-    }
-    _check_same_shape(**maps)
-    angle = torch.atan2(maps["sin"], maps["cos"]) / 2
-    return (
-        gaussian_blur(maps["quality"], 2.0),
-        gaussian_blur(angle, 2.0),
-        gaussian_blur(maps["opening"] * OPENING_SCALE, 1.0),
-    )
 
 
 def _max_filter_1d(x: torch.Tensor, radius: int, dim: int) -> torch.Tensor:
@@ -208,11 +129,7 @@ def detect_grasps(
     failure): centre = peak (row, col), angle = ``angle[peak]`` (rad), opening ``length =
     opening[peak]`` (px), jaw size ``length / 2`` and ``quality[peak]``.
     """
-    maps = {
-        n: _as_maps(m, n)
-        for n, m in zip(("quality", "angle", "opening"), (quality, angle, opening), strict=True)
-    }
-    _check_same_shape(**maps)
+    maps = check_maps(quality=quality, angle=angle, opening=opening)
     if k < 1 or min_distance < 0:
         raise ValueError(
             f"detect_grasps: need k >= 1 and min_distance >= 0; got {k}, {min_distance}"
@@ -256,13 +173,15 @@ def predict_grasps(
     k: int = 1,
     min_distance: int = 20,
     threshold: float | None = 0.2,
+    p_norm: float = math.inf,
 ) -> list[Grasps]:
     """Grasps from raw network outputs ``(quality, cos, sin, opening)`` (e.g. a ``GraspMaps``):
-    :func:`postprocess` then :func:`detect_grasps`."""
-    if len(outputs) != 4:
+    :func:`pegg.encoding.postprocess` then :func:`detect_grasps`."""
+    if len(outputs) != len(MAP_NAMES):
         raise ValueError(
-            f"predict_grasps: expected 4 maps (quality, cos, sin, opening), got {len(outputs)}"
+            f"predict_grasps: expected {len(MAP_NAMES)} maps ({', '.join(MAP_NAMES)}), "
+            f"got {len(outputs)}"
         )
     return detect_grasps(
-        *postprocess(*outputs), k=k, min_distance=min_distance, threshold=threshold
+        *postprocess(*outputs), k=k, min_distance=min_distance, threshold=threshold, p_norm=p_norm
     )

@@ -1,0 +1,147 @@
+"""The target encoding of the grasp maps and its inverse (``docs/protocol.md`` sections 6 and 7).
+
+The one place that says what the four maps mean:
+
+- :data:`MAP_NAMES`: channel order of targets and network outputs (quality, cos, sin, opening);
+- :func:`draw_grasp_maps` / :func:`grasp_targets`: rectangles to training targets, quality 1 on
+  each rectangle's centre third, ``cos(2 theta)``, ``sin(2 theta)`` and
+  ``clip(opening, 0, OPENING_SCALE) / OPENING_SCALE``;
+- :func:`postprocess`: raw maps back to smoothed quality, angle (radians,
+  ``atan2(sin, cos) / 2``) and opening (pixels, ``opening * OPENING_SCALE``), as the reference
+  implementations do with ``skimage.filters.gaussian(x, sigma, preserve_range=True)``.
+
+Target maps are numpy ``(H, W)``; network maps are torch ``(B, H, W)`` or ``(B, 1, H, W)``;
+points are ``(row, col)`` pixels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from pegg.geometry import Array, grasps_to_rectangles, polygon_mask, rectangles_to_grasps
+
+__all__ = [
+    "MAP_NAMES",
+    "OPENING_SCALE",
+    "check_maps",
+    "draw_grasp_maps",
+    "gaussian_blur",
+    "gaussian_kernel1d",
+    "grasp_targets",
+    "postprocess",
+]
+
+MAP_NAMES = ("quality", "cos", "sin", "opening")
+"""Channel order of the targets ``(4, H, W)`` and of the network's output maps."""
+
+OPENING_SCALE = 150.0
+"""Openings (pixels) are regressed as ``clip(opening, 0, OPENING_SCALE) / OPENING_SCALE``."""
+
+
+def draw_grasp_maps(
+    rects: Array, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unencoded targets of rectangles ``(N, 4, 2)`` (row, col) as float32 maps of ``shape``.
+
+    For each rectangle in order, its centre third (same centre and angle, ``opening / 3``, full
+    jaw size) is painted with quality 1, its angle (radians) and its full opening (pixels);
+    later rectangles overwrite earlier ones. Returns ``(quality, angle, opening)``, each (H, W).
+    """
+    if isinstance(rects, torch.Tensor):
+        rects = rects.detach().cpu().numpy()
+    rects = np.asarray(rects, dtype=np.float64)
+    quality = np.zeros(shape, dtype=np.float32)
+    angle = np.zeros(shape, dtype=np.float32)
+    opening = np.zeros(shape, dtype=np.float32)
+    if rects.size == 0:
+        return quality, angle, opening
+    centers, angles, openings, jaws = rectangles_to_grasps(rects)
+    thirds = grasps_to_rectangles(centers, angles, openings / 3, jaws)
+    for third, theta, length in zip(thirds, angles, openings, strict=True):
+        mask = polygon_mask(third, shape)
+        quality[mask] = 1.0
+        angle[mask] = theta
+        opening[mask] = length
+    return quality, angle, opening
+
+
+def grasp_targets(rects: Array, size: int) -> np.ndarray:
+    """Training targets ``(4, S, S)`` float32 in :data:`MAP_NAMES` order from rectangles
+    ``(N, 4, 2)`` (row, col): quality, ``cos(2 theta)``, ``sin(2 theta)`` and
+    ``clip(opening, 0, 150) / 150`` (opening in pixels). Pixels outside every rectangle have
+    angle 0, so cos 1 and sin 0."""
+    quality, angle, opening = draw_grasp_maps(rects, (size, size))
+    target = np.empty((4, size, size), dtype=np.float32)
+    target[0] = quality
+    np.cos(2 * angle, out=target[1])
+    np.sin(2 * angle, out=target[2])
+    np.clip(opening / OPENING_SCALE, 0.0, 1.0, out=target[3])
+    return target
+
+
+def _as_maps(x: torch.Tensor, name: str) -> torch.Tensor:
+    """``x`` as float32 ``(B, H, W)`` from ``(B, H, W)`` or ``(B, 1, H, W)``."""
+    if not isinstance(x, torch.Tensor):
+        raise TypeError(f"{name}: expected a torch.Tensor, got {type(x).__name__}")
+    if x.dim() == 4 and x.shape[1] == 1:
+        x = x[:, 0]
+    if x.dim() != 3:
+        raise ValueError(f"{name}: expected a map (B, H, W) or (B, 1, H, W), got {tuple(x.shape)}")
+    return x.float()
+
+
+def check_maps(**maps: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Named maps as float32 ``(B, H, W)`` (from ``(B, H, W)`` or ``(B, 1, H, W)``); raises
+    ``TypeError`` / ``ValueError`` naming the map when one is not a tensor of that shape or the
+    maps do not share one shape."""
+    checked = {name: _as_maps(m, name) for name, m in maps.items()}
+    shapes = {name: tuple(m.shape) for name, m in checked.items()}
+    if len(set(shapes.values())) > 1:
+        raise ValueError(f"maps must share one shape (B, H, W); got {shapes}")
+    return checked
+
+
+def gaussian_kernel1d(sigma: float, truncate: float = 4.0) -> torch.Tensor:
+    """Normalised float64 Gaussian taps of radius ``int(truncate * sigma + 0.5)`` (scipy's rule)."""
+    radius = int(truncate * float(sigma) + 0.5)
+    x = torch.arange(-radius, radius + 1, dtype=torch.float64)
+    phi = torch.exp(-0.5 / (float(sigma) ** 2) * x**2)
+    return phi / phi.sum()
+
+
+def gaussian_blur(x: torch.Tensor, sigma: float, truncate: float = 4.0) -> torch.Tensor:
+    """Gaussian smoothing of maps ``(B, H, W)``: ``scipy.ndimage.gaussian_filter(x, sigma,
+    mode="nearest", truncate=truncate)`` per image (``skimage.filters.gaussian``'s defaults)."""
+    taps = gaussian_kernel1d(sigma, truncate).to(dtype=x.dtype, device=x.device)
+    radius = (len(taps) - 1) // 2
+    if radius == 0:
+        return x.clone()
+    padded = F.pad(x[:, None], (radius, radius, radius, radius), mode="replicate")[:, 0]
+    for dim in (1, 2):
+        n = padded.shape[dim] - 2 * radius
+        out = padded.narrow(dim, radius, n) * taps[radius]
+        for k in range(1, radius + 1):
+            pair = padded.narrow(dim, radius - k, n) + padded.narrow(dim, radius + k, n)
+            out = out + pair * taps[radius + k]
+        padded = out
+    return padded
+
+
+def postprocess(
+    quality: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, opening: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Raw network maps to ``(quality, angle, opening_px)``, each float32 ``(B, H, W)``.
+
+    ``angle = atan2(sin, cos) / 2`` in radians and ``opening_px = opening * 150`` in pixels; quality
+    and angle are smoothed with a Gaussian of sigma 2, opening with sigma 1 (the angle is smoothed
+    as a plain map, as the reference implementations do).
+    """
+    maps = check_maps(**dict(zip(MAP_NAMES, (quality, cos, sin, opening), strict=True)))
+    angle = torch.atan2(maps["sin"], maps["cos"]) / 2
+    return (
+        gaussian_blur(maps["quality"], 2.0),
+        gaussian_blur(angle, 2.0),
+        gaussian_blur(maps["opening"] * OPENING_SCALE, 1.0),
+    )
