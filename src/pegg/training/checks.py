@@ -8,6 +8,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from pegg.data.normalise import MODALITIES, channels_for
+from pegg.data.normalise import check_modality as check_known_modality
 
 
 class ConfigError(ValueError):
@@ -15,11 +16,13 @@ class ConfigError(ValueError):
 
 
 def check_modality(modality: Any, key: str = "data.modality") -> str:
-    if modality not in MODALITIES:
+    """:func:`pegg.data.normalise.check_modality`; refuses with a ``ConfigError`` naming ``key``."""
+    try:
+        return check_known_modality(modality)
+    except ValueError:
         raise ConfigError(
             f"{key}={modality!r} is not a modality; expected one of {tuple(MODALITIES)}"
-        )
-    return str(modality)
+        ) from None
 
 
 def check_input_size(
