@@ -17,9 +17,12 @@ the controller all share this one implementation.
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TypeAlias
+from typing import Generic, TypeAlias, TypeVar, cast
 
 import numpy as np
 import torch
@@ -27,8 +30,20 @@ import torch
 Array: TypeAlias = np.ndarray | torch.Tensor
 """A numpy array or a torch tensor; functions return the kind they were given."""
 
+ArrayT = TypeVar("ArrayT", np.ndarray, torch.Tensor)
+"""One kind of :data:`Array` throughout a call: the result has the kind of the input."""
+
+AngleT = TypeVar("AngleT", float, np.ndarray, torch.Tensor)
+"""Angles: a float or an :data:`Array`."""
+
+ArrayLike: TypeAlias = Array | Sequence[float] | Sequence[Sequence[float]]
+"""What functions turn into an :data:`Array` (nested sequences become numpy arrays)."""
+
 __all__ = [
     "Array",
+    "AngleT",
+    "ArrayLike",
+    "ArrayT",
     "Grasps",
     "angle_difference",
     "grasps_to_rectangles",
@@ -44,37 +59,36 @@ __all__ = [
 ]
 
 
-def _is_torch(x: object) -> bool:
-    return isinstance(x, torch.Tensor)
-
-
-def _stack(items: list[Array], axis: int) -> Array:
-    if _is_torch(items[0]):
-        return torch.stack(items, dim=axis)
+def _stack(items: Sequence[ArrayT], axis: int) -> ArrayT:
+    """Stack arrays of one kind (that of the first)."""
+    if isinstance(items[0], torch.Tensor):
+        return torch.stack(cast("list[torch.Tensor]", items), dim=axis)
     return np.stack(items, axis=axis)
 
 
-def _atan2(y: Array, x: Array) -> Array:
-    return torch.atan2(y, x) if _is_torch(y) else np.arctan2(y, x)
+def _atan2(y: ArrayT, x: ArrayT) -> ArrayT:
+    if isinstance(y, torch.Tensor) and isinstance(x, torch.Tensor):
+        return torch.atan2(y, x)
+    return np.arctan2(y, x)
 
 
-def _sin(x: Array) -> Array:
-    return torch.sin(x) if _is_torch(x) else np.sin(x)
+def _sin(x: ArrayT) -> ArrayT:
+    return torch.sin(x) if isinstance(x, torch.Tensor) else np.sin(x)
 
 
-def _cos(x: Array) -> Array:
-    return torch.cos(x) if _is_torch(x) else np.cos(x)
+def _cos(x: ArrayT) -> ArrayT:
+    return torch.cos(x) if isinstance(x, torch.Tensor) else np.cos(x)
 
 
-def _as_float(x: Array) -> Array:
+def _as_float(x: ArrayT) -> ArrayT:
     """Floating-point view of ``x``, keeping its kind (numpy or torch) and float precision."""
-    if _is_torch(x):
+    if isinstance(x, torch.Tensor):
         return x if x.is_floating_point() else x.float()
     x = np.asarray(x)
     return x if np.issubdtype(x.dtype, np.floating) else x.astype(np.float64)
 
 
-def _check_rects(rects: Array) -> Array:
+def _check_rects(rects: ArrayT) -> ArrayT:
     rects = _as_float(rects)
     if rects.ndim != 3 or tuple(rects.shape[1:]) != (4, 2):
         raise ValueError(
@@ -83,17 +97,17 @@ def _check_rects(rects: Array) -> Array:
     return rects
 
 
-def wrap_angle(theta: Array) -> Array:
+def wrap_angle(theta: AngleT) -> AngleT:
     """Wrap angles (radians) to ``[-pi/2, pi/2)``, using the grasp's symmetry under ``pi``."""
     return (theta + math.pi / 2) % math.pi - math.pi / 2
 
 
-def angle_difference(a: Array, b: Array) -> Array:
+def angle_difference(a: AngleT, b: AngleT | float) -> AngleT:
     """Absolute difference of grasp angles modulo ``pi``, in ``[0, pi/2]`` radians."""
     return abs(wrap_angle(a - b))
 
 
-def grasps_to_rectangles(centers: Array, angles: Array, openings: Array, jaws: Array) -> Array:
+def grasps_to_rectangles(centers: ArrayT, angles: ArrayT, openings: ArrayT, jaws: ArrayT) -> ArrayT:
     """Corners ``(N, 4, 2)`` of grasps with centres ``(N, 2)`` (row, col), angles ``(N,)`` (rad),
     openings and jaw sizes ``(N,)`` in pixels."""
     centers = _as_float(centers)
@@ -114,12 +128,12 @@ def grasps_to_rectangles(centers: Array, angles: Array, openings: Array, jaws: A
     )
 
 
-def rectangle_centers(rects: Array) -> Array:
+def rectangle_centers(rects: ArrayT) -> ArrayT:
     """Centres ``(N, 2)`` (row, col) of rectangles ``(N, 4, 2)``: the mean of the corners."""
     return _check_rects(rects).mean(-2)
 
 
-def rectangles_to_grasps(rects: Array) -> tuple[Array, Array, Array, Array]:
+def rectangles_to_grasps(rects: ArrayT) -> tuple[ArrayT, ArrayT, ArrayT, ArrayT]:
     """Inverse of :func:`grasps_to_rectangles`: ``(centers, angles, openings, jaws)``."""
     rects = _check_rects(rects)
     axis = rects[:, 1] - rects[:, 0]
@@ -130,25 +144,25 @@ def rectangles_to_grasps(rects: Array) -> tuple[Array, Array, Array, Array]:
     return rects.mean(-2), angles, openings, jaws
 
 
-def _like(value: Array, rects: Array) -> Array:
+def _like(value: ArrayLike, rects: ArrayT) -> ArrayT:
     """``value`` as a ``(1, 1, 2)`` array of the same kind, dtype and device as ``rects``."""
-    if _is_torch(rects):
+    if isinstance(rects, torch.Tensor):
         return torch.as_tensor(value, dtype=rects.dtype, device=rects.device).reshape(1, 1, 2)
     return np.asarray(value, dtype=rects.dtype).reshape(1, 1, 2)
 
 
-def offset_rectangles(rects: Array, offset: Array) -> Array:
+def offset_rectangles(rects: ArrayT, offset: ArrayLike) -> ArrayT:
     """Translate rectangles by ``offset`` ``(row, col)`` pixels."""
     rects = _check_rects(rects)
     return rects + _like(offset, rects)
 
 
-def scale_rectangles(rects: Array, factor: float) -> Array:
+def scale_rectangles(rects: ArrayT, factor: float) -> ArrayT:
     """Scale coordinates by ``factor`` about the image origin (for resizing a whole image)."""
     return _check_rects(rects) * factor
 
 
-def rotate_rectangles(rects: Array, angle: float, center: Array) -> Array:
+def rotate_rectangles(rects: ArrayT, angle: float, center: ArrayLike) -> ArrayT:
     """Rotate rectangles by ``angle`` radians anticlockwise on screen about ``center`` (row, col).
 
     Matches rotating the image the same way (e.g. ``np.rot90(image, k)`` is ``angle = k * pi/2``
@@ -162,7 +176,7 @@ def rotate_rectangles(rects: Array, angle: float, center: Array) -> Array:
     return rotated + center
 
 
-def zoom_rectangles(rects: Array, crop_fraction: float, center: Array) -> Array:
+def zoom_rectangles(rects: ArrayT, crop_fraction: float, center: ArrayLike) -> ArrayT:
     """Rectangles after cropping the centred fraction ``crop_fraction`` of an image around
     ``center`` (row, col) and resizing the crop back to the full size: ``p -> c + (p - c) / f``.
 
@@ -175,7 +189,7 @@ def zoom_rectangles(rects: Array, crop_fraction: float, center: Array) -> Array:
     return center + (rects - center) / crop_fraction
 
 
-def points_in_polygon(rows: Array, cols: Array, polygon: Array) -> Array:
+def points_in_polygon(rows: ArrayT, cols: ArrayT, polygon: ArrayT) -> ArrayT:
     """Whether points ``(rows, cols)`` lie inside or on the boundary of polygons.
 
     ``polygon`` is ``(..., V, 2)`` (row, col); ``rows`` and ``cols`` are ``(..., P)`` with the same
@@ -185,8 +199,7 @@ def points_in_polygon(rows: Array, cols: Array, polygon: Array) -> Array:
     Works on numpy arrays and torch tensors alike.
     """
     n_vertices = polygon.shape[-2]
-    inside = None
-    on_edge = None
+    crossings, touchings = [], []
     for i in range(n_vertices):
         j = (i - 1) % n_vertices
         ri, ci = polygon[..., i, 0][..., None], polygon[..., i, 1][..., None]
@@ -202,18 +215,20 @@ def points_in_polygon(rows: Array, cols: Array, polygon: Array) -> Array:
             & (((ri <= rows) & (rows <= rj)) | ((rj <= rows) & (rows <= ri)))
             & (((ci <= cols) & (cols <= cj)) | ((cj <= cols) & (cols <= ci)))
         )
-        inside = crosses if inside is None else inside ^ crosses
-        on_edge = touches if on_edge is None else on_edge | touches
-    return inside | on_edge
+        crossings.append(crosses)
+        touchings.append(touches)
+    return functools.reduce(operator.xor, crossings) | functools.reduce(operator.or_, touchings)
 
 
-def polygon_mask(polygon: Array, shape: tuple[int, int]) -> np.ndarray:
+def polygon_mask(polygon: ArrayLike, shape: tuple[int, int]) -> np.ndarray:
     """Boolean mask ``shape`` (H, W) of the pixels inside a polygon ``(V, 2)`` (row, col).
 
     Pixel ``(r, c)`` is inside when the point ``(r, c)`` is (see :func:`points_in_polygon`);
     parts outside the image are cut off.
     """
-    poly = np.asarray(polygon.detach().cpu() if _is_torch(polygon) else polygon, dtype=np.float64)
+    if isinstance(polygon, torch.Tensor):
+        polygon = polygon.detach().cpu().numpy()
+    poly = np.asarray(polygon, dtype=np.float64)
     height, width = int(shape[0]), int(shape[1])
     mask = np.zeros((height, width), dtype=bool)
     r0 = max(0, int(math.floor(poly[:, 0].min())))
@@ -231,26 +246,26 @@ def polygon_mask(polygon: Array, shape: tuple[int, int]) -> np.ndarray:
 
 
 @dataclass
-class Grasps:
+class Grasps(Generic[ArrayT]):
     """A set of image grasps: centres ``(N, 2)`` (row, col) px, angles ``(N,)`` rad, openings
     ``openings`` ``(N,)`` px, jaw sizes ``jaws`` ``(N,)`` px and optional ``quality`` ``(N,)``.
 
     Fields are numpy arrays or torch tensors (all of one kind).
     """
 
-    centers: Array
-    angles: Array
-    openings: Array
-    jaws: Array
-    quality: Array | None = None
+    centers: ArrayT
+    angles: ArrayT
+    openings: ArrayT
+    jaws: ArrayT
+    quality: ArrayT | None = None
 
     def __len__(self) -> int:
         return int(self.centers.shape[0])
 
-    def rectangles(self) -> Array:
+    def rectangles(self) -> ArrayT:
         """Corners ``(N, 4, 2)`` (row, col)."""
         return grasps_to_rectangles(self.centers, self.angles, self.openings, self.jaws)
 
     @classmethod
-    def from_rectangles(cls, rects: Array) -> Grasps:
+    def from_rectangles(cls, rects: ArrayT) -> Grasps[ArrayT]:
         return cls(*rectangles_to_grasps(rects))

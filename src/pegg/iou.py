@@ -19,7 +19,7 @@ import math
 import numpy as np
 import torch
 
-from pegg.geometry import Array, points_in_polygon, polygon_mask
+from pegg.geometry import Array, ArrayLike, ArrayT, points_in_polygon, polygon_mask
 
 __all__ = [
     "convex_intersection_areas",
@@ -31,7 +31,7 @@ __all__ = [
 ]
 
 
-def rectangle_iou_raster(a: Array, b: Array) -> float:
+def rectangle_iou_raster(a: ArrayLike, b: ArrayLike) -> float:
     """IoU of two polygons ``(V, 2)`` as pixel sets (the reference implementations' rule).
 
     Pixels are the non-negative integer points inside each polygon (no upper image bound).
@@ -112,7 +112,7 @@ def _span_counts(first: torch.Tensor, last: torch.Tensor) -> torch.Tensor:
     return (last - first + 1).clamp(min=0).sum(-1)
 
 
-def raster_areas(polys: Array) -> Array:
+def raster_areas(polys: ArrayT) -> ArrayT:
     """Pixel counts ``(N,)`` of convex polygons ``(N, V, 2)`` (row, col).
 
     Pixels are the non-negative integer points inside or on the boundary, exactly the pixels
@@ -125,7 +125,7 @@ def raster_areas(polys: Array) -> Array:
     return counts if isinstance(polys, torch.Tensor) else counts.numpy()
 
 
-def rectangle_iou_raster_pairs(a: Array, b: Array, pairs: Array | None = None) -> Array:
+def rectangle_iou_raster_pairs(a: ArrayT, b: ArrayT, pairs: Array | None = None) -> ArrayT:
     """Raster IoU of convex polygons (row, col): ``a[i]`` with ``b[i]`` for ``a``, ``b``
     ``(N, V, 2)``, or ``a[i]`` with ``b[j]`` for each row ``(i, j)`` of ``pairs`` ``(Q, 2)``.
 
@@ -170,7 +170,7 @@ def _cross(u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
-def polygon_areas(polys: Array) -> Array:
+def polygon_areas(polys: ArrayT) -> ArrayT:
     """Exact areas ``(N,)`` of simple polygons ``(N, V, 2)`` (shoelace formula), square pixels."""
     p = _as_torch64(polys)
     area = _cross(p, p.roll(-1, dims=1)).sum(-1).abs() / 2
@@ -185,7 +185,7 @@ def _inside_convex(points: torch.Tensor, polys: torch.Tensor, tol: float) -> tor
     return (side >= -tol * edges.norm(dim=-1)[:, None]).all(-1) & (orient[:, :, 0] != 0)
 
 
-def convex_intersection_areas(a: Array, b: Array, tol: float = 1e-9) -> Array:
+def convex_intersection_areas(a: ArrayT, b: ArrayT, tol: float = 1e-9) -> ArrayT:
     """Exact areas ``(N,)`` of ``a[i] & b[i]`` for convex polygons ``(N, V, 2)`` (row, col).
 
     The intersection is the convex hull of the vertices of each polygon inside the other and the
@@ -219,9 +219,10 @@ def convex_intersection_areas(a: Array, b: Array, tol: float = 1e-9) -> Array:
     return area if isinstance(a, torch.Tensor) else area.numpy()
 
 
-def rectangle_iou_exact(a: Array, b: Array) -> Array:
+def rectangle_iou_exact(a: ArrayT, b: ArrayT) -> ArrayT:
     """Exact IoU ``(N,)`` of convex polygons ``a[i]`` and ``b[i]`` ``(N, V, 2)`` (0 if no union)."""
-    inter = convex_intersection_areas(_as_torch64(a), _as_torch64(b))
-    union = polygon_areas(_as_torch64(a)) + polygon_areas(_as_torch64(b)) - inter
+    pa, pb = _as_torch64(a), _as_torch64(b)
+    inter = convex_intersection_areas(pa, pb)
+    union = polygon_areas(pa) + polygon_areas(pb) - inter
     iou = torch.where(union > 0, inter / torch.where(union > 0, union, 1.0), 0.0)
     return iou if isinstance(a, torch.Tensor) else iou.numpy()

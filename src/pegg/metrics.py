@@ -165,6 +165,12 @@ class RectangleMetric(Metric):
     full_state_update = False
     higher_is_better = True
     is_differentiable = False
+    correct: torch.Tensor
+    total: torch.Tensor
+    result_correct: list[torch.Tensor]
+    result_iou: list[torch.Tensor]
+    result_angle_error: list[torch.Tensor]
+    result_grasp: list[torch.Tensor]
 
     def __init__(
         self,
