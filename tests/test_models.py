@@ -1,4 +1,5 @@
-"""Specification of `pegg.models`: registry, architectures (PROTOCOL section 7), blocks, summary."""
+"""Specification of `pegg.models`: registry, architectures (docs/protocol.md section 10), blocks,
+summary."""
 
 from __future__ import annotations
 
@@ -65,7 +66,7 @@ def test_models_expose_in_channels_and_input_multiple():
     assert build_model("ggcnn2", in_channels=3).in_channels == 3
 
 
-# --- parameter counts (PROTOCOL section 7) --------------------------------------------------
+# --- parameter counts (docs/protocol.md section 10) -----------------------------------------
 
 
 @pytest.mark.parametrize(

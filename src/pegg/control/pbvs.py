@@ -1,4 +1,4 @@
-"""Position-based visual servoing (``shared/PROTOCOL.md`` §9).
+"""Position-based visual servoing (``docs/protocol.md`` section 12).
 
 Each control cycle the pose error between the end effector and the target pose becomes a 6-D
 velocity command ``(v, omega)``: ``v`` the linear velocity of the end-effector origin (m/s) and

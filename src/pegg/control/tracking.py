@@ -1,4 +1,4 @@
-"""Grasp tracking across control cycles (``shared/PROTOCOL.md`` §9).
+"""Grasp tracking across control cycles (``docs/protocol.md`` section 12).
 
 At the start of an attempt the tracker takes the best grasp (the global quality maximum that
 :func:`pegg.detection.detect_grasps` accepts as a peak); afterwards, among the ``k`` best peaks

@@ -1,4 +1,4 @@
-"""Training augmentation of ``shared/PROTOCOL.md`` section 4: a random rotation by a multiple of
+"""Training augmentation of ``docs/protocol.md`` section 4: a random rotation by a multiple of
 90 degrees and a random zoom (crop the centred fraction ``f ~ U(0.5, 1.0)``, resize back), applied
 identically to a square image and its rectangles ``(N, 4, 2)`` (row, col).
 

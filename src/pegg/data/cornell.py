@@ -1,4 +1,4 @@
-"""The Cornell grasping dataset (``shared/PROTOCOL.md`` section 2).
+"""The Cornell grasping dataset (``docs/protocol.md`` sections 2.1 and 4).
 
 Layout: ``ROOT/NN/`` (any two-digit folder) holding, per sample ``XXXX``, ``pcdXXXXr.png``
 (colour), ``pcdXXXX.txt`` (point cloud, PCD v0.7 ASCII) and ``pcdXXXXcpos.txt`` (positive

@@ -1,4 +1,4 @@
-"""The Jacquard dataset (``shared/PROTOCOL.md`` section 3).
+"""The Jacquard dataset (``docs/protocol.md`` sections 2.2 and 4).
 
 Layout: ``ROOT/<part>/<object>/<n>_<object>_{RGB.png, perfect_depth.tiff, stereo_depth.tiff,
 grasps.txt}``. A grasp line ``x;y;theta;w;h`` is the centre column and row, the angle in degrees

@@ -1,4 +1,4 @@
-"""Network input normalisation: the single source of truth (``shared/PROTOCOL.md`` section 4).
+"""Network input normalisation: the single source of truth (``docs/protocol.md`` section 5).
 
 Training, evaluation, inference and the controller all build inputs with :func:`make_input`:
 

@@ -1,4 +1,4 @@
-"""Train / held-out splits of ``n`` samples (``shared/PROTOCOL.md`` sections 2 and 3).
+"""Train / held-out splits of ``n`` samples (``docs/protocol.md`` section 3).
 
 Both rules cut an ordered list of the sample positions ``0 .. n-1`` after its first
 ``floor(train_fraction * n)`` entries; they differ in the order:

@@ -1,6 +1,7 @@
 """GG-CNN (Morrison et al. 2018): a small fully convolutional encoder-decoder, all convs with bias.
 
-Layer shapes of the original (PROTOCOL section 7): 70,196 parameters with 4 input channels.
+Layer shapes of the original (``docs/protocol.md`` section 10): 70,196 parameters with 4 input
+channels.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """GG-CNN2 (Morrison et al. 2020): dilated-conv encoder, bilinear-upsampling decoder, biased convs.
 
-Layer shapes of the original (PROTOCOL section 7): 72,484 parameters with 4 input channels,
-66,676 with 1.
+Layer shapes of the original (``docs/protocol.md`` section 10): 72,484 parameters with 4 input
+channels, 66,676 with 1.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """GR-ConvNet (Kumra et al. 2020): conv encoder, five residual blocks, transposed-conv decoder.
 
-Layer shapes of the original (PROTOCOL section 7): 1,900,900 parameters with 4 input channels
-and `channel_size` 32.
+Layer shapes of the original (``docs/protocol.md`` section 10): 1,900,900 parameters with 4
+input channels and `channel_size` 32.
 """
 
 from __future__ import annotations

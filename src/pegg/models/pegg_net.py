@@ -1,7 +1,7 @@
 """PEGG-Net (Wang et al.): residual encoder, SPP neck, pixel-shuffle decoder, four linear heads.
 
-Layer order and widths follow the paper's figure (PROTOCOL section 7); module names mirror it:
-`stem, enc1..enc3, neck, spp, dec1..dec4, heads`.
+Layer order and widths follow the paper's figure (``docs/protocol.md`` section 10); module names
+mirror it: `stem, enc1..enc3, neck, spp, dec1..dec4, heads`.
 """
 
 from __future__ import annotations
