@@ -1,6 +1,7 @@
 """Grasp-map losses: the sum over the four maps of a mean-reduced Smooth L1 or MSE term.
 
-Targets are `(B, 4, H, W)` in channel order quality, cos(2 theta), sin(2 theta), opening / 150.
+Targets are `(B, 4, H, W)` from `pegg.encoding.grasp_targets`, in the order of
+`pegg.encoding.MAP_NAMES`: quality, cos(2 theta), sin(2 theta), opening / 150.
 """
 
 from __future__ import annotations
