@@ -18,9 +18,9 @@ import time
 import numpy as np
 import torch
 
-from pegg.control.grasper import STAGES, ClosedLoopGrasper, OraclePredictor
+from pegg.control.grasper import STAGES, ClosedLoopGrasper
 from pegg.models import build_model
-from pegg.sim.episodes import GraspWorld, SimConfig
+from pegg.sim import GraspWorld, OraclePredictor, SimConfig
 
 
 def grasper_for(args: argparse.Namespace, world: GraspWorld, oracle: bool) -> ClosedLoopGrasper:

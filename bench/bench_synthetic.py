@@ -16,11 +16,10 @@ import time
 from pathlib import Path
 
 from pegg.data.synthetic import generate_dataset
-from pegg.data.synthetic.generator import scene_rng
-from pegg.data.synthetic.labels import sample_grasps
-from pegg.data.synthetic.scene import SceneSimulator, camera_for
-from pegg.data.synthetic.sensor import stereo_depth
+from pegg.data.synthetic.generator import camera_for, scene_rng
 from pegg.data.synthetic.writers import make_writer
+from pegg.labeller import sample_grasps
+from pegg.world import TabletopWorld, stereo_depth
 
 
 def end_to_end(fmt: str, size: int, scenes: int) -> float:
@@ -34,16 +33,17 @@ def stages(fmt: str, size: int, scenes: int) -> dict[str, float]:
     """Mean seconds per scene of each stage (first attempt of each scene)."""
     camera = camera_for(fmt, size)
     totals = dict.fromkeys(("render", "stereo", "labels", "write"), 0.0)
-    with tempfile.TemporaryDirectory() as tmp, SceneSimulator() as sim:
+    fx = camera.pinhole.fx
+    with tempfile.TemporaryDirectory() as tmp, TabletopWorld() as world:
         writer = make_writer(fmt, Path(tmp), camera)
         for index in range(scenes):
             rng = scene_rng(0, index, 0)
             t0 = time.perf_counter()
-            scene = sim.render(rng, camera, int(rng.integers(1, 4)), "mixed", "cluttered")
+            scene = world.render_scene(rng, camera, int(rng.integers(1, 4)), "mixed", "cluttered")
             t1 = time.perf_counter()
-            stereo = stereo_depth(scene.depth, camera.fx, rng)
+            stereo = stereo_depth(scene.depth, fx, rng)
             t2 = time.perf_counter()
-            labels = sample_grasps(scene.depth, scene.labels, camera.height_m, camera.fx, rng)
+            labels = sample_grasps(scene.depth, scene.labels, camera.height_m, fx, rng)
             t3 = time.perf_counter()
             writer.write(index, scene, stereo, labels)
             t4 = time.perf_counter()

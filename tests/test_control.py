@@ -1,25 +1,26 @@
 """Specification of ``pegg.control``: camera transforms, grasp tracking, PBVS and the grasper."""
 
 import math
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
 import torch
 
+from pegg.camera import PinholeCamera
 from pegg.control import (
-    CameraIntrinsics,
     ClosedLoopGrasper,
     GraspTracker,
     InputCrop,
-    OraclePredictor,
     PBVSController,
     camera_to_world,
     image_grasp_to_world,
     integrate_pose,
-    pixel_to_camera,
     pose_error,
 )
-from pegg.control.grasper import STAGES, Observation
+from pegg.control.grasper import STAGES
 from pegg.control.pbvs import to_end_effector_frame
 from pegg.control.transforms import (
     TOP_DOWN,
@@ -34,10 +35,9 @@ from pegg.control.transforms import (
     rotation_z,
     world_to_pixel,
 )
-from pegg.encoding import postprocess
-from pegg.geometry import Grasps, angle_difference
+from pegg.geometry import Grasps
 
-K = CameraIntrinsics(fx=500.0, fy=500.0, cx=49.5, cy=39.5)
+K = PinholeCamera(100, 80, fx=500.0, fy=500.0, cx=49.5, cy=39.5)
 
 
 def one_grasp(row, col, theta, opening=40.0, jaw=20.0, quality=0.9) -> Grasps:
@@ -54,29 +54,7 @@ def top_down(x=0.0, y=0.0, height=0.5, yaw=0.0) -> np.ndarray:
     return make_pose(rotation_z(yaw) @ TOP_DOWN, [x, y, height])
 
 
-# --- camera model --------------------------------------------------------------------------------
-
-
-def test_principal_point_maps_to_the_optical_axis():
-    assert np.allclose(pixel_to_camera(K.cy, K.cx, 0.7, K), [0.0, 0.0, 0.7])
-
-
-def test_a_pixel_one_focal_length_right_at_one_metre_is_one_metre_right():
-    assert np.allclose(pixel_to_camera(K.cy, K.cx + K.fx, 1.0, K), [1.0, 0.0, 1.0])
-    assert np.allclose(pixel_to_camera(K.cy + K.fy / 2, K.cx, 2.0, K), [0.0, 1.0, 2.0])
-
-
-def test_pixel_to_camera_is_vectorised():
-    rows, cols = np.meshgrid(np.arange(3), np.arange(4), indexing="ij")
-    points = pixel_to_camera(rows, cols, np.full((3, 4), 0.5), K)
-    assert points.shape == (3, 4, 3)
-    assert np.allclose(points[2, 3], [(3 - K.cx) * 0.5 / K.fx, (2 - K.cy) * 0.5 / K.fy, 0.5])
-
-
-def test_from_fov_puts_the_principal_point_at_the_image_centre():
-    k = CameraIntrinsics.from_fov(160, 120, 90.0)
-    assert (k.cx, k.cy) == (79.5, 59.5)
-    assert k.fx == pytest.approx(60.0) and k.fy == pytest.approx(60.0)  # tan(45 deg) = 1
+# --- camera and world ----------------------------------------------------------------------------
 
 
 def test_top_down_camera_maps_image_right_to_world_x_and_image_up_to_world_y():
@@ -88,7 +66,7 @@ def test_top_down_camera_maps_image_right_to_world_x_and_image_up_to_world_y():
 
 def test_world_to_pixel_inverts_back_projection():
     pose = make_pose(rotation_x(0.2) @ top_down(yaw=0.7)[:3, :3], [0.1, -0.05, 0.6])
-    world = camera_to_world(pixel_to_camera(12.0, 70.0, 0.55, K), pose)
+    world = camera_to_world(K.back_project(12.0, 70.0, 0.55), pose)
     pixel, z = world_to_pixel(world, K, pose)
     assert np.allclose(pixel, [12.0, 70.0]) and z == pytest.approx(0.55)
 
@@ -147,7 +125,7 @@ def test_the_world_closing_axis_joins_the_rectangle_jaws():
     grasp = image_grasp_to_world(image, depth, K, pose)
     corners = image.rectangles()[0]
     axis_mid = [(corners[0] + corners[3]) / 2, (corners[1] + corners[2]) / 2]  # jaw midpoints
-    ends = [camera_to_world(pixel_to_camera(r, c, 0.5, K), pose) for r, c in axis_mid]
+    ends = [camera_to_world(K.back_project(r, c, 0.5), pose) for r, c in axis_mid]
     assert np.allclose(ends[1] - ends[0], grasp.opening_m * grasp.rotation[:, 0])
 
 
@@ -328,7 +306,7 @@ def test_input_crop_takes_the_centred_square_and_maps_grasps_back():
 
 
 def test_grasper_step_targets_the_world_position_of_the_detected_grasp():
-    intrinsics = CameraIntrinsics.from_fov(96, 96, 40.0)
+    intrinsics = PinholeCamera.from_fov(96, 96, 40.0)
     theta = math.radians(30)
     grasper = ClosedLoopGrasper(StubNetwork((24, 40), theta, 30.0), "d", 64, intrinsics)
     depth = np.full((96, 96), 0.5, np.float32)
@@ -336,7 +314,7 @@ def test_grasper_step_targets_the_world_position_of_the_detected_grasp():
     ee = make_pose(TOP_DOWN, [0.0, 0.0, 0.45])
     command = grasper.step(None, depth, camera, ee)
     # input (24, 40) at 64 px is camera pixel (36, 60) at 96 px, 0.5 m below the camera
-    expected = camera_to_world(pixel_to_camera(36.0, 60.0, 0.5, intrinsics), camera)
+    expected = camera_to_world(intrinsics.back_project(36.0, 60.0, 0.5), camera)
     assert np.allclose(command.target.position, expected, atol=1e-6)
     assert expected[0] > 0 and expected[1] > 0  # right of and above the image centre
     assert command.target.yaw == pytest.approx(theta, abs=1e-5)
@@ -347,7 +325,7 @@ def test_grasper_step_targets_the_world_position_of_the_detected_grasp():
 
 
 def test_grasper_keeps_its_target_on_a_frame_without_grasps_and_stops_when_reached():
-    intrinsics = CameraIntrinsics.from_fov(64, 64, 40.0)
+    intrinsics = PinholeCamera.from_fov(64, 64, 40.0)
     grasper = ClosedLoopGrasper(StubNetwork((32, 32), 0.0, 20.0), "d", 64, intrinsics)
     depth = np.full((64, 64), 0.5, np.float32)
     camera = top_down(height=0.5)
@@ -359,37 +337,30 @@ def test_grasper_keeps_its_target_on_a_frame_without_grasps_and_stops_when_reach
     assert done.done and np.allclose(done.velocity, 0.0)
 
 
-def test_oracle_grasps_an_elongated_object_across_its_short_side():
-    depth = np.full((96, 96), 0.5, np.float32)
-    segmentation = np.zeros((96, 96), np.int32)
-    depth[30:66, 44:52] = 0.47  # a bar 36 px long (rows) and 8 px wide, 3 cm tall
-    segmentation[30:66, 44:52] = 1
-    intrinsics = CameraIntrinsics.from_fov(96, 96, 40.0)
-    oracle = OraclePredictor(intrinsics, np.random.default_rng(0))
-    camera = top_down(height=0.5)
-    observation = Observation(None, depth, camera, camera, segmentation)
-    crop = InputCrop.centred((96, 96), 96)
-    maps = oracle(None, observation, crop)
-    grasp = GraspTracker().update(*(m[0] for m in postprocess(*maps))).grasp
-    assert 30 <= float(grasp.centers[0, 0]) <= 66 and 44 <= float(grasp.centers[0, 1]) <= 52
-    assert float(angle_difference(grasp.angles[0], torch.tensor(0.0))) < math.radians(15)
-    assert 8 < float(grasp.openings[0]) < 22  # wider than the bar, within the 8 cm opening
+# --- dependencies --------------------------------------------------------------------------------
 
 
-def test_oracle_labels_the_noise_free_depth_when_the_sensor_is_noisy():
-    true_depth = np.full((96, 96), 0.5, np.float32)
-    segmentation = np.zeros((96, 96), np.int32)
-    true_depth[30:66, 44:52] = 0.47
-    segmentation[30:66, 44:52] = 1
-    noisy = true_depth.copy()
-    noisy[::2, ::2] -= 0.01  # a sensor reading the table 1 cm high at every other pixel
-    intrinsics = CameraIntrinsics.from_fov(96, 96, 40.0)
-    camera = top_down(height=0.5)
-    crop = InputCrop.centred((96, 96), 96)
+def test_pegg_control_imports_without_pybullet_the_generator_or_the_simulator():
+    script = textwrap.dedent(
+        """
+        import importlib.abc
+        import sys
 
-    def quality(observation):
-        oracle = OraclePredictor(intrinsics, np.random.default_rng(0))
-        return float(oracle(None, observation, crop)[0].max())
+        class NoPybullet(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path=None, target=None):
+                if name.startswith("pybullet"):
+                    raise ImportError(f"{name} is not installed on this robot")
+                return None
 
-    assert quality(Observation(None, noisy, camera, camera, segmentation, true_depth)) == 1.0
-    assert quality(Observation(None, noisy, camera, camera, segmentation)) == 0.0  # fingers blocked
+        sys.meta_path.insert(0, NoPybullet())
+        import pegg.control
+
+        later = ("pybullet", "pegg.data.synthetic", "pegg.world", "pegg.sim", "pegg.training")
+        print("loaded:", sorted(name for name in sys.modules if name.startswith(later)))
+        """
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "loaded: []"

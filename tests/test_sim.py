@@ -1,24 +1,28 @@
-"""Specification of ``pegg.sim``: the gripper, its camera and closed-loop episodes in pybullet."""
+"""Specification of ``pegg.sim``: the gripper, its camera, the oracle and closed-loop episodes."""
 
 import math
 
 import numpy as np
 import pybullet as p
 import pytest
+import torch
 
-from pegg.control import ClosedLoopGrasper, OraclePredictor
-from pegg.control.transforms import (
-    TOP_DOWN,
-    CameraIntrinsics,
-    make_pose,
-    rotation_x,
-    rotation_z,
-    world_to_pixel,
+from pegg.camera import PinholeCamera
+from pegg.control import ClosedLoopGrasper, GraspTracker, InputCrop, Observation
+from pegg.control.transforms import TOP_DOWN, make_pose, rotation_x, rotation_z, world_to_pixel
+from pegg.encoding import postprocess
+from pegg.geometry import angle_difference
+from pegg.sim import (
+    Disturbance,
+    EyeInHandCamera,
+    FloatingGripper,
+    GraspWorld,
+    OraclePredictor,
+    SimConfig,
+    run_trial,
 )
-from pegg.data.synthetic.scene import Camera
-from pegg.sim import EyeInHandCamera, FloatingGripper, GraspWorld, SimConfig, run_trial
 from pegg.sim.__main__ import main
-from pegg.sim.episodes import Disturbance
+from pegg.world import RenderCamera
 
 
 @pytest.fixture
@@ -71,7 +75,7 @@ def test_gripper_closes_on_a_box_and_lifts_it(client):
 def test_eye_in_hand_camera_sees_a_marker_where_the_camera_model_projects_it(client):
     marker = box(client, [0.01, 0.01, 0.0005], [0.04, -0.03, 0.0005], mass=0)
     camera = EyeInHandCamera(
-        Camera.from_fov(128, 128, 40.0, 0.5), make_pose(np.eye(3), [0, 0, -0.05])
+        RenderCamera.from_fov(128, 128, 40.0, 0.5), make_pose(np.eye(3), [0, 0, -0.05])
     )
     ee = make_pose(rotation_z(0.6) @ rotation_x(0.1) @ TOP_DOWN, [0.01, 0.0, 0.35])
     gripper = FloatingGripper(client, ee)
@@ -84,12 +88,10 @@ def test_eye_in_hand_camera_sees_a_marker_where_the_camera_model_projects_it(cli
     assert not np.any(frame.body_ids == gripper.body)  # the camera never sees the gripper
 
 
-def test_camera_intrinsics_agree_with_the_synthetic_camera():
-    scene = Camera.from_fov(160, 120, 45.0, 0.5)
-    ours = CameraIntrinsics.from_fov(160, 120, 45.0)
-    assert (ours.fx, ours.fy, ours.cx, ours.cy) == pytest.approx(
-        (scene.fx, scene.fy, scene.cx, scene.cy)
-    )
+def test_the_render_camera_is_the_pinhole_camera_of_its_field_of_view():
+    scene = RenderCamera.from_fov(160, 120, 45.0, 0.5)
+    assert scene.pinhole == PinholeCamera.from_fov(160, 120, 45.0)
+    assert (scene.near_m, scene.far_m, scene.height_m) == (0.05, 1.0, 0.5)
 
 
 def test_dynamic_disturbance_moves_and_turns_the_object_enough():
@@ -102,6 +104,42 @@ def test_dynamic_disturbance_moves_and_turns_the_object_enough():
         moved, turned = move.measured()
     assert move.completed
     assert moved >= config.shift_m[0] - 0.005 and turned >= config.turn_deg[0] - 1.0
+
+
+def test_oracle_grasps_an_elongated_object_across_its_short_side():
+    depth = np.full((96, 96), 0.5, np.float32)
+    segmentation = np.zeros((96, 96), np.int32)
+    depth[30:66, 44:52] = 0.47  # a bar 36 px long (rows) and 8 px wide, 3 cm tall
+    segmentation[30:66, 44:52] = 1
+    intrinsics = PinholeCamera.from_fov(96, 96, 40.0)
+    oracle = OraclePredictor(intrinsics, np.random.default_rng(0))
+    camera = make_pose(TOP_DOWN, [0.0, 0.0, 0.5])
+    observation = Observation(None, depth, camera, camera, segmentation)
+    crop = InputCrop.centred((96, 96), 96)
+    maps = oracle(None, observation, crop)
+    grasp = GraspTracker().update(*(m[0] for m in postprocess(*maps))).grasp
+    assert 30 <= float(grasp.centers[0, 0]) <= 66 and 44 <= float(grasp.centers[0, 1]) <= 52
+    assert float(angle_difference(grasp.angles[0], torch.tensor(0.0))) < math.radians(15)
+    assert 8 < float(grasp.openings[0]) < 22  # wider than the bar, within the 8 cm opening
+
+
+def test_oracle_labels_the_noise_free_depth_when_the_sensor_is_noisy():
+    true_depth = np.full((96, 96), 0.5, np.float32)
+    segmentation = np.zeros((96, 96), np.int32)
+    true_depth[30:66, 44:52] = 0.47
+    segmentation[30:66, 44:52] = 1
+    noisy = true_depth.copy()
+    noisy[::2, ::2] -= 0.01  # a sensor reading the table 1 cm high at every other pixel
+    intrinsics = PinholeCamera.from_fov(96, 96, 40.0)
+    camera = make_pose(TOP_DOWN, [0.0, 0.0, 0.5])
+    crop = InputCrop.centred((96, 96), 96)
+
+    def quality(observation):
+        oracle = OraclePredictor(intrinsics, np.random.default_rng(0))
+        return float(oracle(None, observation, crop)[0].max())
+
+    assert quality(Observation(None, noisy, camera, camera, segmentation, true_depth)) == 1.0
+    assert quality(Observation(None, noisy, camera, camera, segmentation)) == 0.0  # fingers blocked
 
 
 def oracle(config):

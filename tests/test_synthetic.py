@@ -10,15 +10,13 @@ import cv2
 import numpy as np
 import pytest
 
+from pegg.camera import PinholeCamera
 from pegg.data.cornell import pcd_to_depth, read_cornell_grasps
 from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
 from pegg.data.synthetic import dataset_exists, generate_dataset
 from pegg.data.synthetic import generator as generator_module
 from pegg.data.synthetic.cli import main, parse_objects
-from pegg.data.synthetic.generator import make_scene
-from pegg.data.synthetic.labels import GraspLabels, sample_grasps
-from pegg.data.synthetic.scene import Camera, SceneSimulator, camera_for
-from pegg.data.synthetic.sensor import stereo_depth
+from pegg.data.synthetic.generator import camera_for, make_scene
 from pegg.data.synthetic.writers import (
     cornell_lines,
     format_number,
@@ -27,6 +25,8 @@ from pegg.data.synthetic.writers import (
     pcd_text,
 )
 from pegg.geometry import Grasps, angle_difference, grasps_to_rectangles, polygon_mask
+from pegg.labeller import GraspLabels, sample_grasps
+from pegg.world import RenderCamera, TabletopWorld, stereo_depth
 
 SIZE = 128  # Jacquard side used by the fast tests
 
@@ -140,9 +140,8 @@ def test_stereo_shadow_has_the_width_of_the_disparity_step():
 
 
 def test_pcd_has_v07_header_and_one_line_per_valid_pixel():
-    camera = Camera(
-        3, 2, fx=100.0, fy=100.0, cx=1.0, cy=0.5, fov_y_deg=1.0, height_m=0.5, near_m=0.1, far_m=1.0
-    )
+    pinhole = PinholeCamera(3, 2, fx=100.0, fy=100.0, cx=1.0, cy=0.5)
+    camera = RenderCamera(pinhole, fov_y_deg=1.0, near_m=0.1, far_m=1.0, height_m=0.5)
     depth = np.array([[0.5, 0.0, 0.5], [0.4, 0.5, 0.5]], np.float32)  # one hole at (0, 1)
     rgb = np.zeros((2, 3, 3), np.uint8)
     rgb[1, 0] = (10, 20, 30)
@@ -184,21 +183,21 @@ def test_camera_projection_matches_the_renderer_matrices():
     world = np.array([[0.1, 0.05, 0.03], [-0.12, -0.08, 0.0], [0.0, 0.0, 0.1]])
     clip = (proj @ view @ np.c_[world, np.ones(3)].T).T
     ndc = clip[:, :3] / clip[:, 3:]
-    gl_rows = (1 - ndc[:, 1]) / 2 * camera.height - 0.5  # pixel centres at integers
-    gl_cols = (ndc[:, 0] + 1) / 2 * camera.width - 0.5
+    gl_rows = (1 - ndc[:, 1]) / 2 * camera.pinhole.height - 0.5  # pixel centres at integers
+    gl_cols = (ndc[:, 0] + 1) / 2 * camera.pinhole.width - 0.5
     np.testing.assert_allclose(camera.project(world), np.c_[gl_rows, gl_cols], atol=1e-6)
 
 
 def test_cornell_camera_is_640_by_480_whatever_the_size():
     camera = camera_for("cornell", 96)
-    assert (camera.width, camera.height) == (640, 480)
-    assert (camera.cx, camera.cy) == (319.5, 239.5)
+    assert (camera.pinhole.width, camera.pinhole.height) == (640, 480)
+    assert (camera.pinhole.cx, camera.pinhole.cy) == (319.5, 239.5)
 
 
 def test_rendered_table_lies_at_the_camera_height():
     camera = camera_for("jacquard", 64)
-    with SceneSimulator() as sim:
-        scene = sim.render(np.random.default_rng(0), camera, 1, "everyday", "plain")
+    with TabletopWorld() as world:
+        scene = world.render_scene(np.random.default_rng(0), camera, 1, "everyday", "plain")
     table = scene.labels == 0
     np.testing.assert_allclose(scene.depth[table], camera.height_m, atol=1e-4)
     assert scene.depth[~table].max() < camera.height_m - 1e-3
@@ -241,7 +240,7 @@ def test_stereo_depth_is_perfect_depth_with_noise_and_holes(jacquard_root):
 def test_camera_json_stores_intrinsics_height_and_depth_units(jacquard_root):
     info = json.loads((jacquard_root / "camera.json").read_text())
     camera = camera_for("jacquard", SIZE)
-    assert info["fx"] == pytest.approx(camera.fx) and info["cy"] == pytest.approx(63.5)
+    assert info["fx"] == pytest.approx(camera.pinhole.fx) and info["cy"] == pytest.approx(63.5)
     assert info["camera_height_m"] == 0.5 and info["depth_units"] == "metres"
 
 
@@ -321,7 +320,7 @@ def test_cornell_rectangle_files_have_col_row_float_pairs_in_fours(cornell_root)
 
 
 def test_cornell_point_norms_are_ranges_to_the_camera(cornell_root):
-    camera = camera_for("cornell", 0)
+    camera = camera_for("cornell", 0).pinhole
     lines = (cornell_root / "01/pcd0100.txt").read_text().splitlines()
     assert lines[6] == f"WIDTH {len(lines) - 11}"
     data = np.array([[float(v) for v in ln.split()] for ln in lines[11:2011]])
@@ -329,15 +328,15 @@ def test_cornell_point_norms_are_ranges_to_the_camera(cornell_root):
     z = data[:, 2] / 1000
     ray = np.sqrt(1 + ((cols - camera.cx) / camera.fx) ** 2 + ((rows - camera.cy) / camera.fy) ** 2)
     np.testing.assert_allclose(np.linalg.norm(data[:, :3], axis=1) / 1000, z * ray, rtol=1e-5)
-    assert np.all(np.abs(z - camera.height_m) < 0.01)  # the first rows show the table
+    assert np.all(np.abs(z - camera_for("cornell", 0).height_m) < 0.01)  # the first rows: table
 
 
 # --- through the project's loaders -----------------------------------------------------------
 
 
 def _first_scene(fmt: str, size: int = 0):
-    with SceneSimulator() as sim:
-        return make_scene(sim, camera_for(fmt, size), seed=0, index=0)
+    with TabletopWorld() as world:
+        return make_scene(world, camera_for(fmt, size), seed=0, index=0)
 
 
 def test_jacquard_grasps_load_back_through_the_project_reader(jacquard_root):
@@ -352,7 +351,7 @@ def test_cornell_rectangles_and_depth_load_back_through_the_project_readers(corn
     rects = read_cornell_grasps(cornell_root / "01/pcd0100cpos.txt")
     np.testing.assert_allclose(rects, sample.labels.positives.rectangles(), atol=1e-3)
     depth = pcd_to_depth(cornell_root / "01/pcd0100.txt")
-    camera = camera_for("cornell", 0)
+    camera = camera_for("cornell", 0).pinhole
     rows, cols = np.nonzero(sample.stereo > 0)
     ray = np.sqrt(1 + ((cols - camera.cx) / camera.fx) ** 2 + ((rows - camera.cy) / camera.fy) ** 2)
     np.testing.assert_allclose(depth[rows, cols], sample.stereo[rows, cols] * ray, rtol=1e-5)
@@ -368,8 +367,8 @@ def test_same_seed_gives_the_same_grasp_bytes(tmp_path, jacquard_root):
 
 
 def test_a_scene_does_not_depend_on_the_scenes_before_it(jacquard_root):
-    with SceneSimulator() as sim:  # scene 2 alone, in a fresh simulator
-        sample = make_scene(sim, camera_for("jacquard", SIZE), seed=0, index=2)
+    with TabletopWorld() as world:  # scene 2 alone, in a fresh world
+        sample = make_scene(world, camera_for("jacquard", SIZE), seed=0, index=2)
     alone = "".join(line + "\n" for line in jacquard_lines(sample.labels.positives))
     assert _grasp_files(jacquard_root)[2].read_text() == alone
 

@@ -1,6 +1,10 @@
-"""Closed-loop grasping (the paper's robot control system, ``shared/PROTOCOL.md`` §9): camera
-model and transforms, grasp tracking, position-based visual servoing and the per-cycle grasper
-that ties them to a grasp network (or a simulated oracle)."""
+"""Closed-loop grasping (the paper's robot control system, ``docs/protocol.md`` section 12): rigid
+transforms and image grasps in the world, grasp tracking, position-based visual servoing and the
+per-cycle grasper that ties them to a grasp network.
+
+Imports numpy, torch and the inference path only (no pybullet, no simulator), so a real robot
+can use it; the camera model is :class:`pegg.camera.PinholeCamera`.
+"""
 
 from pegg.control.grasper import (
     ClosedLoopGrasper,
@@ -8,34 +12,28 @@ from pegg.control.grasper import (
     InputCrop,
     NetworkPredictor,
     Observation,
-    OraclePredictor,
 )
 from pegg.control.pbvs import PBVSController, integrate_pose
 from pegg.control.tracking import GraspTracker, TrackResult
 from pegg.control.transforms import (
-    CameraIntrinsics,
     WorldGrasp,
     camera_to_world,
     image_grasp_to_world,
-    pixel_to_camera,
     pose_error,
 )
 
 __all__ = [
-    "CameraIntrinsics",
     "ClosedLoopGrasper",
     "Command",
     "GraspTracker",
     "InputCrop",
     "NetworkPredictor",
     "Observation",
-    "OraclePredictor",
     "PBVSController",
     "TrackResult",
     "WorldGrasp",
     "camera_to_world",
     "image_grasp_to_world",
     "integrate_pose",
-    "pixel_to_camera",
     "pose_error",
 ]

@@ -12,10 +12,9 @@ One :meth:`ClosedLoopGrasper.step`:
    ``approach_m`` before it along the approach axis is the PBVS target, and
    :class:`PBVSController` gives the world-frame velocity ``(v, omega)``.
 
-Predictors: :class:`NetworkPredictor` runs a grasp network (or a trained ``GraspModule``);
-:class:`OraclePredictor` plays a perfect network in simulation: it labels the simulated depth and
-segmentation with the synthetic data's antipodal labeller and returns the mean training target
-of those grasps, so the closed loop runs without a network.
+Predictors: :class:`NetworkPredictor` runs a grasp network (or a trained ``GraspModule``); the
+simulator's :class:`pegg.sim.oracle.OraclePredictor` plays a perfect network. The controller
+needs numpy, torch and the inference path only (no pybullet), so a real robot can run it.
 """
 
 from __future__ import annotations
@@ -30,10 +29,10 @@ import numpy as np
 import torch
 from torch import nn
 
+from pegg.camera import PinholeCamera
 from pegg.control.pbvs import PBVSController
 from pegg.control.tracking import GraspTracker
 from pegg.control.transforms import (
-    CameraIntrinsics,
     WorldGrasp,
     axis_angle_to_matrix,
     image_grasp_to_world,
@@ -45,8 +44,7 @@ from pegg.control.transforms import (
 )
 from pegg.data.dataset import resize_square
 from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
-from pegg.data.synthetic.labels import Gripper, Sampling, sample_grasps
-from pegg.encoding import OPENING_SCALE, draw_grasp_maps, postprocess
+from pegg.encoding import postprocess
 from pegg.geometry import Grasps, offset_rectangles, scale_rectangles
 
 __all__ = [
@@ -56,7 +54,6 @@ __all__ = [
     "InputCrop",
     "NetworkPredictor",
     "Observation",
-    "OraclePredictor",
     "Predictor",
 ]
 
@@ -144,86 +141,6 @@ class NetworkPredictor:
         return tuple(m.float().cpu() for m in maps)
 
 
-class OraclePredictor:
-    """The simulated perfect network: the expected training target of the current frame.
-
-    The frame's (noise-free) depth and segmentation are labelled with the synthetic data's
-    antipodal labeller (``pegg.data.synthetic.labels.sample_grasps``); the maps are what a
-    network trained with a squared loss on such labels would predict, the mean of the targets
-    of the positive grasps (``pegg.encoding.draw_grasp_maps`` of each): quality = how many
-    grasps cover a pixel
-    (normalised to 1 at the most covered), ``cos(2 theta)``, ``sin(2 theta)`` and opening = the
-    means over the covering grasps (so the angle is their circular mean), background as in the
-    targets (cos 1, sin 0, opening 0).
-
-    Needs ``observation.segmentation`` and a camera looking down on a table plane at world height
-    ``table_z`` (its z-depth is taken along the optical axis from the camera pose).
-
-    Args:
-        intrinsics: the camera's intrinsics (the labeller converts gripper metres with ``fx``).
-        rng: random generator of the labeller's candidates (one draw per frame).
-        gripper: the gripper the labels are made for (default: the synthetic data's).
-        sampling: the labeller's effort (default: 128 candidates per object).
-        table_z: world height of the table plane (metres).
-    """
-
-    def __init__(
-        self,
-        intrinsics: CameraIntrinsics,
-        rng: np.random.Generator,
-        gripper: Gripper | None = None,
-        sampling: Sampling | None = None,
-        table_z: float = 0.0,
-    ) -> None:
-        self.intrinsics = intrinsics
-        self.rng = rng
-        self.gripper = gripper or Gripper()
-        self.sampling = sampling or Sampling(candidates=128)
-        self.table_z = float(table_z)
-
-    def table_depth(self, T_world_camera: np.ndarray) -> float:
-        """z-depth (metres) of the table plane along the optical axis."""
-        height = T_world_camera[2, 3] - self.table_z
-        down = -T_world_camera[2, 2]  # cosine between the optical axis and world -z
-        if down <= 1e-3:
-            raise ValueError("OraclePredictor: the camera does not look down at the table")
-        return float(height / down)
-
-    def labels(self, observation: Observation) -> Grasps:
-        """Positive grasps of the frame (camera pixels)."""
-        if observation.segmentation is None:
-            raise ValueError("OraclePredictor needs observation.segmentation (simulation only)")
-        depth = observation.depth if observation.true_depth is None else observation.true_depth
-        depth = np.where(depth > 0, depth, np.inf).astype(np.float32)
-        return sample_grasps(
-            depth,
-            observation.segmentation,
-            self.table_depth(observation.T_world_camera),
-            self.intrinsics.fx,
-            self.rng,
-            self.gripper,
-            self.sampling,
-        ).positives
-
-    def __call__(
-        self, x: torch.Tensor, observation: Observation, crop: InputCrop
-    ) -> Sequence[torch.Tensor]:
-        shape = (crop.size, crop.size)
-        count = np.zeros(shape, np.float32)
-        sums = np.zeros((3, *shape), np.float32)  # cos(2 theta), sin(2 theta), opening / 150
-        for rect in crop.rects_to_input(self.labels(observation).rectangles()):
-            covered, angle, opening = draw_grasp_maps(rect[None], shape)
-            count += covered
-            sums += covered * np.stack(
-                [np.cos(2 * angle), np.sin(2 * angle), opening / OPENING_SCALE]
-            )
-        seen = count > 0
-        mean = np.where(seen, sums / np.maximum(count, 1), [[[1.0]], [[0.0]], [[0.0]]])
-        maps = np.concatenate([(count / max(count.max(), 1))[None], mean]).astype(np.float32)
-        maps[3] = np.clip(maps[3], 0.0, 1.0)
-        return tuple(torch.from_numpy(m)[None, None] for m in maps)
-
-
 @dataclass
 class Command:
     """One control cycle's output.
@@ -270,7 +187,7 @@ class ClosedLoopGrasper:
         predictor: Predictor | nn.Module,
         modality: str,
         input_size: int,
-        intrinsics: CameraIntrinsics,
+        intrinsics: PinholeCamera,
         tracker: GraspTracker | None = None,
         controller: PBVSController | None = None,
         approach_m: float = 0.2,
@@ -296,11 +213,11 @@ class ClosedLoopGrasper:
 
     @classmethod
     def from_checkpoint(
-        cls, ckpt_path: str | Path, intrinsics: CameraIntrinsics, device: str = "cpu", **kwargs
+        cls, ckpt_path: str | Path, intrinsics: PinholeCamera, device: str = "cpu", **kwargs
     ) -> ClosedLoopGrasper:
         """A grasper running a trained ``GraspModule`` checkpoint, with its modality and input
         size (``hparams.modality`` / ``hparams.input_size``)."""
-        from pegg.training.run import load_module
+        from pegg.training.checkpoint import load_module  # lazily: training loads Lightning
 
         module = load_module(ckpt_path)
         return cls(

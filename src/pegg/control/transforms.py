@@ -1,9 +1,10 @@
-"""Camera model, rigid transforms and image grasps in the world (``shared/PROTOCOL.md`` §1, §9).
+"""Rigid transforms and image grasps in the world (``docs/protocol.md`` sections 1, 12).
 
 Frames and units:
 
-- Camera frame (computer-vision convention): ``x`` right (``+col``), ``y`` down (``+row``), ``z``
-  forward along the optical axis; pixel centres at integer ``(col, row)``; metres.
+- Camera frame and intrinsics: :class:`pegg.camera.PinholeCamera` (``x`` right (``+col``), ``y``
+  down (``+row``), ``z`` forward along the optical axis; pixel centres at integer
+  ``(col, row)``; metres).
 - Poses are ``4x4`` homogeneous matrices ``T_a_b`` mapping points of frame ``b`` into frame ``a``
   (``p_a = T_a_b @ p_b``). Rotations are ``3x3``; axis-angle vectors are ``axis * angle`` (rad).
 - Grasp frame (also the gripper's end-effector frame): origin at the grasp point, ``x`` along the
@@ -24,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pegg.camera import PinholeCamera
 from pegg.geometry import Grasps, wrap_angle
 
 __all__ = [
-    "CameraIntrinsics",
     "WorldGrasp",
     "axis_angle_to_matrix",
     "camera_to_world",
@@ -38,7 +39,6 @@ __all__ = [
     "matrix_to_axis_angle",
     "matrix_to_quaternion",
     "nearest_grasp_rotation",
-    "pixel_to_camera",
     "pose_error",
     "quaternion_to_matrix",
     "robust_depth",
@@ -51,29 +51,6 @@ __all__ = [
 
 TOP_DOWN = np.diag([1.0, -1.0, -1.0])
 """``R_world_camera`` of a camera looking straight down with image right = world ``+x``."""
-
-
-@dataclass(frozen=True)
-class CameraIntrinsics:
-    """Pinhole intrinsics in pixels: focal lengths ``fx``, ``fy`` and principal point ``cx``
-    (column), ``cy`` (row), pixel centres at integer coordinates."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-    @classmethod
-    def from_fov(cls, width: int, height: int, fov_y_deg: float) -> CameraIntrinsics:
-        """Square pixels, vertical field of view ``fov_y_deg``, principal point at the image
-        centre ``((width - 1) / 2, (height - 1) / 2)``."""
-        if width <= 0 or height <= 0 or not 0 < fov_y_deg < 180:
-            raise ValueError(
-                f"CameraIntrinsics.from_fov: need positive width/height and 0 < fov_y_deg < 180; "
-                f"got {width}, {height}, {fov_y_deg}"
-            )
-        f = (height / 2) / math.tan(math.radians(fov_y_deg) / 2)
-        return cls(fx=f, fy=f, cx=(width - 1) / 2, cy=(height - 1) / 2)
 
 
 # --- Rotations and poses ------------------------------------------------------------------------
@@ -203,16 +180,6 @@ def yaw_of(rotation: np.ndarray) -> float:
 # --- Pixels, camera and world -------------------------------------------------------------------
 
 
-def pixel_to_camera(row: np.ndarray, col: np.ndarray, depth: np.ndarray, K: CameraIntrinsics):
-    """Camera-frame points ``(..., 3)`` metres of pixels ``(row, col)`` at z-depth ``depth``
-    (metres); arrays broadcast together (scalars give a ``(3,)`` point)."""
-    row, col, depth = (np.asarray(a, dtype=np.float64) for a in (row, col, depth))
-    return np.stack(
-        np.broadcast_arrays((col - K.cx) * depth / K.fx, (row - K.cy) * depth / K.fy, depth),
-        axis=-1,
-    )
-
-
 def camera_to_world(points: np.ndarray, T_world_camera: np.ndarray) -> np.ndarray:
     """World points ``(..., 3)`` of camera-frame points ``(..., 3)`` (metres)."""
     points = np.asarray(points, dtype=np.float64)
@@ -221,15 +188,11 @@ def camera_to_world(points: np.ndarray, T_world_camera: np.ndarray) -> np.ndarra
 
 
 def world_to_pixel(
-    points: np.ndarray, K: CameraIntrinsics, T_world_camera: np.ndarray
+    points: np.ndarray, K: PinholeCamera, T_world_camera: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Pixel ``(rows, cols)`` and z-depths ``(...,)`` of world points ``(..., 3)`` (metres):
-    the inverse of :func:`pixel_to_camera` followed by :func:`camera_to_world`."""
-    camera = camera_to_world(points, invert_pose(T_world_camera))
-    z = camera[..., 2]
-    rows = K.cy + K.fy * camera[..., 1] / z
-    cols = K.cx + K.fx * camera[..., 0] / z
-    return np.stack([rows, cols], axis=-1), z
+    the inverse of ``K.back_project`` followed by :func:`camera_to_world`."""
+    return K.project(camera_to_world(points, invert_pose(T_world_camera)))
 
 
 def robust_depth(depth: np.ndarray, row: float, col: float, radius: int = 2) -> float:
@@ -284,7 +247,7 @@ def _scalar(x) -> float:
 def image_grasp_to_world(
     grasp: Grasps,
     depth: np.ndarray,
-    K: CameraIntrinsics,
+    K: PinholeCamera,
     T_world_camera: np.ndarray,
     window_radius: int = 2,
 ) -> WorldGrasp | None:
@@ -303,7 +266,7 @@ def image_grasp_to_world(
     if not math.isfinite(z):
         return None
     pose = np.asarray(T_world_camera, dtype=np.float64)
-    position = camera_to_world(pixel_to_camera(row, col, z, K), pose)
+    position = camera_to_world(K.back_project(row, col, z), pose)
     rotation = grasp_rotation(_scalar(grasp.angles[0]), pose[:3, :3])
     quality = _scalar(grasp.quality[0]) if grasp.quality is not None else math.nan
     return WorldGrasp(

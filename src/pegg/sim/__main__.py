@@ -18,18 +18,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pegg.control.grasper import ClosedLoopGrasper, OraclePredictor
-from pegg.control.transforms import CameraIntrinsics
-from pegg.data.synthetic.scene import OBJECT_SETS
-from pegg.sim.episodes import (
-    SCENARIOS,
-    SimConfig,
-    TrialResult,
-    episode_strip,
-    run_trial,
-    success_rate,
-)
+from pegg.camera import PinholeCamera
+from pegg.control.grasper import ClosedLoopGrasper
+from pegg.sim.config import SimConfig
+from pegg.sim.oracle import OraclePredictor
+from pegg.sim.pictures import episode_strip
+from pegg.sim.trials import SCENARIOS, TrialResult, run_trial, success_rate
 from pegg.viz import save_png
+from pegg.world import OBJECT_SETS
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -64,7 +60,7 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig):
     ``--ckpt`` (loaded once)."""
     if args.ckpt is None:
 
-        def oracle(intrinsics: CameraIntrinsics, rng: np.random.Generator) -> ClosedLoopGrasper:
+        def oracle(intrinsics: PinholeCamera, rng: np.random.Generator) -> ClosedLoopGrasper:
             return ClosedLoopGrasper(
                 OraclePredictor(intrinsics, rng),
                 "d",
@@ -76,7 +72,7 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig):
         return oracle
     loaded: dict[str, ClosedLoopGrasper] = {}
 
-    def network(intrinsics: CameraIntrinsics, rng: np.random.Generator) -> ClosedLoopGrasper:
+    def network(intrinsics: PinholeCamera, rng: np.random.Generator) -> ClosedLoopGrasper:
         if "grasper" not in loaded:
             loaded["grasper"] = ClosedLoopGrasper.from_checkpoint(
                 args.ckpt, intrinsics, device=args.device, approach_m=config.approach_m

@@ -11,97 +11,65 @@ the camera sits on the palm, and the TinyRenderer does not clip triangles that c
 plane (rendering them can take forever); the open fingers would be outside its view anyway.
 
 The gripper is one multibody: a palm box and two box fingers on prismatic joints along ``x``,
-sized after the synthetic data's :class:`pegg.data.synthetic.labels.Gripper` (opening range,
-jaw size, finger thickness). A fixed constraint holds the palm at a target pose with a force
-limit; moving the target each physics step gives velocity control of the base.
+sized after the labeller's :class:`pegg.labeller.Gripper` (opening range, jaw size, finger
+thickness). A fixed constraint holds the palm at a target pose with a force limit; moving the
+target each physics step gives velocity control of the base.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
 
 from pegg.control.transforms import (
-    CameraIntrinsics,
     invert_pose,
     make_pose,
     matrix_to_quaternion,
     quaternion_to_matrix,
 )
-from pegg.data.synthetic.labels import Gripper
-from pegg.data.synthetic.scene import Camera
+from pegg.labeller import Gripper
+from pegg.world import RENDERER_AXIS_SHIFT, Frame, Light, RenderCamera, render
 
-__all__ = ["EyeInHandCamera", "FloatingGripper", "Frame", "GL_FROM_CV", "RENDERER_AXIS_SHIFT"]
+__all__ = ["EYE_LIGHT", "GL_FROM_CV", "EyeInHandCamera", "FloatingGripper"]
 
 GL_FROM_CV = np.diag([1.0, -1.0, -1.0, 1.0])
 """The OpenGL camera frame (``y`` up, looking along ``-z``) from the computer-vision one."""
 
-RENDERER_AXIS_SHIFT = (-0.5, 0.5)
-"""Where pybullet's TinyRenderer puts the optical axis, ``(row, col)`` pixels from the image centre
-``((H - 1) / 2, (W - 1) / 2)``: on row ``H / 2 - 1`` and column ``W / 2`` (measured; checked by
-``tests/test_sim.py``). The eye-in-hand camera's principal point includes it."""
+EYE_LIGHT = Light(direction=(0.4, 0.3, 1.0), ambient=0.6, diffuse=0.5, specular=0.1)
+"""The fixed light of the eye-in-hand camera's images."""
 
 _FINGER_FRICTION = 1.0
 _PALM_RGBA = (0.3, 0.3, 0.35)
 _FINGER_RGBA = (0.85, 0.5, 0.1)
 
 
-@dataclass
-class Frame:
-    """One camera frame: ``rgb`` ``(H, W, 3)`` uint8, ``depth`` ``(H, W)`` float32 z-depth
-    (metres) and ``body_ids`` ``(H, W)`` int (the pybullet body seen at each pixel, -1 none)."""
-
-    rgb: np.ndarray
-    depth: np.ndarray
-    body_ids: np.ndarray
-
-
 class EyeInHandCamera:
     """A pinhole camera rigidly attached to the end effector at ``T_ee_camera``.
 
-    ``camera`` gives the image size, field of view and near/far planes (its top-down pose and
-    height are not used). Renders with pybullet's CPU TinyRenderer under a fixed light;
-    ``intrinsics`` are those of the rendered images (principal point shifted by
-    :data:`RENDERER_AXIS_SHIFT`).
+    ``camera`` gives the image size, field of view and near/far planes (its top-down pose is not
+    used). Renders with pybullet's CPU TinyRenderer under :data:`EYE_LIGHT`; ``intrinsics`` are
+    those of the rendered images (principal point shifted by
+    :data:`pegg.world.RENDERER_AXIS_SHIFT`).
     """
 
-    def __init__(self, camera: Camera, T_ee_camera: np.ndarray) -> None:
+    def __init__(self, camera: RenderCamera, T_ee_camera: np.ndarray) -> None:
         self.camera = camera
         self.T_ee_camera = np.asarray(T_ee_camera, dtype=np.float64)
-        row_shift, col_shift = RENDERER_AXIS_SHIFT
-        self.intrinsics = CameraIntrinsics(
-            camera.fx, camera.fy, camera.cx + col_shift, camera.cy + row_shift
-        )
+        self.intrinsics = camera.pinhole.shifted(*RENDERER_AXIS_SHIFT)
 
     def pose(self, T_world_ee: np.ndarray) -> np.ndarray:
         """``T_world_camera`` for the end-effector pose ``T_world_ee``."""
         return np.asarray(T_world_ee, dtype=np.float64) @ self.T_ee_camera
 
     def render(self, client: int, T_world_camera: np.ndarray) -> Frame:
-        """Render the scene of ``client`` seen from ``T_world_camera`` (camera frame x right,
-        y down, z forward)."""
-        cam = self.camera
+        """Render the scene of pybullet client ``client`` seen from ``T_world_camera`` (camera
+        frame x right, y down, z forward)."""
         view = invert_pose(np.asarray(T_world_camera, dtype=np.float64) @ GL_FROM_CV)
-        _, _, rgba, zbuffer, seg = p.getCameraImage(
-            cam.width,
-            cam.height,
-            view.T.reshape(-1).tolist(),  # column-major, as OpenGL
-            cam.projection_matrix(),
-            lightDirection=[0.4, 0.3, 1.0],
-            lightAmbientCoeff=0.6,
-            lightDiffuseCoeff=0.5,
-            lightSpecularCoeff=0.1,
-            shadow=0,
-            renderer=p.ER_TINY_RENDERER,
-            physicsClientId=client,
-        )
-        rgb = np.asarray(rgba, np.uint8).reshape(cam.height, cam.width, 4)[..., :3].copy()
-        depth = cam.depth_from_zbuffer(np.asarray(zbuffer).reshape(cam.height, cam.width))
-        return Frame(rgb, depth, np.asarray(seg, np.int64).reshape(cam.height, cam.width))
+        column_major = view.T.reshape(-1).tolist()  # as OpenGL
+        return render(client, self.camera, column_major, EYE_LIGHT)
 
 
 class FloatingGripper:

@@ -1,5 +1,6 @@
-"""Synthetic grasp datasets: pybullet tabletop scenes with antipodal grasp labels, written in
-the Jacquard or Cornell layout (``pegg-synth``; see ``docs/synthetic.md``)."""
+"""Synthetic grasp datasets: scenes of the pybullet tabletop world (:mod:`pegg.world`) labelled
+with antipodal grasps (:mod:`pegg.labeller`), written in the Jacquard or Cornell layout
+(``pegg-synth``; see ``docs/synthetic.md``)."""
 
 from pegg.data.synthetic.generator import GenerationReport, dataset_exists, generate_dataset
 

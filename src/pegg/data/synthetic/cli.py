@@ -13,10 +13,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pegg.data.synthetic.generator import check_objects, generate_dataset
+from pegg.data.synthetic.generator import MAX_OBJECTS, check_objects, generate_dataset
 from pegg.data.synthetic.preview import write_preview
-from pegg.data.synthetic.scene import BACKGROUNDS, MAX_OBJECTS, OBJECT_SETS
 from pegg.data.synthetic.writers import FORMATS
+from pegg.world import BACKGROUNDS, OBJECT_SETS
 
 DEFAULT_PREVIEW = "synthetic_preview.png"
 PREVIEW_SCENES = 6

@@ -15,29 +15,40 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from pegg.data.synthetic.labels import GraspLabels, Gripper, sample_grasps
-from pegg.data.synthetic.scene import (
-    BACKGROUNDS,
-    MAX_OBJECTS,
-    OBJECT_SETS,
-    Camera,
-    RenderedScene,
-    SceneSimulator,
-    camera_for,
-)
-from pegg.data.synthetic.sensor import stereo_depth
 from pegg.data.synthetic.writers import (
     CAMERA_FILE,
     FORMATS,
     CornellWriter,
+    camera_record,
     layout_files,
     make_writer,
     read_manifest,
     remove_generated,
     write_manifest,
 )
+from pegg.labeller import GraspLabels, Gripper, sample_grasps
+from pegg.world import (
+    BACKGROUNDS,
+    OBJECT_SETS,
+    RenderCamera,
+    RenderedScene,
+    TabletopWorld,
+    stereo_depth,
+)
 
 MAX_ATTEMPTS = 20
+MAX_OBJECTS = 8
+"""The most objects a scene may ask for."""
+
+
+def camera_for(fmt: str, size: int) -> RenderCamera:
+    """The camera of a dataset format: Jacquard ``size x size`` (40 deg, 0.5 m high),
+    Cornell always 640x480 (45 deg vertical field of view, about a Kinect, 0.5 m high)."""
+    if fmt == "jacquard":
+        return RenderCamera.from_fov(size, size, fov_y_deg=40.0, height_m=0.5)
+    if fmt == "cornell":
+        return RenderCamera.from_fov(640, 480, fov_y_deg=45.0, height_m=0.5)
+    raise ValueError(f"format must be one of {FORMATS}; got {fmt!r}")
 
 
 @dataclass
@@ -93,8 +104,8 @@ def check_objects(objects: tuple[int, int]) -> tuple[int, int]:
 
 
 def make_scene(
-    sim: SceneSimulator,
-    camera: Camera,
+    world: TabletopWorld,
+    camera: RenderCamera,
     seed: int,
     index: int,
     objects: tuple[int, int] = (1, 3),
@@ -112,9 +123,10 @@ def make_scene(
         count = int(rng.integers(lo, hi + 1))
         if background == "cluttered":
             count = max(count, int(rng.integers(lo, hi + 1)))
-        scene = sim.render(rng, camera, count, object_set, background)
-        stereo = stereo_depth(scene.depth, camera.fx, rng)
-        labels = sample_grasps(scene.depth, scene.labels, camera.height_m, camera.fx, rng, gripper)
+        scene = world.render_scene(rng, camera, count, object_set, background)
+        fx = camera.pinhole.fx
+        stereo = stereo_depth(scene.depth, fx, rng)
+        labels = sample_grasps(scene.depth, scene.labels, camera.height_m, fx, rng, gripper)
         if len(labels.positives) > 0:
             return LabelledScene(scene, stereo, labels, attempt + 1)
     raise RuntimeError(
@@ -212,7 +224,7 @@ def generate_dataset(
         "format": fmt,
         "scenes": scenes,
         "seed": seed,
-        "size": [camera.width, camera.height],
+        "size": [camera.pinhole.width, camera.pinhole.height],
         "objects": list(objects),
         "background": background,
         "object_set": object_set,
@@ -226,19 +238,20 @@ def generate_dataset(
 
     start = time.perf_counter()
     regenerated = grasps = negatives = 0
-    with SceneSimulator() as sim:
+    with TabletopWorld() as world:
         for index in tqdm(
             range(scenes), desc=f"pegg-synth {fmt}", unit="scene", disable=not progress
         ):
-            sample = make_scene(sim, camera, seed, index, objects, background, object_set, gripper)
+            sample = make_scene(
+                world, camera, seed, index, objects, background, object_set, gripper
+            )
             writer.write(index, sample.scene, sample.stereo, sample.labels)
             regenerated += sample.attempts - 1
             grasps += len(sample.labels.positives)
             negatives += len(sample.labels.negatives)
-    info = {**camera.to_json(), "gripper": gripper.to_json(), "stereo_depth_holes": 0.0}
-    if fmt == "cornell":
-        info["point_cloud"] = "camera frame, millimetres; holes of the stereo depth are omitted"
-    (root / CAMERA_FILE).write_text(json.dumps(info, indent=2) + "\n")
+    (root / CAMERA_FILE).write_text(
+        json.dumps(camera_record(fmt, camera, gripper), indent=2) + "\n"
+    )
     manifest["complete"] = True
     write_manifest(root, manifest)
     return GenerationReport(
@@ -247,8 +260,10 @@ def generate_dataset(
 
 
 __all__ = [
+    "MAX_OBJECTS",
     "GenerationReport",
     "LabelledScene",
+    "camera_for",
     "dataset_exists",
     "generate_dataset",
     "make_scene",

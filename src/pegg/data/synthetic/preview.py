@@ -11,9 +11,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pegg.data.synthetic.generator import LabelledScene, make_scene
-from pegg.data.synthetic.scene import SceneSimulator, camera_for
+from pegg.data.synthetic.generator import LabelledScene, camera_for, make_scene
 from pegg.geometry import scale_rectangles
+from pegg.world import TabletopWorld
 
 OPENING_COLOUR = (40, 220, 40)  # RGB
 JAW_COLOUR = (235, 30, 30)
@@ -97,9 +97,10 @@ def write_preview(
     """Render the first ``scenes`` scenes of the dataset these arguments define and save the grid
     as a PNG at ``path``; return the path."""
     camera = camera_for(fmt, size)
-    with SceneSimulator() as sim:
+    with TabletopWorld() as world:
         samples = [
-            make_scene(sim, camera, seed, i, objects, background, object_set) for i in range(scenes)
+            make_scene(world, camera, seed, i, objects, background, object_set)
+            for i in range(scenes)
         ]
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

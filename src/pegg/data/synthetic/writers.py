@@ -25,9 +25,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pegg.data.synthetic.labels import GraspLabels
-from pegg.data.synthetic.scene import Camera, RenderedScene
 from pegg.geometry import Grasps
+from pegg.labeller import GraspLabels, Gripper
+from pegg.world import RenderCamera, RenderedScene
 
 FORMATS = ("jacquard", "cornell")
 MANIFEST = "pegg_synth.json"
@@ -108,13 +108,13 @@ def pack_rgb(rgb: np.ndarray) -> np.ndarray:
     return packed.astype(np.uint32).view(np.float32)
 
 
-def pcd_text(depth: np.ndarray, rgb: np.ndarray, camera: Camera) -> str:
+def pcd_text(depth: np.ndarray, rgb: np.ndarray, camera: RenderCamera) -> str:
     """PCD v0.7 ASCII point cloud of the valid pixels (``depth > 0``) of z-depth ``depth`` (metres):
     camera-frame points in millimetres, packed colour, ``index = row * width + col``."""
     rows, cols = np.nonzero(depth > 0)
-    z = depth[rows, cols].astype(np.float64) * 1000.0
-    x = (cols - camera.cx) * z / camera.fx
-    y = (rows - camera.cy) * z / camera.fy
+    x, y, z = camera.pinhole.back_project(
+        rows, cols, depth[rows, cols].astype(np.float64) * 1000.0
+    ).T
     colour = pack_rgb(rgb[rows, cols]).astype(np.float64)
     index = rows * depth.shape[1] + cols
     n = int(rows.size)
@@ -140,7 +140,7 @@ class JacquardWriter:
 
     fmt = "jacquard"
 
-    def __init__(self, root: Path, camera: Camera) -> None:
+    def __init__(self, root: Path, camera: RenderCamera) -> None:
         self.root, self.camera = Path(root), camera
 
     @staticmethod
@@ -176,7 +176,7 @@ class CornellWriter:
     fmt = "cornell"
     max_scenes = CORNELL_LAST - CORNELL_FIRST + 1
 
-    def __init__(self, root: Path, camera: Camera) -> None:
+    def __init__(self, root: Path, camera: RenderCamera) -> None:
         self.root, self.camera = Path(root), camera
 
     @staticmethod
@@ -208,12 +208,35 @@ class CornellWriter:
         _write_lines(cneg, cornell_lines(labels.negatives))
 
 
-def make_writer(fmt: str, root: Path, camera: Camera) -> JacquardWriter | CornellWriter:
+def make_writer(fmt: str, root: Path, camera: RenderCamera) -> JacquardWriter | CornellWriter:
     if fmt == "jacquard":
         return JacquardWriter(root, camera)
     if fmt == "cornell":
         return CornellWriter(root, camera)
     raise ValueError(f"format must be one of {FORMATS}; got {fmt!r}")
+
+
+def camera_record(fmt: str, camera: RenderCamera, gripper: Gripper) -> dict:
+    """The contents of ``camera.json``: the intrinsics, the render camera's field of view,
+    height and clipping planes, the conventions needed to read depth and point clouds, and the
+    gripper the labels were made for."""
+    record = {
+        **camera.pinhole.to_json(),
+        "fov_y_deg": camera.fov_y_deg,
+        "height_m": camera.height_m,
+        "near_m": camera.near_m,
+        "far_m": camera.far_m,
+        "camera_height_m": camera.height_m,
+        "depth_units": "metres",
+        "depth_kind": "z-depth along the optical axis; the table plane lies at camera_height_m",
+        "pixel_convention": "pixel centres at integer (col, row), as for cx and cy",
+        "camera_frame": "x right (+col), y down (+row), z forward into the table",
+        "gripper": gripper.to_json(),
+        "stereo_depth_holes": 0.0,
+    }
+    if fmt == "cornell":
+        record["point_cloud"] = "camera frame, millimetres; holes of the stereo depth are omitted"
+    return record
 
 
 def read_manifest(root: Path) -> dict | None:

@@ -1,4 +1,4 @@
-"""A stereo-like depth sensor model applied to the renderer's perfect depth.
+"""A stereo-like depth sensor model applied to the renderer's perfect depth (numpy, OpenCV).
 
 A horizontal stereo pair with baseline ``b`` sees disparity ``d = fx * b / z`` (pixels). The model
 adds sub-pixel disparity noise and quantisation, leaves holes where the second camera cannot see

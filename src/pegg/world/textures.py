@@ -1,4 +1,4 @@
-"""Procedural table textures and flat distractor patches for synthetic scenes.
+"""Procedural table textures and flat distractor patches for the tabletop world's scenes.
 
 Every function draws from the ``numpy.random.Generator`` it is given, so a scene's texture is
 fixed by the scene's seed. Images are ``uint8`` RGB ``(S, S, 3)``; texture pixels are tied to the

@@ -1,5 +1,9 @@
 """Antipodal parallel-jaw grasp labels from a top-down object mask and depth image.
 
+Used by the synthetic data generator (:mod:`pegg.data.synthetic`) to label its scenes and by the
+simulator's oracle (:class:`pegg.sim.oracle.OraclePredictor`) to label each camera frame; numpy,
+OpenCV and :mod:`pegg.geometry` only (no pybullet).
+
 The labelling rule, per object (all image quantities in pixels, ``(row, col)``, angles in the
 convention of :mod:`pegg.geometry`):
 

@@ -1,0 +1,260 @@
+"""The tabletop world: a pybullet DIRECT connection that lays out, settles and renders scenes.
+
+A scene is a textured table (the plane ``z = 0``, frames as in :mod:`pegg.world.camera`) with
+``pybullet_data`` objects dropped from random poses and settled by the physics. The synthetic data
+generator renders it from the top-down camera; the simulator adds its gripper to the same physics
+client (:attr:`TabletopWorld.client`) and moves the objects through this class's methods.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pybullet as p
+import pybullet_data
+
+from pegg.world.camera import Frame, Light, RenderCamera, random_light, render
+from pegg.world.objects import ObjectModel, choose_objects
+from pegg.world.textures import add_distractors, plain_texture, procedural_texture
+
+__all__ = ["BACKGROUNDS", "RenderedScene", "SceneObject", "TabletopWorld"]
+
+BACKGROUNDS = ("plain", "textured", "cluttered")
+
+TEXTURE_SIZE = 512
+_TIME_STEP = 1.0 / 240.0
+_MAX_SETTLE_STEPS = 720
+_CHECK_EVERY = 30
+
+
+@dataclass
+class SceneObject:
+    """An object of the scene: pybullet body id and model name."""
+
+    body: int
+    name: str
+
+
+@dataclass
+class RenderedScene:
+    """One rendered scene: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) float32 z-depth in metres,
+    ``labels`` (H, W) int32 (0 = table, ``k`` = the k-th object) and the objects' model names."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    labels: np.ndarray
+    objects: list[str]
+
+
+def _random_quaternion(rng: np.random.Generator) -> list[float]:
+    q = rng.normal(size=4)
+    return list(q / np.linalg.norm(q))
+
+
+class TabletopWorld:
+    """A pybullet DIRECT connection holding one tabletop scene at a time.
+
+    Each :meth:`render_scene` resets the simulation, so a scene depends only on the generator it
+    is given; :attr:`objects` are the scene's objects still in the world. Use as a context
+    manager (or call :meth:`close`).
+    """
+
+    def __init__(self) -> None:
+        self._client = p.connect(p.DIRECT)
+        self._probe = p.connect(p.DIRECT)  # measures unscaled models without touching the scene
+        for client in (self._client, self._probe):
+            p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=client)
+        self._tmp = tempfile.TemporaryDirectory(prefix="pegg-world-")
+        self._extents: dict[str, float] = {}
+        self._textures = 0
+        self.objects: list[SceneObject] = []
+
+    @property
+    def client(self) -> int:
+        """The pybullet physics client of the scene (to add bodies such as a gripper)."""
+        return self._client
+
+    @property
+    def time_step_s(self) -> float:
+        """Simulated seconds of one :meth:`step`."""
+        return float(p.getPhysicsEngineParameters(physicsClientId=self._client)["fixedTimeStep"])
+
+    def close(self) -> None:
+        for client in (self._client, self._probe):
+            if p.isConnected(client):
+                p.disconnect(client)
+        self._tmp.cleanup()
+
+    def __enter__(self) -> TabletopWorld:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- laying out a scene ----------------------------------------------------------------------
+
+    def _unit_extent(self, model: ObjectModel) -> float:
+        """Largest side (metres) of the model's bounding box at scale 1."""
+        if model.urdf not in self._extents:
+            body = p.loadURDF(model.urdf, physicsClientId=self._probe)
+            lo, hi = p.getAABB(body, physicsClientId=self._probe)
+            p.removeBody(body, physicsClientId=self._probe)
+            self._extents[model.urdf] = float(np.max(np.subtract(hi, lo)))
+        return self._extents[model.urdf]
+
+    def _table(self, rng: np.random.Generator, camera: RenderCamera, background: str) -> int:
+        """A textured quad covering the camera's view, with a plane for collisions."""
+        c = self._client
+        hx, hy = camera.table_half_extent_m()
+        hx, hy = hx * 1.05, hy * 1.05
+        visual = p.createVisualShape(
+            p.GEOM_MESH,
+            vertices=[[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]],
+            indices=[0, 1, 2, 0, 2, 3],
+            uvs=[[0, 0], [1, 0], [1, 1], [0, 1]],
+            normals=[[0, 0, 1]] * 4,
+            physicsClientId=c,
+        )
+        collision = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        table = p.createMultiBody(0, collision, visual, physicsClientId=c)
+        p.changeDynamics(table, -1, lateralFriction=0.8, physicsClientId=c)
+        if background == "plain":
+            texture = plain_texture(rng, TEXTURE_SIZE)
+        else:
+            texture = procedural_texture(rng, TEXTURE_SIZE)
+            if background == "cluttered":
+                px_per_m = TEXTURE_SIZE / (2 * max(hx, hy))
+                texture = add_distractors(rng, texture, px_per_m, int(rng.integers(3, 10)))
+        self._textures += 1
+        path = Path(self._tmp.name) / f"table_{self._textures}.png"
+        cv2.imwrite(str(path), texture[..., ::-1])
+        texture_id = p.loadTexture(str(path), physicsClientId=c)
+        path.unlink()
+        p.changeVisualShape(
+            table, -1, textureUniqueId=texture_id, rgbaColor=[1, 1, 1, 1], physicsClientId=c
+        )
+        return table
+
+    def _drop_objects(
+        self, rng: np.random.Generator, camera: RenderCamera, models: list[ObjectModel]
+    ) -> list[int]:
+        c = self._client
+        hx, hy = camera.table_half_extent_m()
+        bodies = []
+        for i, model in enumerate(models):
+            scale = rng.uniform(*model.extent_m) / self._unit_extent(model)
+            position = [
+                rng.uniform(-0.35, 0.35) * hx,
+                rng.uniform(-0.35, 0.35) * hy,
+                0.05 + 0.05 * i,
+            ]
+            body = p.loadURDF(
+                model.urdf,
+                position,
+                _random_quaternion(rng),
+                globalScaling=scale,
+                physicsClientId=c,
+            )
+            p.changeDynamics(
+                body,
+                -1,
+                lateralFriction=0.8,
+                rollingFriction=0.002,
+                spinningFriction=0.002,
+                linearDamping=0.2,
+                angularDamping=0.2,
+                physicsClientId=c,
+            )
+            if model.urdf.startswith("random_urdfs") or rng.random() < 0.7:
+                colour = list(rng.uniform(0.05, 1.0, 3)) + [1.0]
+                p.changeVisualShape(body, -1, rgbaColor=colour, physicsClientId=c)
+            bodies.append(body)
+        return bodies
+
+    def _settle(self, bodies: list[int]) -> None:
+        c = self._client
+        for step in range(1, _MAX_SETTLE_STEPS + 1):
+            p.stepSimulation(physicsClientId=c)
+            if step % _CHECK_EVERY == 0:
+                speeds = [p.getBaseVelocity(b, physicsClientId=c) for b in bodies]
+                if all(np.linalg.norm(v) < 5e-3 and np.linalg.norm(w) < 5e-2 for v, w in speeds):
+                    return
+
+    def _inside_view(self, body: int, camera: RenderCamera) -> bool:
+        """Whether the body's (conservative) bounding box lies within the view in ``x, y`` and
+        the body still rests on the table."""
+        lo, hi = self.aabb(body)
+        z = self.body_pose(body)[0][2]
+        hx, hy = camera.table_half_extent_m()
+        return -hx < lo[0] and hi[0] < hx and -hy < lo[1] and hi[1] < hy and z > -0.01
+
+    def render_scene(
+        self,
+        rng: np.random.Generator,
+        camera: RenderCamera,
+        n_objects: int,
+        object_set: str = "mixed",
+        background: str = "cluttered",
+    ) -> RenderedScene:
+        """A new scene: drop ``n_objects`` random objects on a table seen by the top-down
+        ``camera``, settle them and render the scene under a random light.
+
+        Objects that end up partly outside the view are removed before rendering, so
+        ``objects`` may be shorter than ``n_objects`` (even empty).
+        """
+        if background not in BACKGROUNDS:
+            raise ValueError(f"background must be one of {BACKGROUNDS}; got {background!r}")
+        c = self._client
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setTimeStep(_TIME_STEP, physicsClientId=c)
+        self._table(rng, camera, background)
+        models = choose_objects(rng, object_set, n_objects)
+        bodies = self._drop_objects(rng, camera, models)
+        self._settle(bodies)
+        self.objects = []
+        for body, model in zip(bodies, models, strict=True):
+            if self._inside_view(body, camera):
+                self.objects.append(SceneObject(body, model.name))
+            else:
+                p.removeBody(body, physicsClientId=c)
+        frame = self.render(camera, camera.view_matrix(), random_light(rng))
+        labels = np.zeros(frame.body_ids.shape, np.int32)
+        for k, obj in enumerate(self.objects, start=1):
+            labels[frame.body_ids == obj.body] = k
+        return RenderedScene(frame.rgb, frame.depth, labels, [o.name for o in self.objects])
+
+    # --- the running scene -----------------------------------------------------------------------
+
+    def render(self, camera: RenderCamera, view_matrix, light: Light) -> Frame:
+        """The scene seen by ``camera`` with OpenGL view matrix ``view_matrix``
+        (:func:`pegg.world.camera.render`)."""
+        return render(self._client, camera, view_matrix, light)
+
+    def step(self) -> None:
+        """One physics step of :attr:`time_step_s`."""
+        p.stepSimulation(physicsClientId=self._client)
+
+    def body_pose(self, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """Position (metres) and orientation (quaternion ``x, y, z, w``) of a body's base."""
+        return p.getBasePositionAndOrientation(body, physicsClientId=self._client)
+
+    def set_body_pose(self, body: int, position: list[float], orientation: list[float]) -> None:
+        """Put a body's base at ``position`` (metres) with ``orientation`` (quaternion
+        ``x, y, z, w``), at rest."""
+        c = self._client
+        p.resetBasePositionAndOrientation(body, position, orientation, physicsClientId=c)
+        p.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+
+    def aabb(self, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """The body's axis-aligned bounding box, lowest and highest corner (metres)."""
+        return p.getAABB(body, physicsClientId=self._client)
+
+    def remove(self, obj: SceneObject) -> None:
+        """Take an object out of the scene."""
+        p.removeBody(obj.body, physicsClientId=self._client)
+        self.objects.remove(obj)
