@@ -1,5 +1,6 @@
 # Evaluation entry point: python eval.py ckpt_path=/path/to/best.ckpt data=cornell data.root=...
 # data.modality and data.input_size default to the checkpoint's; setting another modality is an error.
+# Peak detection and the metric's thresholds are the checkpoint's (module.detection, module.metric).
 defaults:
   - paths: default
   - data: synthetic
@@ -11,13 +12,8 @@ seed: 42
 ckpt_path: ???
 # which split to score: test or val
 split: test
-# how many pictures of predicted grasps to write (best and worst images by quality)
+# how many pictures of predicted grasps to write (the most confident images)
 num_pictures: 8
-detection:
-  k: 1
-  min_distance: 20
-  threshold: 0.2
-
 data:
   modality: null
   input_size: null

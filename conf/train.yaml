@@ -1,5 +1,8 @@
 # Training entry point: python train.py model=pegg data=jacquard data.root=/path/to/jacquard
-# Every group below can be swapped on the command line (see README.md, "Configuration").
+# Every group below can be swapped on the command line (see README.md, "Configuration"); single
+# values are plain keys (data.input_size=480). Later entries override earlier ones, and the command
+# line overrides them all: a budget sets the schedule, a sweep or an experiment may change it, and
+# what you type (or a sweep sweeps) is never overridden.
 defaults:
   - _self_
   - paths: default
@@ -8,7 +11,6 @@ defaults:
   - model: pegg
   - loss: smooth_l1
   - modality: rgbd
-  - input_size: "224"
   - activation: null
   - downsampling: null
   - ablation: null

@@ -7,15 +7,13 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-import pegg.training.resolvers  # noqa: F401
-from pegg.cli.common import CONFIG_DIR, quote_numeric_choices
+from pegg.cli.common import CONFIG_DIR
 
 GROUPS = [
     "model",
     "data",
     "loss",
     "modality",
-    "input_size",
     "activation",
     "downsampling",
     "ablation",
@@ -44,27 +42,46 @@ def compose_train(overrides=(), hydra_cfg=False):
 def test_every_option_of_every_group_composes(group):
     assert options(group), f"conf/{group} has no options"
     for option in options(group):
-        cfg = compose_train(quote_numeric_choices([f"{group}={option}"]))
+        cfg = compose_train([f"{group}={option}"])
         OmegaConf.resolve(cfg)  # every interpolation resolves
 
 
-def test_channels_follow_from_modality_and_are_set_once():
+def test_input_channels_follow_from_the_modality_in_the_module():
     for modality, channels in [("d", 1), ("rgb", 3), ("rgbd", 4)]:
         cfg = compose_train([f"modality={modality}", "model=grconvnet"])
-        assert cfg.model.in_channels == channels and cfg.data.modality == modality
-        assert cfg.module.model.in_channels == channels
+        assert "in_channels" not in cfg.model and cfg.module.modality == modality
+        module = instantiate(cfg.module)
+        assert module.hparams.model["in_channels"] == channels
+        assert module.net.in_channels == channels
 
 
-def test_knob_groups_set_model_and_data_values():
-    cfg = compose_train(["activation=relu", "downsampling=maxpool", "loss=mse", "input_size='480'"])
+def test_an_in_channels_contradicting_the_modality_is_refused():
+    from pegg.training.checks import ConfigError, validate_train_config
+
+    cfg = compose_train(["modality=d", "+model.in_channels=4", "data.root=/"])
+    with pytest.raises(ConfigError, match=r"model.in_channels=4 contradicts data.modality='d'"):
+        validate_train_config(cfg)
+
+
+def test_the_configs_need_no_custom_resolver():
+    """Every config resolves with OmegaConf's own resolvers (no import needed first)."""
+    for path in sorted(Path(CONFIG_DIR).rglob("*.yaml")):
+        assert "${pegg." not in path.read_text(), path
+
+
+def test_knob_groups_set_model_values_and_the_input_size_is_a_plain_key():
+    cfg = compose_train(
+        ["activation=relu", "downsampling=maxpool", "loss=mse", "data.input_size=480"]
+    )
     assert (cfg.model.activation, cfg.model.downsampling) == ("relu", "maxpool")
     assert cfg.loss.name == "mse" and cfg.data.input_size == 480
+    assert not (Path(CONFIG_DIR) / "input_size").exists()
 
 
 def test_command_line_values_override_groups():
     cfg = compose_train(
         [
-            "input_size='480'",
+            "budget=cpu",
             "data.input_size=96",
             "data.batch_size=3",
             "data.root=/somewhere",
@@ -75,10 +92,18 @@ def test_command_line_values_override_groups():
     assert cfg.trainer.max_epochs == 2
 
 
-def test_numeric_group_choices_are_quoted_for_hydra():
-    assert quote_numeric_choices(
-        ["input_size=480", "input_size=224,480", "data.input_size=96"]
-    ) == ["input_size='480'", "input_size='224','480'", "data.input_size=96"]
+@pytest.mark.parametrize("budget", options("budget"))
+def test_a_budget_sets_the_schedule_and_never_the_input_size(budget):
+    assert compose_train([f"budget={budget}"]).data.input_size == 224  # the data default
+    assert compose_train([f"budget={budget}", "data.input_size=96"]).data.input_size == 96
+    assert compose_train(["experiment=demo", f"budget={budget}"]).data.input_size == 128
+
+
+def test_the_demo_experiment_trains_pegg_net_at_128_px_for_15_epochs():
+    cfg = compose_train(["experiment=demo"])
+    assert (cfg.model.name, cfg.data.modality, cfg.data.input_size) == ("pegg", "rgbd", 128)
+    assert (cfg.trainer.max_epochs, cfg.data.batches_per_epoch, cfg.data.batch_size) == (15, 30, 8)
+    assert cfg.trainer.precision == "bf16-mixed" and cfg.task_name == "demo"
 
 
 def test_ablation_combinations_set_all_three_knobs():

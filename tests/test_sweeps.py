@@ -10,7 +10,6 @@ from hydra import compose, initialize_config_dir
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 
-import pegg.training.resolvers  # noqa: F401
 from pegg.cli.common import CONFIG_DIR
 
 REPO = Path(__file__).resolve().parents[1]
@@ -44,25 +43,25 @@ def test_ablation_sweep_is_the_papers_eight_runs():
     assert sorted((j["ablation"], j["modality"]) for j in jobs) == sorted(
         (a, m) for a in ABLATION for m in ["d", "rgbd"]
     )
-    assert {j["input_size"] for j in jobs} == {"'480'"} and set(jobs[0]) == {
+    assert {j["data.input_size"] for j in jobs} == {"480"} and set(jobs[0]) == {
         "ablation",
         "modality",
-        "input_size",
+        "data.input_size",
     }
 
 
 def test_input_size_sweep_is_four_sizes_by_two_modalities():
     jobs = expand(sweep_config("input_size"))
-    assert sorted((j["input_size"], j["modality"]) for j in jobs) == sorted(
-        (f"'{s}'", m) for s in [224, 304, 320, 480] for m in ["d", "rgbd"]
+    assert sorted((j["data.input_size"], j["modality"]) for j in jobs) == sorted(
+        (str(s), m) for s in [224, 304, 320, 480] for m in ["d", "rgbd"]
     )
-    assert all(set(j) == {"input_size", "modality"} for j in jobs)
+    assert all(set(j) == {"data.input_size", "modality"} for j in jobs)
 
 
 def test_baselines_sweep_is_four_models_at_two_sizes():
     jobs = expand(sweep_config("baselines"))
-    assert sorted((j["model"], j["input_size"]) for j in jobs) == sorted(
-        (m, f"'{s}'") for m in ["ggcnn", "ggcnn2", "grconvnet", "pegg"] for s in [224, 480]
+    assert sorted((j["model"], j["data.input_size"]) for j in jobs) == sorted(
+        (m, str(s)) for m in ["ggcnn", "ggcnn2", "grconvnet", "pegg"] for s in [224, 480]
     )
     assert {j["modality"] for j in jobs} == {"rgbd"}
 
@@ -89,6 +88,40 @@ def test_budget_is_set_in_one_place_for_every_run():
     assert (paper.trainer.max_epochs, paper.data.batches_per_epoch) == (50, 1000)
 
 
+@pytest.mark.parametrize("name", ["ablation", "input_size", "baselines"])
+def test_a_budget_never_overrides_the_swept_input_size(name):
+    """The sweeper's params reach every job as command-line overrides, above any budget."""
+    plain, smoke = expand(sweep_config(name)), expand(sweep_config(name, "budget=smoke"))
+    assert plain == smoke and all("data.input_size" in job for job in smoke)
+    job = smoke[-1]
+    cfg = sweep_config(name, "budget=smoke", *(f"{k}={v}" for k, v in job.items()))
+    assert cfg.data.input_size == int(job["data.input_size"]) and cfg.trainer.max_epochs == 1
+
+
+def test_a_size_given_on_the_command_line_replaces_the_swept_ones():
+    cfg = sweep_config("input_size")
+    params = [f"{k}={v}" for k, v in cfg.hydra.sweeper.params.items()]
+    parsed = OverridesParser.create().parse_overrides([*params, "data.input_size=64,96"])
+    jobs = [
+        dict(o.split("=", 1) for o in job)
+        for batch in BasicSweeper.split_arguments(parsed, max_batch_size=None)
+        for job in batch
+    ]
+    assert sorted((j["data.input_size"], j["modality"]) for j in jobs) == sorted(
+        (s, m) for s in ["64", "96"] for m in ["d", "rgbd"]
+    )
+
+
+def test_the_sweeps_share_one_base_file_and_are_real_files():
+    folder = Path(CONFIG_DIR) / "sweep"
+    assert folder.is_dir() and not folder.is_symlink()
+    sweeps = sorted(p.stem for p in folder.glob("*.yaml"))
+    assert sweeps == ["ablation", "baselines", "input_size", "optuna"]
+    for name in sweeps:
+        text = (folder / f"{name}.yaml").read_text()
+        assert "  - base/common\n" in text and "mode: MULTIRUN" not in text
+
+
 def test_smoke_ablation_runs_end_to_end_and_fills_the_table(tmp_path):
     data = tmp_path / "jacquard"
     make_jacquard(data, count=8, size=96)
@@ -100,6 +133,7 @@ def test_smoke_ablation_runs_end_to_end_and_fills_the_table(tmp_path):
             "-m",
             "sweep=ablation",
             "budget=smoke",
+            "data.input_size=64",
             "data=jacquard",
             f"data.root={data}",
             "logger=csv",

@@ -13,7 +13,6 @@ import torch
 from datasets_fixtures import make_jacquard
 from hydra import compose, initialize_config_dir
 
-import pegg.training.resolvers  # noqa: F401
 from pegg.cli.common import CONFIG_DIR
 from pegg.training.checks import ConfigError
 from pegg.training.run import fit

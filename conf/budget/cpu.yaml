@@ -1,6 +1,6 @@
 # @package _global_
 # CPU budget: what the README's tables used on a 2-core machine (bf16-mixed + channels_last).
-# Pass a small input_size with it (e.g. input_size=96): the paper's 480 px is a GPU budget.
+# Pass a small size with it (e.g. data.input_size=96): the paper's 480 px is a GPU budget.
 data:
   batch_size: 8
   num_workers: 1

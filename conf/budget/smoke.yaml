@@ -1,8 +1,8 @@
 # @package _global_
-# Smoke budget: tiny inputs and a few steps, to check that a configuration or a sweep runs end to end
-# (what the tests use). Every run is at 64 px whatever input_size says.
+# Smoke budget: a few steps, to check that a configuration or a sweep runs end to end (what the
+# tests use). Like every budget it sets the schedule only, never the input size: add
+# data.input_size=64 for tiny inputs (it also replaces the size a sweep sweeps).
 data:
-  input_size: 64
   batch_size: 2
   num_workers: 0
   batches_per_epoch: 2

@@ -3,11 +3,11 @@
 defaults:
   - override /data: synthetic
   - override /model: pegg
-  - override /input_size: "128"
   - override /trainer: cpu
 
 task_name: demo
 data:
+  input_size: 128
   batch_size: 8
   num_workers: 1
   batches_per_epoch: 30

@@ -13,13 +13,12 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-import pegg.training.resolvers  # noqa: F401  (registers ${pegg.channels:...})
-from pegg.cli.common import CONFIG_DIR, hydra_entry, report_config_errors
+from pegg.cli.common import CONFIG_DIR, report_config_errors
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="eval")
 @report_config_errors
-def _main(cfg: DictConfig) -> float:
+def main(cfg: DictConfig) -> float:
     from pegg.evaluation import evaluate
 
     summary = evaluate(cfg)
@@ -31,8 +30,6 @@ def _main(cfg: DictConfig) -> float:
     )
     return summary["accuracy"]
 
-
-main = hydra_entry(_main)
 
 if __name__ == "__main__":
     main()

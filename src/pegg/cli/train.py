@@ -4,7 +4,7 @@ Examples::
 
     python train.py                                   # PEGG-Net on the synthetic default
     python train.py model=pegg data=jacquard data.root=/data/jacquard
-    python train.py -m sweep=ablation budget=smoke    # the paper's ablation table
+    python train.py -m sweep=ablation budget=cpu data.input_size=96  # the ablation table
 """
 
 from __future__ import annotations
@@ -12,19 +12,15 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-import pegg.training.resolvers  # noqa: F401  (registers ${pegg.channels:...})
-from pegg.cli.common import CONFIG_DIR, hydra_entry, report_config_errors
+from pegg.cli.common import CONFIG_DIR, report_config_errors
 from pegg.training.run import train
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
 @report_config_errors
-def _main(cfg: DictConfig) -> float:
+def main(cfg: DictConfig) -> float:
     """Fit, test, and return the objective (``val/acc`` by default) for sweepers."""
     return train(cfg)
-
-
-main = hydra_entry(_main)
 
 
 if __name__ == "__main__":

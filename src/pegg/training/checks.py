@@ -25,6 +25,15 @@ def check_modality(modality: Any, key: str = "data.modality") -> str:
         ) from None
 
 
+def check_in_channels(in_channels: Any, modality: str, key: str = "model.in_channels") -> None:
+    """``in_channels`` follows from the modality; an explicit value must agree with it."""
+    if in_channels is not None and in_channels != channels_for(modality):
+        raise ConfigError(
+            f"{key}={in_channels!r} contradicts data.modality={modality!r} "
+            f"({channels_for(modality)} input channels); leave {key} unset"
+        )
+
+
 def check_input_size(
     size: Any, model_name: str, multiple: int, key: str = "data.input_size"
 ) -> int:
@@ -84,6 +93,7 @@ def check_checkpoint_matches(hparams: dict, modality: str | None) -> None:
 def validate_train_config(cfg: DictConfig) -> None:
     """All checks of a training config; raises :class:`ConfigError` on the first problem."""
     modality = check_modality(cfg.data.modality)
+    check_in_channels(cfg.model.get("in_channels"), modality)
     name = str(cfg.model.name)
     check_input_size(cfg.data.input_size, name, input_multiple(name))
     check_data_root(cfg.data)

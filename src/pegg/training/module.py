@@ -9,6 +9,7 @@ import lightning as L
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from pegg.data.normalise import channels_for
 from pegg.detection import predict_grasps
 from pegg.encoding import postprocess
 from pegg.losses import build_loss
@@ -23,11 +24,25 @@ def _plain(value: Any) -> Any:
     return dict(value) if isinstance(value, Mapping) else value
 
 
+def _model_options(model: dict[str, Any], modality: str) -> dict[str, Any]:
+    """``model`` with ``in_channels`` set from ``modality``; a contradicting value is an error."""
+    channels = channels_for(modality)
+    given = model.get("in_channels", channels)
+    if given != channels:
+        raise ValueError(
+            f"model.in_channels={given!r} contradicts modality {modality!r} ({channels} input "
+            "channels); leave model.in_channels unset, it follows from the modality"
+        )
+    return {"name": model.get("name"), "in_channels": channels, **model}
+
+
 class GraspModule(L.LightningModule):
     """Trains a grasp network on ``(x, target)`` batches and scores it with the rectangle metric.
 
     Args:
-        model: ``build_model`` keyword arguments: ``name``, ``in_channels`` and model options.
+        model: ``build_model`` keyword arguments: ``name`` and model options. ``in_channels``
+            follows from ``modality`` (``pegg.data.normalise.channels_for``); it may be given
+            only with that value (checkpoints store it).
         loss: ``build_loss`` keyword arguments: ``name`` (``smooth_l1`` or ``mse``) and options.
         lr: Adam learning rate.
         weight_decay: Adam weight decay.
@@ -58,7 +73,7 @@ class GraspModule(L.LightningModule):
         metric: Mapping[str, Any] | None = None,
     ) -> None:
         super().__init__()
-        model, loss = _plain(model), _plain(loss) or {"name": "smooth_l1"}
+        model, loss = _model_options(_plain(model), modality), _plain(loss) or {"name": "smooth_l1"}
         detection, metric = _plain(detection) or {}, _plain(metric) or {}
         self.save_hyperparameters(
             {

@@ -1,28 +1,21 @@
 # @package _global_
 # The paper's ablation table (Cornell, 480 px): 4 combinations x 2 modalities = 8 runs.
 #   python train.py -m sweep=ablation                       # paper budget (GPU)
-#   python train.py -m sweep=ablation budget=cpu input_size=96 data=synthetic
-#   python train.py -m sweep=ablation budget=smoke          # a few steps per run (tests)
+#   python train.py -m sweep=ablation budget=cpu data.input_size=96 data=synthetic
+#   python train.py -m sweep=ablation budget=smoke data.input_size=64   # a few steps per run
 defaults:
+  - base/common
   - override /model: pegg
 
 sweep_name: ablation
-logger:
-  wandb:
-    group: ${sweep_name}
 hydra:
-  mode: MULTIRUN
-  sweep:
-    dir: ${paths.log_dir}/sweeps/${sweep_name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}
   sweeper:
     params:
       ablation: maxpool_mish_smoothl1,strided_relu_smoothl1,strided_mish_mse,strided_mish_smoothl1
       modality: d,rgbd
-      input_size: "'480'"
+      data.input_size: 480
   callbacks:
     results:
-      _target_: pegg.sweeps.SweepResults
       title: "Ablation (Cornell object-wise, 480 px in the paper): accuracy %"
       rows: ablation
       columns: modality

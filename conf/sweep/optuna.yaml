@@ -1,20 +1,14 @@
 # @package _global_
 # Hyperparameter search with hydra-optuna-sweeper (pip install -e '.[optuna]'), maximising val/acc.
 #   python train.py -m sweep=optuna                     # 20 trials, paper budget
-#   python train.py -m sweep=optuna budget=smoke hydra.sweeper.n_trials=2
+#   python train.py -m sweep=optuna budget=smoke data.input_size=64 hydra.sweeper.n_trials=2
 defaults:
+  - base/common
   - override /hydra/sweeper: optuna
 
 sweep_name: optuna
 objective: val/acc
-logger:
-  wandb:
-    group: ${sweep_name}
 hydra:
-  mode: MULTIRUN
-  sweep:
-    dir: ${paths.log_dir}/sweeps/${sweep_name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}
   sweeper:
     _target_: hydra_plugins.hydra_optuna_sweeper.optuna_sweeper.OptunaSweeper
     direction: maximize
@@ -32,6 +26,5 @@ hydra:
       loss.beta: interval(0.1, 2.0)
   callbacks:
     results:
-      _target_: pegg.sweeps.SweepResults
       title: "Optuna search: val/acc %"
       metric: val/acc_best

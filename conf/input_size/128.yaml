@@ -1,2 +1,0 @@
-# @package data
-input_size: 128
