@@ -386,10 +386,9 @@ def test_the_callback_logs_instead_of_failing_the_finished_sweep(tmp_path, caplo
     assert "python -m pegg.sweeps" in caplog.text and "no job folders" in caplog.text
 
 
-def test_quoted_numeric_group_choices_match_the_papers_columns():
-    # the entry points quote numeric group choices (input_size='480') for Hydra's grammar
-    assert parse_overrides(["input_size='480'", 'model="pegg"', "tag=it's"]) == {
-        "input_size": "480",
-        "model": "pegg",
+def test_override_values_are_kept_as_written():
+    assert parse_overrides(["data.input_size=480", 'model="pegg"', "tag=it's"]) == {
+        "data.input_size": "480",
+        "model": '"pegg"',
         "tag": "it's",
     }

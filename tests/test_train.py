@@ -94,7 +94,7 @@ def test_synthetic_default_generates_on_first_use_and_tests_best_checkpoint(tmp_
 
 
 def test_checkpoint_evaluates_and_resumes(jacquard_root, tmp_path):
-    from pegg.evaluation import evaluate
+    from pegg.evaluation import CSV_FIELDS, evaluate
 
     train_dir = tmp_path / "train"
     result = fit(compose_cfg("train", tiny(jacquard_root, train_dir, "test=false")))
@@ -118,6 +118,8 @@ def test_checkpoint_evaluates_and_resumes(jacquard_root, tmp_path):
         rows = list(csv.DictReader(f))
     assert len(rows) == summary["images"] > 0
     assert summary["correct"] == sum(r["correct"] == "True" for r in rows)
+    assert summary["accuracy"] == pytest.approx(summary["correct"] / summary["images"])
+    assert list(rows[0]) == CSV_FIELDS and "opening_px" in rows[0] and "jaw_px" in rows[0]
     assert (
         json.loads((tmp_path / "eval" / "summary.json").read_text())["accuracy"]
         == summary["accuracy"]
@@ -210,7 +212,7 @@ def test_command_line_reports_config_errors_in_one_line(tmp_path):
 def test_predict_step_returns_best_grasps_per_image(jacquard_root, tmp_path):
     from pegg.data.datamodules import JacquardDataModule
     from pegg.geometry import Grasps
-    from pegg.training.run import load_module
+    from pegg.training.checkpoint import load_module
 
     result = fit(compose_cfg("train", tiny(jacquard_root, tmp_path, "test=false")))
     module = load_module(result["best_checkpoint"]).eval()

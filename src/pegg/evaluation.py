@@ -15,7 +15,10 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, open_dict
 from tqdm import tqdm
 
+from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
+from pegg.geometry import Grasps
+from pegg.training.checkpoint import load_module
 from pegg.training.checks import (
     check_checkpoint,
     check_checkpoint_matches,
@@ -25,7 +28,7 @@ from pegg.training.checks import (
     input_multiple,
 )
 from pegg.training.pictures import prediction_figure
-from pegg.training.run import load_module, output_dir
+from pegg.training.results import output_dir
 from pegg.viz import save_png
 
 log = logging.getLogger(__name__)
@@ -38,7 +41,7 @@ CSV_FIELDS = [
     "row",
     "col",
     "angle_deg",
-    "length_px",
+    "opening_px",
     "jaw_px",
     "quality",
     "num_gt",
@@ -70,9 +73,44 @@ def _loader(datamodule, split: str):
     raise ValueError(f"split={split!r}: expected 'test' or 'val'")
 
 
+def _top_quality(grasps: Grasps) -> float:
+    """Quality of the best detection of an image (NaN when nothing was detected)."""
+    quality = grasps.quality
+    return float(quality[0]) if quality is not None and len(quality) else math.nan
+
+
+def _rows(
+    indices: list[int], num_gt: list[int], top: list[float], scores: dict[str, torch.Tensor]
+) -> list[dict[str, Any]]:
+    """``results.csv`` rows from the metric's per-image scores (see :data:`CSV_FIELDS`)."""
+    rows = []
+    for i, index in enumerate(indices):
+        row, col, angle, opening, jaw = scores["grasp"][i].tolist()
+        rows.append(
+            {
+                "index": index,
+                "correct": bool(scores["correct"][i]),
+                "iou": float(scores["iou"][i]),
+                "angle_error_deg": float(scores["angle_error"][i]),
+                "row": row,
+                "col": col,
+                "angle_deg": math.degrees(angle),
+                "opening_px": opening,
+                "jaw_px": jaw,
+                "quality": top[i],
+                "num_gt": num_gt[i],
+            }
+        )
+    return rows
+
+
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
     """Score ``cfg.ckpt_path`` on ``cfg.data``'s ``cfg.split``; writes ``results.csv``,
-    ``summary.json`` and ``pictures.png`` into the run's output folder and returns the summary."""
+    ``summary.json`` and ``pictures.png`` into the run's output folder and returns the summary.
+
+    The accuracy is the module's :class:`~pegg.metrics.RectangleMetric` (the one validation and
+    testing use); the per-image rows are that metric's kept scores.
+    """
     ckpt = check_checkpoint(cfg.ckpt_path)
     module = load_module(ckpt)
     hp = module.hparams
@@ -84,53 +122,46 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
     datamodule = instantiate(cfg.data, _convert_="all")
     loader = _loader(datamodule, str(cfg.split))
-    metric = module.make_metric()
     device = _device(str(cfg.get("device", "auto")))
+    metric = module.make_metric(keep_results=True).to(device)
     module.to(device).eval()
     out = output_dir(cfg)
     out.mkdir(parents=True, exist_ok=True)
 
-    rows: list[dict[str, Any]] = []
-    best: list[tuple[float, int, dict]] = []  # min-heap of the most confident images
+    indices: list[int] = []
+    num_gt: list[int] = []
+    top: list[float] = []
+    best: list[tuple[float, int, int, dict]] = []  # min-heap of the most confident images
     with torch.inference_mode():
         for batch in tqdm(loader, desc=f"evaluating {cfg.split}", unit="batch"):
             x = batch["x"].to(device)
             quality, angle, opening = postprocess(*(p.float() for p in module(x)))
-            rects = [r.to(device) for r in batch["rects"]]
-            scores = metric.score(quality, angle, opening, rects)
+            metric.update(quality, angle, opening, [r.to(device) for r in batch["rects"]])
+            grasps = detect_grasps(
+                quality,
+                angle,
+                opening,
+                k=metric.top_k,
+                min_distance=metric.min_distance,
+                threshold=metric.threshold,
+            )
             for i, index in enumerate(batch["index"].tolist()):
-                grasp = scores.grasp[i].tolist()
-                conf = scores.grasps[i].quality
-                top = float(conf[0]) if conf is not None and len(conf) else float("nan")
-                rows.append(
-                    {
-                        "index": index,
-                        "correct": bool(scores.correct[i]),
-                        "iou": float(scores.iou[i]),
-                        "angle_error_deg": float(scores.angle_error[i]),
-                        "row": grasp[0],
-                        "col": grasp[1],
-                        "angle_deg": math.degrees(grasp[2])
-                        if not math.isnan(grasp[2])
-                        else math.nan,
-                        "length_px": grasp[3],
-                        "jaw_px": grasp[4],
-                        "quality": top,
-                        "num_gt": int(batch["rects"][i].shape[0]),
-                    }
-                )
-                key = -1.0 if math.isnan(top) else top
+                position = len(indices)
+                indices.append(index)
+                num_gt.append(int(batch["rects"][i].shape[0]))
+                top.append(_top_quality(grasps[i]))
+                key = -1.0 if math.isnan(top[-1]) else top[-1]
                 item = (
                     key,
                     index,
+                    position,
                     {
                         "x": batch["x"][i],
                         "quality": quality[i],
                         "angle": angle[i],
                         "opening": opening[i],
-                        "grasps": scores.grasps[i],
+                        "grasps": grasps[i],
                         "rects": batch["rects"][i],
-                        "correct": bool(scores.correct[i]),
                     },
                 )
                 if len(best) < int(cfg.num_pictures):
@@ -138,8 +169,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
                 elif best and key > best[0][0]:
                     heapq.heapreplace(best, item)
 
-    correct = sum(r["correct"] for r in rows)
-    accuracy = correct / len(rows) if rows else float("nan")
+    accuracy = float(metric.compute()) if indices else math.nan
+    rows = _rows(indices, num_gt, top, metric.results())
     with open(out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
         writer.writeheader()
@@ -155,9 +186,10 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
                 b["opening"],
                 b["grasps"],
                 b["rects"],
-                title=f"image {index}: quality {key:.2f}, {'correct' if b['correct'] else 'wrong'}",
+                title=f"image {index}: quality {key:.2f}, "
+                f"{'correct' if rows[position]['correct'] else 'wrong'}",
             )
-            for key, index, b in sorted(best, reverse=True)
+            for key, index, position, b in sorted(best, key=lambda item: item[:3], reverse=True)
         ]
         pictures = out / "pictures.png"
         save_png(np.concatenate(figures, axis=0), pictures)
@@ -168,7 +200,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         "input_size": int(cfg.data.input_size),
         "split": str(cfg.split),
         "images": len(rows),
-        "correct": int(correct),
+        "correct": int(metric.correct),
         "accuracy": accuracy,
         "results_csv": str(out / "results.csv"),
         "pictures": str(pictures) if pictures else None,

@@ -2,21 +2,20 @@
 
 from __future__ import annotations
 
-import json
 import logging
 import traceback
 from pathlib import Path
 from typing import Any
 
 import lightning as L
-import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from pegg.sweeps import RESULT_FILE
+from pegg.training import results
 from pegg.training.checks import validate_train_config
+from pegg.training.results import RESULT_FILE, output_dir
 
 log = logging.getLogger(__name__)
 
@@ -28,10 +27,6 @@ def instantiate_group(group: DictConfig | None) -> list[Any]:
     return [instantiate(node) for node in group.values() if node and "_target_" in node]
 
 
-def output_dir(cfg: DictConfig) -> Path:
-    return Path(str(cfg.paths.output_dir))
-
-
 def _is_multirun() -> bool:
     return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
 
@@ -40,13 +35,9 @@ def _overrides() -> list[str]:
     return list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
 
 
-def write_result(cfg: DictConfig, payload: dict[str, Any]) -> Path:
+def _record(cfg: DictConfig, payload: dict[str, Any]) -> Path:
     """Write ``result.json`` (status, metrics, overrides) into the run's output folder."""
-    path = output_dir(cfg) / RESULT_FILE
-    path.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"overrides": _overrides(), **payload}
-    path.write_text(json.dumps(payload, indent=2, default=str))
-    return path
+    return results.write_result(output_dir(cfg), {"overrides": _overrides(), **payload})
 
 
 def _finish_wandb() -> None:
@@ -112,7 +103,7 @@ def train(cfg: DictConfig) -> float:
     try:
         result = fit(cfg)
     except Exception as error:
-        write_result(
+        _record(
             cfg,
             {
                 "status": "failed",
@@ -124,15 +115,9 @@ def train(cfg: DictConfig) -> float:
             log.error("run failed, recorded in %s: %s", output_dir(cfg) / RESULT_FILE, error)
             return float("nan")
         raise
-    write_result(cfg, {"status": "ok", **result})
+    _record(cfg, {"status": "ok", **result})
     objective = str(cfg.get("objective", "val/acc"))
     metrics = result["metrics"]
     value = metrics.get(f"{objective}_best", metrics.get(objective, float("nan")))
     log.info("%s = %.4f; outputs in %s", objective, value, output_dir(cfg))
     return float(value)
-
-
-def load_module(ckpt_path: str | Path):
-    from pegg.training.module import GraspModule
-
-    return GraspModule.load_from_checkpoint(str(ckpt_path), map_location=torch.device("cpu"))

@@ -1,0 +1,31 @@
+"""Sweep results: one table and one chart per Hydra multirun, beside the paper's figures.
+
+At the end of a multirun, :class:`SweepResults` (a Hydra callback, set up by the sweep configs in
+``conf/sweep/``) collects every job's ``result.json`` into ``results.csv``, ``results.md`` and
+``results.png`` in the sweep directory; the table is laid out like the paper's (``rows`` x
+``columns`` override keys) when those are given, and is a list of runs sorted by score otherwise.
+For an existing (e.g. interrupted) sweep::
+
+    python -m pegg.sweeps logs/sweeps/ablation/2024-05-01_12-00-00
+
+One module per job: :mod:`~pegg.sweeps.collect` (job folders -> records, ``results.csv``),
+:mod:`~pegg.sweeps.table` (``results.md``), :mod:`~pegg.sweeps.chart` (``results.png``),
+:mod:`~pegg.sweeps.callback` (the Hydra callback) and :mod:`~pegg.sweeps.cli` (the command line).
+Scores in ``result.json`` are fractions in [0, 1]; the table and the chart show percent.
+"""
+
+from pegg.sweeps.callback import OUTPUT_FILES, SweepResults, write_results
+from pegg.sweeps.cli import main
+from pegg.sweeps.collect import NO_RESULT, collect_results, parse_overrides
+from pegg.sweeps.table import results_table
+
+__all__ = [
+    "NO_RESULT",
+    "OUTPUT_FILES",
+    "SweepResults",
+    "collect_results",
+    "main",
+    "parse_overrides",
+    "results_table",
+    "write_results",
+]
