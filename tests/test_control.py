@@ -20,7 +20,7 @@ from pegg.control import (
     integrate_pose,
     pose_error,
 )
-from pegg.control.grasper import STAGES
+from pegg.control.grasper import STAGES, Observation
 from pegg.control.pbvs import to_end_effector_frame
 from pegg.control.transforms import (
     TOP_DOWN,
@@ -364,3 +364,28 @@ def test_pegg_control_imports_without_pybullet_the_generator_or_the_simulator():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "loaded: []"
+
+
+def test_from_checkpoint_runs_the_saved_network_at_its_modality_and_input_size(tmp_path):
+    import lightning
+
+    from pegg.training.module import GraspModule
+
+    module = GraspModule({"name": "ggcnn"}, modality="d", input_size=64)
+    path = tmp_path / "net.ckpt"
+    torch.save(
+        {
+            "state_dict": module.state_dict(),
+            "hyper_parameters": dict(module.hparams),
+            "pytorch-lightning_version": lightning.__version__,
+        },
+        path,
+    )
+    grasper = ClosedLoopGrasper.from_checkpoint(path, PinholeCamera.from_fov(96, 96, 40.0))
+    assert (grasper.modality, grasper.input_size) == ("d", 64)
+    x = torch.randn(1, 1, 64, 64)
+    with torch.inference_mode():
+        expected = module.eval()(x)
+    observation = Observation(None, np.full((96, 96), 0.5, np.float32), top_down(), top_down())
+    maps = grasper.predictor(x, observation, InputCrop.centred((96, 96), 64))
+    assert all(torch.equal(a, b) for a, b in zip(maps, expected, strict=True))
