@@ -39,9 +39,12 @@ test: install
 test-all: install
 	$(PY) -m pytest -q -m ""
 
+# ruff (lint + format) everywhere; mypy on the public modules listed in pyproject.toml [tool.mypy].
+# The same hooks run before each commit after `$(VENV)/bin/pre-commit install`.
 lint: install
-	$(VENV)/bin/ruff check src tests bench train.py eval.py
-	$(VENV)/bin/ruff format --check src tests bench train.py eval.py
+	$(VENV)/bin/ruff check src tests bench setup.py train.py eval.py
+	$(VENV)/bin/ruff format --check src tests bench setup.py train.py eval.py
+	$(VENV)/bin/mypy
 
 bench: install
 	$(PY) bench/bench_models.py

@@ -39,7 +39,7 @@ def _plot_grid(
     row_labels, column_labels, cells = grid(records, rows, columns, paper)
     bars_per_column = 2 if paper is not None else 1
     width = 0.8 / (bars_per_column * len(column_labels))
-    colors = colormaps["tab10"].colors
+    colors = [colormaps["tab10"](i) for i in range(10)]
     failed_label: str | None = "failed run"
     for j, column in enumerate(column_labels):
         color = colors[j % len(colors)]

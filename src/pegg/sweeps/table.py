@@ -25,14 +25,15 @@ def as_published(published: Mapping[str, Any] | None) -> Published | None:
     """Plain ``{row: {column: percent}}`` with string keys (YAML may give ints or a DictConfig)."""
     if published is None:
         return None
-    if isinstance(published, DictConfig):
-        published = OmegaConf.to_container(published, resolve=True)
-    if not isinstance(published, Mapping):
-        raise ValueError(
-            f"published: expected a mapping row -> {{column: percent}}, got {published!r}"
-        )
+    plain: Any = (
+        OmegaConf.to_container(published, resolve=True)
+        if isinstance(published, DictConfig)
+        else published
+    )
+    if not isinstance(plain, Mapping):
+        raise ValueError(f"published: expected a mapping row -> {{column: percent}}, got {plain!r}")
     table: Published = {}
-    for row, cells in published.items():
+    for row, cells in plain.items():
         if not isinstance(cells, Mapping):
             raise ValueError(
                 f"published[{row!r}]: expected a mapping column -> percent, got {cells!r}"
