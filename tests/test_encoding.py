@@ -11,6 +11,7 @@ from scipy import ndimage as ndi
 from skimage.filters import gaussian
 
 from pegg.encoding import MAP_NAMES, draw_grasp_maps, gaussian_blur, grasp_targets, postprocess
+from pegg.geometry import grasps_to_rectangles, polygon_mask, rectangles_to_grasps
 from pegg.models import GraspMaps
 
 
@@ -67,6 +68,44 @@ def test_later_rectangles_overwrite_earlier_ones():
     rects = np.concatenate([box((32.5, 32.5), 30, 12), box((32.5, 32.5), 60, 12, np.pi / 2)])
     q, cos, sin, opening = grasp_targets(rects, 64)
     assert cos[32, 32] == pytest.approx(-1) and opening[32, 32] == pytest.approx(60 / 150)
+
+
+def reference_targets(rects: np.ndarray, size: int) -> np.ndarray:
+    """The targets painted rectangle by rectangle with full-image masks (protocol section 6)."""
+    quality, angle, opening = (np.zeros((size, size), np.float32) for _ in range(3))
+    centers, angles, openings, jaws = rectangles_to_grasps(np.asarray(rects, np.float64))
+    thirds = grasps_to_rectangles(centers, angles, openings / 3, jaws)
+    for third, theta, length in zip(thirds, angles, openings, strict=True):
+        mask = polygon_mask(third, (size, size))
+        quality[mask], angle[mask], opening[mask] = 1.0, theta, length
+    return np.stack(
+        [quality, np.cos(2 * angle), np.sin(2 * angle), np.clip(opening / 150, 0.0, 1.0)]
+    )
+
+
+@pytest.mark.parametrize("size", [32, 97, 224])
+def test_targets_equal_the_rectangle_by_rectangle_painting_bit_for_bit(size):
+    rng = np.random.default_rng(size)
+    for case in range(40):
+        n = int(rng.integers(0, 40))
+        angles = rng.uniform(-np.pi, np.pi, n)
+        if case % 3 == 0:  # edges along rows, columns and diagonals meet pixel centres exactly
+            angles = np.round(angles / (np.pi / 4)) * np.pi / 4
+        rects = grasps_to_rectangles(
+            rng.uniform(-20, size + 20, (n, 2)),
+            angles,
+            rng.uniform(0, 200, n),
+            rng.uniform(0, 60, n),
+        )
+        if case % 4 == 0:
+            rects = np.round(rects * 2) / 2  # corners on the half-pixel grid
+        rects = rects.astype(np.float32)
+        want = reference_targets(rects, size)
+        got = grasp_targets(rects, size)
+        assert got.dtype == np.float32
+        assert np.array_equal(got.view(np.uint32), want.view(np.uint32)), f"case {case}"
+        quality, angle, opening = draw_grasp_maps(rects, (size, size))
+        assert np.array_equal(quality, want[0]) and np.array_equal(np.cos(2 * angle), want[1])
 
 
 # --- post-processing -----------------------------------------------------------------------------

@@ -20,7 +20,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from pegg.geometry import Array, grasps_to_rectangles, polygon_mask, rectangles_to_grasps
+from pegg.geometry import Array, grasps_to_rectangles, rectangles_to_grasps
+from pegg.iou import convex_row_spans
 
 __all__ = [
     "MAP_NAMES",
@@ -40,6 +41,49 @@ OPENING_SCALE = 150.0
 """Openings (pixels) are regressed as ``clip(opening, 0, OPENING_SCALE) / OPENING_SCALE``."""
 
 
+def _polygon_pixels(polys: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels of convex polygons ``(N, V, 2)`` (row, col) in an image of ``shape`` (H, W):
+    ``(ids, flat)``, the polygon of each pixel and its flat index ``row * W + col``, polygon by
+    polygon in row-major order. Each polygon's pixels are those of
+    :func:`pegg.geometry.polygon_mask`, found from its row spans
+    (:func:`pegg.iou.convex_row_spans`) instead of testing every pixel of its bounding box."""
+    height, width = int(shape[0]), int(shape[1])
+    p = torch.from_numpy(np.ascontiguousarray(polys, dtype=np.float64))
+    low = torch.floor(p[..., 0].amin(-1)).clamp(min=0)
+    high = p[..., 0].amax(-1).clamp(max=height - 1)
+    count = int((high - low).max().clamp(min=0)) + 1
+    rows = low[:, None] + torch.arange(count, dtype=p.dtype)
+    first, last = convex_row_spans(p, rows)
+    rows, first, last = rows.numpy(), first.numpy(), last.clamp(max=width - 1).numpy()
+    inside = (rows < height) & (first <= last)
+    spans = np.where(inside, last - first + 1, 0).astype(np.int64).ravel()
+    start = np.where(inside, rows * width + first, 0).astype(np.int64).ravel()
+    ids = np.repeat(np.repeat(np.arange(len(p)), count), spans)
+    flat = np.repeat(start - (np.cumsum(spans) - spans), spans) + np.arange(int(spans.sum()))
+    return ids, flat
+
+
+def _paint_centre_thirds(
+    rects: Array, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`draw_grasp_maps` paints: ``(pixels, owners, angles, openings)``, the flat
+    indices of the painted pixels, the rectangle each one shows (the last covering it) and the
+    rectangles' angles (rad) and openings (px), ``(N,)`` float64."""
+    if isinstance(rects, torch.Tensor):
+        rects = rects.detach().cpu().numpy()
+    rects = np.asarray(rects, dtype=np.float64)
+    if rects.size == 0:
+        none = np.zeros(0, dtype=np.int64)
+        return none, none, np.zeros(0), np.zeros(0)
+    centers, angles, openings, jaws = rectangles_to_grasps(rects)
+    thirds = grasps_to_rectangles(centers, angles, openings / 3, jaws)
+    ids, flat = _polygon_pixels(thirds, shape)
+    owner = np.full(int(shape[0]) * int(shape[1]), -1, dtype=np.int64)
+    np.maximum.at(owner, flat, ids)  # a later rectangle overwrites an earlier one
+    pixels = np.flatnonzero(owner >= 0)
+    return pixels, owner[pixels], angles, openings
+
+
 def draw_grasp_maps(
     rects: Array, shape: tuple[int, int]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -48,22 +92,15 @@ def draw_grasp_maps(
     For each rectangle in order, its centre third (same centre and angle, ``opening / 3``, full
     jaw size) is painted with quality 1, its angle (radians) and its full opening (pixels);
     later rectangles overwrite earlier ones. Returns ``(quality, angle, opening)``, each (H, W).
+    A rectangle's pixels are :func:`pegg.geometry.polygon_mask`'s.
     """
-    if isinstance(rects, torch.Tensor):
-        rects = rects.detach().cpu().numpy()
-    rects = np.asarray(rects, dtype=np.float64)
     quality = np.zeros(shape, dtype=np.float32)
     angle = np.zeros(shape, dtype=np.float32)
     opening = np.zeros(shape, dtype=np.float32)
-    if rects.size == 0:
-        return quality, angle, opening
-    centers, angles, openings, jaws = rectangles_to_grasps(rects)
-    thirds = grasps_to_rectangles(centers, angles, openings / 3, jaws)
-    for third, theta, length in zip(thirds, angles, openings, strict=True):
-        mask = polygon_mask(third, shape)
-        quality[mask] = 1.0
-        angle[mask] = theta
-        opening[mask] = length
+    pixels, owners, angles, openings = _paint_centre_thirds(rects, shape)
+    quality.flat[pixels] = 1.0
+    angle.flat[pixels] = angles.astype(np.float32)[owners]
+    opening.flat[pixels] = openings.astype(np.float32)[owners]
     return quality, angle, opening
 
 
@@ -71,13 +108,21 @@ def grasp_targets(rects: Array, size: int) -> np.ndarray:
     """Training targets ``(4, S, S)`` float32 in :data:`MAP_NAMES` order from rectangles
     ``(N, 4, 2)`` (row, col): quality, ``cos(2 theta)``, ``sin(2 theta)`` and
     ``clip(opening, 0, 150) / 150`` (opening in pixels). Pixels outside every rectangle have
-    angle 0, so cos 1 and sin 0."""
-    quality, angle, opening = draw_grasp_maps(rects, (size, size))
+    angle 0, so cos 1 and sin 0.
+
+    The values are those of encoding :func:`draw_grasp_maps`'s float32 maps pixel by pixel; they
+    are computed once per rectangle and copied to its pixels.
+    """
+    pixels, owners, angles, openings = _paint_centre_thirds(rects, (size, size))
+    theta = angles.astype(np.float32)
     target = np.empty((4, size, size), dtype=np.float32)
-    target[0] = quality
-    np.cos(2 * angle, out=target[1])
-    np.sin(2 * angle, out=target[2])
-    np.clip(opening / OPENING_SCALE, 0.0, 1.0, out=target[3])
+    for channel, background in enumerate((0.0, 1.0, 0.0, 0.0)):
+        target[channel] = background
+    maps = target.reshape(4, -1)
+    maps[0, pixels] = 1.0
+    maps[1, pixels] = np.cos(2 * theta)[owners]
+    maps[2, pixels] = np.sin(2 * theta)[owners]
+    maps[3, pixels] = np.clip(openings.astype(np.float32) / OPENING_SCALE, 0.0, 1.0)[owners]
     return target
 
 

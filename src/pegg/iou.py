@@ -23,6 +23,7 @@ from pegg.geometry import Array, ArrayLike, ArrayT, points_in_polygon, polygon_m
 
 __all__ = [
     "convex_intersection_areas",
+    "convex_row_spans",
     "polygon_areas",
     "raster_areas",
     "rectangle_iou_exact",
@@ -57,7 +58,7 @@ def _as_torch64(x: Array) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float64))
 
 
-def _row_spans(polys: torch.Tensor, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def convex_row_spans(polys: torch.Tensor, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """First and last integer column inside convex polygons ``(N, V, 2)`` on rows ``(N, R)``.
 
     Columns are non-negative; an empty row has ``first > last``. On a row, a convex polygon is
@@ -121,7 +122,7 @@ def raster_areas(polys: ArrayT) -> ArrayT:
     p = _as_torch64(polys)
     low, high = p[..., 0].amin(-1), p[..., 0].amax(-1)
     rows = _row_grid(low, _row_count(low, high))
-    counts = _span_counts(*_row_spans(p, rows))
+    counts = _span_counts(*convex_row_spans(p, rows))
     return counts if isinstance(polys, torch.Tensor) else counts.numpy()
 
 
@@ -150,7 +151,7 @@ def rectangle_iou_raster_pairs(a: ArrayT, b: ArrayT, pairs: Array | None = None)
     low, high = polys[..., 0].amin(-1), polys[..., 0].amax(-1)
     count = _row_count(low, high)
     rows = _row_grid(low, count)
-    first, last = _row_spans(polys, rows)
+    first, last = convex_row_spans(polys, rows)
     area = _span_counts(first, last)
     start = rows[:, 0]
     pair_rows = _row_grid(torch.maximum(start[ia], start[ib]), count)
