@@ -17,6 +17,7 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["PinholeCamera"]
 
@@ -49,14 +50,14 @@ class PinholeCamera:
         """The same camera with the principal point moved by ``(rows, cols)`` pixels."""
         return replace(self, cx=self.cx + cols, cy=self.cy + rows)
 
-    def back_project(self, row: np.ndarray, col: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    def back_project(
+        self, row: npt.ArrayLike, col: npt.ArrayLike, depth: npt.ArrayLike
+    ) -> np.ndarray:
         """Camera-frame points ``(..., 3)`` metres of pixels ``(row, col)`` at z-depth ``depth``
         (metres); the arrays broadcast together (scalars give a ``(3,)`` point)."""
-        row, col, depth = (np.asarray(a, dtype=np.float64) for a in (row, col, depth))
+        r, c, z = (np.asarray(a, dtype=np.float64) for a in (row, col, depth))
         return np.stack(
-            np.broadcast_arrays(
-                (col - self.cx) * depth / self.fx, (row - self.cy) * depth / self.fy, depth
-            ),
+            np.broadcast_arrays((c - self.cx) * z / self.fx, (r - self.cy) * z / self.fy, z),
             axis=-1,
         )
 

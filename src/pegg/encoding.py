@@ -54,10 +54,11 @@ def _polygon_pixels(polys: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarr
     count = int((high - low).max().clamp(min=0)) + 1
     rows = low[:, None] + torch.arange(count, dtype=p.dtype)
     first, last = convex_row_spans(p, rows)
-    rows, first, last = rows.numpy(), first.numpy(), last.clamp(max=width - 1).numpy()
-    inside = (rows < height) & (first <= last)
-    spans = np.where(inside, last - first + 1, 0).astype(np.int64).ravel()
-    start = np.where(inside, rows * width + first, 0).astype(np.int64).ravel()
+    row_np, first_np = rows.numpy(), first.numpy()
+    last_np = last.clamp(max=width - 1).numpy()
+    inside = (row_np < height) & (first_np <= last_np)
+    spans = np.where(inside, last_np - first_np + 1, 0).astype(np.int64).ravel()
+    start = np.where(inside, row_np * width + first_np, 0).astype(np.int64).ravel()
     ids = np.repeat(np.repeat(np.arange(len(p)), count), spans)
     flat = np.repeat(start - (np.cumsum(spans) - spans), spans) + np.arange(int(spans.sum()))
     return ids, flat

@@ -222,8 +222,8 @@ class ClosedLoopGrasper:
         module = load_module(ckpt_path)
         return cls(
             NetworkPredictor(module, device),
-            module.hparams.modality,
-            int(module.hparams.input_size),
+            module.hparams["modality"],
+            int(module.hparams["input_size"]),
             intrinsics,
             **kwargs,
         )
@@ -281,20 +281,23 @@ class ClosedLoopGrasper:
         observation = Observation(rgb, depth, T_world_camera, T_world_ee, segmentation, true_depth)
         t0 = time.perf_counter()
         crop = InputCrop.centred(depth.shape, self.input_size)
+        if rgb is None and needs_rgb(self.modality):
+            raise ValueError(
+                f"ClosedLoopGrasper.step: modality {self.modality!r} needs an rgb image"
+            )
         x = make_input(
             crop.image(depth) if needs_depth(self.modality) else None,
-            crop.image(rgb) if needs_rgb(self.modality) else None,
+            crop.image(rgb) if rgb is not None and needs_rgb(self.modality) else None,
             self.modality,
         )
-        x = torch.from_numpy(x)[None]
         t1 = time.perf_counter()
-        maps = self.predictor(x, observation, crop)
+        maps = self.predictor(torch.from_numpy(x)[None], observation, crop)
         t2 = time.perf_counter()
         quality, angle, opening = postprocess(*maps)
         track = self.tracker.update(
             quality[0], angle[0], opening[0], reference=self._reference(T_world_camera, crop)
         )
-        grasp = None if track.lost else crop.grasps_to_camera(track.grasp)
+        grasp = None if track.lost or track.grasp is None else crop.grasps_to_camera(track.grasp)
         t3 = time.perf_counter()
         if grasp is not None:
             seen = image_grasp_to_world(

@@ -144,8 +144,8 @@ def matrix_to_quaternion(rotation: np.ndarray) -> np.ndarray:
         q[i] = s / 4
         q[j] = (r[j, i] + r[i, j]) / s
         q[k] = (r[k, i] + r[i, k]) / s
-    q = np.asarray(q)
-    return q if q[3] >= 0 else -q
+    quat = np.asarray(q)
+    return quat if quat[3] >= 0 else -quat
 
 
 def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:

@@ -70,4 +70,4 @@ class GRConvNet(nn.Module):
     def forward(self, x: torch.Tensor) -> GraspMaps:
         check_input(x, "GRConvNet", self.in_channels)
         maps = self.heads(self.decoder(self.residuals(self.encoder(x))))
-        return GraspMaps(*(fit_to_size(m, x.shape[2:]) for m in maps))
+        return GraspMaps(*(fit_to_size(m, (x.shape[2], x.shape[3])) for m in maps))

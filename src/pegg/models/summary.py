@@ -17,7 +17,9 @@ def count_parameters(model: nn.Module, trainable_only: bool = False) -> int:
 
 
 def _sides(input_size: int | tuple[int, int]) -> tuple[int, int]:
-    return (input_size, input_size) if isinstance(input_size, int) else tuple(input_size)
+    if isinstance(input_size, int):
+        return input_size, input_size
+    return int(input_size[0]), int(input_size[1])
 
 
 def _probe(model: nn.Module, in_channels: int, input_size: int | tuple[int, int]) -> torch.Tensor:
