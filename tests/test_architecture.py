@@ -18,6 +18,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
         "base",
         (
             "pegg",
+            "pegg.errors",
             "pegg.geometry",
             "pegg.iou",
             "pegg.camera",

@@ -9,10 +9,7 @@ from omegaconf import DictConfig
 
 from pegg.data.normalise import MODALITIES, channels_for
 from pegg.data.normalise import check_modality as check_known_modality
-
-
-class ConfigError(ValueError):
-    """A configuration value that cannot work; the message names the key and what is expected."""
+from pegg.errors import ConfigError
 
 
 def check_modality(modality: Any, key: str = "data.modality") -> str:
