@@ -19,6 +19,7 @@ from pegg.world.camera import (
     look_at_view_matrix,
     random_light,
     render,
+    tilted_view_matrix,
 )
 from pegg.world.objects import OBJECT_SETS, ObjectModel, choose_objects
 from pegg.world.scene import BACKGROUNDS, RenderedScene, SceneObject, TabletopWorld
@@ -40,4 +41,5 @@ __all__ = [
     "random_light",
     "render",
     "stereo_depth",
+    "tilted_view_matrix",
 ]

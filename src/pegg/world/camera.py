@@ -25,6 +25,7 @@ __all__ = [
     "look_at_view_matrix",
     "random_light",
     "render",
+    "tilted_view_matrix",
 ]
 
 RENDERER_AXIS_SHIFT = (-0.5, 0.5)
@@ -68,6 +69,11 @@ class RenderCamera:
             self.fov_y_deg, pinhole.width / pinhole.height, self.near_m, self.far_m
         )
 
+    def at_height(self, height_m: float) -> RenderCamera:
+        """This camera's intrinsics and field of view, top-down at ``height_m`` metres (far plane
+        0.5 m below the table, as :meth:`from_fov`)."""
+        return RenderCamera(self.pinhole, self.fov_y_deg, self.near_m, height_m + 0.5, height_m)
+
     def _top_down_height(self) -> float:
         if self.height_m is None:
             raise ValueError("RenderCamera: this camera has no top-down pose (height_m is None)")
@@ -76,6 +82,11 @@ class RenderCamera:
     def view_matrix(self) -> tuple[float, ...]:
         """pybullet (OpenGL, column-major) view matrix of the top-down pose."""
         return look_at_view_matrix([0, 0, self._top_down_height()], [0, 0, 0], [0, 1, 0])
+
+    def tilted_view_matrix(self, tilt_rad: float, azimuth_rad: float) -> tuple[float, ...]:
+        """View matrix of this camera at its top-down height, tilted
+        (:func:`tilted_view_matrix`)."""
+        return tilted_view_matrix(self._top_down_height(), tilt_rad, azimuth_rad)
 
     def table_half_extent_m(self) -> tuple[float, float]:
         """Half the table area seen from the top-down pose, ``(x, y)`` metres."""
@@ -151,6 +162,16 @@ def look_at_view_matrix(eye, target, up) -> tuple[float, ...]:
     """pybullet (OpenGL, column-major) view matrix of a camera at ``eye`` looking at ``target``
     with ``up`` the image's up direction (world metres)."""
     return p.computeViewMatrix(list(eye), list(target), list(up))
+
+
+def tilted_view_matrix(height_m: float, tilt_rad: float, azimuth_rad: float) -> tuple[float, ...]:
+    """View matrix of a camera ``height_m`` metres above the table, looking at the table's origin
+    with its optical axis ``tilt_rad`` from the vertical, leaning towards world azimuth
+    ``azimuth_rad`` (the camera stands on the opposite side); ``tilt_rad = 0`` is the top-down
+    pose. The image's up direction stays world ``+y`` as in the top-down pose."""
+    offset = height_m * math.tan(tilt_rad)
+    eye = [-offset * math.cos(azimuth_rad), -offset * math.sin(azimuth_rad), height_m]
+    return look_at_view_matrix(eye, [0, 0, 0], [0, 1, 0])
 
 
 def render(client: int, camera: RenderCamera, view_matrix, light: Light) -> Frame:

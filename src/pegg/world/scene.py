@@ -8,6 +8,7 @@ client (:attr:`TabletopWorld.client`) and moves the objects through this class's
 
 from __future__ import annotations
 
+import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -106,11 +107,14 @@ class TabletopWorld:
             self._extents[model.urdf] = float(np.max(np.subtract(hi, lo)))
         return self._extents[model.urdf]
 
-    def _table(self, rng: np.random.Generator, camera: RenderCamera, background: str) -> int:
-        """A textured quad covering the camera's view, with a plane for collisions."""
+    def _table(
+        self, rng: np.random.Generator, camera: RenderCamera, background: str, margin: float
+    ) -> int:
+        """A textured quad covering the camera's view ``margin`` times the top-down view's half
+        extent, with a plane for collisions."""
         c = self._client
         hx, hy = camera.table_half_extent_m()
-        hx, hy = hx * 1.05, hy * 1.05
+        hx, hy = hx * margin, hy * margin
         visual = p.createVisualShape(
             p.GEOM_MESH,
             vertices=[[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]],
@@ -199,12 +203,16 @@ class TabletopWorld:
         n_objects: int,
         object_set: str = "mixed",
         background: str = "cluttered",
+        tilt: tuple[float, float] | None = None,
     ) -> RenderedScene:
         """A new scene: drop ``n_objects`` random objects on a table seen by the top-down
         ``camera``, settle them and render the scene under a random light.
 
-        Objects that end up partly outside the view are removed before rendering, so
-        ``objects`` may be shorter than ``n_objects`` (even empty).
+        ``tilt = (tilt_rad, azimuth_rad)`` renders it instead from a camera at the same height
+        looking at the table's centre with its axis tilted (:func:`tilted_view_matrix`); the
+        table then extends further, so that the tilted view sees table everywhere. Objects that
+        end up partly outside the top-down view are removed before rendering, so ``objects``
+        may be shorter than ``n_objects`` (even empty).
         """
         if background not in BACKGROUNDS:
             raise ValueError(f"background must be one of {BACKGROUNDS}; got {background!r}")
@@ -212,7 +220,8 @@ class TabletopWorld:
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setTimeStep(_TIME_STEP, physicsClientId=c)
-        self._table(rng, camera, background)
+        margin = 1.05 if tilt is None else 1.05 * (1.0 + 3.0 * math.tan(tilt[0]))
+        self._table(rng, camera, background, margin)
         models = choose_objects(rng, object_set, n_objects)
         bodies = self._drop_objects(rng, camera, models)
         self._settle(bodies)
@@ -222,7 +231,11 @@ class TabletopWorld:
                 self.objects.append(SceneObject(body, model.name))
             else:
                 p.removeBody(body, physicsClientId=c)
-        frame = self.render(camera, camera.view_matrix(), random_light(rng))
+        if tilt is None:
+            view = camera.view_matrix()
+        else:
+            view = camera.tilted_view_matrix(*tilt)
+        frame = self.render(camera, view, random_light(rng))
         labels = np.zeros(frame.body_ids.shape, np.int32)
         for k, obj in enumerate(self.objects, start=1):
             labels[frame.body_ids == obj.body] = k

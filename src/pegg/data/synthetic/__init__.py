@@ -2,6 +2,11 @@
 with antipodal grasps (:mod:`pegg.labeller`), written in the Jacquard or Cornell layout
 (``pegg-synth``; see ``docs/synthetic.md``)."""
 
-from pegg.data.synthetic.generator import GenerationReport, dataset_exists, generate_dataset
+from pegg.data.synthetic.generator import (
+    GenerationReport,
+    Views,
+    dataset_exists,
+    generate_dataset,
+)
 
-__all__ = ["GenerationReport", "dataset_exists", "generate_dataset"]
+__all__ = ["GenerationReport", "Views", "dataset_exists", "generate_dataset"]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pegg.data.synthetic.generator import MAX_OBJECTS, check_objects, generate_dataset
+from pegg.data.synthetic.generator import MAX_OBJECTS, Views, check_objects, generate_dataset
 from pegg.data.synthetic.preview import write_preview
 from pegg.data.synthetic.writers import FORMATS
 from pegg.world import BACKGROUNDS, OBJECT_SETS
@@ -31,6 +31,19 @@ def parse_objects(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(
             f"expected a count K or a range MIN-MAX within 1..{MAX_OBJECTS}; got {text!r}"
         ) from err
+
+
+def parse_heights(text: str) -> tuple[float, float]:
+    """``"0.5"`` -> ``(0.5, 0.5)``, ``"0.25-0.55"`` -> ``(0.25, 0.55)`` metres."""
+    try:
+        lo, _, hi = text.partition("-")
+        heights = (float(lo), float(hi or lo))
+        Views(heights_m=heights)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(
+            f"expected a height H or a range MIN-MAX in metres within 0.1..2; got {text!r}"
+        ) from err
+    return heights
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,6 +71,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--background", choices=BACKGROUNDS, default="cluttered")
     parser.add_argument("--object-set", choices=OBJECT_SETS, default="mixed")
+    parser.add_argument(
+        "--camera-heights",
+        type=parse_heights,
+        metavar="H|MIN-MAX",
+        help="camera height above the table per scene, metres, uniform in the range "
+        "(default: the format's 0.5 m)",
+    )
+    parser.add_argument(
+        "--tilt",
+        type=float,
+        default=0.0,
+        metavar="DEG",
+        help="tilt the camera's axis by up to DEG degrees from the vertical (default 0: top-down)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="processes rendering scenes (default 1); the files do not depend on it",
+    )
     parser.add_argument(
         "--overwrite",
         action="store_true",
@@ -88,12 +121,18 @@ def main(argv: list[str] | None = None) -> int:
         object_set=args.object_set,
     )
     try:
+        views = None
+        if args.camera_heights is not None or args.tilt != 0.0:
+            views = Views(heights_m=args.camera_heights, max_tilt_deg=args.tilt)
+        if views is not None:
+            common["views"] = views
         if args.out is not None:
             report = generate_dataset(
                 out=args.out,
                 scenes=args.scenes,
                 overwrite=args.overwrite,
                 progress=not args.quiet,
+                workers=args.workers,
                 **common,
             )
             print(report.summary())

@@ -1,15 +1,18 @@
 """Generate whole synthetic datasets: scenes, sensor depth, grasp labels and files on disk.
 
 Scene ``i`` of a dataset with seed ``s`` draws everything from one generator seeded with
-``(s, i, attempt)``, so scenes are independent of each other and of how many are generated; a
-scene in which no grasp is found is rendered again with the next ``attempt``.
+``(s, i, attempt)``, so scenes are independent of each other, of how many are generated and of
+how many processes generate them; a scene in which no grasp is found is rendered again with the
+next ``attempt``.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import multiprocessing
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +29,7 @@ from pegg.data.synthetic.writers import (
     remove_generated,
     write_manifest,
 )
-from pegg.labeller import GraspLabels, Gripper, sample_grasps
+from pegg.labeller import GraspLabels, Gripper, Sampling, sample_grasps
 from pegg.world import (
     BACKGROUNDS,
     OBJECT_SETS,
@@ -49,6 +52,43 @@ def camera_for(fmt: str, size: int) -> RenderCamera:
     if fmt == "cornell":
         return RenderCamera.from_fov(640, 480, fov_y_deg=45.0, height_m=0.5)
     raise ValueError(f"format must be one of {FORMATS}; got {fmt!r}")
+
+
+@dataclass(frozen=True)
+class Views:
+    """Camera poses drawn for each scene, like those of an eye-in-hand camera approaching a
+    grasp: the height above the table uniform in ``heights_m`` (metres; ``None`` keeps the
+    format's camera height) and the optical axis tilted from the vertical by an angle uniform in
+    ``0..max_tilt_deg`` (degrees) towards a uniform azimuth, looking at the table's centre."""
+
+    heights_m: tuple[float, float] | None = None
+    max_tilt_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.heights_m is not None:
+            lo, hi = self.heights_m
+            if not 0.1 <= lo <= hi <= 2.0:
+                raise ValueError(
+                    f"camera heights must be a range MIN-MAX metres with 0.1 <= MIN <= MAX <= 2; "
+                    f"got {self.heights_m}"
+                )
+        if not 0.0 <= self.max_tilt_deg <= 30.0:
+            raise ValueError(f"camera tilt must be within 0..30 degrees; got {self.max_tilt_deg}")
+
+    def draw(
+        self, rng: np.random.Generator, camera: RenderCamera
+    ) -> tuple[RenderCamera, tuple[float, float] | None]:
+        """The scene's camera and its tilt ``(tilt_rad, azimuth_rad)`` (``None``: top-down),
+        drawn from ``rng`` in this order: height, tilt, azimuth."""
+        if self.heights_m is not None:
+            camera = camera.at_height(float(rng.uniform(*self.heights_m)))
+        if self.max_tilt_deg <= 0.0:
+            return camera, None
+        tilt = math.radians(float(rng.uniform(0.0, self.max_tilt_deg)))
+        return camera, (tilt, float(rng.uniform(0.0, 2 * math.pi)))
+
+    def to_json(self) -> dict:
+        return asdict(self)
 
 
 @dataclass
@@ -75,12 +115,16 @@ class GenerationReport:
 
 @dataclass
 class LabelledScene:
-    """A rendered scene, its stereo-like depth (metres, holes 0) and its grasp labels."""
+    """A rendered scene, its stereo-like depth (metres, holes 0), its grasp labels, the renders
+    it took, and the camera that saw it with its tilt ``(tilt_rad, azimuth_rad)`` (``None``:
+    top-down; :class:`Views`)."""
 
     scene: RenderedScene
     stereo: np.ndarray
     labels: GraspLabels
     attempts: int
+    camera: RenderCamera
+    tilt: tuple[float, float] | None = None
 
 
 def scene_rng(seed: int, index: int, attempt: int) -> np.random.Generator:
@@ -112,10 +156,14 @@ def make_scene(
     background: str = "cluttered",
     object_set: str = "mixed",
     gripper: Gripper | None = None,
+    views: Views | None = None,
+    sampling: Sampling | None = None,
 ) -> LabelledScene:
     """Render and label scene ``index``; re-render (next attempt) until a grasp is found.
 
-    ``cluttered`` scenes take the larger of two draws of the object count.
+    ``cluttered`` scenes take the larger of two draws of the object count. ``views`` draws the
+    scene's camera pose (after the object count); ``None`` keeps ``camera`` top-down.
+    ``sampling`` sets how many grasps are labelled (``pegg.labeller.Sampling``).
     """
     lo, hi = objects
     for attempt in range(MAX_ATTEMPTS):
@@ -123,16 +171,80 @@ def make_scene(
         count = int(rng.integers(lo, hi + 1))
         if background == "cluttered":
             count = max(count, int(rng.integers(lo, hi + 1)))
-        scene = world.render_scene(rng, camera, count, object_set, background)
-        fx = camera.pinhole.fx
+        view, tilt = (camera, None) if views is None else views.draw(rng, camera)
+        scene = world.render_scene(rng, view, count, object_set, background, tilt)
+        fx = view.pinhole.fx
         stereo = stereo_depth(scene.depth, fx, rng)
-        labels = sample_grasps(scene.depth, scene.labels, camera.height_m, fx, rng, gripper)
+        # a tilted table is no longer at one depth: its nearest point bounds the free-table test
+        table_depth = view.height_m if tilt is None else float(scene.depth[scene.labels == 0].min())
+        labels = sample_grasps(scene.depth, scene.labels, table_depth, fx, rng, gripper, sampling)
         if len(labels.positives) > 0:
-            return LabelledScene(scene, stereo, labels, attempt + 1)
+            return LabelledScene(scene, stereo, labels, attempt + 1, view, tilt)
     raise RuntimeError(
         f"scene {index} (seed {seed}): no grasp found in {MAX_ATTEMPTS} renders; "
         "check the gripper range against the object sizes"
     )
+
+
+@dataclass(frozen=True)
+class _Job:
+    """What every scene of one :func:`generate_dataset` call shares (sent to each process)."""
+
+    fmt: str
+    root: Path
+    camera: RenderCamera
+    seed: int
+    objects: tuple[int, int]
+    background: str
+    object_set: str
+    gripper: Gripper
+    views: Views | None
+    sampling: Sampling | None
+
+
+_worker_state: dict = {}
+
+
+def _write_scene(world: TabletopWorld, job: _Job, index: int) -> tuple[int, int, int]:
+    """Render, label and write scene ``index``: its attempts, positives and negatives."""
+    sample = make_scene(
+        world,
+        job.camera,
+        job.seed,
+        index,
+        job.objects,
+        job.background,
+        job.object_set,
+        job.gripper,
+        job.views,
+        job.sampling,
+    )
+    make_writer(job.fmt, job.root, job.camera).write(
+        index, sample.scene, sample.stereo, sample.labels
+    )
+    return sample.attempts, len(sample.labels.positives), len(sample.labels.negatives)
+
+
+def _start_worker(job: _Job) -> None:
+    _worker_state["world"] = TabletopWorld()
+    _worker_state["job"] = job
+
+
+def _worker_scene(index: int) -> tuple[int, int, int]:
+    return _write_scene(_worker_state["world"], _worker_state["job"], index)
+
+
+def _run_jobs(job: _Job, scenes: int, workers: int):
+    """Each scene's counts, in this process (``workers == 1``) or in ``workers`` fresh
+    (spawned) processes, each with its own world."""
+    if workers == 1:
+        with TabletopWorld() as world:
+            for index in range(scenes):
+                yield _write_scene(world, job, index)
+        return
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers, initializer=_start_worker, initargs=(job,)) as pool:
+        yield from pool.imap_unordered(_worker_scene, range(scenes), chunksize=4)
 
 
 def dataset_exists(fmt: str, out: str | Path) -> bool:
@@ -184,6 +296,10 @@ def generate_dataset(
     object_set: str = "mixed",
     overwrite: bool = False,
     progress: bool = True,
+    views: Views | None = None,
+    sampling: Sampling | None = None,
+    gripper: Gripper | None = None,
+    workers: int = 1,
 ) -> GenerationReport:
     """Write ``scenes`` synthetic scenes in the ``fmt`` layout (``jacquard`` or ``cornell``) under
     ``out``.
@@ -191,8 +307,11 @@ def generate_dataset(
     ``size`` is Jacquard's image side in pixels (Cornell is always 640x480); ``objects`` the
     range of objects dropped per scene; ``background`` one of ``plain``, ``textured``,
     ``cluttered``; ``object_set`` one of ``random``, ``everyday``, ``mixed``. The same arguments
-    give the same grasp files byte for byte. A folder already holding a dataset is refused unless
-    ``overwrite``, which deletes only the files this generator wrote there.
+    give the same grasp files byte for byte, whatever ``workers`` (the processes rendering
+    scenes). ``views`` draws a camera pose per scene (heights, tilts), ``sampling`` and
+    ``gripper`` set the labelling (defaults: ``pegg.labeller``'s). A folder already holding a
+    dataset is refused unless ``overwrite``, which deletes only the files this generator wrote
+    there.
     """
     check_choice("format", fmt, FORMATS)
     check_choice("background", background, BACKGROUNDS)
@@ -202,6 +321,8 @@ def generate_dataset(
         raise ValueError(f"scenes must be >= 1; got {scenes}")
     if seed < 0:
         raise ValueError(f"seed must be >= 0; got {seed}")
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1; got {workers}")
     if fmt == "jacquard" and not 32 <= size <= 4096:
         raise ValueError(f"size must be within 32..4096 pixels; got {size}")
     if fmt == "cornell" and scenes > CornellWriter.max_scenes:
@@ -218,7 +339,7 @@ def generate_dataset(
     if clashes:
         raise FileExistsError(f"output {root}: {clashes[0]} exists and would be overwritten")
 
-    gripper = Gripper()
+    gripper = gripper or Gripper()
     manifest = {
         "generator": "pegg-synth",
         "format": fmt,
@@ -228,6 +349,8 @@ def generate_dataset(
         "objects": list(objects),
         "background": background,
         "object_set": object_set,
+        **({} if views is None else {"views": views.to_json()}),
+        **({} if sampling is None else {"sampling": asdict(sampling)}),
         "complete": False,
         "files": files,
         "derived": [f for i in range(scenes) for f in writer.derived_files(i)],
@@ -238,17 +361,14 @@ def generate_dataset(
 
     start = time.perf_counter()
     regenerated = grasps = negatives = 0
-    with TabletopWorld() as world:
-        for index in tqdm(
-            range(scenes), desc=f"pegg-synth {fmt}", unit="scene", disable=not progress
-        ):
-            sample = make_scene(
-                world, camera, seed, index, objects, background, object_set, gripper
-            )
-            writer.write(index, sample.scene, sample.stereo, sample.labels)
-            regenerated += sample.attempts - 1
-            grasps += len(sample.labels.positives)
-            negatives += len(sample.labels.negatives)
+    job = _Job(fmt, root, camera, seed, objects, background, object_set, gripper, views, sampling)
+    bar = tqdm(total=scenes, desc=f"pegg-synth {fmt}", unit="scene", disable=not progress)
+    for attempts, positives, negative_count in _run_jobs(job, scenes, workers):
+        regenerated += attempts - 1
+        grasps += positives
+        negatives += negative_count
+        bar.update()
+    bar.close()
     (root / CAMERA_FILE).write_text(
         json.dumps(camera_record(fmt, camera, gripper), indent=2) + "\n"
     )
@@ -263,6 +383,7 @@ __all__ = [
     "MAX_OBJECTS",
     "GenerationReport",
     "LabelledScene",
+    "Views",
     "camera_for",
     "dataset_exists",
     "generate_dataset",

@@ -11,8 +11,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pegg.data.synthetic.generator import LabelledScene, camera_for, make_scene
+from pegg.data.synthetic.generator import LabelledScene, Views, camera_for, make_scene
 from pegg.geometry import scale_rectangles
+from pegg.labeller import Gripper, Sampling
 from pegg.world import TabletopWorld
 
 OPENING_COLOUR = (40, 220, 40)  # RGB
@@ -93,13 +94,18 @@ def write_preview(
     objects: tuple[int, int] = (1, 3),
     background: str = "cluttered",
     object_set: str = "mixed",
+    views: Views | None = None,
+    sampling: Sampling | None = None,
+    gripper: Gripper | None = None,
 ) -> Path:
     """Render the first ``scenes`` scenes of the dataset these arguments define and save the grid
     as a PNG at ``path``; return the path."""
     camera = camera_for(fmt, size)
     with TabletopWorld() as world:
         samples = [
-            make_scene(world, camera, seed, i, objects, background, object_set)
+            make_scene(
+                world, camera, seed, i, objects, background, object_set, gripper, views, sampling
+            )
             for i in range(scenes)
         ]
     path = Path(path)
