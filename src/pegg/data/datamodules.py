@@ -319,6 +319,8 @@ class SyntheticDataModule(L.LightningDataModule):
     ``pegg.data.synthetic.dataset_exists(format, root)``; afterwards this module behaves exactly
     like :class:`JacquardDataModule` or :class:`CornellDataModule` (per ``format``) on ``root``,
     built with ``**kwargs``. ``seed`` seeds both the generation and the wrapped module.
+    ``camera_heights`` (metres, ``[min, max]``) and ``tilt`` (degrees) draw each scene's camera
+    pose (``pegg.data.synthetic.Views``); ``workers`` processes generate the scenes.
     """
 
     def __init__(
@@ -330,6 +332,9 @@ class SyntheticDataModule(L.LightningDataModule):
         size: int = 320,
         objects: Sequence[int] = (1, 3),
         background: str = "cluttered",
+        camera_heights: Sequence[float] | None = None,
+        tilt: float = 0.0,
+        workers: int = 1,
         **kwargs: Any,
     ) -> None:
         super().__init__()
@@ -353,6 +358,9 @@ class SyntheticDataModule(L.LightningDataModule):
         self.size = _positive_int("size", size)
         self.objects = tuple(int(n) for n in objects)
         self.background = background
+        self.camera_heights = None if camera_heights is None else tuple(map(float, camera_heights))
+        self.tilt = float(tilt)
+        self.workers = _positive_int("workers", workers)
         self.modality = check_modality(kwargs.get("modality", "rgbd"))
         input_size = _positive_int("input_size", kwargs.get("input_size", 224))
         if format == "jacquard" and input_size > size:
@@ -381,6 +389,9 @@ class SyntheticDataModule(L.LightningDataModule):
         """Generate the dataset if it does not exist, then prepare it like the real one."""
         synthetic = importlib.import_module("pegg.data.synthetic")
         if not synthetic.dataset_exists(self.format, self.root):
+            views = None
+            if self.camera_heights is not None or self.tilt:
+                views = synthetic.Views(heights_m=self.camera_heights, max_tilt_deg=self.tilt)
             synthetic.generate_dataset(
                 self.format,
                 out=self.root,
@@ -390,6 +401,8 @@ class SyntheticDataModule(L.LightningDataModule):
                 objects=self.objects,
                 background=self.background,
                 progress=True,
+                views=views,
+                workers=self.workers,
             )
         self.module.prepare_data()
 
