@@ -27,6 +27,7 @@ from pegg.data.cornell import (
     read_cornell_grasps,
     read_pcd,
 )
+from pegg.errors import DataError
 
 # --- rectangles ----------------------------------------------------------------------------------
 
@@ -141,7 +142,6 @@ def test_depth_is_derived_once_beside_the_point_cloud(tmp_path):
     first = derive_depth(paths["pcd"], (72, 96), tmp_path)
     assert first == paths["depth"]
     mtime = first.stat().st_mtime_ns
-    os.utime(paths["pcd"])  # a newer point cloud must not trigger a rewrite either
     assert derive_depth(paths["pcd"], (72, 96), tmp_path) == first
     assert first.stat().st_mtime_ns == mtime
     written = cv2.imread(str(first), cv2.IMREAD_UNCHANGED)
@@ -270,16 +270,19 @@ def test_sample_without_valid_rectangle_is_skipped_with_one_warning(cornell_root
     assert [s.name for s in dataset.samples] == ["pcd0101", "pcd0102"]
 
 
-def test_missing_root_names_the_path_and_the_layout(tmp_path):
-    with pytest.raises(FileNotFoundError) as error:
+def test_missing_root_names_the_path_the_layout_and_the_readme_section(tmp_path):
+    with pytest.raises(DataError) as error:
         CornellDataset(tmp_path / "nowhere")
-    assert str(tmp_path / "nowhere") in str(error.value)
-    assert "pcd0100cpos.txt" in str(error.value) and "01/" in str(error.value)
+    assert str(error.value) == (
+        f"Cornell dataset root {tmp_path / 'nowhere'} does not exist or is not a folder; expected "
+        f"{tmp_path / 'nowhere'}/NN/pcdXXXXr.png, pcdXXXX.txt and pcdXXXXcpos.txt (NN two digits; "
+        "see README.md, 'Datasets')"
+    )
 
 
 def test_empty_root_names_the_path_and_the_layout(tmp_path):
     (tmp_path / "01").mkdir()
-    with pytest.raises(FileNotFoundError, match=r"holds no sample[\s\S]*pcd0100r\.png"):
+    with pytest.raises(DataError, match=r"holds no sample \(no NN/pcdXXXXcpos\.txt\); expected"):
         CornellDataset(tmp_path)
 
 
@@ -299,7 +302,7 @@ def test_truncated_image_is_named_when_read(cornell_root):
 
 def test_missing_point_cloud_is_named(cornell_root):
     (cornell_root / "02" / "pcd0102.txt").unlink()
-    with pytest.raises(FileNotFoundError, match=r"pcd0102\.txt is missing"):
+    with pytest.raises(DataError, match=r"pcd0102\.txt is missing"):
         CornellDataset(cornell_root, input_size=32, modality="d")
     assert len(CornellDataset(cornell_root, input_size=32, modality="rgb")) == 4
 

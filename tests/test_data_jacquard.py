@@ -8,6 +8,7 @@ import pytest
 from datasets_fixtures import jacquard_line, make_jacquard, write_jacquard_sample
 
 from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
+from pegg.errors import DataError
 from pegg.geometry import rectangles_to_grasps
 
 # Line 50;40;30;20;10: centre row 40, col 50, image angle -30 deg, opening 20, jaw 10.
@@ -104,22 +105,25 @@ def test_unknown_depth_kind_lists_the_choices(jacquard_root):
         JacquardDataset(jacquard_root, depth="fake")
 
 
-def test_missing_root_names_the_path_and_the_layout(tmp_path):
-    with pytest.raises(FileNotFoundError) as error:
+def test_missing_root_names_the_path_the_layout_and_the_readme_section(tmp_path):
+    with pytest.raises(DataError) as error:
         JacquardDataset(tmp_path / "nowhere")
-    assert str(tmp_path / "nowhere") in str(error.value)
-    assert "_grasps.txt" in str(error.value) and "<object>/" in str(error.value)
+    assert str(error.value) == (
+        f"Jacquard dataset root {tmp_path / 'nowhere'} does not exist or is not a folder; "
+        f"expected {tmp_path / 'nowhere'}/<part>/<object>/<n>_<object>_{{RGB.png, "
+        "perfect_depth.tiff, stereo_depth.tiff, grasps.txt} (see README.md, 'Datasets')"
+    )
 
 
 def test_empty_root_names_the_path_and_the_layout(tmp_path):
     (tmp_path / "part0" / "obj").mkdir(parents=True)
-    with pytest.raises(FileNotFoundError, match=r"holds no sample[\s\S]*_perfect_depth\.tiff"):
+    with pytest.raises(DataError, match=r"holds no sample \(no <part>/<object>/\*_grasps\.txt\)"):
         JacquardDataset(tmp_path)
 
 
 def test_missing_depth_file_is_named(jacquard_root):
     (jacquard_root / "part0" / "obj1" / "1_obj1_stereo_depth.tiff").unlink()
-    with pytest.raises(FileNotFoundError, match=r"1_obj1_stereo_depth\.tiff is missing"):
+    with pytest.raises(DataError, match=r"1_obj1_stereo_depth\.tiff is missing"):
         JacquardDataset(jacquard_root, input_size=32, depth="stereo")
     assert len(JacquardDataset(jacquard_root, input_size=32, depth="perfect")) == 6
 

@@ -11,6 +11,7 @@ import torch
 from datasets_fixtures import make_cornell, make_jacquard
 
 from pegg.data.datamodules import CornellDataModule, JacquardDataModule, SyntheticDataModule
+from pegg.errors import DataError
 
 
 @pytest.fixture
@@ -99,9 +100,9 @@ def test_cornell_arguments_are_checked_at_construction(cornell_root, kwargs, mes
 
 
 def test_missing_root_is_named_at_construction(tmp_path):
-    with pytest.raises(FileNotFoundError, match=r"nowhere does not exist[\s\S]*pcd0100cpos"):
+    with pytest.raises(DataError, match=r"nowhere does not exist.*pcdXXXXcpos"):
         CornellDataModule(tmp_path / "nowhere")
-    with pytest.raises(FileNotFoundError, match=r"nowhere does not exist[\s\S]*_grasps\.txt"):
+    with pytest.raises(DataError, match=r"nowhere does not exist.*grasps\.txt"):
         JacquardDataModule(tmp_path / "nowhere")
 
 

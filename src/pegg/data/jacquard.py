@@ -9,6 +9,7 @@ size ``h`` (pixels). The whole image is resized to ``S x S`` and the rectangles 
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +25,10 @@ from pegg.data.dataset import (
     read_rgb,
     resize_square,
 )
+from pegg.data.files import read_text
+from pegg.data.manifest import check_complete
 from pegg.data.normalise import needs_depth, needs_rgb
+from pegg.errors import DataError
 from pegg.geometry import grasps_to_rectangles, scale_rectangles
 
 __all__ = [
@@ -53,18 +57,20 @@ JACQUARD_LAYOUT = """\
 
 _SUFFIX = "_grasps.txt"
 
+log = logging.getLogger(__name__)
+
 
 def read_jacquard_grasps(path: Path | str, scale: float = 1.0) -> np.ndarray:
     """Rectangles ``(N, 4, 2)`` float64 (row, col) px from a ``_grasps.txt`` file.
 
     Line ``x;y;theta;w;h`` -> centre ``(y, x)``, angle ``-theta`` degrees in radians, opening
     ``w``, jaw size ``h``; ``scale`` multiplies coordinates and sizes. Blank lines are ignored;
-    grasps with a non-finite value are dropped; a malformed line raises ``ValueError`` naming the
-    file and line.
+    grasps with a non-finite value are dropped with a warning naming the file and the count; a
+    malformed line raises :class:`~pegg.errors.DataError` naming the file and line.
     """
     path = Path(path)
     rows = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
+    for number, line in enumerate(read_text(path).splitlines(), start=1):
         if not line.strip():
             continue
         try:
@@ -72,13 +78,21 @@ def read_jacquard_grasps(path: Path | str, scale: float = 1.0) -> np.ndarray:
             if len(values) != 5:
                 raise ValueError
         except ValueError:
-            raise ValueError(
+            raise DataError(
                 f"{path} line {number}: expected 5 numbers 'x;y;theta;w;h' (centre column, "
                 f"centre row, angle in degrees, opening, jaw size), got {line!r}"
             ) from None
         rows.append(values)
     grasps = np.asarray(rows, dtype=np.float64).reshape(-1, 5)
-    grasps = grasps[np.isfinite(grasps).all(axis=1)]
+    finite = np.isfinite(grasps).all(axis=1)
+    if not finite.all():
+        log.warning(
+            "%s: dropped %d of %d grasps with a non-finite value",
+            path,
+            (~finite).sum(),
+            len(finite),
+        )
+    grasps = grasps[finite]
     x, y, theta, opening, jaw = grasps.T
     rects = grasps_to_rectangles(np.stack([y, x], axis=1), -theta * math.pi / 180, opening, jaw)
     return scale_rectangles(rects, scale)
@@ -92,10 +106,11 @@ class JacquardSample(GraspSample):
     depth_path: Path
 
 
-def _missing_root(root: Path, problem: str) -> FileNotFoundError:
-    return FileNotFoundError(
-        f"Jacquard dataset root {root} {problem}. Expected layout:\n"
-        + JACQUARD_LAYOUT.replace("ROOT", str(root))
+def _missing_root(root: Path, problem: str) -> DataError:
+    return DataError(
+        f"Jacquard dataset root {root} {problem}; expected {root}/<part>/<object>/"
+        "<n>_<object>_{RGB.png, perfect_depth.tiff, stereo_depth.tiff, grasps.txt} "
+        "(see README.md, 'Datasets')"
     )
 
 
@@ -108,6 +123,7 @@ def check_depth_kind(depth: str) -> str:
 def _label_files(root: Path) -> list[Path]:
     if not root.is_dir():
         raise _missing_root(root, "does not exist or is not a folder")
+    check_complete(root)
     labels = sorted(root.glob(f"*/*/*{_SUFFIX}"), key=lambda p: p.as_posix())
     if not labels:
         raise _missing_root(root, f"holds no sample (no <part>/<object>/*{_SUFFIX})")
@@ -130,6 +146,7 @@ def first_jacquard_sample(root: Path | str, depth: str = "perfect") -> JacquardS
     root = Path(root).expanduser()
     if not root.is_dir():
         raise _missing_root(root, "does not exist or is not a folder")
+    check_complete(root)
     for label in root.glob(f"*/*/*{_SUFFIX}"):
         return _sample(label, check_depth_kind(depth))
     raise _missing_root(root, f"holds no sample (no <part>/<object>/*{_SUFFIX})")
@@ -144,7 +161,7 @@ def find_jacquard_samples(
 ) -> list[JacquardSample]:
     """The samples under ``root`` (files sorted by path; the first ``limit`` if given) with their
     rectangles parsed at the images' own scale. Missing files the modality needs raise
-    ``FileNotFoundError`` naming them."""
+    :class:`~pegg.errors.DataError` naming them, as does an incomplete ``pegg-synth`` dataset."""
     root = Path(root).expanduser()
     check_depth_kind(depth)
     labels = _label_files(root)[:limit]
@@ -153,7 +170,7 @@ def find_jacquard_samples(
         sample = _sample(label, depth)
         for needed, path in ((need_rgb, sample.rgb_path), (need_depth, sample.depth_path)):
             if needed and not path.is_file():
-                raise FileNotFoundError(f"{label} has no matching image: {path} is missing")
+                raise DataError(f"{label} has no matching image: {path} is missing")
         sample.rects = read_jacquard_grasps(label).astype(np.float32)
         samples.append(sample)
     return samples
@@ -201,13 +218,17 @@ class JacquardDataset(GraspDataset):
             self.root, depth, limit, need_rgb=needs_rgb(modality), need_depth=needs_depth(modality)
         )
         super().__init__(samples, input_size, modality, augment, seed)
-        if self.samples:
-            side = image_side(self.samples[0], rgb=needs_rgb(modality))
-            if input_size > side:
-                raise ValueError(
-                    f"input_size={input_size} is larger than the images of {self.root} "
-                    f"({side}x{side}, e.g. {self.samples[0].label_path}); use input_size <= {side}"
-                )
+        if not self.samples:
+            raise DataError(
+                f"{self.root}: none of its {len(samples)} label files (*_grasps.txt) holds a "
+                "valid grasp (grasps with a non-finite value are dropped); no sample to use"
+            )
+        side = image_side(self.samples[0], rgb=needs_rgb(modality))
+        if input_size > side:
+            raise ValueError(
+                f"input_size={input_size} is larger than the images of {self.root} "
+                f"({side}x{side}, e.g. {self.samples[0].label_path}); use input_size <= {side}"
+            )
 
     def _view(self, index: int, depth: bool, rgb: bool) -> View:
         sample: JacquardSample = self.samples[index]

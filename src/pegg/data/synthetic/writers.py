@@ -25,13 +25,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from pegg.data.manifest import CAMERA_FILE, MANIFEST
+from pegg.data.manifest import read_manifest as read_manifest  # re-exported for the generator
 from pegg.geometry import Grasps
 from pegg.labeller import GraspLabels, Gripper
 from pegg.world import RenderCamera, RenderedScene
 
 FORMATS = ("jacquard", "cornell")
-MANIFEST = "pegg_synth.json"
-CAMERA_FILE = "camera.json"
 CORNELL_FIRST = 100
 CORNELL_LAST = 9999
 JACQUARD_PART = 1000  # scenes per part folder
@@ -237,20 +237,6 @@ def camera_record(fmt: str, camera: RenderCamera, gripper: Gripper) -> dict:
     if fmt == "cornell":
         record["point_cloud"] = "camera frame, millimetres; holes of the stereo depth are omitted"
     return record
-
-
-def read_manifest(root: Path) -> dict | None:
-    """The generator's manifest in ``root``, or ``None`` when there is none."""
-    path = Path(root) / MANIFEST
-    if not path.is_file():
-        return None
-    try:
-        manifest = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{path}: not valid JSON ({err}); remove it by hand") from err
-    if not isinstance(manifest, dict) or manifest.get("generator") != "pegg-synth":
-        raise ValueError(f"{path}: field 'generator' must be 'pegg-synth'; remove it by hand")
-    return manifest
 
 
 def write_manifest(root: Path, manifest: dict) -> None:
