@@ -6,6 +6,7 @@ opening)`, each `(B, 1, H, W)`.
 
 from . import ggcnn, ggcnn2, grconvnet, pegg_net  # noqa: F401  (register the models)
 from .blocks import GraspMaps, make_activation
+from .shipped import PretrainedError, available_pretrained, pretrained
 from .registry import (
     available_models,
     build_model,
@@ -17,7 +18,9 @@ from .summary import count_flops, count_parameters, model_summary
 
 __all__ = [
     "GraspMaps",
+    "PretrainedError",
     "available_models",
+    "available_pretrained",
     "build_model",
     "count_flops",
     "count_parameters",
@@ -25,5 +28,6 @@ __all__ = [
     "make_activation",
     "model_options",
     "model_summary",
+    "pretrained",
     "register_model",
 ]

@@ -2,6 +2,7 @@
 
     python -m pegg.sim --scenario static --trials 10 --seed 0 --oracle --out logs/sim/static
     python -m pegg.sim --scenario clutter --trials 3 --ckpt logs/demo/train/checkpoints/best.ckpt
+    python -m pegg.sim --scenario static --trials 10 --ckpt pretrained:sim_pegg_rgbd
 
 Prints each trial and the success rate (objects lifted / attempts), writes ``trials.csv`` and
 ``episode.png`` (camera frames of the first trial's first attempt with the tracked grasp, and a
@@ -20,6 +21,7 @@ import torch
 
 from pegg.camera import PinholeCamera
 from pegg.control.grasper import ClosedLoopGrasper
+from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.sim.config import SimConfig
 from pegg.sim.oracle import OraclePredictor
 from pegg.sim.pictures import episode_strip
@@ -36,7 +38,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--trials", type=int, default=10, help="trials (scenes) to run")
     parser.add_argument("--seed", type=int, default=0)
     source = parser.add_mutually_exclusive_group()
-    source.add_argument("--ckpt", type=Path, help="a trained GraspModule checkpoint")
+    source.add_argument(
+        "--ckpt", help="a trained GraspModule checkpoint, or pretrained:<name> (a shipped one)"
+    )
     source.add_argument(
         "--oracle", action="store_true", help="the simulated labeller as the network (default)"
     )
@@ -50,8 +54,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.trials < 1:
         parser.error(f"--trials must be at least 1; got {args.trials}")
-    if args.ckpt is not None and not args.ckpt.is_file():
-        parser.error(f"--ckpt {args.ckpt}: no such checkpoint file")
+    if args.ckpt is not None:
+        try:
+            path = resolve_checkpoint(args.ckpt)
+        except PretrainedError as err:
+            parser.error(f"--ckpt: {err}")
+        if not path.is_file():
+            parser.error(f"--ckpt {args.ckpt}: no such checkpoint file")
+        args.ckpt = path
     return args
 
 

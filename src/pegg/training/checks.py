@@ -10,6 +10,7 @@ from omegaconf import DictConfig
 from pegg.data.normalise import MODALITIES, channels_for
 from pegg.data.normalise import check_modality as check_known_modality
 from pegg.errors import ConfigError
+from pegg.models.shipped import PretrainedError, resolve_checkpoint
 
 
 def check_modality(modality: Any, key: str = "data.modality") -> str:
@@ -70,7 +71,12 @@ def input_multiple(model_name: str) -> int:
 
 
 def check_checkpoint(ckpt_path: Any, key: str = "ckpt_path") -> Path:
-    path = Path(str(ckpt_path)).expanduser()
+    """The checkpoint file ``ckpt_path`` names (a path, or ``pretrained:<name>`` for a shipped
+    network); a ``ConfigError`` naming ``key`` if there is none or a shipped one is damaged."""
+    try:
+        path = resolve_checkpoint(str(ckpt_path))
+    except PretrainedError as err:
+        raise ConfigError(f"{key}: {err}") from err
     if not path.is_file():
         raise ConfigError(f"{key}={str(path)!r} is not a checkpoint file")
     return path
