@@ -21,3 +21,7 @@ data:
 
 # where the network runs: auto (cuda when available), cpu or cuda
 device: auto
+# physics-checked scoring (pegg-synth Jacquard data only): also execute each image's best grasp
+# open loop with the simulator's gripper in pybullet; results.csv gains `lifted`, the summary
+# `lift_rate`
+physics: false

@@ -7,6 +7,7 @@ import heapq
 import json
 import logging
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -73,6 +74,20 @@ def _loader(datamodule, split: str):
     raise ValueError(f"split={split!r}: expected 'test' or 'val'")
 
 
+def _lifts(check: PhysicsCheck, index: int, grasps: Grasps) -> bool:
+    """Whether the best of an image's detected ``grasps`` lifts an object (``False`` if none)."""
+    if len(grasps) == 0:
+        return False
+
+    def first(values: Any) -> np.ndarray:
+        return np.asarray(values[:1].detach().cpu() if torch.is_tensor(values) else values[:1])
+
+    best = Grasps(
+        first(grasps.centers), first(grasps.angles), first(grasps.openings), first(grasps.jaws)
+    )
+    return bool(check(index, best))
+
+
 def _top_quality(grasps: Grasps) -> float:
     """Quality of the best detection of an image (NaN when nothing was detected)."""
     quality = grasps.quality
@@ -104,12 +119,22 @@ def _rows(
     return rows
 
 
-def evaluate(cfg: DictConfig) -> dict[str, Any]:
+PhysicsCheck = Callable[[int, Grasps], bool]
+"""``check(index, grasp)``: whether ``grasp`` (one grasp, network-input pixels) on dataset sample
+``index`` lifts an object when executed (``pegg.sim.physics.PhysicsChecker``)."""
+
+
+def evaluate(
+    cfg: DictConfig, physics: Callable[[str, int], PhysicsCheck] | None = None
+) -> dict[str, Any]:
     """Score ``cfg.ckpt_path`` on ``cfg.data``'s ``cfg.split``; writes ``results.csv``,
     ``summary.json`` and ``pictures.png`` into the run's output folder and returns the summary.
 
     The accuracy is the module's :class:`~pegg.metrics.RectangleMetric` (the one validation and
-    testing use); the per-image rows are that metric's kept scores.
+    testing use); the per-image rows are that metric's kept scores. ``physics(data_root,
+    input_size)``, when given, makes a :data:`PhysicsCheck` that executes each image's best
+    grasp: ``results.csv`` gains a ``lifted`` column and the summary a ``lift_rate`` (an image
+    without a detected grasp counts as not lifted).
     """
     ckpt = check_checkpoint(cfg.ckpt_path)
     module = load_module(ckpt)
@@ -119,6 +144,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     check_checkpoint_matches(hp, modality)
     check_input_size(cfg.data.input_size, hp.model["name"], input_multiple(hp.model["name"]))
     check_data_root(cfg.data)
+    check = None if physics is None else physics(str(cfg.data.root), int(cfg.data.input_size))
 
     datamodule = instantiate(cfg.data, _convert_="all")
     loader = _loader(datamodule, str(cfg.split))
@@ -131,6 +157,7 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     indices: list[int] = []
     num_gt: list[int] = []
     top: list[float] = []
+    lifted: list[bool] = []
     best: list[tuple[float, int, int, dict]] = []  # min-heap of the most confident images
     with torch.inference_mode():
         for batch in tqdm(loader, desc=f"evaluating {cfg.split}", unit="batch"):
@@ -150,6 +177,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
                 indices.append(index)
                 num_gt.append(int(batch["rects"][i].shape[0]))
                 top.append(_top_quality(grasps[i]))
+                if check is not None:
+                    lifted.append(_lifts(check, index, grasps[i]))
                 key = -1.0 if math.isnan(top[-1]) else top[-1]
                 item = (
                     key,
@@ -171,8 +200,13 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
 
     accuracy = float(metric.compute()) if indices else math.nan
     rows = _rows(indices, num_gt, top, metric.results())
+    fields = list(CSV_FIELDS)
+    if check is not None:
+        fields.append("lifted")
+        for row, lift in zip(rows, lifted, strict=True):
+            row["lifted"] = lift
     with open(out / "results.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
         writer.writerows(rows)
     pictures = None
@@ -202,6 +236,14 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
         "images": len(rows),
         "correct": int(metric.correct),
         "accuracy": accuracy,
+        **(
+            {}
+            if check is None
+            else {
+                "lifted": sum(lifted),
+                "lift_rate": sum(lifted) / len(lifted) if lifted else math.nan,
+            }
+        ),
         "results_csv": str(out / "results.csv"),
         "pictures": str(pictures) if pictures else None,
     }

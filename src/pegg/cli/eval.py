@@ -21,11 +21,22 @@ from pegg.cli.common import CONFIG_DIR, report_config_errors
 def main(cfg: DictConfig) -> float:
     from pegg.evaluation import evaluate
 
-    summary = evaluate(cfg)
+    physics = None
+    if cfg.get("physics"):
+        from pegg.sim.physics import PhysicsChecker  # the cli is the top stage: it may use sim
+
+        physics = PhysicsChecker
+    summary = evaluate(cfg, physics)
+    lifted = ""
+    if "lift_rate" in summary:
+        lifted = (
+            f"\nphysics-checked: {summary['lift_rate'] * 100:.1f} % lifted "
+            f"({summary['lifted']}/{summary['images']} best grasps executed in pybullet)"
+        )
     print(
         f"accuracy {summary['accuracy'] * 100:.1f} % ({summary['correct']}/{summary['images']} "
         f"images, {summary['model']}, {summary['modality']}, {summary['input_size']} px, "
-        f"{summary['split']} split)\nper-image results: {summary['results_csv']}\n"
+        f"{summary['split']} split){lifted}\nper-image results: {summary['results_csv']}\n"
         f"pictures: {summary['pictures']}"
     )
     return summary["accuracy"]

@@ -21,14 +21,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pegg.control.grasper import ClosedLoopGrasper, Command
+from pegg.control.grasper import ClosedLoopGrasper
 from pegg.control.pbvs import integrate_pose
-from pegg.control.transforms import make_pose
+from pegg.control.transforms import WorldGrasp, make_pose
 from pegg.geometry import Grasps
 from pegg.sim.config import SimConfig
 from pegg.sim.world import Disturbance, GraspWorld
+from pegg.world import SceneObject
 
-__all__ = ["AttemptResult", "Snapshot", "run_attempt"]
+__all__ = ["AttemptResult", "Snapshot", "execute_grasp", "run_attempt"]
 
 
 @dataclass
@@ -60,11 +61,9 @@ class AttemptResult:
     side_view: np.ndarray | None = field(default=None, repr=False)
 
 
-def _grasp_pose(command: Command, config: SimConfig) -> np.ndarray:
-    """``T_world_ee`` of the final grasp: along the approach axis, ``grasp_depth_m`` below the
-    seen surface, the fingertips no lower than ``min_tcp_height_m``."""
-    target = command.target
-    rotation = command.pregrasp[:3, :3]
+def _grasp_pose(target: WorldGrasp, rotation: np.ndarray, config: SimConfig) -> np.ndarray:
+    """``T_world_ee`` of the final grasp: along the approach axis (``rotation``'s ``z``),
+    ``grasp_depth_m`` below the seen surface, the fingertips no lower than ``min_tcp_height_m``."""
     approach = rotation[:, 2]
     goal_z = max(target.position[2] - config.grasp_depth_m, config.min_tcp_height_m)
     along = (target.position[2] - goal_z) / max(-approach[2], 1e-3)
@@ -123,8 +122,20 @@ def run_attempt(
         return result(False, "no grasp", [])
     if not command.done:
         return result(False, "timeout", [])
-    grasp_pose = _grasp_pose(command, cfg)
-    opening = command.target.opening_m + cfg.opening_margin_m
+    lifted, side = execute_grasp(world, command.target, command.pregrasp[:3, :3], record)
+    return result(bool(lifted), "lifted" if lifted else "missed", [o.name for o in lifted], side)
+
+
+def execute_grasp(
+    world: GraspWorld, target: WorldGrasp, rotation: np.ndarray, record: bool = False
+) -> tuple[list[SceneObject], np.ndarray | None]:
+    """The open-loop end of an attempt from where the gripper is: open to the grasp's opening
+    plus ``opening_margin_m``, descend along ``rotation``'s approach axis to the grasp pose,
+    close, lift by ``lift_m`` and hold. Returns the objects lifted (higher than
+    ``success_height_m`` and touched by both fingers) and, with ``record``, a side view."""
+    cfg, gripper = world.config, world.gripper
+    grasp_pose = _grasp_pose(target, rotation, cfg)
+    opening = target.opening_m + cfg.opening_margin_m
     gripper.set_opening(min(opening, gripper.max_opening_m))
     world.wait(0.2)
     world.move_to(grasp_pose, cfg.descend_speed)
@@ -141,4 +152,4 @@ def run_attempt(
         if world.lowest_point(obj) > cfg.success_height_m and gripper.touching(obj.body)
     ]
     side = world.side_view(lift[:3, 3] - [0, 0, 0.1]) if record else None
-    return result(bool(lifted), "lifted" if lifted else "missed", [o.name for o in lifted], side)
+    return lifted, side

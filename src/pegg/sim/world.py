@@ -94,6 +94,12 @@ class GraspWorld:
             )
             if len(scene.objects) == n_objects:
                 break
+        self.add_gripper()
+
+    def add_gripper(self) -> None:
+        """Add the gripper at the start pose to the scene laid out in :attr:`world` (by
+        :meth:`build`, or by the caller, e.g. a synthetic dataset's scene) and restart the
+        clock."""
         self.dt = self.world.time_step_s
         self.gripper = FloatingGripper(
             self.world.client, self.start_pose(), finger_length_m=self.finger_length_m
