@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import logging
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -34,11 +35,25 @@ from pegg.data.jacquard import (
     image_side,
 )
 from pegg.data.normalise import channels_for, check_modality, needs_depth, needs_rgb
+from pegg.data.prepared import (
+    MANIFEST,
+    PreparedDataset,
+    PreparedMismatchError,
+    PreparedSettings,
+    check_prepared,
+    check_prepared_mode,
+    describe_differences,
+    prepare_dataset,
+    prepared_location,
+    source_labels,
+)
 from pegg.data.splits import SPLITS, split_indices
 
 __all__ = ["CornellDataModule", "GraspDataModule", "JacquardDataModule", "SyntheticDataModule"]
 
 SYNTHETIC_FORMATS = ("jacquard", "cornell")
+
+log = logging.getLogger(__name__)
 
 
 def _positive_int(name: str, value: Any, allow_none: bool = False) -> Any:
@@ -62,7 +77,17 @@ def _init_worker(worker_id: int) -> None:
 
 
 class GraspDataModule(L.LightningDataModule):
-    """Shared logic: checks, the held-out split as validation and test, dataloaders."""
+    """Shared logic: checks, the held-out split as validation and test, dataloaders, and the
+    choice between the raw files and a prepared dataset (:mod:`pegg.data.prepared`):
+    ``prepared=true`` reads the prepared folder, built by :meth:`prepare_data` when it is missing
+    or does not match (the difference is logged), and refuses in :meth:`setup` one that does
+    not match; ``auto`` reads it when one matches and the raw files otherwise (saying why when a
+    folder exists); ``false`` reads the raw files. ``prepared_dir`` holds the prepared folders
+    (default: see :func:`~pegg.data.prepared.prepared_location`)."""
+
+    #: Jacquard's ``limit`` and Cornell's ``depth_cache`` (set by those modules).
+    limit: int | None = None
+    depth_cache: str | Path | None = None
 
     def __init__(
         self,
@@ -75,6 +100,8 @@ class GraspDataModule(L.LightningDataModule):
         seed: int,
         augment: bool,
         batches_per_epoch: int | None,
+        prepared: bool | str = "auto",
+        prepared_dir: str | Path | None = None,
     ) -> None:
         super().__init__()
         self.root = Path(root).expanduser()
@@ -90,6 +117,8 @@ class GraspDataModule(L.LightningDataModule):
         self.seed = int(seed)
         self.augment = bool(augment)
         self.batches_per_epoch = _positive_int("batches_per_epoch", batches_per_epoch, True)
+        self.prepared = check_prepared_mode(prepared)
+        self.prepared_dir = prepared_dir
         self.train_dataset: GraspDataset | None = None
         self.val_dataset: GraspDataset | None = None
         self.test_dataset: GraspDataset | None = None
@@ -103,6 +132,70 @@ class GraspDataModule(L.LightningDataModule):
     def _full_dataset(self) -> GraspDataset:
         raise NotImplementedError
 
+    def _prepared_settings(self) -> PreparedSettings:
+        raise NotImplementedError
+
+    @property
+    def prepared_location(self) -> Path:
+        """The folder of this dataset's prepared form (whether or not it exists)."""
+        return prepared_location(self.root, self._prepared_settings(), self.prepared_dir)
+
+    def prepared_differences(self) -> list[str]:
+        """What differs between the prepared folder and the raw dataset (empty: it matches)."""
+        settings = self._prepared_settings()
+        labels = source_labels(settings, self.root, self.limit)
+        prefix = self.limit is not None
+        return check_prepared(self.prepared_location, settings, self.root, labels, prefix)
+
+    def build_prepared(self, progress: bool = True) -> Path:
+        """Prepare the dataset (in ``num_workers`` processes) unless a matching prepared folder
+        exists; returns its location."""
+        location = self.prepared_location
+        differences = self.prepared_differences()
+        if not differences:
+            log.info("prepared dataset %s matches %s", location, self.root)
+            return location
+        if (location / MANIFEST).exists():
+            log.warning("rebuilding %s: %s", location, describe_differences(differences))
+        return prepare_dataset(
+            self._prepared_settings(),
+            self.root,
+            location,
+            self.limit,
+            self.depth_cache,
+            workers=max(1, self.num_workers),
+            progress=progress,
+        )
+
+    def prepare_data(self) -> None:
+        """With ``prepared=true``, build the prepared dataset unless a matching one exists."""
+        if self.prepared is True:
+            self.build_prepared()
+
+    def _dataset(self) -> GraspDataset:
+        """The whole dataset, prepared or raw as ``prepared`` says (see the class docstring)."""
+        if self.prepared is False:
+            return self._full_dataset()
+        location = self.prepared_location
+        differences = self.prepared_differences()
+        if not differences:
+            labels = len(source_labels(self._prepared_settings(), self.root, self.limit))
+            return PreparedDataset(location, seed=self.seed, labels=labels)
+        if self.prepared is True:
+            raise PreparedMismatchError(
+                f"prepared dataset {location} does not match {self.root}: "
+                f"{describe_differences(differences)}; prepare it again (pegg-prepare with the "
+                "same data settings, or prepare_data()) or set prepared=false"
+            )
+        if (location / MANIFEST).exists():
+            log.warning(
+                "reading the raw files of %s, not %s: %s",
+                self.root,
+                location,
+                describe_differences(differences),
+            )
+        return self._full_dataset()
+
     def _split(self, n: int) -> tuple[list[int], list[int], list[int]]:
         """``(train, val, test)`` positions of ``n`` samples."""
         train, held = split_indices(n, "object", self.train_fraction, 0, self.seed)
@@ -111,7 +204,7 @@ class GraspDataModule(L.LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         if self.train_dataset is not None:
             return
-        full = self._full_dataset()
+        full = self._dataset()
         self.num_samples = len(full)
         train, val, test = self._split(len(full))
         self.train_dataset = full.subset(train, augment=self.augment)
@@ -159,6 +252,8 @@ class GraspDataModule(L.LightningDataModule):
         )
         if self.train_dataset is None:
             return f"{head}: not set up yet"
+        if isinstance(self.train_dataset, PreparedDataset):
+            head += f" read from {self.train_dataset.location}"
         return (
             f"{head}: {self.num_samples} samples, train {len(self.train_dataset)}, "
             f"val {len(self.val_dataset)}, test {len(self.test_dataset)}"
@@ -185,6 +280,8 @@ class CornellDataModule(GraspDataModule):
         val_as_test: validate on the held-out split (the lineage); if false, the validation set
             is cut from the training part by the same rule.
         batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
+        prepared, prepared_dir: read a prepared dataset (``true``, ``false`` or ``auto``; see
+            :class:`GraspDataModule`) and where the prepared folders are.
     """
 
     def __init__(
@@ -202,6 +299,8 @@ class CornellDataModule(GraspDataModule):
         depth_cache: str | Path | None = None,
         val_as_test: bool = True,
         batches_per_epoch: int | None = None,
+        prepared: bool | str = "auto",
+        prepared_dir: str | Path | None = None,
     ) -> None:
         super().__init__(
             root,
@@ -213,6 +312,8 @@ class CornellDataModule(GraspDataModule):
             seed,
             augment,
             batches_per_epoch,
+            prepared,
+            prepared_dir,
         )
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; expected one of: {', '.join(SPLITS)}")
@@ -226,9 +327,12 @@ class CornellDataModule(GraspDataModule):
         self.save_hyperparameters()
 
     def prepare_data(self) -> None:
-        """Derive the depth images from the point clouds (once, in ``num_workers`` processes;
+        """Build the prepared dataset (``prepared=true``; it derives the depth images it needs),
+        or derive the depth images from the point clouds (once, in ``num_workers`` processes;
         shows a progress bar)."""
-        if needs_depth(self.modality):
+        if self.prepared is True:
+            self.build_prepared()
+        elif needs_depth(self.modality):
             samples = find_cornell_samples(self.root)
             prepare_cornell_depth(
                 samples, self.root, self.depth_cache, workers=max(1, self.num_workers)
@@ -238,6 +342,9 @@ class CornellDataModule(GraspDataModule):
         return CornellDataset(
             self.root, self.input_size, self.modality, False, self.seed, self.depth_cache
         )
+
+    def _prepared_settings(self) -> PreparedSettings:
+        return PreparedSettings("cornell", self.input_size, self.modality)
 
     def _split(self, n: int) -> tuple[list[int], list[int], list[int]]:
         train, held = split_indices(n, self.split, self.train_fraction, self.fold, self.seed)
@@ -264,6 +371,9 @@ class JacquardDataModule(GraspDataModule):
         augment: rotate and zoom training samples.
         limit: use only the first ``limit`` sorted samples (quick runs).
         batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
+        prepared, prepared_dir: read a prepared dataset (``true``, ``false`` or ``auto``; see
+            :class:`GraspDataModule`) and where the prepared folders are; a prepared folder of
+            all samples serves any ``limit``.
     """
 
     def __init__(
@@ -279,6 +389,8 @@ class JacquardDataModule(GraspDataModule):
         augment: bool = True,
         limit: int | None = None,
         batches_per_epoch: int | None = None,
+        prepared: bool | str = "auto",
+        prepared_dir: str | Path | None = None,
     ) -> None:
         super().__init__(
             root,
@@ -290,6 +402,8 @@ class JacquardDataModule(GraspDataModule):
             seed,
             augment,
             batches_per_epoch,
+            prepared,
+            prepared_dir,
         )
         self.depth = check_depth_kind(depth)
         self.limit = _positive_int("limit", limit, allow_none=True)
@@ -306,6 +420,9 @@ class JacquardDataModule(GraspDataModule):
         return JacquardDataset(
             self.root, self.input_size, self.modality, self.depth, False, self.seed, self.limit
         )
+
+    def _prepared_settings(self) -> PreparedSettings:
+        return PreparedSettings("jacquard", self.input_size, self.modality, self.depth)
 
     def _split_text(self) -> str:
         limit = f", first {self.limit}" if self.limit else ""

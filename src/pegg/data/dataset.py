@@ -25,7 +25,7 @@ from typing import Any
 import cv2
 import numpy as np
 import torch
-from torch.utils.data import Dataset, Sampler
+from torch.utils.data import Dataset, Sampler, default_collate
 
 from pegg.data.augment import Augmentation, sample_rng
 from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
@@ -109,10 +109,12 @@ def resize_square(image: np.ndarray, size: int) -> np.ndarray:
 
 def collate_grasps(batch: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """Batch dataset items: ``x`` ``(B, C, S, S)``, ``target`` ``(B, 4, S, S)``, ``index``
-    ``(B,)`` int64 stacked; ``rects`` a list of ``B`` tensors ``(N_i, 4, 2)``."""
+    ``(B,)`` int64 stacked; ``rects`` a list of ``B`` tensors ``(N_i, 4, 2)``. In a loader worker
+    ``x`` and ``target`` are stacked straight into shared memory (``default_collate``), which saves
+    a copy of every batch on its way to the main process."""
     return {
-        "x": torch.stack([item["x"] for item in batch]),
-        "target": torch.stack([item["target"] for item in batch]),
+        "x": default_collate([item["x"] for item in batch]),
+        "target": default_collate([item["target"] for item in batch]),
         "rects": [item["rects"] for item in batch],
         "index": torch.tensor([item["index"] for item in batch], dtype=torch.int64),
     }
@@ -211,16 +213,22 @@ class GraspDataset(Dataset):
             raise IndexError(f"index {index} out of range for {len(self.samples)} samples")
         return position
 
+    def _input(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """Unaugmented network input ``(C, S, S)`` float32 and rectangles ``(N, 4, 2)`` of sample
+        ``index``: :func:`~pegg.data.normalise.make_input` of its view (a prepared dataset reads
+        them from its cache instead)."""
+        view = self._view(index, needs_depth(self.modality), needs_rgb(self.modality))
+        return make_input(view.depth, view.rgb, self.modality), view.rects
+
     def __getitem__(self, key: int | tuple[int, ...]) -> dict[str, Any]:
         index, *stream = key if isinstance(key, tuple) else (key,)
         index = self._position(index)
-        view = self._view(index, needs_depth(self.modality), needs_rgb(self.modality))
-        x = make_input(view.depth, view.rgb, self.modality)
-        rects = view.rects
+        x, rects = self._input(index)
         if self.augment:
             x, rects = self.augmentation(x, rects, sample_rng(self.seed, index, *stream))
         return {
-            "x": torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)),
+            # a copy only where x is still a read-only view of a prepared cache
+            "x": torch.from_numpy(np.require(x, np.float32, ["C_CONTIGUOUS", "WRITEABLE"])),
             "target": torch.from_numpy(grasp_targets(rects, self.input_size)),
             "rects": torch.from_numpy(np.asarray(rects, dtype=np.float32)),
             "index": index,
