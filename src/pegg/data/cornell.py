@@ -48,6 +48,7 @@ __all__ = [
     "CornellDataset",
     "CornellSample",
     "PointCloud",
+    "cornell_label_files",
     "crop_window",
     "default_cache_dir",
     "depth_path",
@@ -476,6 +477,13 @@ def first_cornell_image(root: Path | str) -> Path:
     raise _missing_root(root, "holds no sample (no NN/pcdXXXXcpos.txt)")
 
 
+def cornell_label_files(root: Path | str) -> list[Path]:
+    """The label files ``NN/pcdXXXXcpos.txt`` under ``root`` in sample order (by number), as
+    :func:`find_cornell_samples` reads them, without opening them."""
+    labels = sorted(_iter_label_files(Path(root).expanduser()), key=lambda i: (i[0], str(i[1])))
+    return [label for _, label in labels]
+
+
 def find_cornell_samples(root: Path | str, need_point_cloud: bool = True) -> list[CornellSample]:
     """All samples under ``root`` sorted by number, with their positive rectangles parsed.
 
@@ -485,11 +493,11 @@ def find_cornell_samples(root: Path | str, need_point_cloud: bool = True) -> lis
     :class:`~pegg.errors.DataError`.
     """
     root = Path(root).expanduser()
-    labels = sorted(_iter_label_files(root), key=lambda item: (item[0], str(item[1])))
+    labels = cornell_label_files(root)
     if not labels:
         raise _missing_root(root, "holds no sample (no NN/pcdXXXXcpos.txt)")
     samples, dropped, files_with_nan = [], 0, 0
-    for _, label in labels:
+    for label in labels:
         stem = label.name[: -len("cpos.txt")]
         rgb_path = label.with_name(f"{stem}r.png")
         pcd_path = label.with_name(f"{stem}.txt")

@@ -40,6 +40,7 @@ __all__ = [
     "find_jacquard_samples",
     "first_jacquard_sample",
     "image_side",
+    "jacquard_label_files",
     "read_jacquard_grasps",
 ]
 
@@ -152,6 +153,12 @@ def first_jacquard_sample(root: Path | str, depth: str = "perfect") -> JacquardS
     raise _missing_root(root, f"holds no sample (no <part>/<object>/*{_SUFFIX})")
 
 
+def jacquard_label_files(root: Path | str, limit: int | None = None) -> list[Path]:
+    """The ``_grasps.txt`` files of the samples :func:`find_jacquard_samples` reads (sorted by
+    path, the first ``limit`` if given), without opening them."""
+    return _label_files(Path(root).expanduser())[:limit]
+
+
 def find_jacquard_samples(
     root: Path | str,
     depth: str = "perfect",
@@ -164,7 +171,7 @@ def find_jacquard_samples(
     :class:`~pegg.errors.DataError` naming them, as does an incomplete ``pegg-synth`` dataset."""
     root = Path(root).expanduser()
     check_depth_kind(depth)
-    labels = _label_files(root)[:limit]
+    labels = jacquard_label_files(root, limit)
     samples = []
     for label in labels:
         sample = _sample(label, depth)
