@@ -8,6 +8,7 @@ import json
 import logging
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -37,10 +38,10 @@ from pegg.data.cornell import (
     read_derived_depth,
     read_pcd,
 )
-from pegg.data.datamodules import CornellDataModule, JacquardDataModule
+from pegg.data.datamodules import CornellDataModule, JacquardDataModule, SyntheticDataModule
 from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
 from pegg.data.manifest import CAMERA_FILE, MANIFEST, IncompleteDatasetError
-from pegg.errors import DataError
+from pegg.errors import ConfigError, DataError
 
 SHAPE = (72, 96)
 REPO = Path(__file__).resolve().parents[1]
@@ -221,6 +222,85 @@ def test_a_killed_generation_is_refused_by_the_loaders(tmp_path):
         JacquardDataset(root, input_size=32)
     with pytest.raises(IncompleteDatasetError, match=message):
         JacquardDataModule(root, input_size=32)
+
+
+# --- item 5: a cached synthetic dataset is reused only when its manifest matches ----------------
+
+SYNTHETIC = {"format": "jacquard", "scenes": 2, "seed": 3, "size": 32, "objects": [1, 2]}
+SYNTHETIC_DATA = {"input_size": 32, "modality": "d", "batch_size": 1}
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory) -> Path:
+    """A dataset written by the pegg-synth command with the settings of ``SYNTHETIC``."""
+    from pegg.data.synthetic.cli import main
+
+    root = tmp_path_factory.mktemp("synthetic") / "set"
+    flags = ["--format", "jacquard", "--out", str(root), "--scenes", "2", "--seed", "3"]
+    assert main([*flags, "--size", "32", "--objects", "1-2", "--quiet"]) == 0
+    return root
+
+
+def _copy(generated: Path, tmp_path: Path) -> Path:
+    return Path(shutil.copytree(generated, tmp_path / "set"))
+
+
+def test_a_matching_generated_dataset_is_reused(generated, tmp_path):
+    root = _copy(generated, tmp_path)
+    written = {p: p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file()}
+    datamodule = SyntheticDataModule(root, **SYNTHETIC, workers=2, **SYNTHETIC_DATA)
+    assert datamodule.check_cached() == "matching"  # workers do not change the files
+    datamodule.prepare_data()
+    datamodule.setup("fit")
+    assert {p: p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file()} == written
+    assert datamodule.module.num_samples == 2
+
+
+@pytest.mark.parametrize(
+    ("change", "difference"),
+    [
+        ({"scenes": 3}, "scenes: 2 in the dataset, 3 asked"),
+        ({"seed": 0}, "seed: 3 in the dataset, 0 asked"),
+        ({"size": 64}, "size: [32, 32] in the dataset, [64, 64] asked"),
+        ({"objects": [1, 3]}, "objects: [1, 2] in the dataset, [1, 3] asked"),
+        ({"background": "plain"}, 'background: "cluttered" in the dataset, "plain" asked'),
+        (
+            {"tilt": 5},
+            'views: null in the dataset, {"heights_m": null, "max_tilt_deg": 5.0} asked',
+        ),
+        ({"format": "cornell"}, 'format: "jacquard" in the dataset, "cornell" asked'),
+    ],
+)
+def test_a_generated_dataset_with_other_settings_is_refused_naming_the_difference(
+    generated, change, difference
+):
+    datamodule = SyntheticDataModule(generated, **{**SYNTHETIC, **change}, **SYNTHETIC_DATA)
+    with pytest.raises(ConfigError) as error:
+        datamodule.prepare_data()
+    message = str(error.value)
+    assert message.startswith(
+        f"data.root={str(generated)!r} holds a pegg-synth dataset generated with other settings "
+    )
+    assert difference in message
+    assert message.endswith(
+        "point data.root at another folder (the dataset is generated there) or delete that one "
+        "to generate it again"
+    )
+    with pytest.raises(ConfigError):
+        datamodule.setup("fit")
+
+
+def test_a_stopped_generation_is_generated_again_by_the_synthetic_module(generated, tmp_path):
+    root = _copy(generated, tmp_path)
+    manifest = json.loads((root / MANIFEST).read_text())
+    (root / MANIFEST).write_text(json.dumps({**manifest, "complete": False}))
+    (root / CAMERA_FILE).unlink()
+    datamodule = SyntheticDataModule(root, **SYNTHETIC, **SYNTHETIC_DATA)
+    assert datamodule.check_cached() == "incomplete"
+    datamodule.prepare_data()
+    assert json.loads((root / MANIFEST).read_text()) == manifest
+    assert (root / CAMERA_FILE).read_text() == (generated / CAMERA_FILE).read_text()
+    assert datamodule.check_cached() == "matching"
 
 
 # --- item 9: messages naming the file and line ---------------------------------------------------

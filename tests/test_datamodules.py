@@ -163,7 +163,7 @@ def fake_generator(monkeypatch):
     def dataset_exists(fmt, root):
         return (root / "done").exists()
 
-    def generate_dataset(fmt, out, scenes, seed, size, objects, background, progress):
+    def generate_dataset(fmt, out, scenes, seed, size, objects, background, progress, **options):
         calls.append(
             {
                 "fmt": fmt,
@@ -172,6 +172,7 @@ def fake_generator(monkeypatch):
                 "size": size,
                 "objects": objects,
                 "background": background,
+                **options,
             }
         )
         if fmt == "jacquard":
@@ -203,6 +204,9 @@ def test_synthetic_jacquard_is_generated_once_then_loaded_like_jacquard(tmp_path
             "size": 64,
             "objects": (1, 2),
             "background": "cluttered",
+            "views": None,
+            "workers": 1,
+            "overwrite": False,
         }
     ]
     dm.setup("fit")

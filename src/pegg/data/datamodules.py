@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import json
 import logging
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,6 +35,7 @@ from pegg.data.jacquard import (
     first_jacquard_sample,
     image_side,
 )
+from pegg.data.manifest import IncompleteDatasetError, check_complete, read_manifest
 from pegg.data.normalise import channels_for, check_modality, needs_depth, needs_rgb
 from pegg.data.prepared import (
     MANIFEST,
@@ -48,6 +50,7 @@ from pegg.data.prepared import (
     source_labels,
 )
 from pegg.data.splits import SPLITS, split_indices
+from pegg.errors import ConfigError
 
 __all__ = ["CornellDataModule", "GraspDataModule", "JacquardDataModule", "SyntheticDataModule"]
 
@@ -438,6 +441,12 @@ class SyntheticDataModule(L.LightningDataModule):
     built with ``**kwargs``. ``seed`` seeds both the generation and the wrapped module.
     ``camera_heights`` (metres, ``[min, max]``) and ``tilt`` (degrees) draw each scene's camera
     pose (``pegg.data.synthetic.Views``); ``workers`` processes generate the scenes.
+
+    A dataset already at ``root`` is reused only when its manifest records the generation
+    arguments this module passes (:meth:`generation_arguments`, compared whole through
+    ``pegg.data.synthetic.generation_arguments``); one generated with other arguments is refused
+    with the differences named (:meth:`check_cached`), and one whose generation was stopped is
+    generated again.
     """
 
     def __init__(
@@ -502,28 +511,72 @@ class SyntheticDataModule(L.LightningDataModule):
             self._module = self._wrapped_class(self.root, seed=self.seed, **self._kwargs)
         return self._module
 
-    def prepare_data(self) -> None:
-        """Generate the dataset if it does not exist, then prepare it like the real one."""
+    def generation_arguments(self) -> dict[str, Any]:
+        """The arguments :meth:`prepare_data` passes to ``generate_dataset`` (with ``out`` and
+        ``progress``)."""
+        views = None
+        if self.camera_heights is not None or self.tilt:
+            synthetic = importlib.import_module("pegg.data.synthetic")
+            views = synthetic.Views(heights_m=self.camera_heights, max_tilt_deg=self.tilt)
+        return {
+            "fmt": self.format,
+            "scenes": self.scenes,
+            "seed": self.seed,
+            "size": self.size,
+            "objects": self.objects,
+            "background": self.background,
+            "views": views,
+            "workers": self.workers,
+        }
+
+    def check_cached(self) -> str:
+        """What ``root`` holds: ``missing`` (nothing: generate it), ``incomplete`` (a stopped
+        generation: generate it again), ``matching`` (generated with this module's arguments:
+        reuse it) or ``foreign`` (a dataset not written by ``pegg-synth``: read as is). A
+        complete ``pegg-synth`` dataset generated with other arguments raises
+        :class:`~pegg.errors.ConfigError` naming each difference."""
         synthetic = importlib.import_module("pegg.data.synthetic")
-        if not synthetic.dataset_exists(self.format, self.root):
-            views = None
-            if self.camera_heights is not None or self.tilt:
-                views = synthetic.Views(heights_m=self.camera_heights, max_tilt_deg=self.tilt)
+        manifest = read_manifest(self.root)
+        if manifest is None:
+            return "foreign" if synthetic.dataset_exists(self.format, self.root) else "missing"
+        try:
+            check_complete(self.root)
+        except IncompleteDatasetError:
+            return "incomplete"
+        wanted = synthetic.generation_arguments(**self.generation_arguments())
+        differences = [
+            f"{key}: {json.dumps(manifest.get(key))} in the dataset, {json.dumps(value)} asked"
+            for key, value in wanted.items()
+            if manifest.get(key) != value
+        ]
+        if differences:
+            raise ConfigError(
+                f"data.root={str(self.root)!r} holds a pegg-synth dataset generated with other "
+                f"settings ({'; '.join(differences)}); point data.root at another folder (the "
+                "dataset is generated there) or delete that one to generate it again"
+            )
+        return "matching"
+
+    def prepare_data(self) -> None:
+        """Generate the dataset unless a matching one exists (see :meth:`check_cached`), then
+        prepare it like the real one."""
+        state = self.check_cached()
+        if state == "foreign":
+            log.warning("%s was not written by pegg-synth: its settings are not checked", self.root)
+        if state in ("missing", "incomplete"):
+            if state == "incomplete":
+                log.warning("%s holds a stopped generation; generating it again", self.root)
+            synthetic = importlib.import_module("pegg.data.synthetic")
             synthetic.generate_dataset(
-                self.format,
                 out=self.root,
-                scenes=self.scenes,
-                seed=self.seed,
-                size=self.size,
-                objects=self.objects,
-                background=self.background,
                 progress=True,
-                views=views,
-                workers=self.workers,
+                overwrite=state == "incomplete",
+                **self.generation_arguments(),
             )
         self.module.prepare_data()
 
     def setup(self, stage: str | None = None) -> None:
+        self.check_cached()
         self.module.setup(stage)
 
     def train_dataloader(self) -> DataLoader:

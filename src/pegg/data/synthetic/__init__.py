@@ -7,6 +7,13 @@ from pegg.data.synthetic.generator import (
     Views,
     dataset_exists,
     generate_dataset,
+    generation_arguments,
 )
 
-__all__ = ["GenerationReport", "Views", "dataset_exists", "generate_dataset"]
+__all__ = [
+    "GenerationReport",
+    "Views",
+    "dataset_exists",
+    "generate_dataset",
+    "generation_arguments",
+]

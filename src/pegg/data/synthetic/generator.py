@@ -8,12 +8,14 @@ next ``attempt``.
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import multiprocessing
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, is_dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -260,6 +262,29 @@ def dataset_exists(fmt: str, out: str | Path) -> bool:
     return bool(layout_files(root, fmt))
 
 
+#: The parameters of :func:`generate_dataset` that do not change the files it writes; every other
+#: one is recorded in the manifest (:func:`generation_arguments`).
+UNRECORDED = ("out", "overwrite", "progress", "workers")
+
+
+def generation_arguments(**arguments: Any) -> dict:
+    """The manifest's record of a :func:`generate_dataset` call with ``arguments``: every
+    parameter but :data:`UNRECORDED`, defaults filled in, as JSON values (``fmt`` as ``format``,
+    dataclasses as dicts, ``size`` as the images' ``[width, height]``). Two calls write the same
+    files exactly when their records are equal, so a dataset's manifest tells whether it is the
+    one a configuration asks for."""
+    bound = inspect.signature(generate_dataset).bind_partial(**arguments)
+    bound.apply_defaults()
+    record = {
+        "format" if name == "fmt" else name: asdict(value) if is_dataclass(value) else value
+        for name, value in bound.arguments.items()
+        if name not in UNRECORDED
+    }
+    camera = camera_for(record["format"], record["size"])
+    record["size"] = [camera.pinhole.width, camera.pinhole.height]
+    return json.loads(json.dumps(record))
+
+
 def _prepare_output(root: Path, overwrite: bool) -> None:
     """Refuse a folder holding a dataset unless ``overwrite``; then delete only our own files."""
     if root.exists() and not root.is_dir():
@@ -311,8 +336,9 @@ def generate_dataset(
     scenes). ``views`` draws a camera pose per scene (heights, tilts), ``sampling`` and
     ``gripper`` set the labelling (defaults: ``pegg.labeller``'s). A folder already holding a
     dataset is refused unless ``overwrite``, which deletes only the files this generator wrote
-    there.
+    there. The manifest records :func:`generation_arguments` of the call.
     """
+    arguments = dict(locals())  # first: locals() holds exactly the arguments
     check_choice("format", fmt, FORMATS)
     check_choice("background", background, BACKGROUNDS)
     check_choice("object set", object_set, OBJECT_SETS)
@@ -330,6 +356,7 @@ def generate_dataset(
             f"scenes must be <= {CornellWriter.max_scenes} for cornell (pcd0100..pcd9999)"
         )
 
+    recorded = generation_arguments(**arguments)
     root = Path(out)
     _prepare_output(root, overwrite)
     camera = camera_for(fmt, size)
@@ -342,15 +369,7 @@ def generate_dataset(
     gripper = gripper or Gripper()
     manifest = {
         "generator": "pegg-synth",
-        "format": fmt,
-        "scenes": scenes,
-        "seed": seed,
-        "size": [camera.pinhole.width, camera.pinhole.height],
-        "objects": list(objects),
-        "background": background,
-        "object_set": object_set,
-        **({} if views is None else {"views": views.to_json()}),
-        **({} if sampling is None else {"sampling": asdict(sampling)}),
+        **recorded,
         "complete": False,
         "files": files,
         "derived": [f for i in range(scenes) for f in writer.derived_files(i)],
@@ -387,6 +406,7 @@ __all__ = [
     "camera_for",
     "dataset_exists",
     "generate_dataset",
+    "generation_arguments",
     "make_scene",
     "scene_rng",
 ]
