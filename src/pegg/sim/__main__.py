@@ -6,7 +6,9 @@
 
 Prints each trial and the success rate (objects lifted / attempts), writes ``trials.csv`` and
 ``episode.png`` (camera frames of the first trial's first attempt with the tracked grasp, and a
-side view after the lift) into ``--out``.
+side view after the lift) into ``--out``; without ``--out``, into a fresh folder
+``logs/sim/<scenario>/<date>_<time>`` per run. An ``--out`` already holding ``trials.csv`` is
+refused unless ``--overwrite``. Bad flags are refused before any work (exit status 2).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +25,7 @@ import torch
 from pegg.camera import PinholeCamera
 from pegg.control.grasper import ClosedLoopGrasper
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
-from pegg.sim.config import SimConfig
+from pegg.sim.config import MIN_CAMERA_SIZE, SimConfig
 from pegg.sim.oracle import OraclePredictor
 from pegg.sim.pictures import episode_strip
 from pegg.sim.trials import SCENARIOS, TrialResult, run_trial, success_rate
@@ -50,10 +53,29 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--stereo", action="store_true", help="stereo-like depth noise and holes")
     parser.add_argument("--device", default="cpu", help="device of the network (--ckpt)")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    parser.add_argument("--out", type=Path, default=None, help="default: logs/sim/<scenario>")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="default: a new logs/sim/<scenario>/<date>_<time>"
+    )
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the trials.csv already in --out"
+    )
     args = parser.parse_args(argv)
-    if args.trials < 1:
-        parser.error(f"--trials must be at least 1; got {args.trials}")
+    for flag, value, least in (
+        ("--trials", args.trials, 1),
+        ("--size", args.size, MIN_CAMERA_SIZE),
+        ("--objects", args.objects, 1),
+        ("--threads", args.threads, 1),
+    ):
+        if value < least:
+            parser.error(f"{flag} must be at least {least}; got {value}")
+    problem = device_problem(args.device)
+    if problem:
+        parser.error(problem)
+    if args.out is not None and (args.out / "trials.csv").exists() and not args.overwrite:
+        parser.error(
+            f"--out {args.out} already holds trials.csv from an earlier run; choose another "
+            "folder, leave --out out (a new folder per run) or pass --overwrite"
+        )
     if args.ckpt is not None:
         try:
             path = resolve_checkpoint(args.ckpt)
@@ -63,6 +85,36 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             parser.error(f"--ckpt {args.ckpt}: no such checkpoint file")
         args.ckpt = path
     return args
+
+
+def device_problem(text: str) -> str | None:
+    """Why ``--device text`` cannot run here (``None``: it can)."""
+    try:
+        device = torch.device(text)
+    except RuntimeError:
+        return f"--device {text!r} is not a torch device; expected e.g. cpu, cuda or cuda:1"
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            why = "torch is built without CUDA" if torch.version.cuda is None else "no GPU visible"
+            return f"--device {text}: CUDA is not available here ({why}); use --device cpu"
+        if device.index is not None and device.index >= torch.cuda.device_count():
+            return f"--device {text}: this machine has {torch.cuda.device_count()} CUDA device(s)"
+    if device.type == "mps" and not torch.backends.mps.is_available():
+        return f"--device {text}: MPS is not available here; use --device cpu"
+    return None
+
+
+def fresh_run_folder(base: Path) -> Path:
+    """A new folder ``base/<date>_<time>`` (``-2``, ``-3``, ... appended when taken), created."""
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
+    for suffix in ["", *(f"-{n}" for n in range(2, 1000))]:
+        folder = base / f"{stamp}{suffix}"
+        try:
+            folder.mkdir(parents=True)
+        except FileExistsError:
+            continue
+        return folder
+    raise FileExistsError(f"{base}: no free folder name for {stamp}")
 
 
 def make_grasper_factory(args: argparse.Namespace, config: SimConfig):
@@ -110,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
         clutter_objects=args.objects,
         stereo=args.stereo,
     )
-    out = args.out or Path("logs/sim") / args.scenario
+    out = args.out or fresh_run_folder(Path("logs/sim") / args.scenario)
     make_grasper = make_grasper_factory(args, config)
     source = f"checkpoint {args.ckpt}" if args.ckpt else "oracle (antipodal labeller)"
     print(f"{args.scenario}: {args.trials} trial(s), seed {args.seed}, {source}, {args.size} px")

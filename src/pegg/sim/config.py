@@ -6,7 +6,10 @@ from dataclasses import dataclass
 
 from pegg.world import OBJECT_SETS
 
-__all__ = ["SimConfig"]
+__all__ = ["MIN_CAMERA_SIZE", "SimConfig"]
+
+#: The smallest camera image side the simulation renders (pixels).
+MIN_CAMERA_SIZE = 32
 
 
 @dataclass(frozen=True)
@@ -40,8 +43,9 @@ class SimConfig:
     def __post_init__(self) -> None:
         if self.object_set not in OBJECT_SETS:
             raise ValueError(f"SimConfig.object_set must be one of {OBJECT_SETS}")
-        if self.camera_size < 32 or self.control_hz <= 0 or self.clutter_objects < 1:
+        if self.camera_size < MIN_CAMERA_SIZE or self.control_hz <= 0 or self.clutter_objects < 1:
             raise ValueError(
-                "SimConfig: need camera_size >= 32, control_hz > 0 and clutter_objects >= 1; got "
+                f"SimConfig: need camera_size >= {MIN_CAMERA_SIZE}, control_hz > 0 and "
+                "clutter_objects >= 1; got "
                 f"{self.camera_size}, {self.control_hz}, {self.clutter_objects}"
             )
