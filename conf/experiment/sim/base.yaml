@@ -1,9 +1,10 @@
 # @package _global_
 # Shared by the conf/experiment/sim/ recipes: the approach-view synthetic set (data=synthetic_sim,
-# `make data-sim`), stereo-like depth, 128 px input, 16 epochs of 100 batches of 8 (1,600 Adam
-# steps, about 30 min for PEGG-Net on one CPU thread) with the learning rate halved every 5
-# epochs, bf16-mixed + channels_last, validation on the held-out 10 % (240 scenes) every 4
-# epochs. Each recipe adds the model and modality.
+# `make data-sim`), stereo-like depth, 128 px input, 12 epochs of 100 batches of 8 (1,200 Adam
+# steps, 20-40 min for PEGG-Net on one loaded CPU thread) with the learning rate halved every 4
+# epochs (an epoch-based schedule: the first N epochs of a longer run are an N-epoch run),
+# bf16-mixed + channels_last, validation on the held-out 10 % (240 scenes) every 4 epochs.
+# Each recipe adds the model and modality.
 defaults:
   - override /data: synthetic_sim
   - override /trainer: cpu
@@ -14,10 +15,10 @@ data:
   batches_per_epoch: 100
 module:
   lr: 1.0e-3
-  lr_step: 5
+  lr_step: 4
   lr_gamma: 0.5
 trainer:
-  max_epochs: 16
+  max_epochs: 12
   check_val_every_n_epoch: 4
   num_sanity_val_steps: 0
   log_every_n_steps: 20

@@ -24,7 +24,9 @@ from pegg.world.textures import add_distractors, plain_texture, procedural_textu
 
 __all__ = ["BACKGROUNDS", "RenderedScene", "SceneObject", "TabletopWorld"]
 
-BACKGROUNDS = ("plain", "textured", "cluttered")
+BACKGROUNDS = ("plain", "textured", "cluttered", "light")
+"""Table backgrounds: a uniform colour, a procedural texture, a texture with flat distractor
+patches, or a uniform pale table (Cornell's)."""
 
 TEXTURE_SIZE = 512
 _TIME_STEP = 1.0 / 240.0
@@ -126,8 +128,8 @@ class TabletopWorld:
         collision = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
         table = p.createMultiBody(0, collision, visual, physicsClientId=c)
         p.changeDynamics(table, -1, lateralFriction=0.8, physicsClientId=c)
-        if background == "plain":
-            texture = plain_texture(rng, TEXTURE_SIZE)
+        if background in ("plain", "light"):
+            texture = plain_texture(rng, TEXTURE_SIZE, light=background == "light")
         else:
             texture = procedural_texture(rng, TEXTURE_SIZE)
             if background == "cluttered":

@@ -92,9 +92,14 @@ def _blobs(rng: np.random.Generator, size: int) -> np.ndarray:
 _KINDS = {"noise": _noise, "stripes": _stripes, "checkers": _checkers, "blobs": _blobs}
 
 
-def plain_texture(rng: np.random.Generator, size: int) -> np.ndarray:
-    """A uniform table colour with a faint low-frequency shading, ``(size, size, 3)`` uint8."""
-    base = random_colour(rng, saturation=(0.0, 0.5))
+def plain_texture(rng: np.random.Generator, size: int, light: bool = False) -> np.ndarray:
+    """A uniform table colour with a faint low-frequency shading, ``(size, size, 3)`` uint8;
+    ``light``: a pale one (saturation under 0.15, value 0.8-1), like Cornell's white table."""
+    if light:
+        hsv = [[[rng.uniform(0, 180), rng.uniform(0.0, 0.15) * 255, rng.uniform(0.8, 1.0) * 255]]]
+        base = cv2.cvtColor(np.uint8(hsv), cv2.COLOR_HSV2RGB)[0, 0].astype(np.float64)
+    else:
+        base = random_colour(rng, saturation=(0.0, 0.5))
     shade = 0.92 + 0.08 * _value_noise(rng, size, octaves=1)
     return np.clip(base * shade[..., None], 0, 255).astype(np.uint8)
 

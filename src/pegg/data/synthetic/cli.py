@@ -13,7 +13,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pegg.data.synthetic.generator import MAX_OBJECTS, Views, check_objects, generate_dataset
+from pegg.data.synthetic.generator import (
+    MAX_OBJECTS,
+    PRESETS,
+    Views,
+    check_objects,
+    generate_dataset,
+)
 from pegg.data.synthetic.preview import write_preview
 from pegg.data.synthetic.writers import FORMATS
 from pegg.world import BACKGROUNDS, OBJECT_SETS
@@ -52,7 +58,16 @@ def build_parser() -> argparse.ArgumentParser:
         description="Render tabletop scenes with pybullet (CPU) and label antipodal grasps, "
         "written in the Jacquard or Cornell layout.",
     )
-    parser.add_argument("--format", required=True, choices=FORMATS, help="dataset layout")
+    parser.add_argument(
+        "--format", choices=FORMATS, help="dataset layout (required without --preset)"
+    )
+    parser.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        help="named settings: cornell = one everyday object on a plain pale table in the Cornell "
+        "layout, at most 5 positive and 3 negative rectangles per image, Cornell-long openings "
+        "(flags given explicitly override the preset's)",
+    )
     parser.add_argument("--out", help="output folder (omit with --preview to only preview)")
     parser.add_argument("--scenes", type=int, default=240, help="number of scenes (default 240)")
     parser.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
@@ -110,6 +125,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    labelling: dict = {}
+    if args.preset is not None:
+        preset = dict(PRESETS[args.preset])
+        labelling = {k: preset.pop(k) for k in ("sampling", "gripper")}
+        preset["format"] = preset.pop("fmt")
+        parser.set_defaults(**preset)
+        args = parser.parse_args(argv)
+    if args.format is None:
+        parser.error("--format is required (or give a --preset)")
     if args.out is None and args.preview is None:
         parser.error("--out is required (or pass --preview alone to only write a preview)")
     common = dict(
@@ -119,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         objects=args.objects,
         background=args.background,
         object_set=args.object_set,
+        **labelling,
     )
     try:
         views = None

@@ -46,6 +46,22 @@ MAX_OBJECTS = 8
 """The most objects a scene may ask for."""
 
 
+PRESETS: dict[str, dict] = {
+    "cornell": {
+        "fmt": "cornell",
+        "objects": (1, 1),
+        "background": "light",
+        "object_set": "everyday",
+        "sampling": Sampling(max_positives=5, max_negatives=3),
+        "gripper": Gripper(margin_m=0.01),
+    },
+}
+"""Named settings of :func:`generate_dataset` (``pegg-synth --preset NAME``). ``cornell``: one
+everyday object on a plain pale table seen from Cornell's camera (the Cornell layout's 0.5 m,
+640x480), labelled like Cornell's human rectangles: at most 5 positives and 3 negatives per
+image, openings 1 cm wider than the object on each side (about 12 px) instead of 5 mm."""
+
+
 def camera_for(fmt: str, size: int) -> RenderCamera:
     """The camera of a dataset format: Jacquard ``size x size`` (40 deg, 0.5 m high),
     Cornell always 640x480 (45 deg vertical field of view, about a Kinect, 0.5 m high)."""
@@ -400,6 +416,7 @@ def generate_dataset(
 
 __all__ = [
     "MAX_OBJECTS",
+    "PRESETS",
     "GenerationReport",
     "LabelledScene",
     "Views",
