@@ -319,6 +319,7 @@ def test_a_truncated_point_cloud_names_the_file_and_the_line(tmp_path):
         f"{path} line {len(lines)}: expected a point of 5 numbers (FIELDS x y z rgb index), got "
     )
     assert "usecols" not in message
+    assert error.value.report() == f"pegg: data error: {message}"  # one line at the entry point
 
 
 def test_a_point_cloud_cut_at_a_line_end_names_the_file_and_its_last_line(tmp_path):

@@ -40,7 +40,7 @@ from pegg.data.dataset import GraspDataset, GraspSample, View, png_size, read_de
 from pegg.data.files import read_text, write_atomically
 from pegg.data.manifest import check_complete
 from pegg.data.normalise import needs_depth
-from pegg.errors import DataError
+from pegg.errors import ConfigError, DataError
 from pegg.geometry import offset_rectangles
 
 __all__ = [
@@ -586,7 +586,7 @@ class CornellDataset(GraspDataset):
             )
         small = min(self.samples, key=lambda s: min(s.shape), default=None)
         if small is not None and input_size > min(small.shape):
-            raise ValueError(
+            raise ConfigError(
                 f"input_size={input_size} is larger than the image {small.rgb_path} "
                 f"({small.shape[1]}x{small.shape[0]}); use input_size <= {min(small.shape)}"
             )
@@ -616,7 +616,7 @@ class CornellDataset(GraspDataset):
 
 def _check_shape(image: np.ndarray, shape: tuple[int, int], path: Path) -> None:
     if image.shape[:2] != tuple(shape):
-        raise ValueError(
+        raise DataError(
             f"{path} is {image.shape[1]}x{image.shape[0]} but the sample's colour image is "
             f"{shape[1]}x{shape[0]}"
         )

@@ -28,7 +28,7 @@ from pegg.data.dataset import (
 from pegg.data.files import read_text
 from pegg.data.manifest import check_complete
 from pegg.data.normalise import needs_depth, needs_rgb
-from pegg.errors import DataError
+from pegg.errors import ConfigError, DataError
 from pegg.geometry import grasps_to_rectangles, scale_rectangles
 
 __all__ = [
@@ -117,7 +117,7 @@ def _missing_root(root: Path, problem: str) -> DataError:
 
 def check_depth_kind(depth: str) -> str:
     if depth not in DEPTH_KINDS:
-        raise ValueError(f"unknown depth {depth!r}; expected one of: {', '.join(DEPTH_KINDS)}")
+        raise ConfigError(f"unknown depth {depth!r}; expected one of: {', '.join(DEPTH_KINDS)}")
     return depth
 
 
@@ -192,7 +192,7 @@ def image_side(sample: JacquardSample, rgb: bool = True) -> int:
         height, width = read_depth(sample.depth_path).shape
         path = sample.depth_path
     if height != width:
-        raise ValueError(f"{path} is {width}x{height}; Jacquard images must be square")
+        raise DataError(f"{path} is {width}x{height}; Jacquard images must be square")
     return height
 
 
@@ -232,7 +232,7 @@ class JacquardDataset(GraspDataset):
             )
         side = image_side(self.samples[0], rgb=needs_rgb(modality))
         if input_size > side:
-            raise ValueError(
+            raise ConfigError(
                 f"input_size={input_size} is larger than the images of {self.root} "
                 f"({side}x{side}, e.g. {self.samples[0].label_path}); use input_size <= {side}"
             )
@@ -248,7 +248,7 @@ class JacquardDataset(GraspDataset):
         first_path, (height, width) = next(iter(sides.items()))
         for path, shape in sides.items():
             if shape[0] != shape[1] or shape != (height, width):
-                raise ValueError(
+                raise DataError(
                     f"{path} is {shape[1]}x{shape[0]}; expected square images of one size "
                     f"({first_path} is {width}x{height})"
                 )

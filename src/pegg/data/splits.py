@@ -19,6 +19,8 @@ import math
 
 import numpy as np
 
+from pegg.errors import ConfigError
+
 __all__ = ["SPLITS", "image_wise_split", "num_folds", "object_wise_split", "split_indices"]
 
 SPLITS = ("object", "image")
@@ -26,10 +28,10 @@ SPLITS = ("object", "image")
 
 def _sizes(n: int, train_fraction: float) -> tuple[int, int]:
     if not 0.0 < train_fraction < 1.0:
-        raise ValueError(f"train_fraction must be in (0, 1); got {train_fraction}")
+        raise ConfigError(f"train_fraction must be in (0, 1); got {train_fraction}")
     n_train = int(math.floor(train_fraction * n))
     if n_train < 1 or n_train >= n:
-        raise ValueError(
+        raise ConfigError(
             f"cannot split {n} samples with train_fraction={train_fraction}: "
             f"{n_train} train and {n - n_train} held out; both parts need at least one sample"
         )
@@ -47,7 +49,7 @@ def _cut(order: np.ndarray, train_fraction: float, fold: int) -> tuple[list[int]
     n_train, n_held = _sizes(n, train_fraction)
     folds = math.ceil(n / n_held)
     if not isinstance(fold, int) or not 0 <= fold < folds:
-        raise ValueError(
+        raise ConfigError(
             f"fold must be an integer in [0, {folds - 1}] for {n} samples with "
             f"train_fraction={train_fraction}; got {fold!r}"
         )
@@ -77,4 +79,4 @@ def split_indices(
         return object_wise_split(n, train_fraction, fold)
     if split == "image":
         return image_wise_split(n, train_fraction, seed, fold)
-    raise ValueError(f"unknown split {split!r}; expected one of: {', '.join(SPLITS)}")
+    raise ConfigError(f"unknown split {split!r}; expected one of: {', '.join(SPLITS)}")
