@@ -7,6 +7,3 @@ defaults:
   - override /modality: d
 
 task_name: sim_pegg_d
-# a shorter budget than the RGB-D recipes (8 epochs, 800 steps): what this CPU could afford
-trainer:
-  max_epochs: 8
