@@ -27,6 +27,14 @@ def test_quarter_turn_is_anticlockwise_on_screen():
     assert rotated[1, 1] == 1.0  # now near the top-left corner
 
 
+@pytest.mark.parametrize("k", [0, 1, 2, 3, -1, 5])
+def test_quarter_turns_move_every_plane_like_numpy_rot90(k):
+    image = np.random.default_rng(k % 4).random((4, 9, 9)).astype(np.float32)
+    rotated, _ = rotate90(image, box((4, 4), 2, 2), k)
+    assert np.array_equal(rotated, np.rot90(image, k, axes=(-2, -1)))
+    assert rotated.flags.c_contiguous and rotated.dtype == np.float32
+
+
 @pytest.mark.parametrize("k", [1, 2, 3])
 def test_rotated_rectangle_covers_the_rotated_pixels_exactly(k):
     rect = box((20.3, 40.6), 24, 10, 0.4)

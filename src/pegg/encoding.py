@@ -79,10 +79,13 @@ def _paint_centre_thirds(
     centers, angles, openings, jaws = rectangles_to_grasps(rects)
     thirds = grasps_to_rectangles(centers, angles, openings / 3, jaws)
     ids, flat = _polygon_pixels(thirds, shape)
-    owner = np.full(int(shape[0]) * int(shape[1]), -1, dtype=np.int64)
-    np.maximum.at(owner, flat, ids)  # a later rectangle overwrites an earlier one
+    if len(flat) == 0:
+        return flat, ids, angles, openings
+    first = int(flat.min())  # owners of the pixels first .. last only
+    owner = np.full(int(flat.max()) - first + 1, -1, dtype=np.int64)
+    np.maximum.at(owner, flat - first, ids)  # a later rectangle overwrites an earlier one
     pixels = np.flatnonzero(owner >= 0)
-    return pixels, owner[pixels], angles, openings
+    return pixels + first, owner[pixels], angles, openings
 
 
 def draw_grasp_maps(
@@ -116,9 +119,8 @@ def grasp_targets(rects: Array, size: int) -> np.ndarray:
     """
     pixels, owners, angles, openings = _paint_centre_thirds(rects, (size, size))
     theta = angles.astype(np.float32)
-    target = np.empty((4, size, size), dtype=np.float32)
-    for channel, background in enumerate((0.0, 1.0, 0.0, 0.0)):
-        target[channel] = background
+    target = np.zeros((4, size, size), dtype=np.float32)
+    target[1] = 1.0  # cos(2 * 0) outside every rectangle
     maps = target.reshape(4, -1)
     maps[0, pixels] = 1.0
     maps[1, pixels] = np.cos(2 * theta)[owners]

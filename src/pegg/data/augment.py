@@ -35,12 +35,28 @@ def _center(image: np.ndarray) -> tuple[float, float]:
     return ((height - 1) / 2, (width - 1) / 2)
 
 
+#: OpenCV's codes for ``k`` quarter turns anticlockwise (``np.rot90(image, k)``), k = 1, 2, 3.
+_QUARTER_TURNS = {
+    1: cv2.ROTATE_90_COUNTERCLOCKWISE,
+    2: cv2.ROTATE_180,
+    3: cv2.ROTATE_90_CLOCKWISE,
+}
+
+
 def rotate90(image: np.ndarray, rects: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Rotate a square image ``(..., S, S)`` and its rectangles by ``k * 90`` degrees
-    anticlockwise on screen about the image centre."""
+    anticlockwise on screen about the image centre (the pixels of ``np.rot90(image, k)``, moved
+    plane by plane by OpenCV, which is faster for large images)."""
     center = _center(image)
-    rotated = np.ascontiguousarray(np.rot90(image, k, axes=(-2, -1)))
-    return rotated, rotate_rectangles(rects, k * math.pi / 2, center)
+    rects = rotate_rectangles(rects, k * math.pi / 2, center)
+    if k % 4 == 0:
+        return np.ascontiguousarray(image), rects
+    size = image.shape[-1]
+    planes = image.reshape(-1, size, size)
+    rotated = np.empty(planes.shape, dtype=image.dtype)
+    for plane, out in zip(planes, rotated, strict=True):
+        cv2.rotate(plane, _QUARTER_TURNS[k % 4], dst=out)
+    return rotated.reshape(image.shape), rects
 
 
 def zoom(image: np.ndarray, rects: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
