@@ -149,6 +149,16 @@ def test_a_foreign_finite_depth_file_is_used_as_is(tmp_path):
     np.testing.assert_array_equal(dataset.load_depth(0), np.full((32, 32), 0.75, np.float32))
 
 
+def test_a_cached_depth_file_without_a_record_is_derived_again(tmp_path):
+    root, cache = tmp_path / "cornell", tmp_path / "cache"
+    paths = write_cornell_sample(root, 100, box((36, 48), 20, 10), SHAPE, _depth())
+    target = derive_depth(paths["pcd"], SHAPE, root, depth_cache=cache)
+    assert cv2.imwrite(str(target), np.full(SHAPE, 0.75, np.float32))  # an earlier version's
+    depth, path = read_derived_depth(paths["pcd"], SHAPE, root, depth_cache=cache)
+    assert path == target and derived_source(target) is not None
+    np.testing.assert_allclose(depth, _depth(), rtol=1e-5)
+
+
 # --- item 7: the derived files' mode -------------------------------------------------------------
 
 

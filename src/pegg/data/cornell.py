@@ -9,8 +9,9 @@ named by a hash of the dataset root. Points with a non-finite coordinate are hol
 the pixels without a point. A derived file records its point cloud's size and modification time
 (TIFF tag ImageDescription) and is derived again when they change or when it holds a non-finite
 value; it gets a normal file's mode (``0o666`` less the umask). An existing ``pcdXXXXd.tiff``
-without that record (e.g. from the lineage's ``generate_cornell_depth.py``) is used as is, and
-refused (naming it) if it holds a non-finite value.
+beside the point cloud without that record (e.g. from the lineage's ``generate_cornell_depth.py``)
+is used as is, and refused (naming it) if it holds a non-finite value; one in the cache without a
+record is derived again.
 
 Each sample is cropped to the ``S x S`` window centred on the mean of all its positive
 rectangles' corners, clamped to stay inside the image (640x480 in the real dataset; the size is
@@ -374,12 +375,15 @@ def _write_depth(path: Path, depth: np.ndarray, source: dict) -> None:
 
 def _is_current(target: Path, pcd_path: Path) -> bool:
     """Whether ``target`` exists and is up to date: derived from ``pcd_path`` as it is now, or
-    made elsewhere (no record; used as is), or the point cloud is absent."""
+    made elsewhere (no record, beside the point cloud: used as is), or the point cloud is absent.
+    A file in the cache without a record (written by an earlier version) is stale."""
     if not target.exists():
         return False
-    record = derived_source(target)
-    if record is None or not pcd_path.exists():
+    if not pcd_path.exists():
         return True
+    record = derived_source(target)
+    if record is None:
+        return target == pcd_path.with_name(f"{pcd_path.stem}d.tiff")
     return record == _source_record(pcd_path)
 
 
