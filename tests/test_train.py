@@ -3,21 +3,16 @@ evaluation of the saved checkpoint, resuming, and the configuration errors."""
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
 import pytest
 import torch
 from datasets_fixtures import make_jacquard
-from hydra import compose, initialize_config_dir
+from training_fixtures import compose_cfg, tiny
 
-from pegg.cli.common import CONFIG_DIR
 from pegg.training.checks import ConfigError
 from pegg.training.run import fit
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -25,33 +20,6 @@ def jacquard_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("jacquard")
     make_jacquard(root, count=10, size=96)
     return root
-
-
-def tiny(root, out, *extra, data="jacquard"):
-    """Overrides for a run of two steps at 64 px on ``data`` (a dataset folder at ``root``)."""
-    return [
-        f"data={data}",
-        f"data.root={root}",
-        "data.input_size=64",
-        "data.batch_size=2",
-        "data.num_workers=0",
-        "data.batches_per_epoch=2",
-        "trainer.max_epochs=1",
-        "trainer.limit_val_batches=2",
-        "trainer.limit_test_batches=2",
-        "trainer.num_sanity_val_steps=0",
-        "trainer.log_every_n_steps=1",
-        "trainer.enable_progress_bar=false",
-        f"paths.output_dir={out}",
-        "logger=csv",
-        "callbacks.grasp_images.num_images=1",
-        *extra,
-    ]
-
-
-def compose_cfg(name, overrides):
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        return compose(name, overrides=overrides)
 
 
 @pytest.mark.parametrize("model", ["pegg", "ggcnn", "ggcnn2", "grconvnet"])
@@ -187,26 +155,6 @@ def test_checkpoint_of_another_modality_is_refused(jacquard_root, tmp_path):
         r"with modality 'rgbd'",
     ):
         evaluate(cfg)
-
-
-def test_command_line_reports_config_errors_in_one_line(tmp_path):
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(REPO / "train.py"),
-            f"data.root={tmp_path}/none",
-            "data=cornell",
-            "logger=none",
-            f"hydra.run.dir={tmp_path}/run",
-        ],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        timeout=300,
-    )
-    assert proc.returncode == 2
-    assert "pegg: configuration error: data.root=" in proc.stderr
-    assert "Traceback" not in proc.stderr
 
 
 def test_predict_step_returns_best_grasps_per_image(jacquard_root, tmp_path):

@@ -9,10 +9,33 @@ traceback.
 
 from __future__ import annotations
 
-__all__ = ["EXIT_USER_ERROR", "CheckpointError", "ConfigError", "DataError", "UserError"]
+import functools
+import os
+import sys
+from collections.abc import Callable
+from typing import NoReturn, TypeVar
+
+__all__ = [
+    "EXIT_DIVERGED",
+    "EXIT_USER_ERROR",
+    "CheckpointError",
+    "ConfigError",
+    "DataError",
+    "TrainingDiverged",
+    "UserError",
+    "full_tracebacks",
+    "one_line_errors",
+    "report_and_exit",
+]
 
 #: The exit status of a run stopped by a :class:`UserError` (argparse's for bad arguments).
 EXIT_USER_ERROR = 2
+#: The exit status of a training stopped by a non-finite loss (:class:`TrainingDiverged`).
+EXIT_DIVERGED = 3
+
+_WORKER_TRACEBACK = "Original Traceback (most recent call last):"
+
+F = TypeVar("F", bound=Callable)
 
 
 class UserError(Exception):
@@ -20,10 +43,20 @@ class UserError(Exception):
 
     #: The words after ``pegg:`` in the one-line report.
     kind = "error"
+    #: The status an entry point exits with.
+    exit_status = EXIT_USER_ERROR
+
+    def one_line(self) -> str:
+        """The message on one line. An error raised in a DataLoader worker process arrives
+        re-raised with the worker's traceback as its text: its last line holds the message."""
+        text = str(self)
+        if _WORKER_TRACEBACK in text:
+            text = text.rstrip().splitlines()[-1].partition(": ")[2]
+        return " ".join(text.split())
 
     def report(self) -> str:
         """The one line an entry point prints: ``pegg: <kind>: <message>``."""
-        return f"pegg: {self.kind}: {' '.join(str(self).split())}"
+        return f"pegg: {self.kind}: {self.one_line()}"
 
 
 class ConfigError(UserError, ValueError):
@@ -42,3 +75,41 @@ class CheckpointError(UserError, ValueError):
     """A file that is not a readable checkpoint of a ``GraspModule``; the message names it."""
 
     kind = "checkpoint error"
+
+
+class TrainingDiverged(UserError, RuntimeError):
+    """A non-finite loss stopped training; the message names the step and the batch's samples.
+
+    Usually a learning rate too high for the data (``module.lr``); the run's folder keeps the
+    last finite checkpoint, never the diverged weights.
+    """
+
+    kind = "training diverged"
+    exit_status = EXIT_DIVERGED
+
+
+def full_tracebacks() -> bool:
+    """Whether tracebacks are wanted: ``HYDRA_FULL_ERROR=1`` (what ``--debug`` sets)."""
+    return os.environ.get("HYDRA_FULL_ERROR") == "1"
+
+
+def report_and_exit(error: UserError) -> NoReturn:
+    """Print ``error`` as its one line on stderr and exit with its status."""
+    print(error.report(), file=sys.stderr)
+    sys.exit(error.exit_status)
+
+
+def one_line_errors(main: F) -> F:
+    """Decorate an entry point: a :class:`UserError` ends it with one line on stderr and the
+    error's exit status (the traceback stays when :func:`full_tracebacks`)."""
+
+    @functools.wraps(main)
+    def wrapped(*args, **kwargs):
+        try:
+            return main(*args, **kwargs)
+        except UserError as error:
+            if full_tracebacks():
+                raise
+            report_and_exit(error)
+
+    return wrapped  # type: ignore[return-value]

@@ -24,6 +24,7 @@ import torch
 
 from pegg.camera import PinholeCamera
 from pegg.control.grasper import ClosedLoopGrasper
+from pegg.errors import one_line_errors
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.sim.config import MIN_CAMERA_SIZE, SimConfig
 from pegg.sim.oracle import OraclePredictor
@@ -153,8 +154,13 @@ def write_csv(results: list[TrialResult], path: Path) -> None:
         writer.writerows(rows)
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.ckpt is not None:  # a bad file is one line now, not a traceback in the first trial
+        from pegg.training.checkpoint import read_checkpoint  # lazily: it loads Lightning
+
+        read_checkpoint(args.ckpt, key="--ckpt")
     torch.set_num_threads(max(1, args.threads))
     config = SimConfig(
         camera_size=args.size,

@@ -1,24 +1,116 @@
 """Loading a trained :class:`~pegg.training.module.GraspModule` from its checkpoint.
 
 A checkpoint holds the module's hyperparameters (model options, loss, modality, input size) and
-its weights; the network is rebuilt from the model registry, never unpickled.
+its weights; the network is rebuilt from the model registry, never unpickled. ``pretrained:<name>``
+names a checkpoint shipped with pegg (:mod:`pegg.models.shipped`).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import torch
 
+from pegg.errors import CheckpointError
+from pegg.training.checks import check_checkpoint
 from pegg.training.module import GraspModule
 
-__all__ = ["load_module"]
+__all__ = ["check_resumable", "load_module", "read_checkpoint"]
+
+#: The hyperparameters every ``GraspModule`` checkpoint holds (what evaluation reads first).
+REQUIRED_HPARAMS = ("model", "modality", "input_size")
+
+#: What any message about a bad checkpoint says was expected.
+EXPECTED = "expected a GraspModule checkpoint written by pegg training (checkpoints/*.ckpt)"
+
+#: What resuming needs besides the weights (Lightning's training state).
+TRAINING_STATE = ("epoch", "global_step", "optimizer_states", "loops")
 
 
-def load_module(path: str | Path, map_location: str | torch.device = "cpu") -> GraspModule:
-    """The ``GraspModule`` saved in the Lightning checkpoint at ``path``, on ``map_location``.
+def read_checkpoint(
+    path: str | Path, key: str = "ckpt_path", map_location: str | torch.device = "cpu"
+) -> dict[str, Any]:
+    """The contents of the ``GraspModule`` checkpoint ``path`` names (a file, or
+    ``pretrained:<name>``), read with ``torch.load(weights_only=True)``.
 
-    Its ``hparams`` give what the network expects: ``modality``, ``input_size`` (pixels),
-    ``model`` (registry options) and ``detection`` (peak-detection settings).
+    A missing file is a ``ConfigError`` naming ``key``; a file that is corrupt, truncated, not a
+    Lightning checkpoint, or one of another model (no ``GraspModule`` hyperparameters) a
+    :class:`~pegg.errors.CheckpointError` naming the file and what was expected.
     """
-    return GraspModule.load_from_checkpoint(str(path), map_location=torch.device(map_location))
+    file = check_checkpoint(path, key)
+    try:
+        state = torch.load(file, map_location=map_location, weights_only=True)
+    except Exception:
+        raise CheckpointError(
+            f"{key}={str(file)!r} is not a readable checkpoint (corrupt, truncated, or holding "
+            f"objects other than tensors and plain values); {EXPECTED}"
+        ) from None
+    if not isinstance(state, dict) or not isinstance(state.get("state_dict"), dict):
+        raise CheckpointError(
+            f"{key}={str(file)!r} is a PyTorch file but not a Lightning checkpoint (no "
+            f"'state_dict'); {EXPECTED}"
+        )
+    hparams = state.get("hyper_parameters")
+    missing = [k for k in REQUIRED_HPARAMS if not isinstance(hparams, dict) or k not in hparams]
+    if missing:
+        raise CheckpointError(
+            f"{key}={str(file)!r} is a checkpoint of another model (its hyper-parameters lack "
+            f"{', '.join(missing)}); {EXPECTED}"
+        )
+    return state
+
+
+def _load_weights(module: GraspModule, state: dict[str, Any], key: str, path: Any) -> None:
+    """``module.load_state_dict`` of the checkpoint's weights; a ``CheckpointError`` naming
+    the file when they do not fit the network (another model or other options)."""
+    try:
+        module.load_state_dict(state["state_dict"])
+    except RuntimeError as error:
+        lines = [line.strip() for line in str(error).splitlines()[1:] if line.strip()]
+        name = module.hparams["model"]["name"]
+        raise CheckpointError(
+            f"{key}={str(path)!r}: its weights do not fit model {name!r} "
+            f"with these options ({lines[0][:160] if lines else error}); {EXPECTED} for the same "
+            "model settings"
+        ) from None
+
+
+def load_module(
+    path: str | Path, map_location: str | torch.device = "cpu", key: str = "ckpt_path"
+) -> GraspModule:
+    """The ``GraspModule`` saved in the Lightning checkpoint at ``path`` (or the shipped
+    ``pretrained:<name>``, :mod:`pegg.models.shipped`), on ``map_location``.
+
+    The network is rebuilt from the model registry with the checkpoint's hyperparameters, then
+    given its weights. Its ``hparams`` give what the network expects: ``modality``,
+    ``input_size`` (pixels), ``model`` (registry options) and ``detection`` (peak-detection
+    settings). A bad file is one :class:`~pegg.errors.CheckpointError` (see
+    :func:`read_checkpoint`).
+    """
+    state = read_checkpoint(path, key)
+    hparams = state["hyper_parameters"]
+    try:
+        module = GraspModule(**hparams)
+    except (TypeError, ValueError) as error:
+        raise CheckpointError(
+            f"{key}={str(path)!r}: its hyper-parameters do not build a GraspModule ({error}); "
+            f"{EXPECTED}"
+        ) from None
+    _load_weights(module, state, key, path)
+    return module.to(torch.device(map_location))
+
+
+def check_resumable(path: str | Path, module: GraspModule, key: str = "ckpt_path") -> None:
+    """Refuse, before training starts, a checkpoint a run cannot continue from: a bad file
+    (see :func:`read_checkpoint`), one without Lightning's training state (a shipped network,
+    weights only), or one whose weights do not fit the configured ``module``."""
+    state = read_checkpoint(path, key)
+    missing = [k for k in TRAINING_STATE if k not in state]
+    if missing:
+        raise CheckpointError(
+            f"{key}={str(path)!r} holds no training state ({', '.join(missing)} missing): it can "
+            "be evaluated but a run cannot resume from it; resume from a run's "
+            "checkpoints/last.ckpt"
+        )
+    _load_weights(module, state, key, path)

@@ -101,10 +101,6 @@ def validate_train_config(cfg: DictConfig) -> None:
     check_input_size(cfg.data.input_size, name, input_multiple(name))
     check_data_root(cfg.data)
     if cfg.get("ckpt_path"):
-        import torch
+        from pegg.training.checkpoint import read_checkpoint  # lazily: it loads torch
 
-        path = check_checkpoint(cfg.ckpt_path)
-        hparams = torch.load(path, map_location="cpu", weights_only=False).get(
-            "hyper_parameters", {}
-        )
-        check_checkpoint_matches(hparams, modality)
+        check_checkpoint_matches(read_checkpoint(cfg.ckpt_path)["hyper_parameters"], modality)
