@@ -300,6 +300,24 @@ def test_a_generated_dataset_with_other_settings_is_refused_naming_the_differenc
         datamodule.setup("fit")
 
 
+def test_the_make_data_set_matches_the_default_synthetic_config(tmp_path):
+    """``make data``'s pegg-synth flags (scenes and size scaled down) and ``data=synthetic`` with
+    the run's default seed 42 describe the same dataset."""
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+
+    from pegg.data.synthetic.cli import main
+
+    root = tmp_path / "synthetic_jacquard_480"
+    flags = ["--format", "jacquard", "--out", str(root), "--scenes", "2", "--size", "32"]
+    assert main([*flags, "--seed", "0", "--background", "cluttered", "--objects", "1-4"]) == 0
+    overrides = [f"data.root={root}", "data.scenes=2", "data.size=32", "data.input_size=32"]
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = compose("train", overrides=["data=synthetic", *overrides])
+    datamodule = instantiate(cfg.data)
+    assert datamodule.seed == 42 and datamodule.check_cached() == "matching"
+
+
 def test_a_stopped_generation_is_generated_again_by_the_synthetic_module(generated, tmp_path):
     root = _copy(generated, tmp_path)
     manifest = json.loads((root / MANIFEST).read_text())

@@ -14,5 +14,11 @@ train_fraction: 0.9
 batch_size: 8
 num_workers: 2
 seed: ${seed}
+# The scenes' seed (`make data`'s), apart from the run's seed: runs with any seed share the set.
+scene_seed: 0
 augment: true
 batches_per_epoch: null
+# prepared dataset (pegg-prepare, README "Prepared datasets"): auto = read one when it matches,
+# true = build it in prepare_data when missing or stale, false = always the raw files
+prepared: auto
+prepared_dir: null   # null: ROOT/.pegg-prepared (~/.cache/pegg/prepared if ROOT is read-only)

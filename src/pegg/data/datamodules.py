@@ -47,7 +47,6 @@ from pegg.data.prepared import (
     describe_differences,
     prepare_dataset,
     prepared_location,
-    source_labels,
 )
 from pegg.data.splits import SPLITS, split_indices
 from pegg.errors import ConfigError
@@ -146,9 +145,7 @@ class GraspDataModule(L.LightningDataModule):
     def prepared_differences(self) -> list[str]:
         """What differs between the prepared folder and the raw dataset (empty: it matches)."""
         settings = self._prepared_settings()
-        labels = source_labels(settings, self.root, self.limit)
-        prefix = self.limit is not None
-        return check_prepared(self.prepared_location, settings, self.root, labels, prefix)
+        return check_prepared(self.prepared_location, settings, self.root, self.limit)
 
     def build_prepared(self, progress: bool = True) -> Path:
         """Prepare the dataset (in ``num_workers`` processes) unless a matching prepared folder
@@ -182,8 +179,7 @@ class GraspDataModule(L.LightningDataModule):
         location = self.prepared_location
         differences = self.prepared_differences()
         if not differences:
-            labels = len(source_labels(self._prepared_settings(), self.root, self.limit))
-            return PreparedDataset(location, seed=self.seed, labels=labels)
+            return PreparedDataset(location, seed=self.seed, limit=self.limit)
         if self.prepared is True:
             raise PreparedMismatchError(
                 f"prepared dataset {location} does not match {self.root}: "
@@ -438,7 +434,9 @@ class SyntheticDataModule(L.LightningDataModule):
     ``prepare_data`` calls ``pegg.data.synthetic.generate_dataset`` unless
     ``pegg.data.synthetic.dataset_exists(format, root)``; afterwards this module behaves exactly
     like :class:`JacquardDataModule` or :class:`CornellDataModule` (per ``format``) on ``root``,
-    built with ``**kwargs``. ``seed`` seeds both the generation and the wrapped module.
+    built with ``**kwargs``. ``seed`` seeds the wrapped module (epoch order, augmentation) and,
+    unless ``scene_seed`` is given, the generation too (``scene_seed`` lets runs with different
+    seeds share one dataset).
     ``camera_heights`` (metres, ``[min, max]``) and ``tilt`` (degrees) draw each scene's camera
     pose (``pegg.data.synthetic.Views``); ``workers`` processes generate the scenes.
 
@@ -461,6 +459,7 @@ class SyntheticDataModule(L.LightningDataModule):
         camera_heights: Sequence[float] | None = None,
         tilt: float = 0.0,
         workers: int = 1,
+        scene_seed: int | None = None,
         **kwargs: Any,
     ) -> None:
         super().__init__()
@@ -481,6 +480,7 @@ class SyntheticDataModule(L.LightningDataModule):
         self.format = format
         self.scenes = _positive_int("scenes", scenes)
         self.seed = int(seed)
+        self.scene_seed = self.seed if scene_seed is None else int(scene_seed)
         self.size = _positive_int("size", size)
         self.objects = tuple(int(n) for n in objects)
         self.background = background
@@ -521,7 +521,7 @@ class SyntheticDataModule(L.LightningDataModule):
         return {
             "fmt": self.format,
             "scenes": self.scenes,
-            "seed": self.seed,
+            "seed": self.scene_seed,
             "size": self.size,
             "objects": self.objects,
             "background": self.background,
@@ -603,7 +603,7 @@ class SyntheticDataModule(L.LightningDataModule):
     def describe(self) -> str:
         """One line: the generation settings and the wrapped module's summary."""
         head = (
-            f"synthetic {self.format} ({self.scenes} scenes, seed {self.seed}, "
+            f"synthetic {self.format} ({self.scenes} scenes, seed {self.scene_seed}, "
             f"{f'{self.size} px, ' if self.format == 'jacquard' else ''}"
             f"{self.objects[0]}-{self.objects[-1]} objects, {self.background})"
         )
