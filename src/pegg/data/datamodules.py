@@ -47,6 +47,7 @@ from pegg.data.prepared import (
     describe_differences,
     prepare_dataset,
     prepared_location,
+    source_labels,
 )
 from pegg.data.splits import SPLITS, split_indices
 from pegg.errors import ConfigError
@@ -145,7 +146,9 @@ class GraspDataModule(L.LightningDataModule):
     def prepared_differences(self) -> list[str]:
         """What differs between the prepared folder and the raw dataset (empty: it matches)."""
         settings = self._prepared_settings()
-        return check_prepared(self.prepared_location, settings, self.root, self.limit)
+        labels = source_labels(settings, self.root, self.limit)
+        prefix = self.limit is not None
+        return check_prepared(self.prepared_location, settings, self.root, labels, prefix)
 
     def build_prepared(self, progress: bool = True) -> Path:
         """Prepare the dataset (in ``num_workers`` processes) unless a matching prepared folder
@@ -179,7 +182,8 @@ class GraspDataModule(L.LightningDataModule):
         location = self.prepared_location
         differences = self.prepared_differences()
         if not differences:
-            return PreparedDataset(location, seed=self.seed, limit=self.limit)
+            labels = len(source_labels(self._prepared_settings(), self.root, self.limit))
+            return PreparedDataset(location, seed=self.seed, labels=labels)
         if self.prepared is True:
             raise PreparedMismatchError(
                 f"prepared dataset {location} does not match {self.root}: "
