@@ -21,6 +21,11 @@ data:
 
 # where the network runs: auto (cuda when available), cpu or cuda
 device: auto
+# ckpt_path is what evaluation scores, not a run it continues: a used folder is always refused
+hydra:
+  callbacks:
+    fresh_run_folder:
+      resume_key: null
 # physics-checked scoring (pegg-synth Jacquard data only): also execute each image's best grasp
 # open loop with the simulator's gripper in pybullet; results.csv gains `lifted`, the summary
 # `lift_rate`

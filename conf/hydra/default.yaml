@@ -5,3 +5,7 @@ sweep:
   subdir: ${hydra.job.num}
 job:
   chdir: false
+# refuse a run into a folder that holds another run's records (pegg.cli.common.FreshRunFolder)
+callbacks:
+  fresh_run_folder:
+    _target_: pegg.cli.common.FreshRunFolder

@@ -1,4 +1,5 @@
-"""What the Hydra entry points share: the config folder and the error report."""
+"""What the Hydra entry points share: the config folder, the error report and the run-folder
+guard (a Hydra callback, ``hydra.callbacks.fresh_run_folder`` in ``conf/hydra/default.yaml``)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,19 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from pegg.training.checks import ConfigError
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
 
-__all__ = ["CONFIG_DIR", "config_dir", "report_config_errors"]
+from pegg.errors import UserError, full_tracebacks, report_and_exit
+from pegg.training.results import check_run_folder, first_process
+
+__all__ = [
+    "CONFIG_DIR",
+    "FreshRunFolder",
+    "config_dir",
+    "report_user_errors",
+    "take_debug_flag",
+]
 
 
 def config_dir() -> Path:
@@ -28,16 +39,58 @@ def config_dir() -> Path:
 CONFIG_DIR = str(config_dir())
 
 
-def report_config_errors(task: Callable[[Any], Any]) -> Callable[[Any], Any]:
-    """Run ``task``; a :class:`ConfigError` prints one clear line and exits with status 2."""
+def take_debug_flag(argv: list[str] = sys.argv) -> None:
+    """``--debug`` on the command line: removed (Hydra does not know it) and turned into
+    ``HYDRA_FULL_ERROR=1``, so errors keep their tracebacks."""
+    if "--debug" in argv:
+        argv.remove("--debug")
+        os.environ["HYDRA_FULL_ERROR"] = "1"
+
+
+def report_user_errors(task: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """Run the Hydra task ``task``; a :class:`~pegg.errors.UserError` (a configuration value,
+    a data file, a checkpoint; also one raised in a loader worker) prints one line on stderr and
+    exits with status 2 (3 for a diverged training). ``HYDRA_FULL_ERROR=1`` or ``--debug``
+    keeps the traceback."""
 
     def wrapped(cfg: Any) -> Any:
         try:
             return task(cfg)
-        except ConfigError as error:
-            print(f"pegg: configuration error: {error}", file=sys.stderr)
-            sys.exit(2)
+        except UserError as error:
+            if full_tracebacks():
+                raise
+            report_and_exit(error)
 
     wrapped.__name__ = task.__name__
     wrapped.__doc__ = task.__doc__
     return wrapped
+
+
+class FreshRunFolder(Callback):
+    """Hydra callback: refuse, before Hydra writes anything, a run into ``hydra.run.dir`` (or a
+    multirun into ``hydra.sweep.dir``) that already holds a run's records, with one line and
+    exit status 2. Resuming in place (``ckpt_path`` inside that folder) is allowed; evaluation
+    sets ``resume_key: null`` (its ``ckpt_path`` is what it scores, not a run it continues)."""
+
+    def __init__(self, resume_key: str | None = "ckpt_path") -> None:
+        self.resume_key = resume_key
+
+    def _check(self, config: DictConfig, key: str) -> None:
+        if not first_process():
+            return
+        try:
+            check_run_folder(
+                Path(str(config.hydra[key].dir)),
+                config.get(self.resume_key) if self.resume_key else None,
+                f"hydra.{key}.dir",
+            )
+        except UserError as error:
+            if full_tracebacks():
+                raise
+            report_and_exit(error)
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._check(config, "run")
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._check(config, "sweep")

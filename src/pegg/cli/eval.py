@@ -13,12 +13,12 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from pegg.cli.common import CONFIG_DIR, report_config_errors
+from pegg.cli.common import CONFIG_DIR, report_user_errors, take_debug_flag
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="eval")
-@report_config_errors
-def main(cfg: DictConfig) -> float:
+@report_user_errors
+def run(cfg: DictConfig) -> float:
     from pegg.evaluation import evaluate
 
     physics = None
@@ -40,6 +40,12 @@ def main(cfg: DictConfig) -> float:
         f"pictures: {summary['pictures']}"
     )
     return summary["accuracy"]
+
+
+def main() -> None:
+    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
+    take_debug_flag()
+    run()
 
 
 if __name__ == "__main__":

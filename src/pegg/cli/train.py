@@ -12,15 +12,21 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from pegg.cli.common import CONFIG_DIR, report_config_errors
+from pegg.cli.common import CONFIG_DIR, report_user_errors, take_debug_flag
 from pegg.training.run import train
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
-@report_config_errors
-def main(cfg: DictConfig) -> float:
+@report_user_errors
+def run(cfg: DictConfig) -> float:
     """Fit, test, and return the objective (``val/acc`` by default) for sweepers."""
     return train(cfg)
+
+
+def main() -> None:
+    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
+    take_debug_flag()
+    run()
 
 
 if __name__ == "__main__":

@@ -7,11 +7,13 @@ from typing import Any
 
 import lightning as L
 import torch
+from lightning.pytorch.trainer.states import TrainerFn
 from omegaconf import DictConfig, OmegaConf
 
 from pegg.data.normalise import channels_for
 from pegg.detection import predict_grasps
 from pegg.encoding import postprocess
+from pegg.errors import TrainingDiverged
 from pegg.losses import build_loss
 from pegg.metrics import RectangleMetric
 from pegg.models import build_model
@@ -107,11 +109,33 @@ class GraspModule(L.LightningModule):
             x = x.contiguous(memory_format=torch.channels_last)
         return self.net(x)
 
+    def _check_finite(self, loss: torch.Tensor, batch: Mapping[str, Any], stage: str) -> None:
+        """While fitting, stop at a non-finite loss, before it reaches the weights or a
+        checkpoint: :class:`~pegg.errors.TrainingDiverged` naming the global step, the epoch,
+        the batch and its sample indices (the processes of a DDP run agree first)."""
+        if self._trainer is None or self.trainer.state.fn != TrainerFn.FITTING:
+            return
+        finite = bool(torch.isfinite(loss.detach()).all())
+        if self.trainer.strategy.reduce_boolean_decision(finite, all=True):
+            return
+        where = "training" if stage == "train" else "validation"
+        samples = batch.get("index")
+        listed = "" if samples is None else f", samples {torch.as_tensor(samples).tolist()}"
+        raise TrainingDiverged(
+            f"non-finite loss ({float(loss.detach()):g}) in {where} at global step "
+            f"{self.trainer.global_step} (epoch {self.current_epoch}{listed}); lower module.lr "
+            "or check these samples; the run folder keeps the last finite checkpoint"
+        )
+
     def _shared_step(self, batch: Mapping[str, Any], stage: str):
         pred = self(batch["x"])
         total, terms = self.criterion(pred, batch["target"])
+        if stage in ("train", "val"):
+            self._check_finite(total, batch, stage)
         batch_size = batch["x"].shape[0]
         on_step = stage == "train"
+        # validation and test losses are means over every process's images under DDP
+        sync = stage != "train"
         self.log(
             f"{stage}/loss",
             total,
@@ -119,10 +143,16 @@ class GraspModule(L.LightningModule):
             on_step=on_step,
             on_epoch=True,
             batch_size=batch_size,
+            sync_dist=sync,
         )
         for name, value in terms.items():
             self.log(
-                f"{stage}/loss_{name}", value, on_step=False, on_epoch=True, batch_size=batch_size
+                f"{stage}/loss_{name}",
+                value,
+                on_step=False,
+                on_epoch=True,
+                batch_size=batch_size,
+                sync_dist=sync,
             )
         return total, pred
 

@@ -5,17 +5,26 @@ from __future__ import annotations
 import logging
 import traceback
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import lightning as L
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from hydra.utils import instantiate
+from lightning.pytorch.callbacks import ModelCheckpoint
 from omegaconf import DictConfig, OmegaConf
 
+from pegg.errors import TrainingDiverged
 from pegg.training import results
+from pegg.training.checkpoint import check_resumable
 from pegg.training.checks import validate_train_config
-from pegg.training.results import RESULT_FILE, output_dir
+from pegg.training.results import (
+    RESULT_FILE,
+    RunFolderInUse,
+    check_run_folder,
+    first_process,
+    output_dir,
+)
 
 log = logging.getLogger(__name__)
 
@@ -35,8 +44,11 @@ def _overrides() -> list[str]:
     return list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
 
 
-def _record(cfg: DictConfig, payload: dict[str, Any]) -> Path:
-    """Write ``result.json`` (status, metrics, overrides) into the run's output folder."""
+def _record(cfg: DictConfig, payload: dict[str, Any]) -> Path | None:
+    """Write ``result.json`` (status, metrics, overrides) into the run's output folder (by the
+    first process only, under DDP)."""
+    if not first_process():
+        return None
     return results.write_result(output_dir(cfg), {"overrides": _overrides(), **payload})
 
 
@@ -61,47 +73,86 @@ def fit(cfg: DictConfig) -> dict[str, Any]:
         _finish_wandb()
 
 
+def _checkpoints(trainer: L.Trainer) -> tuple[ModelCheckpoint | None, ModelCheckpoint | None]:
+    """The run's ``(best, last)`` checkpoint callbacks: the one with a monitored metric
+    (``best.ckpt``) and the one without (``last.ckpt``, every epoch); ``None`` where absent."""
+    found = [c for c in trainer.callbacks if isinstance(c, ModelCheckpoint)]  # type: ignore[attr-defined]
+    best = next((c for c in found if c.monitor is not None), None)
+    last = next((c for c in found if c.monitor is None), None)
+    return best, last
+
+
+def _checkpoint_paths(trainer: L.Trainer) -> dict[str, str | None]:
+    """``best_checkpoint`` and ``last_checkpoint``: the files written (``None`` when none was)."""
+    best, last = _checkpoints(trainer)
+
+    def written(callback: ModelCheckpoint | None, attribute: str) -> str | None:
+        path = getattr(callback, attribute, "") if callback is not None else ""
+        return path if path and Path(path).is_file() else None
+
+    return {
+        "best_checkpoint": written(best, "best_model_path"),
+        "last_checkpoint": written(last, "best_model_path"),
+    }
+
+
 def _fit(cfg: DictConfig) -> dict[str, Any]:
+    out = output_dir(cfg)
+    if first_process():
+        check_run_folder(out, cfg.get("ckpt_path"), "paths.output_dir", ignore=(".hydra",))
     validate_train_config(cfg)
     L.seed_everything(cfg.seed, workers=True)
-    out = output_dir(cfg)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    if first_process():
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
 
     # plain containers (not ListConfig) so checkpoints load with torch.load(weights_only=True)
     datamodule = instantiate(cfg.data, _convert_="all")
     module = instantiate(cfg.module, _convert_="all")
+    if cfg.get("ckpt_path"):
+        check_resumable(cfg.ckpt_path, module)
     callbacks = instantiate_group(cfg.get("callbacks"))
     loggers = instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
-    hparams = OmegaConf.to_container(cfg, resolve=True)
+    hparams = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     for logger in trainer.loggers:
         logger.log_hyperparams(hparams)
 
-    trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
+    try:
+        trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
+    except TrainingDiverged as error:
+        _record(
+            cfg, {"status": "diverged", "error": error.one_line(), **_checkpoint_paths(trainer)}
+        )
+        raise
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if v.numel() == 1}
-    checkpoint = trainer.checkpoint_callback
-    best_path = getattr(checkpoint, "best_model_path", "") or None
-    if checkpoint is not None and checkpoint.best_model_score is not None:
-        metrics["val/acc_best"] = float(checkpoint.best_model_score)
+    paths = _checkpoint_paths(trainer)
+    best, _ = _checkpoints(trainer)
+    if best is not None and best.best_model_score is not None:
+        metrics["val/acc_best"] = float(best.best_model_score)
     if cfg.get("test"):
-        tested = trainer.test(module, datamodule=datamodule, ckpt_path=best_path and "best")
+        tested = trainer.test(module, datamodule=datamodule, ckpt_path=paths["best_checkpoint"])
         metrics.update({k: float(v) for k, v in (tested[0] if tested else {}).items()})
-    return {
-        "metrics": metrics,
-        "best_checkpoint": best_path,
-        "last_checkpoint": getattr(checkpoint, "last_model_path", None),
-    }
+    return {"metrics": metrics, **paths}
 
 
 def train(cfg: DictConfig) -> float:
     """Hydra task: fit one configuration, record ``result.json`` and return the objective.
 
-    In a multirun a failing job is recorded as failed (with its error) and the sweep goes on, so
-    the sweep's table shows a failed cell instead of losing the row; single runs raise.
+    A non-finite loss ends the run with status ``diverged`` (and the checkpoints written before
+    it, all finite); any other error with ``failed``. In a multirun such a job is recorded and
+    the sweep goes on, so the sweep's table shows the cell instead of losing the row; single
+    runs raise. A refused run folder records nothing (it holds another run's records).
     """
     try:
         result = fit(cfg)
+    except RunFolderInUse:
+        raise
+    except TrainingDiverged as error:  # recorded by fit
+        if _is_multirun():
+            log.error("run diverged, recorded in %s: %s", output_dir(cfg) / RESULT_FILE, error)
+            return float("nan")
+        raise
     except Exception as error:
         _record(
             cfg,
