@@ -28,7 +28,10 @@ data: install
 		--scenes $(DEMO_SCENES) --size 480 --seed 0 --background cluttered --objects 1-4
 
 # Train PEGG-Net briefly on the synthetic data, evaluate the best checkpoint, write pictures.
+# Each demo replaces the previous one: its two folders are cleared first (a run never writes
+# into a folder that holds another run's records).
 demo: data
+	rm -rf $(DEMO_DIR)/train $(DEMO_DIR)/eval
 	$(PY) train.py experiment=demo hydra.run.dir=$(DEMO_DIR)/train
 	$(PY) eval.py ckpt_path=$(DEMO_DIR)/train/checkpoints/best.ckpt hydra.run.dir=$(DEMO_DIR)/eval
 	@echo "demo pictures: $(DEMO_DIR)/eval/pictures.png  per-image results: $(DEMO_DIR)/eval/results.csv"
