@@ -1,4 +1,6 @@
 # Lightning DDP over all visible GPUs, on one or several nodes (set num_nodes on SLURM).
+# data.batch_size is per process (per GPU): each step sees devices x num_nodes x data.batch_size
+# images. SyncBatchNorm needs GPUs; on CPUs use trainer=ddp_cpu.
 defaults:
   - default
 accelerator: gpu
