@@ -16,7 +16,10 @@ import numpy as np
 import pytest
 import torch
 from datasets_fixtures import make_cornell, make_jacquard
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
+from pegg.cli.common import CONFIG_DIR
 from pegg.data import prepared
 from pegg.data.datamodules import CornellDataModule, JacquardDataModule
 from pegg.data.prepared import (
@@ -28,7 +31,6 @@ from pegg.data.prepared import (
     prepare_dataset,
     prepared_location,
     raw_dataset,
-    source_labels,
 )
 
 CORNELL = PreparedSettings("cornell", 32, "rgbd")
@@ -55,9 +57,8 @@ def prepare(settings, root, **kwargs):
 
 
 def differences(settings, root, location=None, limit=None):
-    labels = source_labels(settings, root, limit)
     location = location or prepared_location(root, settings)
-    return check_prepared(location, settings, root, labels, prefix=limit is not None)
+    return check_prepared(location, settings, root, limit)
 
 
 def assert_same_items(raw, prepared_dataset, keys):
@@ -258,6 +259,7 @@ def test_prepared_mode_is_true_false_or_auto():
 HANG_AFTER_ONE_SAMPLE = """
 import sys, time
 from pathlib import Path
+from pegg.cli.common import CONFIG_DIR
 from pegg.data import prepared
 
 write_chunk = prepared._prepare_chunk
@@ -350,3 +352,33 @@ def test_the_manifest_records_settings_sources_and_versions(cornell_root):
     assert first == ["01/pcd0100cpos.txt", "01/pcd0100r.png", "01/pcd0100d.tiff", "01/pcd0100.txt"]
     stat = (cornell_root / "01" / "pcd0100r.png").stat()
     assert ["01/pcd0100r.png", stat.st_size, stat.st_mtime_ns, 0] in manifest["sources"]
+
+
+# --- pegg-prepare ---------------------------------------------------------------------------------
+
+
+def test_pegg_prepare_writes_the_folder_that_matches_the_raw_files(cornell_root, tmp_path):
+    command = [
+        sys.executable,
+        "-m",
+        "pegg.cli.prepare",
+        "data=cornell",
+        f"data.root={cornell_root}",
+    ]
+    command += ["data.input_size=32", "data.num_workers=0", f"hydra.run.dir={tmp_path / 'run'}"]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    location = cornell_root.resolve() / ".pegg-prepared" / "cornell-32-rgbd"
+    assert result.stdout.strip().splitlines()[-1] == f"pegg-prepare: {location}"
+    assert differences(CORNELL, cornell_root) == []
+
+
+@pytest.mark.parametrize("data", ["cornell", "jacquard", "synthetic"])
+def test_pegg_prepare_composes_the_data_settings_of_a_training_run(data):
+    overrides = [f"data={data}", "data.input_size=320", "modality=d"]
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        train = compose("train", overrides=[*overrides, "paths.output_dir=/tmp/unused"])
+        ready = compose("prepare", overrides=overrides)
+    assert train.data.prepared == "auto"
+    want = OmegaConf.to_container(train.data, resolve=True)
+    assert OmegaConf.to_container(ready.data, resolve=True) == want

@@ -11,3 +11,7 @@ num_workers: 2
 seed: ${seed}
 augment: true
 batches_per_epoch: null
+# prepared dataset (pegg-prepare, README "Prepared datasets"): auto = read one when it matches,
+# true = build it in prepare_data when missing or stale, false = always the raw files
+prepared: auto
+prepared_dir: null   # null: ROOT/.pegg-prepared (~/.cache/pegg/prepared if ROOT is read-only)

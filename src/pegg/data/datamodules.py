@@ -47,7 +47,6 @@ from pegg.data.prepared import (
     describe_differences,
     prepare_dataset,
     prepared_location,
-    source_labels,
 )
 from pegg.data.splits import SPLITS, split_indices
 from pegg.errors import ConfigError
@@ -146,9 +145,7 @@ class GraspDataModule(L.LightningDataModule):
     def prepared_differences(self) -> list[str]:
         """What differs between the prepared folder and the raw dataset (empty: it matches)."""
         settings = self._prepared_settings()
-        labels = source_labels(settings, self.root, self.limit)
-        prefix = self.limit is not None
-        return check_prepared(self.prepared_location, settings, self.root, labels, prefix)
+        return check_prepared(self.prepared_location, settings, self.root, self.limit)
 
     def build_prepared(self, progress: bool = True) -> Path:
         """Prepare the dataset (in ``num_workers`` processes) unless a matching prepared folder
@@ -182,8 +179,7 @@ class GraspDataModule(L.LightningDataModule):
         location = self.prepared_location
         differences = self.prepared_differences()
         if not differences:
-            labels = len(source_labels(self._prepared_settings(), self.root, self.limit))
-            return PreparedDataset(location, seed=self.seed, labels=labels)
+            return PreparedDataset(location, seed=self.seed, limit=self.limit)
         if self.prepared is True:
             raise PreparedMismatchError(
                 f"prepared dataset {location} does not match {self.root}: "

@@ -50,6 +50,7 @@ from pegg.data.cornell import (
 from pegg.data.dataset import GraspDataset, GraspSample, View
 from pegg.data.jacquard import JacquardDataset, JacquardSample, jacquard_label_files
 from pegg.data.normalise import channels_for, needs_depth, needs_rgb
+from pegg.errors import DataError
 
 __all__ = [
     "FORMAT_VERSION",
@@ -83,7 +84,7 @@ VIEWS = {
 _CHANNELS = {"depth": ("depth",), "rgb": ("R", "G", "B")}
 
 
-class PreparedMismatchError(ValueError):
+class PreparedMismatchError(DataError):
     """A prepared dataset was asked for (``prepared=true``) but the folder does not match."""
 
 
@@ -440,16 +441,16 @@ def check_prepared(
     location: Path | str,
     settings: PreparedSettings,
     root: Path | str,
-    labels: Sequence[Path],
-    prefix: bool = False,
+    limit: int | None = None,
 ) -> list[str]:
-    """What differs between the prepared folder ``location`` and a raw dataset with
-    ``settings`` whose label files are ``labels`` (one line per difference; empty: it matches).
+    """What differs between the prepared folder ``location`` and the raw dataset under ``root``
+    with ``settings`` (one line per difference; empty: it matches).
 
     Compared: the folder's completeness, its format and pegg versions, every setting, the
-    dataset root, the list of label files (with ``prefix``, the cache may hold more samples after
-    those asked, as for Jacquard's ``limit``) and the size and modification time of every source
-    file the samples in use were made from.
+    dataset root, the list of label files (with Jacquard's ``limit``, a folder holding more
+    samples after the first ``limit`` serves too) and the size and modification time of every
+    source file the samples in use were made from. Nothing but the manifest's presence is looked
+    at when there is none.
     """
     location = Path(location).expanduser()
     root = Path(root).expanduser().resolve()
@@ -479,8 +480,8 @@ def check_prepared(
     if manifest["root"] != root.as_posix():
         differences.append(f"root: prepared from {manifest['root']}, {root.as_posix()} asked")
     differences += _check_arrays(location, manifest)
-    current = [_relative(p, root) for p in labels]
-    cached = manifest["labels"][: len(current)] if prefix else manifest["labels"]
+    current = [_relative(p, root) for p in source_labels(settings, root, limit)]
+    cached = manifest["labels"][: len(current)] if limit is not None else manifest["labels"]
     if cached != current:
         new = sorted(set(current) - set(cached))
         gone = sorted(set(cached) - set(current))
@@ -551,7 +552,7 @@ class PreparedDataset(GraspDataset):
         location: the prepared folder (check it first with :func:`check_prepared`).
         augment: random rotation and zoom (training only).
         seed: seed of the per-sample augmentation.
-        labels: use only the samples of the first ``labels`` label files (Jacquard's ``limit``).
+        limit: use only the samples of the first ``limit`` label files (Jacquard's ``limit``).
     """
 
     def __init__(
@@ -559,7 +560,7 @@ class PreparedDataset(GraspDataset):
         location: Path | str,
         augment: bool = False,
         seed: int = 0,
-        labels: int | None = None,
+        limit: int | None = None,
     ) -> None:
         self.location = Path(location).expanduser()
         manifest = _read_manifest(self.location)
@@ -576,7 +577,7 @@ class PreparedDataset(GraspDataset):
                 row,
             )
             for row, (name, label) in enumerate(zip(names, label_index, strict=True))
-            if labels is None or label < labels
+            if limit is None or label < limit
         ]
         super().__init__(samples, settings["input_size"], settings["modality"], augment, seed)
         self._inputs: np.ndarray | None = None

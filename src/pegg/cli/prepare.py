@@ -1,0 +1,46 @@
+"""``pegg-prepare`` / ``python -m pegg.cli.prepare``: prepare a dataset once for fast loading
+(:mod:`pegg.data.prepared`), from the Hydra configs in ``conf/`` (``prepare.yaml``).
+
+Examples::
+
+    pegg-prepare data=jacquard data.root=/data/jacquard               # 224 px, RGB-D
+    pegg-prepare data=cornell data.root=/data/cornell data.input_size=480 data.num_workers=8
+    pegg-prepare data=synthetic modality=d                             # generated first if missing
+
+A prepared folder that already matches the raw files is kept; one that does not is rebuilt, and
+the log says what differed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+from hydra.errors import InstantiationException
+from hydra.utils import instantiate
+from omegaconf import DictConfig
+
+from pegg.cli.common import CONFIG_DIR
+from pegg.data.datamodules import SyntheticDataModule
+from pegg.errors import UserError, one_line_errors
+
+
+@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="prepare")
+@one_line_errors
+def main(cfg: DictConfig) -> Path:
+    """Build (or keep) the prepared form of ``cfg.data``; prints and returns its folder."""
+    try:
+        datamodule = instantiate(cfg.data, prepared=True, _convert_="all")
+    except InstantiationException as error:
+        if isinstance(error.__cause__, UserError):  # a bad data folder: its one line
+            raise error.__cause__ from None
+        raise
+    datamodule.prepare_data()
+    module = datamodule.module if isinstance(datamodule, SyntheticDataModule) else datamodule
+    location = module.prepared_location
+    print(f"pegg-prepare: {location}")
+    return location
+
+
+if __name__ == "__main__":
+    main()
