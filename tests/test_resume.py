@@ -108,3 +108,14 @@ def test_last_checkpoint_is_every_epoch_and_a_killed_run_resumes_without_redoing
     assert int(next(iter(optimizer.values()))["step"]) == EPOCHS * STEPS_PER_EPOCH
     for name, weight in whole["state_dict"].items():  # same data order, same Adam state
         torch.testing.assert_close(resumed["state_dict"][name], weight, rtol=1e-4, atol=1e-5)
+
+
+def test_resuming_in_place_continues_the_run_folder_and_its_metrics(jacquard_root, tmp_path):
+    train(compose_cfg("train", schedule(jacquard_root, tmp_path, "trainer.max_epochs=2")))
+    last = tmp_path / "checkpoints" / "last.ckpt"
+    resumed = schedule(jacquard_root, tmp_path, "trainer.max_epochs=3", f"ckpt_path={last}")
+    train(compose_cfg("train", resumed))
+    assert checkpoint_state(last)["global_step"] == 3 * STEPS_PER_EPOCH
+    assert logged_epochs(tmp_path) == [0, 1, 2]  # the first two epochs' rows kept
+    result = json.loads((tmp_path / "result.json").read_text())
+    assert result["best_checkpoint"] == str(tmp_path / "checkpoints" / "best.ckpt")

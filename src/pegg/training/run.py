@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import logging
 import traceback
 from pathlib import Path
@@ -12,6 +13,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
+from lightning.pytorch.loggers import CSVLogger
 from omegaconf import DictConfig, OmegaConf
 
 from pegg.errors import TrainingDiverged
@@ -73,6 +75,17 @@ def fit(cfg: DictConfig) -> dict[str, Any]:
         _finish_wandb()
 
 
+def _keep_csv_history(loggers: list[Any]) -> None:
+    """Resuming in place: Lightning's CSV logger deletes the ``metrics.csv`` it finds; its rows
+    are given back to the logger, which writes them before the resumed run's rows."""
+    for logger in loggers:
+        path = Path(logger.log_dir) / "metrics.csv" if isinstance(logger, CSVLogger) else None
+        if path is not None and path.is_file():
+            with open(path, newline="") as f:
+                rows = list(csv.DictReader(f))
+            logger.experiment.metrics[:0] = rows  # .experiment deletes the file
+
+
 def _checkpoints(trainer: L.Trainer) -> tuple[ModelCheckpoint | None, ModelCheckpoint | None]:
     """The run's ``(best, last)`` checkpoint callbacks: the one with a monitored metric
     (``best.ckpt``) and the one without (``last.ckpt``, every epoch); ``None`` where absent."""
@@ -114,6 +127,8 @@ def _fit(cfg: DictConfig) -> dict[str, Any]:
     callbacks = instantiate_group(cfg.get("callbacks"))
     loggers = instantiate_group(cfg.get("logger"))
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+    if cfg.get("ckpt_path") and first_process():
+        _keep_csv_history(trainer.loggers)
     hparams = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     for logger in trainer.loggers:
         logger.log_hyperparams(hparams)
