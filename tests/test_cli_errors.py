@@ -43,6 +43,15 @@ def test_a_configuration_error_is_one_line_and_the_traceback_only_with_debug(tmp
     assert any("ConfigError: data.root=" in line for line in lines)
 
 
+def test_a_data_error_raised_while_the_data_module_is_built_is_one_line(tmp_path):
+    """Hydra's instantiate wraps it; the entry point still reports the data error itself."""
+    (tmp_path / "empty").mkdir()
+    args = [str(REPO / "train.py"), "data=jacquard", f"data.root={tmp_path / 'empty'}"]
+    status, lines = run_cli([*args, "logger=none", f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    assert status == 2 and len(lines) == 1, lines
+    assert lines[0].startswith(f"pegg: data error: Jacquard dataset root {tmp_path / 'empty'} ")
+
+
 class _Broken(Dataset):
     def __len__(self):
         return 2

@@ -26,6 +26,7 @@ __all__ = [
     "full_tracebacks",
     "one_line_errors",
     "report_and_exit",
+    "user_error_in",
 ]
 
 #: The exit status of a run stopped by a :class:`UserError` (argparse's for bad arguments).
@@ -88,6 +89,19 @@ class TrainingDiverged(UserError, RuntimeError):
     exit_status = EXIT_DIVERGED
 
 
+def user_error_in(error: BaseException) -> UserError | None:
+    """``error`` if it is a :class:`UserError`, else the first one it was raised from (Hydra's
+    ``instantiate`` wraps what a constructor raises in an ``InstantiationException``)."""
+    seen: set[int] = set()
+    current: BaseException | None = error
+    while current is not None and id(current) not in seen:
+        if isinstance(current, UserError):
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
+
+
 def full_tracebacks() -> bool:
     """Whether tracebacks are wanted: ``HYDRA_FULL_ERROR=1`` (what ``--debug`` sets)."""
     return os.environ.get("HYDRA_FULL_ERROR") == "1"
@@ -100,16 +114,18 @@ def report_and_exit(error: UserError) -> NoReturn:
 
 
 def one_line_errors(main: F) -> F:
-    """Decorate an entry point: a :class:`UserError` ends it with one line on stderr and the
-    error's exit status (the traceback stays when :func:`full_tracebacks`)."""
+    """Decorate an entry point: a :class:`UserError` (also one wrapped in another exception,
+    :func:`user_error_in`) ends it with one line on stderr and the error's exit status (the
+    traceback stays when :func:`full_tracebacks`)."""
 
     @functools.wraps(main)
     def wrapped(*args, **kwargs):
         try:
             return main(*args, **kwargs)
-        except UserError as error:
-            if full_tracebacks():
+        except Exception as error:
+            user_error = user_error_in(error)
+            if user_error is None or full_tracebacks():
                 raise
-            report_and_exit(error)
+            report_and_exit(user_error)
 
     return wrapped  # type: ignore[return-value]

@@ -12,7 +12,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
-from pegg.errors import UserError, full_tracebacks, report_and_exit
+from pegg.errors import UserError, full_tracebacks, one_line_errors, report_and_exit
 from pegg.training.results import check_run_folder, first_process
 
 __all__ = [
@@ -49,18 +49,12 @@ def take_debug_flag(argv: list[str] = sys.argv) -> None:
 
 def report_user_errors(task: Callable[[Any], Any]) -> Callable[[Any], Any]:
     """Run the Hydra task ``task``; a :class:`~pegg.errors.UserError` (a configuration value,
-    a data file, a checkpoint; also one raised in a loader worker) prints one line on stderr and
-    exits with status 2 (3 for a diverged training). ``HYDRA_FULL_ERROR=1`` or ``--debug``
-    keeps the traceback."""
+    a data file, a checkpoint; also one raised in a loader worker or wrapped by Hydra's
+    ``instantiate``) prints one line on stderr and exits with status 2 (3 for a diverged
+    training). ``HYDRA_FULL_ERROR=1`` or ``--debug`` keeps the traceback (see
+    :func:`pegg.errors.one_line_errors`)."""
 
-    def wrapped(cfg: Any) -> Any:
-        try:
-            return task(cfg)
-        except UserError as error:
-            if full_tracebacks():
-                raise
-            report_and_exit(error)
-
+    wrapped = one_line_errors(task)
     wrapped.__name__ = task.__name__
     wrapped.__doc__ = task.__doc__
     return wrapped

@@ -114,7 +114,7 @@ def _fit(cfg: DictConfig) -> dict[str, Any]:
     if first_process():
         check_run_folder(out, cfg.get("ckpt_path"), "paths.output_dir", ignore=(".hydra",))
     validate_train_config(cfg)
-    L.seed_everything(cfg.seed, workers=True)
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
     if first_process():
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
