@@ -8,9 +8,11 @@ import subprocess
 import sys
 
 import pytest
+from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 from training_fixtures import REPO, compose_cfg, tiny
 
+from pegg.cli.common import FreshRunFolder
 from pegg.errors import ConfigError, DataError
 from pegg.training.results import RunFolderInUse, check_run_folder
 from pegg.training.run import fit
@@ -122,3 +124,21 @@ def test_the_divergence_line_and_exit_status(tmp_path):
     assert [line for line in lines if line.startswith("pegg:")] == lines[-1:]
     assert not any("Traceback" in line for line in lines)
     assert json.loads((tmp_path / "run" / "result.json").read_text())["status"] == "diverged"
+
+
+def test_a_sweep_into_a_used_sweep_folder_is_refused_but_other_ranks_are_not_checked(
+    tmp_path, monkeypatch, capsys
+):
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    (tmp_path / "multirun.yaml").write_text("first sweep")
+    config = OmegaConf.create({"hydra": {"sweep": {"dir": str(tmp_path)}, "run": {"dir": "x"}}})
+    with pytest.raises(SystemExit) as caught:
+        FreshRunFolder().on_multirun_start(config)
+    assert caught.value.code == 2
+    assert capsys.readouterr().err == (
+        f"pegg: configuration error: hydra.sweep.dir='{tmp_path}' already holds a run "
+        "(multirun.yaml); a run never replaces another's records: choose a new folder or remove "
+        "that one\n"
+    )
+    monkeypatch.setenv("LOCAL_RANK", "1")  # a DDP process started into its job's own folder
+    FreshRunFolder().on_multirun_start(config)

@@ -77,6 +77,7 @@ class FreshRunFolder(Callback):
                 Path(str(config.hydra[key].dir)),
                 config.get(self.resume_key) if self.resume_key else None,
                 f"hydra.{key}.dir",
+                resumable=key == "run" and self.resume_key is not None,
             )
         except UserError as error:
             if full_tracebacks():

@@ -84,18 +84,20 @@ def check_run_folder(
     ckpt_path: Any = None,
     key: str = "hydra.run.dir",
     ignore: tuple[str, ...] = (),
+    resumable: bool = True,
 ) -> None:
     """Refuse (:class:`RunFolderInUse` naming ``key``) a run into ``folder`` when it already holds
     another run's :data:`RUN_RECORDS` (those in ``ignore`` aside). Resuming in place, from a
-    ``ckpt_path`` inside ``folder``, is allowed: the run continues its own records."""
+    ``ckpt_path`` inside ``folder``, is allowed: the run continues its own records (the message
+    suggests it when ``resumable``)."""
     folder = Path(folder)
     found = [name for name in RUN_RECORDS if name not in ignore and (folder / name).exists()]
     if not found:
         return
     if ckpt_path and folder.resolve() in Path(str(ckpt_path)).expanduser().resolve().parents:
         return
+    resume = f", or resume it in place with ckpt_path={folder}/checkpoints/last.ckpt"
     raise RunFolderInUse(
         f"{key}={str(folder)!r} already holds a run ({', '.join(found)}); a run never replaces "
-        "another's records: choose a new folder, remove that one, or resume it in place with "
-        f"ckpt_path={folder}/checkpoints/last.ckpt"
+        f"another's records: choose a new folder or remove that one{resume if resumable else ''}"
     )
