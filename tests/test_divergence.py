@@ -81,9 +81,9 @@ def test_a_nan_loss_keeps_the_last_finite_epoch_and_names_the_step_and_samples(
     with pytest.raises(TrainingDiverged) as caught:
         train(cfg)
     message = caught.value.one_line()
-    assert re.search(
-        rf"in training at global step {nan_step} \(epoch 2, samples \[\d+, \d+\]\)", message
-    )
+    sample = r"\d+ \(\d+_obj\d\)"  # position (Jacquard sample name)
+    expected = rf"in training at global step {nan_step} \(epoch 2, samples {sample}, {sample}\)"
+    assert re.search(expected, message), message
     last = torch.load(tmp_path / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True)
     assert (last["epoch"], last["global_step"]) == (1, nan_step)  # not overwritten
     checkpoints_are_finite(tmp_path / "checkpoints")

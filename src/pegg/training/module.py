@@ -120,12 +120,24 @@ class GraspModule(L.LightningModule):
             return
         where = "training" if stage == "train" else "validation"
         samples = batch.get("index")
-        listed = "" if samples is None else f", samples {torch.as_tensor(samples).tolist()}"
+        listed = "" if samples is None else f", samples {self._sample_names(samples, stage)}"
         raise TrainingDiverged(
             f"non-finite loss ({float(loss.detach()):g}) in {where} at global step "
             f"{self.trainer.global_step} (epoch {self.current_epoch}{listed}); lower module.lr "
             "or check these samples; the run folder keeps the last finite checkpoint"
         )
+
+    def _sample_names(self, samples: Any, stage: str) -> str:
+        """The batch's samples: positions in their split's dataset, with the sample names where
+        the dataset has them (``sample_name``), e.g. ``3 (0_obj0), 1 (1_obj1)``."""
+        positions = torch.as_tensor(samples).tolist()
+        trainer = self.trainer
+        loaders = trainer.train_dataloader if stage == "train" else trainer.val_dataloaders
+        loader = loaders[0] if isinstance(loaders, list | tuple) else loaders
+        dataset = getattr(loader, "dataset", None)
+        if not hasattr(dataset, "sample_name"):
+            return ", ".join(map(str, positions))
+        return ", ".join(f"{i} ({dataset.sample_name(i)})" for i in positions)
 
     def _shared_step(self, batch: Mapping[str, Any], stage: str):
         pred = self(batch["x"])
