@@ -1,9 +1,10 @@
 # @package _global_
 # Shared by the conf/experiment/sim/ recipes: the approach-view synthetic set (data=synthetic_sim,
-# `make data-sim`), stereo-like depth, 128 px input, 12 epochs of 100 batches of 8 (1,200 Adam
-# steps; 30-60 min for PEGG-Net on one CPU thread of this shared machine) with the learning rate
-# halved every 4 epochs, bf16-mixed + channels_last, validation on the held-out 10 % (240 scenes)
-# every 4 epochs. Each recipe adds the model and modality; all four have the same budget.
+# `make data-sim`), stereo-like depth, 128 px input, 8 epochs of 100 batches of 8 (800 Adam
+# steps; 25-50 min for PEGG-Net on one thread of this shared 2-core machine) with the learning
+# rate halved after 4 epochs (epoch-based, so the first N epochs of a longer run are an N-epoch
+# run), bf16-mixed + channels_last, validation on the held-out 10 % (240 scenes) every 4 epochs.
+# Each recipe adds the model and modality; all four have the same budget.
 defaults:
   - override /data: synthetic_sim
   - override /trainer: cpu
@@ -17,7 +18,7 @@ module:
   lr_step: 4
   lr_gamma: 0.5
 trainer:
-  max_epochs: 12
+  max_epochs: 8
   check_val_every_n_epoch: 4
   num_sanity_val_steps: 0
   log_every_n_steps: 20
