@@ -9,6 +9,7 @@ import torch
 from pegg.geometry import grasps_to_rectangles, polygon_mask
 from pegg.iou import (
     convex_intersection_areas,
+    convex_row_spans,
     polygon_areas,
     raster_areas,
     rectangle_iou_exact,
@@ -103,6 +104,17 @@ def test_raster_areas_count_the_pixels_of_polygon_mask():
     a, _ = random_pairs(120, seed=1)
     counts = [np.count_nonzero(polygon_mask(r, (80, 80))) for r in a]
     np.testing.assert_array_equal(raster_areas(a), counts)
+
+
+def test_row_spans_are_the_same_from_numpy_and_torch():
+    a, _ = random_pairs(120, seed=3)
+    a = np.round(a * 2) / 2  # half-pixel corners: many span ends exactly on a column
+    rows = np.floor(a[..., 0].min(-1)).clip(min=0)[:, None] + np.arange(40.0)
+    from_numpy = convex_row_spans(a, rows)
+    from_torch = convex_row_spans(torch.from_numpy(a), torch.from_numpy(rows))
+    assert all(isinstance(end, np.ndarray) for end in from_numpy)
+    for got, want in zip(from_numpy, from_torch, strict=True):
+        np.testing.assert_array_equal(got, want.numpy())
 
 
 def test_pairs_score_one_rectangle_against_many():

@@ -48,17 +48,16 @@ def _polygon_pixels(polys: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarr
     :func:`pegg.geometry.polygon_mask`, found from its row spans
     (:func:`pegg.iou.convex_row_spans`) instead of testing every pixel of its bounding box."""
     height, width = int(shape[0]), int(shape[1])
-    p = torch.from_numpy(np.ascontiguousarray(polys, dtype=np.float64))
-    low = torch.floor(p[..., 0].amin(-1)).clamp(min=0)
-    high = p[..., 0].amax(-1).clamp(max=height - 1)
-    count = int((high - low).max().clamp(min=0)) + 1
-    rows = low[:, None] + torch.arange(count, dtype=p.dtype)
+    p = np.ascontiguousarray(polys, dtype=np.float64)
+    low = np.floor(p[..., 0].min(-1)).clip(min=0)
+    high = p[..., 0].max(-1).clip(max=height - 1)
+    count = int((high - low).max().clip(min=0)) + 1
+    rows = low[:, None] + np.arange(count, dtype=np.float64)
     first, last = convex_row_spans(p, rows)
-    row_np, first_np = rows.numpy(), first.numpy()
-    last_np = last.clamp(max=width - 1).numpy()
-    inside = (row_np < height) & (first_np <= last_np)
-    spans = np.where(inside, last_np - first_np + 1, 0).astype(np.int64).ravel()
-    start = np.where(inside, row_np * width + first_np, 0).astype(np.int64).ravel()
+    last = last.clip(max=width - 1)
+    inside = (rows < height) & (first <= last)
+    spans = np.where(inside, last - first + 1, 0).astype(np.int64).ravel()
+    start = np.where(inside, rows * width + first, 0).astype(np.int64).ravel()
     ids = np.repeat(np.repeat(np.arange(len(p)), count), spans)
     flat = np.repeat(start - (np.cumsum(spans) - spans), spans) + np.arange(int(spans.sum()))
     return ids, flat

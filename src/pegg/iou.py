@@ -15,6 +15,7 @@ input's kind); computation is in float64 torch.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import torch
@@ -58,42 +59,49 @@ def _as_torch64(x: Array) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(x, dtype=np.float64))
 
 
-def convex_row_spans(polys: torch.Tensor, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def _kind(x: ArrayT) -> Any:
+    """The array library of ``x``: ``torch`` for a tensor, else ``numpy``."""
+    return torch if isinstance(x, torch.Tensor) else np
+
+
+def convex_row_spans(polys: ArrayT, rows: ArrayT) -> tuple[ArrayT, ArrayT]:
     """First and last integer column inside convex polygons ``(N, V, 2)`` on rows ``(N, R)``.
 
     Columns are non-negative; an empty row has ``first > last``. On a row, a convex polygon is
     the stretch of columns that every edge's half-plane allows, within the polygon's row and
     column extent; a bound within ``_NEAR_INTEGER`` of an integer is decided by
-    :func:`points_in_polygon`, so spans agree pixel for pixel with it.
+    :func:`points_in_polygon`, so spans agree pixel for pixel with it. Float64 numpy arrays or
+    torch tensors (the result has the input's kind; numpy is faster for a few polygons).
     """
+    xp = _kind(polys)
     nxt = polys[:, [*range(1, polys.shape[1]), 0]]
     ri, ci = polys[..., 0], polys[..., 1]
-    dr, dc = (nxt - polys).unbind(-1)
+    dr, dc = (nxt - polys)[..., 0], (nxt - polys)[..., 1]
     # Orientation (+1 or -1; a flat polygon counts as +1): going down an edge of a polygon of
     # positive orientation, the inside lies at larger columns, so the edge bounds from the left.
-    orient = 1 - 2 * (_cross(polys, nxt).sum(-1, keepdim=True) < 0).to(polys.dtype)
-    side = (torch.sign(dr) * orient)[..., None]  # +1: left bound, -1: right, 0: horizontal
-    slope = dc / torch.where(dr == 0, 1.0, dr)
-    inf = torch.tensor(math.inf, dtype=polys.dtype, device=polys.device)
-    zero = torch.zeros((), dtype=polys.dtype, device=polys.device)
+    orient = xp.where(_cross(polys, nxt).sum(-1)[:, None] < 0, -1.0, 1.0)
+    side = (xp.sign(dr) * orient)[..., None]  # +1: left bound, -1: right, 0: horizontal
+    slope = dc / xp.where(dr == 0, 1.0, dr)
     x = ci[..., None] + (rows[:, None, :] - ri[..., None]) * slope[..., None]  # (N, V, R)
     # Adding 0 or -inf (+inf) keeps only the left (right) bounds, cheaper than masking.
-    left = (x + torch.where(side > 0, zero, -inf)).amax(1)
-    right = (x + torch.where(side < 0, zero, inf)).amin(1)
-    cmin, cmax = ci.amin(1, keepdim=True), ci.amax(1, keepdim=True)
-    in_rows = (ri.amin(1, keepdim=True) <= rows) & (rows <= ri.amax(1, keepdim=True))
-    bounds = torch.stack([torch.maximum(left, cmin), torch.minimum(right, cmax)])
-    bounds = torch.where(in_rows, bounds, torch.stack([inf, -inf])[:, None, None])
-    ends = torch.stack([torch.ceil(bounds[0]), torch.floor(bounds[1])])
-    nearest = torch.round(bounds)
-    near = (bounds - nearest).abs() < _NEAR_INTEGER
+    left = xp.amax(x + xp.where(side > 0, 0.0, -math.inf), 1)
+    right = xp.amin(x + xp.where(side < 0, 0.0, math.inf), 1)
+    cmin, cmax = xp.amin(ci, 1)[:, None], xp.amax(ci, 1)[:, None]
+    in_rows = (xp.amin(ri, 1)[:, None] <= rows) & (rows <= xp.amax(ri, 1)[:, None])
+    bounds = xp.stack([xp.maximum(left, cmin), xp.minimum(right, cmax)])
+    empty = xp.stack([xp.full_like(ri[:1, :1], math.inf), xp.full_like(ri[:1, :1], -math.inf)])
+    bounds = xp.where(in_rows, bounds, empty)
+    ends = xp.stack([xp.ceil(bounds[0]), xp.floor(bounds[1])])
+    nearest = xp.round(bounds)
+    with np.errstate(invalid="ignore"):  # inf - inf on empty rows: NaN, never near
+        near = xp.abs(bounds - nearest) < _NEAR_INTEGER
     if bool(near.any()):
-        end, idx, row = near.nonzero(as_tuple=True)
+        end, idx, row = near.nonzero(as_tuple=True) if xp is torch else near.nonzero()
         col = nearest[end, idx, row]
         inside = points_in_polygon(rows[idx, row, None], col[:, None], polys[idx])[:, 0]
-        step = 1.0 - 2.0 * end.to(polys.dtype)  # outside: first moves right, last moves left
-        ends[end, idx, row] = torch.where(inside, col, col + step)
-    return ends[0].clamp(min=0), ends[1]
+        step = 1.0 - 2.0 * end  # outside: first moves right, last moves left
+        ends[end, idx, row] = xp.where(inside, col, col + step)
+    return ends[0].clip(min=0), ends[1]
 
 
 def _row_grid(low: torch.Tensor, count: int) -> torch.Tensor:
@@ -167,7 +175,7 @@ def rectangle_iou_raster_pairs(a: ArrayT, b: ArrayT, pairs: Array | None = None)
     return iou if isinstance(a, torch.Tensor) else iou.numpy()
 
 
-def _cross(u: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+def _cross(u: ArrayT, v: ArrayT) -> ArrayT:
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
