@@ -14,11 +14,14 @@ from .registry import (
     model_options,
     register_model,
 )
+from .released import ReleasedWeights, ReleasedWeightsError, read_released
 from .summary import count_flops, count_parameters, model_summary
 
 __all__ = [
     "GraspMaps",
     "PretrainedError",
+    "ReleasedWeights",
+    "ReleasedWeightsError",
     "available_models",
     "available_pretrained",
     "build_model",
@@ -29,5 +32,6 @@ __all__ = [
     "model_options",
     "model_summary",
     "pretrained",
+    "read_released",
     "register_model",
 ]

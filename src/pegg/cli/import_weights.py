@@ -1,0 +1,89 @@
+"""``pegg-import``: released weights (PEGG-Net, GR-ConvNet, GG-CNN, GG-CNN2) -> a pegg checkpoint.
+
+Example::
+
+    pegg-import 220216_1426_peggnet_cornell_rgbd_224/epoch_36_iou_0.99_statedict.pt \\
+        --out checkpoints/peggnet_cornell_rgbd_224.ckpt
+    python eval.py ckpt_path=checkpoints/peggnet_cornell_rgbd_224.ckpt data=cornell data.root=...
+
+A file it cannot use, or an option that does not suit it, is one line on stderr and exit status
+2; nothing is written then, and an existing ``--out`` is kept unless ``--force``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import NoReturn
+
+from pegg.data.normalise import MODALITIES
+from pegg.models.released import RELEASED_MODELS, ReleasedWeightsError
+from pegg.training.checks import ConfigError
+
+PROG = "pegg-import"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        print(f"{PROG}: error: {message} (see {PROG} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog=PROG,
+        description="Convert released weights of PEGG-Net, GR-ConvNet, GG-CNN or GG-CNN2 (state "
+        "dicts or whole pickled networks, torch's zip or legacy format) into a pegg checkpoint. "
+        "No code from the file is run.",
+    )
+    parser.add_argument("src", help="the released file (e.g. epoch_36_iou_0.99_statedict.pt)")
+    parser.add_argument("--out", required=True, help="the checkpoint to write (e.g. net.ckpt)")
+    parser.add_argument(
+        "--model",
+        choices=list(RELEASED_MODELS),
+        help="the network (default: detected from the file)",
+    )
+    parser.add_argument(
+        "--modality",
+        choices=list(MODALITIES),
+        help="input modality (default: from the network's input channels, 1 / 3 / 4)",
+    )
+    parser.add_argument(
+        "--input-size",
+        type=int,
+        help="input side in pixels (default: from the release folder's name, else the "
+        "original training script's default: PEGG-Net 480, GR-ConvNet 224, GG-CNN(2) 300)",
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``pegg-import``; returns the exit status (0, or 2 for bad input)."""
+    args = _parser().parse_args(argv)
+    from pegg.training.import_weights import check_output, import_weights, save_checkpoint
+
+    try:
+        check_output(args.out, args.force)
+        module = import_weights(args.src, args.model, args.modality, args.input_size)
+        out = save_checkpoint(module, args.out, args.force)
+    except (ReleasedWeightsError, ConfigError) as error:
+        print(f"{PROG}: error: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"{PROG}: error: cannot write --out {args.out}: {error}", file=sys.stderr)
+        return 2
+    hp, source = module.hparams, module.imported_from
+    options = ", ".join(f"{k} {v}" for k, v in hp.model.items() if k != "name")
+    print(
+        f"{PROG}: wrote {out}\n"
+        f"  network: {source['network']} ({hp.model['name']}: {options})\n"
+        f"  modality {hp.modality}, input {hp.input_size} px ({source['input_size_from']})\n"
+        f"  from {source['source']} ({source['format']}; sha256 {source['sha256'][:16]}...)\n"
+        f"evaluate: python eval.py ckpt_path={out} data=<cornell|jacquard> data.root=<dataset>"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
