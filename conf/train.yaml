@@ -38,6 +38,8 @@ module:
   weight_decay: 0.0
   lr_step: null
   lr_gamma: 0.5
+  # epochs (from 0) after which lr is multiplied by lr_gamma, e.g. [24, 39]; not with lr_step
+  lr_milestones: null
   modality: ${data.modality}
   input_size: ${data.input_size}
   channels_last: ${channels_last}

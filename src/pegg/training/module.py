@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import lightning as L
@@ -49,7 +49,10 @@ class GraspModule(L.LightningModule):
         lr: Adam learning rate.
         weight_decay: Adam weight decay.
         lr_step: epochs between learning-rate decays (``None``: constant rate).
-        lr_gamma: decay factor of each step.
+        lr_milestones: epochs at which the rate decays instead (``MultiStepLR``): counted from
+            0 like Lightning's, the rate is multiplied by ``lr_gamma`` once ``m`` epochs are done
+            for each milestone ``m``. Not together with ``lr_step``.
+        lr_gamma: decay factor of each step or milestone.
         modality: input modality the network is trained on (``d``, ``rgb``, ``rgbd``); stored
             in the checkpoint so evaluation can refuse data of another modality.
         input_size: side of the square input in pixels (stored for the same reason).
@@ -68,6 +71,7 @@ class GraspModule(L.LightningModule):
         weight_decay: float = 0.0,
         lr_step: int | None = None,
         lr_gamma: float = 0.5,
+        lr_milestones: Sequence[int] | None = None,
         modality: str = "rgbd",
         input_size: int = 224,
         channels_last: bool = False,
@@ -75,6 +79,12 @@ class GraspModule(L.LightningModule):
         metric: Mapping[str, Any] | None = None,
     ) -> None:
         super().__init__()
+        milestones = None if lr_milestones is None else [int(m) for m in lr_milestones]
+        if milestones is not None and (lr_step or milestones != sorted(set(milestones))):
+            raise ValueError(
+                f"lr_milestones={lr_milestones!r}: give increasing epochs, and not together with "
+                f"lr_step={lr_step!r}"
+            )
         model, loss = _model_options(_plain(model), modality), _plain(loss) or {"name": "smooth_l1"}
         detection, metric = _plain(detection) or {}, _plain(metric) or {}
         self.save_hyperparameters(
@@ -85,6 +95,7 @@ class GraspModule(L.LightningModule):
                 "weight_decay": weight_decay,
                 "lr_step": lr_step,
                 "lr_gamma": lr_gamma,
+                "lr_milestones": milestones,
                 "modality": modality,
                 "input_size": input_size,
                 "channels_last": channels_last,
@@ -201,11 +212,17 @@ class GraspModule(L.LightningModule):
         optimizer = torch.optim.Adam(
             self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
         )
-        if not self.hparams.lr_step:
+        gamma = self.hparams.lr_gamma
+        if self.hparams.lr_milestones:
+            scheduler = torch.optim.lr_scheduler.MultiStepLR(
+                optimizer, milestones=self.hparams.lr_milestones, gamma=gamma
+            )
+        elif self.hparams.lr_step:
+            scheduler = torch.optim.lr_scheduler.StepLR(
+                optimizer, step_size=self.hparams.lr_step, gamma=gamma
+            )
+        else:
             return optimizer
-        scheduler = torch.optim.lr_scheduler.StepLR(
-            optimizer, step_size=self.hparams.lr_step, gamma=self.hparams.lr_gamma
-        )
         return {
             "optimizer": optimizer,
             "lr_scheduler": {"scheduler": scheduler, "interval": "epoch"},

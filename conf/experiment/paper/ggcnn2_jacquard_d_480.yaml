@@ -1,0 +1,20 @@
+# @package _global_
+# GG-CNN2, Jacquard depth, 480 px, with the official recipe.
+#   python train.py experiment=paper/ggcnn2_jacquard_d_480 data.root=/data/jacquard trainer=gpu
+# The paper's Jacquard table gives this figure beside PEGG-Net's 480 px rows; it does not
+# say at which input size the baseline's own result was obtained.
+defaults:
+  - override /data: jacquard
+  - override /model: ggcnn2
+  - override /modality: d
+  - override /budget: paper
+
+task_name: paper/ggcnn2_jacquard_d_480
+data:
+  train_fraction: 0.9
+  input_size: 480
+  augment: false       # Jacquard is trained without augmentation
+# the published figure: % of held-out images with a correct grasp (rectangle metric)
+paper:
+  accuracy: 84.0
+  table: Jacquard
