@@ -14,6 +14,9 @@ ckpt_path: ???
 split: test
 # how many pictures of predicted grasps to write (the most confident images)
 num_pictures: 8
+# also write jacquard_output.txt, the lineage's Jacquard simulated-grasp-trial submission (per
+# image its name, then x;y;theta;w;h of the best grasp in the original image's pixels); Jacquard only
+jacquard_output: false
 data:
   modality: null
   input_size: null

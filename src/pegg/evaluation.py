@@ -16,11 +16,14 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, open_dict
 from tqdm import tqdm
 
+from pegg.data.jacquard import JacquardDataset, format_jacquard_grasps, image_side
+from pegg.data.normalise import needs_rgb
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
 from pegg.training.checkpoint import load_module
 from pegg.training.checks import (
+    ConfigError,
     check_checkpoint,
     check_checkpoint_matches,
     check_data_root,
@@ -33,6 +36,9 @@ from pegg.training.results import output_dir
 from pegg.viz import save_png
 
 log = logging.getLogger(__name__)
+
+#: The lineage's Jacquard simulated-grasp-trial submission, written with ``jacquard_output=true``.
+JACQUARD_OUTPUT = "jacquard_output.txt"
 
 CSV_FIELDS = [
     "index",
@@ -119,6 +125,37 @@ def _rows(
     return rows
 
 
+def check_jacquard_output(data: DictConfig) -> None:
+    """``jacquard_output=true`` needs Jacquard data (or synthetic data in its layout) seen
+    without augmentation; raises ``ConfigError`` otherwise."""
+    target = str(data.get("_target_", ""))
+    jacquard = target.endswith("JacquardDataModule") or (
+        target.endswith("SyntheticDataModule") and data.get("format") == "jacquard"
+    )
+    if not jacquard:
+        raise ConfigError(
+            "jacquard_output=true writes Jacquard's simulated-grasp-trial file: it needs "
+            f"data=jacquard (or data=synthetic with data.format=jacquard), got {target}"
+        )
+    if data.get("augment"):
+        raise ConfigError(
+            "jacquard_output=true needs data.augment=false: the file holds grasps of the "
+            "images as they are"
+        )
+
+
+def jacquard_lines(dataset: JacquardDataset, index: int, grasps: Any) -> list[str]:
+    """The submission lines of sample ``index``: per detected grasp, the image's name
+    (``<n>_<object>``) then ``x;y;theta;w;h`` in the original image's pixels (scaled by the
+    image side / ``input_size``, for any input size) and Jacquard's angle sign."""
+    sample = dataset.samples[index]
+    scale = image_side(sample, rgb=needs_rgb(dataset.modality)) / dataset.input_size
+    fields = [getattr(grasps, f).cpu().numpy() for f in ("centers", "angles", "openings", "jaws")]
+    return [
+        line for grasp in format_jacquard_grasps(*fields, scale) for line in (sample.name, grasp)
+    ]
+
+
 PhysicsCheck = Callable[[int, Grasps], bool]
 """``check(index, grasp)``: whether ``grasp`` (one grasp, network-input pixels) on dataset sample
 ``index`` lifts an object when executed (``pegg.sim.physics.PhysicsChecker``)."""
@@ -144,10 +181,13 @@ def evaluate(
     check_checkpoint_matches(hp, modality)
     check_input_size(cfg.data.input_size, hp.model["name"], input_multiple(hp.model["name"]))
     check_data_root(cfg.data)
+    if cfg.get("jacquard_output"):
+        check_jacquard_output(cfg.data)
     check = None if physics is None else physics(str(cfg.data.root), int(cfg.data.input_size))
 
     datamodule = instantiate(cfg.data, _convert_="all")
     loader = _loader(datamodule, str(cfg.split))
+    submission: list[str] | None = [] if cfg.get("jacquard_output") else None
     device = _device(str(cfg.get("device", "auto")))
     metric = module.make_metric(keep_results=True).to(device)
     module.to(device).eval()
@@ -173,6 +213,8 @@ def evaluate(
                 threshold=metric.threshold,
             )
             for i, index in enumerate(batch["index"].tolist()):
+                if submission is not None:
+                    submission += jacquard_lines(loader.dataset, index, grasps[i])
                 position = len(indices)
                 indices.append(index)
                 num_gt.append(int(batch["rects"][i].shape[0]))
@@ -247,5 +289,8 @@ def evaluate(
         "results_csv": str(out / "results.csv"),
         "pictures": str(pictures) if pictures else None,
     }
+    if submission is not None:
+        (out / JACQUARD_OUTPUT).write_text("".join(f"{line}\n" for line in submission))
+        summary["jacquard_output"] = str(out / JACQUARD_OUTPUT)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

@@ -39,6 +39,8 @@ def run(cfg: DictConfig) -> float:
         f"{summary['split']} split){lifted}\nper-image results: {summary['results_csv']}\n"
         f"pictures: {summary['pictures']}"
     )
+    if "jacquard_output" in summary:
+        print(f"Jacquard submission: {summary['jacquard_output']}")
     return summary["accuracy"]
 
 

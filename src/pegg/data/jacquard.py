@@ -39,6 +39,7 @@ __all__ = [
     "JacquardSample",
     "find_jacquard_samples",
     "first_jacquard_sample",
+    "format_jacquard_grasps",
     "image_side",
     "jacquard_label_files",
     "read_jacquard_grasps",
@@ -97,6 +98,24 @@ def read_jacquard_grasps(path: Path | str, scale: float = 1.0) -> np.ndarray:
     x, y, theta, opening, jaw = grasps.T
     rects = grasps_to_rectangles(np.stack([y, x], axis=1), -theta * math.pi / 180, opening, jaw)
     return scale_rectangles(rects, scale)
+
+
+def format_jacquard_grasps(
+    centers: np.ndarray, angles: np.ndarray, openings: np.ndarray, jaws: np.ndarray, scale: float
+) -> list[str]:
+    """Grasp lines ``x;y;theta;w;h`` (two decimals), the inverse of :func:`read_jacquard_grasps`.
+
+    ``centers`` ``(N, 2)`` (row, col) px, ``angles`` rad, ``openings`` and ``jaws`` px of an
+    image resized by ``1 / scale``: coordinates and sizes are multiplied by ``scale`` (back to
+    the original image's pixels) and the angle is written in Jacquard's degrees (``-angle``).
+    """
+    centers = np.asarray(centers, dtype=np.float64).reshape(-1, 2) * scale
+    degrees = -np.degrees(np.asarray(angles, dtype=np.float64)).reshape(-1)
+    sizes = np.stack([np.asarray(openings), np.asarray(jaws)], axis=1).astype(np.float64) * scale
+    return [
+        f"{col:.2f};{row:.2f};{theta:.2f};{opening:.2f};{jaw:.2f}"
+        for (row, col), theta, (opening, jaw) in zip(centers, degrees, sizes, strict=True)
+    ]
 
 
 @dataclass
