@@ -19,9 +19,9 @@ import torch
 from pegg.cli.import_weights import main as pegg_import
 from pegg.models import ReleasedWeightsError, count_parameters, read_released
 from pegg.models.released import ORIGINAL_LAYERS, RELEASED_MODELS
+from pegg.training.checkpoint import load_module, save_checkpoint
 from pegg.training.checks import ConfigError
-from pegg.training.import_weights import IMPORT_KEY, import_weights, save_checkpoint
-from pegg.training.run import load_module
+from pegg.training.import_weights import IMPORT_KEY, import_weights
 
 SIDES = {"pegg": 32, "grconvnet": 32, "ggcnn": 48, "ggcnn2": 32}  # output side = input side
 
@@ -214,7 +214,6 @@ def test_imported_checkpoint_is_scored_by_eval(tmp_path):
     from datasets_fixtures import make_jacquard
     from hydra import compose, initialize_config_dir
 
-    import pegg.training.resolvers  # noqa: F401
     from pegg.cli.common import CONFIG_DIR
     from pegg.evaluation import evaluate
 
@@ -254,10 +253,15 @@ def test_existing_output_is_kept_unless_forced(tmp_path, capsys):
     assert load_module(out).hparams.model == {"name": "ggcnn", "in_channels": 1}
 
 
-def test_save_checkpoint_refuses_a_folder(tmp_path):
-    module = import_weights(save(original("ggcnn", 1).state_dict(), tmp_path / "g.pt"))
-    with pytest.raises(ConfigError, match="is a folder"):
-        save_checkpoint(module, tmp_path)
+def test_output_folder_is_refused_and_save_checkpoint_never_overwrites(tmp_path, capsys):
+    src = save(original("ggcnn", 1).state_dict(), tmp_path / "g.pt")
+    assert pegg_import([str(src), "--out", str(tmp_path)]) == 2
+    assert "is a folder; give the checkpoint's file name" in capsys.readouterr().err
+    out = tmp_path / "net.ckpt"
+    out.write_text("precious")
+    with pytest.raises(FileExistsError, match="exists; not overwritten"):
+        save_checkpoint(import_weights(src), out)
+    assert out.read_text() == "precious"
 
 
 # --- bad input: one line naming the file, nothing written ----------------------------------

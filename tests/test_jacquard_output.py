@@ -14,15 +14,14 @@ from datasets_fixtures import make_jacquard
 from hydra import compose, initialize_config_dir
 from torch import nn
 
-import pegg.training.resolvers  # noqa: F401
 from pegg.cli.common import CONFIG_DIR
 from pegg.data.jacquard import format_jacquard_grasps, read_jacquard_grasps
 from pegg.encoding import OPENING_SCALE
 from pegg.evaluation import JACQUARD_OUTPUT, evaluate
 from pegg.geometry import Grasps
 from pegg.models import GraspMaps, registry
+from pegg.training.checkpoint import save_checkpoint
 from pegg.training.checks import ConfigError
-from pegg.training.import_weights import save_checkpoint
 from pegg.training.module import GraspModule
 
 SIDE = 96  # the test images' side (the real dataset's is 1024)
@@ -70,7 +69,7 @@ def jacquard_root(tmp_path_factory):
 def run_eval(tmp_path, root, input_size, *overrides):
     ckpt = tmp_path / "blob.ckpt"
     module = GraspModule({"name": "blob", "in_channels": 4}, input_size=input_size)
-    save_checkpoint(module, ckpt, force=True)
+    save_checkpoint(module, ckpt, overwrite=True)
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         cfg = compose(
             "eval",

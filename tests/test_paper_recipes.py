@@ -15,7 +15,6 @@ from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
-import pegg.training.resolvers  # noqa: F401
 from pegg.cli.common import CONFIG_DIR
 
 REPO = Path(__file__).resolve().parents[1]
@@ -136,7 +135,9 @@ def test_command_line_overrides_an_experiments_settings():
 
 def test_figures_agree_with_the_sweeps_published_tables():
     def published(sweep: str) -> dict:
-        callbacks = yaml.safe_load((REPO / "sweeps" / f"{sweep}.yaml").read_text())["hydra"]
+        callbacks = yaml.safe_load((Path(CONFIG_DIR) / "sweep" / f"{sweep}.yaml").read_text())[
+            "hydra"
+        ]
         return callbacks["callbacks"]["results"]["published"]
 
     sizes, baselines = published("input_size"), published("baselines")
@@ -159,7 +160,7 @@ def test_readme_lists_every_experiment_with_its_command_and_figure():
 def test_milestones_must_increase_and_exclude_lr_step():
     from pegg.training.module import GraspModule
 
-    model = {"name": "ggcnn", "in_channels": 1}
+    model = {"name": "ggcnn"}
     with pytest.raises(ValueError, match=r"lr_milestones=\[39, 24\]: give increasing epochs"):
         GraspModule(model, lr_milestones=[39, 24])
     with pytest.raises(ValueError, match="not together with lr_step=10"):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import NoReturn
 
 from pegg.data.normalise import MODALITIES
@@ -58,15 +59,22 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_output(out: Path, force: bool) -> None:
+    if out.is_dir():
+        raise ConfigError(f"--out {out} is a folder; give the checkpoint's file name")
+    if out.exists() and not force:
+        raise ConfigError(f"--out {out} exists; pass --force to overwrite it")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``pegg-import``; returns the exit status (0, or 2 for bad input)."""
     args = _parser().parse_args(argv)
-    from pegg.training.import_weights import check_output, import_weights, save_checkpoint
+    from pegg.training.import_weights import import_weights, save_imported
 
     try:
-        check_output(args.out, args.force)
+        _check_output(Path(args.out), args.force)
         module = import_weights(args.src, args.model, args.modality, args.input_size)
-        out = save_checkpoint(module, args.out, args.force)
+        out = save_imported(module, args.out, overwrite=args.force)
     except (ReleasedWeightsError, ConfigError) as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2

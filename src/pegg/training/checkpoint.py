@@ -1,4 +1,5 @@
-"""Loading a trained :class:`~pegg.training.module.GraspModule` from its checkpoint.
+"""Loading a trained :class:`~pegg.training.module.GraspModule` from its checkpoint, and writing
+one for a module that was not trained by Lightning (imported weights).
 
 A checkpoint holds the module's hyperparameters (model options, loss, modality, input size) and
 its weights; the network is rebuilt from the model registry, never unpickled. ``pretrained:<name>``
@@ -7,16 +8,20 @@ names a checkpoint shipped with pegg (:mod:`pegg.models.shipped`).
 
 from __future__ import annotations
 
+import os
+import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import lightning.pytorch as pl
 import torch
 
 from pegg.errors import CheckpointError
 from pegg.training.checks import check_checkpoint
 from pegg.training.module import GraspModule
 
-__all__ = ["check_resumable", "load_module", "read_checkpoint"]
+__all__ = ["check_resumable", "load_module", "read_checkpoint", "save_checkpoint"]
 
 #: The hyperparameters every ``GraspModule`` checkpoint holds (what evaluation reads first).
 REQUIRED_HPARAMS = ("model", "modality", "input_size")
@@ -114,3 +119,37 @@ def check_resumable(path: str | Path, module: GraspModule, key: str = "ckpt_path
             "checkpoints/last.ckpt"
         )
     _load_weights(module, state, key, path)
+
+
+def save_checkpoint(
+    module: GraspModule,
+    path: str | Path,
+    overwrite: bool = False,
+    extra: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write ``module`` as a Lightning checkpoint (weights, hyperparameters and the ``extra``
+    top-level entries, plain data only) that :func:`load_module` reads like a trained one; it
+    holds no training state, so a run cannot resume from it (:func:`check_resumable`).
+
+    Written atomically: a temporary file beside ``path``, then renamed, so an error leaves no
+    file behind. Raises ``FileExistsError`` for an existing ``path`` unless ``overwrite``.
+    """
+    path = Path(path)
+    if path.exists() and (path.is_dir() or not overwrite):
+        raise FileExistsError(f"{path} exists" + ("" if path.is_dir() else "; not overwritten"))
+    checkpoint = {
+        "pytorch-lightning_version": pl.__version__,
+        "state_dict": module.state_dict(),
+        "hyper_parameters": dict(module.hparams),
+        **(extra or {}),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(checkpoint, f)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

@@ -1,5 +1,5 @@
 """Released weights as a pegg checkpoint: ``import_weights(path) -> GraspModule`` and
-``save_checkpoint``, the work behind ``pegg-import``.
+``save_imported``, the work behind ``pegg-import``.
 
 The checkpoint is Lightning's format (``state_dict`` + ``hyper_parameters``), so ``eval.py
 ckpt_path=...``, ``python -m pegg.sim --ckpt ...`` and ``GraspModule.load_from_checkpoint`` take
@@ -9,20 +9,15 @@ and what its release folder's name says.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
-from typing import Any
-
-import lightning.pytorch as pl
-import torch
 
 from pegg.data.normalise import MODALITIES, channels_for
 from pegg.models.released import ReleasedWeights, read_released
+from pegg.training.checkpoint import save_checkpoint
 from pegg.training.checks import ConfigError, check_input_size, check_modality, input_multiple
 from pegg.training.module import GraspModule
 
-__all__ = ["IMPORT_KEY", "check_output", "import_weights", "save_checkpoint"]
+__all__ = ["IMPORT_KEY", "import_weights", "save_imported"]
 
 #: Checkpoint entry holding where imported weights came from.
 IMPORT_KEY = "imported_from"
@@ -70,7 +65,7 @@ def import_weights(
     ``model``, ``modality`` (``d``, ``rgb``, ``rgbd``) and ``input_size`` (pixels) override what
     is detected: the network from the file, the modality from its input channels, the size from
     the release folder's name (PEGG-Net) or the original training script's default. The module's
-    ``imported_from`` attribute records the provenance that ``save_checkpoint`` writes.
+    ``imported_from`` attribute records the provenance that ``save_imported`` writes.
     Raises ``ReleasedWeightsError`` for a file it cannot use, ``ConfigError`` for an option.
     """
     released = read_released(path, model)
@@ -89,36 +84,7 @@ def import_weights(
     return module.eval()
 
 
-def check_output(out: str | Path, force: bool = False) -> Path:
-    """``out`` as a checkpoint path to write; refuses a folder, or an existing file unless
-    ``force``."""
-    out = Path(out)
-    if out.is_dir():
-        raise ConfigError(f"--out {out} is a folder; give the checkpoint's file name")
-    if out.exists() and not force:
-        raise ConfigError(f"--out {out} exists; pass --force to overwrite it")
-    return out
-
-
-def save_checkpoint(module: GraspModule, out: str | Path, force: bool = False) -> Path:
-    """Write ``module`` as a Lightning checkpoint at ``out``, atomically (a temporary file in the
-    same folder, then renamed): an error leaves nothing behind and no half-written file."""
-    out = check_output(out, force)
-    checkpoint: dict[str, Any] = {
-        "epoch": 0,
-        "global_step": 0,
-        "pytorch-lightning_version": pl.__version__,
-        "state_dict": module.state_dict(),
-        "hyper_parameters": dict(module.hparams),
-        IMPORT_KEY: dict(getattr(module, "imported_from", {})),
-    }
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(checkpoint, f)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return out
+def save_imported(module: GraspModule, out: str | Path, overwrite: bool = False) -> Path:
+    """Write an imported module as a checkpoint at ``out`` with its ``imported_from`` entry
+    (``pegg.training.checkpoint.save_checkpoint``: atomic, no overwrite unless asked)."""
+    return save_checkpoint(module, out, overwrite, {IMPORT_KEY: dict(module.imported_from)})
