@@ -116,7 +116,7 @@ def test_the_sweeps_share_one_base_file_and_are_real_files():
     folder = Path(CONFIG_DIR) / "sweep"
     assert folder.is_dir() and not folder.is_symlink()
     sweeps = sorted(p.stem for p in folder.glob("*.yaml"))
-    assert sweeps == ["ablation", "baselines", "input_size", "optuna"]
+    assert sweeps == ["ablation", "baselines", "cv", "input_size", "optuna"]
     for name in sweeps:
         text = (folder / f"{name}.yaml").read_text()
         assert "  - base/common\n" in text and "mode: MULTIRUN" not in text

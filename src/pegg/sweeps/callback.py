@@ -36,14 +36,16 @@ def write_results(
     published: Mapping[str, Any] | None = None,
     title: str = "",
     metric: str = "test/acc",
+    mean_std: bool = False,
 ) -> dict[str, Path]:
-    """Write ``results.csv``, ``results.md`` and ``results.png`` into ``sweep_dir``.
+    """Write ``results.csv``, ``results.md`` and ``results.png`` into ``sweep_dir``
+    (``mean_std``: the table's last row is each column's mean ± std, see ``results_table``).
 
     The CSV has one row per job: ``job``, every override key, ``input_size_used``, ``status``,
     ``metric`` (the name used), ``value`` (a fraction in [0, 1]) and ``error``.
     Returns the paths written, keyed ``csv``, ``md`` and ``png``.
     """
-    markdown = results_table(records, rows, columns, published, title, metric)
+    markdown = results_table(records, rows, columns, published, title, metric, mean_std)
     paths = {kind: Path(sweep_dir) / name for kind, name in OUTPUT_FILES.items()}
     write_csv(paths["csv"], records)
     paths["md"].write_text(markdown)
@@ -57,7 +59,7 @@ class SweepResults(Callback):
     Configured under ``hydra.callbacks`` (see ``conf/sweep/*.yaml``): ``rows``/``columns`` are
     override keys (e.g. ``ablation``/``modality``), ``metric`` the score read from each
     ``result.json`` (else the first of ``fallback_metrics`` present), ``published`` the paper's
-    figures in %.
+    figures in %, ``mean_std`` a last row of mean ± std over the rows (cross-validation folds).
     """
 
     def __init__(
@@ -68,6 +70,7 @@ class SweepResults(Callback):
         metric: str = "test/acc",
         published: Mapping[str, Any] | None = None,
         fallback_metrics: Sequence[str] = FALLBACK_METRICS,
+        mean_std: bool = False,
     ) -> None:
         if (rows is None) != (columns is None):
             raise ValueError(
@@ -80,6 +83,7 @@ class SweepResults(Callback):
         self.metric = metric
         self.published = as_published(published)
         self.fallback_metrics = tuple(fallback_metrics)
+        self.mean_std = bool(mean_std)
 
     def report(self, sweep_dir: str | Path) -> dict[str, Path]:
         """Collect ``sweep_dir``, write the three files, print and log the table and the paths."""
@@ -89,7 +93,14 @@ class SweepResults(Callback):
                 f"no job folders (with {OVERRIDES_FILE} or {RESULT_FILE}) in {sweep_dir}"
             )
         paths = write_results(
-            sweep_dir, records, self.rows, self.columns, self.published, self.title, self.metric
+            sweep_dir,
+            records,
+            self.rows,
+            self.columns,
+            self.published,
+            self.title,
+            self.metric,
+            self.mean_std,
         )
         written = "\n".join(f"  {path}" for path in paths.values())
         message = f"{paths['md'].read_text()}\nSweep results written:\n{written}"

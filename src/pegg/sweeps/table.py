@@ -5,6 +5,7 @@ Also the layout the chart shares: rows, columns and the records of every cell.
 
 from __future__ import annotations
 
+import statistics
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -13,10 +14,12 @@ from omegaconf import DictConfig, OmegaConf
 from pegg.sweeps.collect import Record
 from pegg.training.results import RESULT_FILE
 
-__all__ = ["DEFAULT_LABEL", "Published", "as_published", "results_table"]
+__all__ = ["DEFAULT_LABEL", "MEAN_STD_LABEL", "Published", "as_published", "results_table"]
 
 #: The label of a job that did not override the row or column key.
 DEFAULT_LABEL = "(default)"
+#: The label of the last row of a table with ``mean_std`` (e.g. over cross-validation folds).
+MEAN_STD_LABEL = "mean ± std"
 #: The paper's figures: ``{row: {column: percent}}``.
 Published = dict[str, dict[str, float]]
 
@@ -82,6 +85,15 @@ def cell_value(records: Sequence[Record]) -> float | None:
     """Mean score of the cell's successful runs (one run: its score); None when there is none."""
     values = [r["value"] for r in records if r["status"] == "ok" and r["value"] is not None]
     return sum(values) / len(values) if values else None
+
+
+def _mean_std_text(values: Sequence[float], rows: int) -> str:
+    """``mean ± sample std`` in % of a column's row scores; notes rows without a score."""
+    if not values:
+        return "n/a"
+    std = statistics.stdev(values) if len(values) > 1 else 0.0
+    text = f"{percent(statistics.fmean(values))} ± {percent(std)}"
+    return text + (f" ({len(values)} of {rows} rows)" if len(values) < rows else "")
 
 
 def _run_text(record: Record, metric: str) -> str:
@@ -188,12 +200,15 @@ def results_table(
     published: Mapping[str, Any] | None = None,
     title: str = "",
     metric: str = "test/acc",
+    mean_std: bool = False,
 ) -> str:
     """The sweep as markdown: a ``rows`` x ``columns`` grid like the paper's, or a list of runs.
 
     Grid cells show the score in % (a mean when several runs share a cell), ``failed`` or
     ``not run``, the best of each column in bold, and the paper's figure as ``(paper 91.0)``
     (``(paper —)`` where it has none) when ``published`` ({row: {column: percent}}) is given.
+    ``mean_std`` adds a last row with each column's mean ± sample standard deviation over its
+    rows' scores (the folds of a cross-validation).
     """
     if (rows is None) != (columns is None):
         raise ValueError(f"rows and columns go together, got rows={rows!r}, columns={columns!r}")
@@ -205,9 +220,12 @@ def results_table(
         if paper is not None
         else "This run's numbers."
     )
-    lines = _heading(
-        records, title, metric, comparison + " Best of each column in bold.", skip=(rows, columns)
-    )
+    comparison += " Best of each column in bold."
+    if mean_std:
+        comparison += (
+            f" Last row: {MEAN_STD_LABEL} of each column over its rows (sample standard deviation)."
+        )
+    lines = _heading(records, title, metric, comparison, skip=(rows, columns))
     row_labels, column_labels, cells = grid(records, rows, columns, paper)
     best = {}
     for column in column_labels:
@@ -223,6 +241,14 @@ def results_table(
                 text += f" (paper {figure:.1f})" if figure is not None else " (paper —)"
             line.append(text)
         body.append(line)
+    if mean_std:
+        scores = {
+            c: [v for r in row_labels if (v := cell_value(cells.get((r, c), []))) is not None]
+            for c in column_labels
+        }
+        body.append(
+            [MEAN_STD_LABEL, *(_mean_std_text(scores[c], len(row_labels)) for c in column_labels)]
+        )
     lines += _markdown_table([rows, *(f"{columns}={c}" for c in column_labels)], body)
     return "\n".join(lines + _failures(records)) + "\n"
 
