@@ -1,5 +1,5 @@
 # @package _global_
-# The official recipe (PEGG-Net's README and train.py defaults, docs/protocol.md): Adam, batch 8,
+# The official recipe (PEGG-Net's README and train.py, docs/protocol.md section 13): Adam, batch 8,
 # 50 epochs of 1000 batches; D or RGB: lr 1e-3 dropped x0.1 at epoch 40; RGB-D: lr 1e-2
 # dropped x0.1 at epochs 25 and 40. The lineage counts epochs from 1 and drops the rate before
 # those epochs, that is after 24 and 39 finished epochs: milestones 24 and 39 here (Lightning

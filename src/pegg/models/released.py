@@ -1,4 +1,5 @@
-"""Released weights of the lineage, read without its code and mapped onto pegg's networks.
+"""Released weights of the lineage, read without its code and mapped onto pegg's networks
+(the files and their formats: ``docs/protocol.md`` section 13).
 
 The public files are written by ``torch.save`` in one of two containers:
 
