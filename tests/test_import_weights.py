@@ -130,6 +130,15 @@ def test_ggcnn_state_dicts_give_the_original_outputs(name, legacy, in_channels, 
     assert_same_outputs(net, released.build(), SIDES[name])
 
 
+def test_storages_of_a_gpu_written_file_are_read_to_the_cpu(tmp_path):
+    net = original("grconvnet", 4, channel_size=16)
+    path = save(net, tmp_path / "epoch_30_iou_0.97", legacy=True)
+    data = path.read_bytes()
+    assert data.count(b"ctorch\nFloatStorage\n") == 1  # one GLOBAL, memoised afterwards
+    path.write_bytes(data.replace(b"ctorch\nFloatStorage\n", b"ctorch.cuda\nFloatStorage\n"))
+    assert_same_outputs(net, read_released(path).build(), SIDES["grconvnet"])
+
+
 def test_released_ch16_grconvnet_has_the_published_parameter_count(tmp_path):
     # trained-models/cornell-randsplit-rgbd-grconvnet3-drop1-ch16/arch.txt: 479,156 parameters
     net = original("grconvnet", 4, channel_size=16, dropout=True, prob=0.1)
@@ -208,6 +217,19 @@ def test_imported_checkpoint_loads_like_a_trained_one(tmp_path):
     assert (module.hparams.modality, module.hparams.input_size) == ("rgbd", 224)
     assert_same_outputs(net, module.net, SIDES["grconvnet"])
     assert list(out.parent.iterdir()) == [out]  # no temporary file left
+
+
+def test_imported_checkpoint_drives_the_closed_loop_grasper(tmp_path):
+    from pegg.camera import PinholeCamera
+    from pegg.control import ClosedLoopGrasper
+
+    net = original("pegg", 1)
+    src = save(net, tmp_path / "220216_1426_peggnet_jacquard_d_480" / "epoch_40_iou_0.93")
+    out = tmp_path / "pegg.ckpt"
+    assert pegg_import([str(src), "--out", str(out)]) == 0
+    grasper = ClosedLoopGrasper.from_checkpoint(out, PinholeCamera.from_fov(96, 96, 40.0))
+    assert (grasper.modality, grasper.input_size) == ("d", 480)
+    assert_same_outputs(net, grasper.predictor.net.net, SIDES["pegg"])
 
 
 def test_imported_checkpoint_is_scored_by_eval(tmp_path):

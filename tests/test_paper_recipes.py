@@ -168,3 +168,9 @@ def test_milestones_must_increase_and_exclude_lr_step():
     module = GraspModule(model, lr=1e-2, lr_milestones=[2], lr_gamma=0.1)
     assert module.hparams.lr_milestones == [2]
     assert [lr_at(module, e) for e in (0, 1, 2, 3)] == pytest.approx([1e-2, 1e-2, 1e-3, 1e-3])
+
+
+def test_a_smoke_budget_on_the_command_line_replaces_the_recipe_for_a_quick_check():
+    cfg = compose_experiment("cornell_rgbd_224", "budget=smoke")
+    assert (cfg.trainer.max_epochs, cfg.data.batches_per_epoch) == (1, 2)
+    assert (cfg.data.input_size, cfg.model.name, cfg.paper.accuracy) == (224, "pegg", 98.9)

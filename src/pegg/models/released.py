@@ -82,7 +82,8 @@ ALLOWED_CLASSES: dict[str, tuple[str, ...]] = {
     "torch.nn.modules.upsampling": ("UpsamplingBilinear2d",),
 }
 
-#: torch's storage classes (``torch.FloatStorage``, ...) and the dtype of their elements.
+#: torch's storage classes (``torch.FloatStorage``, ...; also under ``torch.cuda`` in files
+#: written from a GPU) and the dtype of their elements.
 _STORAGE_DTYPES: dict[str, torch.dtype] = {
     "DoubleStorage": torch.float64,
     "FloatStorage": torch.float32,
@@ -178,7 +179,7 @@ class _RestrictedUnpickler(pickle.Unpickler):
             return _stand_in(module, name)
         if (module, name) in _ALLOWED_FUNCTIONS:
             return _ALLOWED_FUNCTIONS[module, name]
-        if module == "torch" and name in _STORAGE_DTYPES:
+        if module in ("torch", "torch.cuda") and name in _STORAGE_DTYPES:  # read to the CPU
             return _StorageType(name, _STORAGE_DTYPES[name])
         raise _RefusedGlobal(f"{module}.{name}")
 
