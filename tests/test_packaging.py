@@ -106,8 +106,18 @@ def test_console_scripts_run_from_a_non_editable_install(wheel, tmp_path):
         text=True,
         timeout=300,
     ).stdout
-    assert "sweep: ablation, baselines, input_size, optuna" in help_text
+    assert "sweep: ablation, baselines, cv, input_size, optuna" in help_text
     assert "model: ggcnn, ggcnn2, grconvnet, pegg" in help_text
+    import_help = subprocess.run(
+        [str(bin_dir / "pegg-import"), "--help"],
+        cwd=outside,
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    ).stdout
+    assert import_help.startswith("usage: pegg-import [-h] --out OUT")
 
     data = tmp_path / "jacquard"
     make_jacquard(data, count=6, size=96)
