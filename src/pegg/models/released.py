@@ -388,7 +388,8 @@ def read_torch_tensors(path: str | Path, data: bytes | None = None) -> TorchFile
 
 def _read_bytes(path: Path) -> bytes:
     if not path.is_file():
-        raise ReleasedWeightsError(f"{path}: no such file")
+        problem = "a folder, not a file" if path.is_dir() else "no such file"
+        raise ReleasedWeightsError(f"{path}: {problem}")
     return path.read_bytes()
 
 
