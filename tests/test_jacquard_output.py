@@ -101,6 +101,15 @@ def test_submission_is_in_original_pixels_and_jacquard_angles_for_every_input_si
     assert grasps == ["48.00;36.00;-30.00;24.00;12.00"] * 2
 
 
+def test_a_prepared_dataset_gives_the_same_submission(blob_model, jacquard_root, tmp_path):
+    prepared = ["+data.prepared=true", f"+data.prepared_dir={tmp_path / 'prepared'}"]
+    run_eval(tmp_path, jacquard_root, 64, *prepared)
+    assert (tmp_path / "prepared").is_dir()  # the held-out images came from the prepared arrays
+    lines = (tmp_path / "eval" / JACQUARD_OUTPUT).read_text().splitlines()
+    line = "48.00;36.00;-30.00;24.00;12.00"
+    assert lines == ["3_obj3", line, "4_obj3", line]
+
+
 def test_submission_parses_back_to_the_detected_grasps(blob_model, jacquard_root, tmp_path):
     input_size = 80
     run_eval(tmp_path, jacquard_root, input_size)

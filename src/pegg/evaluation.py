@@ -16,8 +16,8 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, open_dict
 from tqdm import tqdm
 
-from pegg.data.jacquard import JacquardDataset, format_jacquard_grasps, image_side
-from pegg.data.normalise import needs_rgb
+from pegg.data.dataset import GraspDataset
+from pegg.data.jacquard import format_jacquard_grasps, labelled_image_side
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
@@ -144,12 +144,13 @@ def check_jacquard_output(data: DictConfig) -> None:
         )
 
 
-def jacquard_lines(dataset: JacquardDataset, index: int, grasps: Any) -> list[str]:
-    """The submission lines of sample ``index``: per detected grasp, the image's name
-    (``<n>_<object>``) then ``x;y;theta;w;h`` in the original image's pixels (scaled by the
-    image side / ``input_size``, for any input size) and Jacquard's angle sign."""
+def jacquard_lines(dataset: GraspDataset, index: int, grasps: Any) -> list[str]:
+    """The submission lines of sample ``index`` of a Jacquard dataset (raw or prepared): per
+    detected grasp, the image's name (``<n>_<object>``) then ``x;y;theta;w;h`` in the original
+    image's pixels (scaled by the image side / ``input_size``, for any input size) and
+    Jacquard's angle sign."""
     sample = dataset.samples[index]
-    scale = image_side(sample, rgb=needs_rgb(dataset.modality)) / dataset.input_size
+    scale = labelled_image_side(sample.label_path) / dataset.input_size
     fields = [getattr(grasps, f).cpu().numpy() for f in ("centers", "angles", "openings", "jaws")]
     return [
         line for grasp in format_jacquard_grasps(*fields, scale) for line in (sample.name, grasp)

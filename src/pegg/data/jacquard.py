@@ -41,6 +41,7 @@ __all__ = [
     "first_jacquard_sample",
     "format_jacquard_grasps",
     "image_side",
+    "labelled_image_side",
     "jacquard_label_files",
     "read_jacquard_grasps",
 ]
@@ -213,6 +214,14 @@ def image_side(sample: JacquardSample, rgb: bool = True) -> int:
     if height != width:
         raise DataError(f"{path} is {width}x{height}; Jacquard images must be square")
     return height
+
+
+def labelled_image_side(label: Path | str, depth: str = "perfect") -> int:
+    """Side of the square images of the sample whose grasps file is ``label``
+    (``<n>_<object>_grasps.txt``): its colour image's, or its depth image's when it has no
+    colour image (pixels of the original image, before any resizing)."""
+    sample = _sample(Path(label), check_depth_kind(depth))
+    return image_side(sample, rgb=sample.rgb_path.is_file())
 
 
 class JacquardDataset(GraspDataset):
