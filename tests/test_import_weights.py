@@ -28,8 +28,10 @@ SIDES = {"pegg": 32, "grconvnet": 32, "ggcnn": 48, "ggcnn2": 32}  # output side 
 
 @pytest.fixture(autouse=True)
 def original_modules(monkeypatch):
-    """The originals' module paths exist only inside each test."""
+    """The originals' module paths exist only inside each test; errors are one line (no
+    tracebacks asked for)."""
     originals.register_originals(monkeypatch)
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
     originals.UNPICKLED.clear()
 
 
@@ -268,7 +270,7 @@ def test_existing_output_is_kept_unless_forced(tmp_path, capsys):
     assert pegg_import([str(src), "--out", str(out)]) == 2
     assert (
         capsys.readouterr().err
-        == f"pegg-import: error: --out {out} exists; pass --force to overwrite it\n"
+        == f"pegg: configuration error: --out {out} exists; pass --force to overwrite it\n"
     )
     assert out.read_text() == "precious"
     assert pegg_import([str(src), "--out", str(out), "--force"]) == 0
@@ -357,7 +359,7 @@ def test_bad_file_is_one_line_naming_it_and_nothing_is_written(case, tmp_path, c
         read_released(src)
     assert pegg_import([str(src), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"pegg-import: error: {src}: ") and err.count("\n") == 1
+    assert err.startswith(f"pegg: released weights error: {src}: ") and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
 
 
@@ -410,9 +412,8 @@ def test_class_outside_the_allow_list_is_refused_and_never_run(module, tmp_path,
 
 def test_missing_source_and_bad_options_exit_2_in_one_line(tmp_path, capsys):
     assert pegg_import([str(tmp_path / "nothing.pt"), "--out", str(tmp_path / "x.ckpt")]) == 2
-    assert (
-        capsys.readouterr().err == f"pegg-import: error: {tmp_path / 'nothing.pt'}: no such file\n"
-    )
+    missing = tmp_path / "nothing.pt"
+    assert capsys.readouterr().err == f"pegg: released weights error: {missing}: no such file\n"
     with pytest.raises(SystemExit) as exit_:
         pegg_import([str(tmp_path / "a.pt"), "--out", "x.ckpt", "--modality", "depth"])
     assert exit_.value.code == 2

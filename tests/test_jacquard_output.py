@@ -102,7 +102,7 @@ def test_submission_is_in_original_pixels_and_jacquard_angles_for_every_input_si
 
 
 def test_a_prepared_dataset_gives_the_same_submission(blob_model, jacquard_root, tmp_path):
-    prepared = ["+data.prepared=true", f"+data.prepared_dir={tmp_path / 'prepared'}"]
+    prepared = ["data.prepared=true", f"data.prepared_dir={tmp_path / 'prepared'}"]
     run_eval(tmp_path, jacquard_root, 64, *prepared)
     assert (tmp_path / "prepared").is_dir()  # the held-out images came from the prepared arrays
     lines = (tmp_path / "eval" / JACQUARD_OUTPUT).read_text().splitlines()

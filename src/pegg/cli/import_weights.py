@@ -6,8 +6,9 @@ Example::
         --out checkpoints/peggnet_cornell_rgbd_224.ckpt
     python eval.py ckpt_path=checkpoints/peggnet_cornell_rgbd_224.ckpt data=cornell data.root=...
 
-A file it cannot use, or an option that does not suit it, is one line on stderr and exit status
-2; nothing is written then, and an existing ``--out`` is kept unless ``--force``.
+A file it cannot use, or an option that does not suit it, is one line on stderr
+(``pegg: <kind>: <message>``, :mod:`pegg.errors`) and exit status 2; nothing is written then, and
+an existing ``--out`` is kept unless ``--force``.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from pathlib import Path
 from typing import NoReturn
 
 from pegg.data.normalise import MODALITIES
-from pegg.models.released import RELEASED_MODELS, ReleasedWeightsError
-from pegg.training.checks import ConfigError
+from pegg.errors import EXIT_USER_ERROR, ConfigError, UserError, full_tracebacks
+from pegg.models.released import RELEASED_MODELS
 
 PROG = "pegg-import"
 
@@ -56,6 +57,7 @@ def _parser() -> argparse.ArgumentParser:
         "original training script's default: PEGG-Net 480, GR-ConvNet 224, GG-CNN(2) 300)",
     )
     parser.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    parser.add_argument("--debug", action="store_true", help="keep the traceback of an error")
     return parser
 
 
@@ -75,12 +77,14 @@ def main(argv: list[str] | None = None) -> int:
         _check_output(Path(args.out), args.force)
         module = import_weights(args.src, args.model, args.modality, args.input_size)
         out = save_imported(module, args.out, overwrite=args.force)
-    except (ReleasedWeightsError, ConfigError) as error:
-        print(f"{PROG}: error: {error}", file=sys.stderr)
-        return 2
+    except UserError as error:
+        if args.debug or full_tracebacks():
+            raise
+        print(error.report(), file=sys.stderr)
+        return error.exit_status
     except OSError as error:
-        print(f"{PROG}: error: cannot write --out {args.out}: {error}", file=sys.stderr)
-        return 2
+        print(f"pegg: error: cannot write --out {args.out}: {error}", file=sys.stderr)
+        return EXIT_USER_ERROR
     hp, source = module.hparams, module.imported_from
     options = ", ".join(f"{k} {v}" for k, v in hp.model.items() if k != "name")
     print(

@@ -6,7 +6,6 @@ opening)`, each `(B, 1, H, W)`.
 
 from . import ggcnn, ggcnn2, grconvnet, pegg_net  # noqa: F401  (register the models)
 from .blocks import GraspMaps, make_activation
-from .shipped import PretrainedError, available_pretrained, pretrained
 from .registry import (
     available_models,
     build_model,
@@ -15,6 +14,7 @@ from .registry import (
     register_model,
 )
 from .released import ReleasedWeights, ReleasedWeightsError, read_released
+from .shipped import PretrainedError, available_pretrained, pretrained
 from .summary import count_flops, count_parameters, model_summary
 
 __all__ = [

@@ -43,6 +43,8 @@ from typing import Any
 import torch
 from torch import nn
 
+from pegg.errors import UserError
+
 from .blocks import GraspMaps
 from .registry import build_model
 
@@ -61,8 +63,10 @@ LEGACY_MAGIC_NUMBER = 0x1950A86A20F9469CFC6C
 LEGACY_PROTOCOL_VERSION = 1001
 
 
-class ReleasedWeightsError(ValueError):
+class ReleasedWeightsError(UserError, ValueError):
     """A file that is not released weights pegg can read; the message starts with the file."""
+
+    kind = "released weights error"
 
 
 # --- the restricted unpickler ---------------------------------------------------------------
