@@ -266,8 +266,10 @@ def _remove_abandoned(location: Path) -> None:
     for kind in ("tmp", "old"):
         prefix = f".{location.name}.{kind}-"
         for path in location.parent.glob(f"{prefix}*"):
-            host, pid, _ = path.name[len(prefix) :].rsplit("-", 2)
-            if host == socket.gethostname() and pid.isdigit() and not _alive(int(pid)):
+            parts = path.name[len(prefix) :].rsplit("-", 2)  # host, pid, token
+            if len(parts) != 3 or not parts[1].isdigit():
+                continue
+            if parts[0] == socket.gethostname() and not _alive(int(parts[1])):
                 log.info("removing %s, left by an interrupted preparation", path)
                 shutil.rmtree(path, ignore_errors=True)
 
