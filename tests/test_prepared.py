@@ -22,6 +22,7 @@ from omegaconf import OmegaConf
 from pegg.cli.common import CONFIG_DIR
 from pegg.data import prepared
 from pegg.data.datamodules import CornellDataModule, JacquardDataModule
+from pegg.data.dataset import collate_grasps
 from pegg.data.prepared import (
     PreparedDataset,
     PreparedMismatchError,
@@ -101,6 +102,19 @@ def test_prepared_jacquard_gives_the_raw_loaders_inputs_targets_and_rectangles(
     raw = raw_dataset(settings, jacquard_root).subset(range(6), augment=True)
     raw.seed = 7
     assert_same_items(raw, PreparedDataset(location, augment=True, seed=7), every_key(6))
+
+
+@pytest.mark.parametrize("source", ["raw", "prepared"])
+def test_a_batch_fetched_at_once_equals_its_items_stacked(cornell_root, source):
+    dataset = raw_dataset(CORNELL, cornell_root).subset(range(6), augment=True)
+    if source == "prepared":
+        dataset = PreparedDataset(prepare(CORNELL, cornell_root), augment=True)
+    keys = [(4, 2, 0), (0, 2, 0), (4, 3, 1)]
+    batch = collate_grasps(dataset.__getitems__(keys))
+    stacked = collate_grasps([dataset[key] for key in keys])
+    assert torch.equal(batch["x"], stacked["x"]) and torch.equal(batch["target"], stacked["target"])
+    assert all(torch.equal(a, b) for a, b in zip(batch["rects"], stacked["rects"], strict=True))
+    assert batch["index"].tolist() == stacked["index"].tolist() == [4, 0, 4]
 
 
 def test_preparing_in_two_processes_writes_the_same_folder_as_one(cornell_root, tmp_path):
@@ -261,6 +275,7 @@ import sys, time
 from pathlib import Path
 from pegg.cli.common import CONFIG_DIR
 from pegg.data import prepared
+from pegg.data.dataset import collate_grasps
 
 write_chunk = prepared._prepare_chunk
 

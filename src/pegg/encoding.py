@@ -107,18 +107,25 @@ def draw_grasp_maps(
     return quality, angle, opening
 
 
-def grasp_targets(rects: Array, size: int) -> np.ndarray:
+def grasp_targets(rects: Array, size: int, out: np.ndarray | None = None) -> np.ndarray:
     """Training targets ``(4, S, S)`` float32 in :data:`MAP_NAMES` order from rectangles
     ``(N, 4, 2)`` (row, col): quality, ``cos(2 theta)``, ``sin(2 theta)`` and
     ``clip(opening, 0, 150) / 150`` (opening in pixels). Pixels outside every rectangle have
     angle 0, so cos 1 and sin 0.
 
     The values are those of encoding :func:`draw_grasp_maps`'s float32 maps pixel by pixel; they
-    are computed once per rectangle and copied to its pixels.
+    are computed once per rectangle and copied to its pixels. ``out``: a C-contiguous float32
+    array ``(4, S, S)`` to write them into (and return).
     """
     pixels, owners, angles, openings = _paint_centre_thirds(rects, (size, size))
     theta = angles.astype(np.float32)
-    target = np.zeros((4, size, size), dtype=np.float32)
+    if out is None:
+        target = np.zeros((4, size, size), dtype=np.float32)
+    elif out.shape != (4, size, size) or out.dtype != np.float32 or not out.flags.c_contiguous:
+        raise ValueError(f"out must be C-contiguous float32 (4, {size}, {size}); got {out.shape}")
+    else:
+        target = out
+        target[0] = target[2] = target[3] = 0.0
     target[1] = 1.0  # cos(2 * 0) outside every rectangle
     maps = target.reshape(4, -1)
     maps[0, pixels] = 1.0

@@ -43,46 +43,70 @@ _QUARTER_TURNS = {
 }
 
 
-def rotate90(image: np.ndarray, rects: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+def _output(image: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+    """``out`` (checked to fit ``image``), or a new array like ``image``."""
+    if out is None:
+        return np.empty(image.shape, dtype=image.dtype)
+    if out.shape != image.shape or out.dtype != image.dtype or not out.flags.c_contiguous:
+        raise ValueError(
+            f"out must be a C-contiguous {image.dtype} array of shape {image.shape}; got "
+            f"{out.dtype} {out.shape}"
+        )
+    return out
+
+
+def rotate90(
+    image: np.ndarray, rects: np.ndarray, k: int, out: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Rotate a square image ``(..., S, S)`` and its rectangles by ``k * 90`` degrees
     anticlockwise on screen about the image centre (the pixels of ``np.rot90(image, k)``, moved
-    plane by plane by OpenCV, which is faster for large images)."""
+    plane by plane by OpenCV, which is faster for large images). The image is written into
+    ``out`` when given; without it a quarter turn of 0 returns ``image`` itself (contiguous)."""
     center = _center(image)
     rects = rotate_rectangles(rects, k * math.pi / 2, center)
     if k % 4 == 0:
-        return np.ascontiguousarray(image), rects
+        if out is None:
+            return np.ascontiguousarray(image), rects
+        _output(image, out)[...] = image
+        return out, rects
     size = image.shape[-1]
+    rotated = _output(image, out)
     planes = image.reshape(-1, size, size)
-    rotated = np.empty(planes.shape, dtype=image.dtype)
-    for plane, out in zip(planes, rotated, strict=True):
-        cv2.rotate(plane, _QUARTER_TURNS[k % 4], dst=out)
-    return rotated.reshape(image.shape), rects
+    for plane, dst in zip(planes, rotated.reshape(-1, size, size), strict=True):
+        cv2.rotate(plane, _QUARTER_TURNS[k % 4], dst=dst)
+    return rotated, rects
 
 
-def zoom(image: np.ndarray, rects: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+def zoom(
+    image: np.ndarray, rects: np.ndarray, fraction: float, out: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Crop the centred ``fraction`` of a square image ``(..., S, S)`` and resize it back to
     ``S`` (bilinear); rectangles move as ``p -> c + (p - c) / fraction`` (sizes grow by
-    ``1 / fraction``)."""
+    ``1 / fraction``). The image is written into ``out`` when given; without it a fraction of 1
+    returns ``image`` itself."""
     center = _center(image)
     rects = zoom_rectangles(rects, fraction, center)
     if fraction == 1.0:
-        return image, rects
+        if out is None:
+            return image, rects
+        _output(image, out)[...] = image
+        return out, rects
     size = image.shape[-1]
     scale = 1.0 / fraction
     cy, cx = center
     forward = np.array([[scale, 0.0, cx * (1 - scale)], [0.0, scale, cy * (1 - scale)]])
+    zoomed = _output(image, out)
     planes = np.ascontiguousarray(image).reshape(-1, size, size)
-    zoomed = np.empty_like(planes)
-    for plane, out in zip(planes, zoomed, strict=True):
+    for plane, dst in zip(planes, zoomed.reshape(-1, size, size), strict=True):
         cv2.warpAffine(
             plane,
             forward,
             (size, size),
-            dst=out,
+            dst=dst,
             flags=cv2.INTER_LINEAR,
             borderMode=cv2.BORDER_REPLICATE,
         )
-    return zoomed.reshape(image.shape), rects
+    return zoomed, rects
 
 
 @dataclass(frozen=True)
@@ -94,11 +118,20 @@ class Augmentation:
     zoom_range: tuple[float, float] | None = (0.5, 1.0)
 
     def __call__(
-        self, image: np.ndarray, rects: np.ndarray, rng: np.random.Generator
+        self,
+        image: np.ndarray,
+        rects: np.ndarray,
+        rng: np.random.Generator,
+        out: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Augmented ``(image, rects)`` for a square image ``(..., S, S)`` (any channels first)."""
+        """Augmented ``(image, rects)`` for a square image ``(..., S, S)`` (any channels first);
+        with ``out`` (not ``image`` itself) the image is written into it and returned."""
         if self.rotate:
-            image, rects = rotate90(image, rects, int(rng.integers(4)))
+            last = self.zoom_range is None
+            image, rects = rotate90(image, rects, int(rng.integers(4)), out if last else None)
         if self.zoom_range is not None:
-            image, rects = zoom(image, rects, float(rng.uniform(*self.zoom_range)))
+            image, rects = zoom(image, rects, float(rng.uniform(*self.zoom_range)), out)
+        if out is not None and image is not out:
+            _output(image, out)[...] = image
+            image = out
         return image, rects

@@ -25,10 +25,10 @@ from typing import Any
 import cv2
 import numpy as np
 import torch
-from torch.utils.data import Dataset, Sampler, default_collate
+from torch.utils.data import Dataset, Sampler, default_collate, get_worker_info
 
 from pegg.data.augment import Augmentation, sample_rng
-from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
+from pegg.data.normalise import channels_for, check_modality, make_input, needs_depth, needs_rgb
 from pegg.encoding import grasp_targets
 
 __all__ = [
@@ -107,11 +107,13 @@ def resize_square(image: np.ndarray, size: int) -> np.ndarray:
     return cv2.resize(image, (size, size), interpolation=interpolation)
 
 
-def collate_grasps(batch: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def collate_grasps(batch: Sequence[dict[str, Any]] | dict[str, Any]) -> dict[str, Any]:
     """Batch dataset items: ``x`` ``(B, C, S, S)``, ``target`` ``(B, 4, S, S)``, ``index``
-    ``(B,)`` int64 stacked; ``rects`` a list of ``B`` tensors ``(N_i, 4, 2)``. In a loader worker
-    ``x`` and ``target`` are stacked straight into shared memory (``default_collate``), which saves
-    a copy of every batch on its way to the main process."""
+    ``(B,)`` int64 stacked; ``rects`` a list of ``B`` tensors ``(N_i, 4, 2)``. A batch that
+    :meth:`GraspDataset.__getitems__` made already (a dict) is returned as it is. In a loader
+    worker ``x`` and ``target`` are stacked straight into shared memory (``default_collate``)."""
+    if isinstance(batch, dict):
+        return batch
     return {
         "x": default_collate([item["x"] for item in batch]),
         "target": default_collate([item["target"] for item in batch]),
@@ -220,18 +222,51 @@ class GraspDataset(Dataset):
         view = self._view(index, needs_depth(self.modality), needs_rgb(self.modality))
         return make_input(view.depth, view.rgb, self.modality), view.rects
 
-    def __getitem__(self, key: int | tuple[int, ...]) -> dict[str, Any]:
+    def _fill(
+        self, key: int | tuple[int, ...], x: np.ndarray, target: np.ndarray
+    ) -> tuple[torch.Tensor, int]:
+        """Write the input and targets of the sample at ``key`` into ``x`` ``(C, S, S)`` and
+        ``target`` ``(4, S, S)``; returns its rectangles (a float32 tensor) and position."""
         index, *stream = key if isinstance(key, tuple) else (key,)
         index = self._position(index)
-        x, rects = self._input(index)
+        image, rects = self._input(index)
         if self.augment:
-            x, rects = self.augmentation(x, rects, sample_rng(self.seed, index, *stream))
+            rng = sample_rng(self.seed, index, *stream)
+            _, rects = self.augmentation(image, rects, rng, out=x)
+        else:
+            x[...] = image
+        grasp_targets(rects, self.input_size, out=target)
+        return torch.from_numpy(np.asarray(rects, dtype=np.float32)), index
+
+    def _buffers(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Uninitialised ``x`` ``(n, C, S, S)`` and ``target`` ``(n, 4, S, S)`` float32; in a
+        loader worker in shared memory, which the main process then maps without a copy."""
+        size = self.input_size
+        x = torch.empty(n, channels_for(self.modality), size, size, dtype=torch.float32)
+        target = torch.empty(n, 4, size, size, dtype=torch.float32)
+        if get_worker_info() is not None:
+            x.share_memory_()
+            target.share_memory_()
+        return x, target
+
+    def __getitem__(self, key: int | tuple[int, ...]) -> dict[str, Any]:
+        x, target = self._buffers(1)
+        rects, index = self._fill(key, x[0].numpy(), target[0].numpy())
+        return {"x": x[0], "target": target[0], "rects": rects, "index": index}
+
+    def __getitems__(self, keys: Sequence[int | tuple[int, ...]]) -> dict[str, Any]:
+        """The batch of ``keys`` as :func:`collate_grasps` makes it, each sample written in
+        place (what a ``DataLoader`` calls for a batch: no per-sample arrays to stack)."""
+        x, target = self._buffers(len(keys))
+        filled = [
+            self._fill(key, xs, ts)
+            for key, xs, ts in zip(keys, x.numpy(), target.numpy(), strict=True)
+        ]
         return {
-            # a copy only where x is still a read-only view of a prepared cache
-            "x": torch.from_numpy(np.require(x, np.float32, ["C_CONTIGUOUS", "WRITEABLE"])),
-            "target": torch.from_numpy(grasp_targets(rects, self.input_size)),
-            "rects": torch.from_numpy(np.asarray(rects, dtype=np.float32)),
-            "index": index,
+            "x": x,
+            "target": target,
+            "rects": [rects for rects, _ in filled],
+            "index": torch.tensor([index for _, index in filled], dtype=torch.int64),
         }
 
     def load_rgb(self, index: int) -> np.ndarray:
