@@ -1,0 +1,122 @@
+"""Specification of physics-checked scoring (``pegg.sim.physics``, ``eval.py physics=true``) and of
+the shipped PEGG-Net's accuracy on freshly generated scenes."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+from training_fixtures import compose_cfg
+
+from pegg.data.jacquard import JacquardDataset
+from pegg.data.synthetic import Views, generate_dataset
+from pegg.encoding import postprocess
+from pegg.geometry import Grasps
+from pegg.sim.physics import PhysicsChecker
+from pegg.training.checkpoint import load_module
+
+SIM_SIZE = 256  # the sim recipes' image side (conf/data/synthetic_sim.yaml)
+SIM_VIEWS = Views(heights_m=(0.25, 0.55), max_tilt_deg=10.0)
+
+
+def _sim_like(root, scenes: int, seed: int):
+    generate_dataset(
+        "jacquard",
+        root,
+        scenes,
+        seed=seed,
+        size=SIM_SIZE,
+        objects=(1, 4),
+        views=SIM_VIEWS,
+        progress=False,
+    )
+    return root
+
+
+@pytest.fixture(scope="module")
+def fresh_root(tmp_path_factory):
+    """Scenes the shipped networks never saw: the training set's settings, another seed."""
+    return _sim_like(tmp_path_factory.mktemp("fresh"), scenes=20, seed=12345)
+
+
+def _label_grasp(checker: PhysicsChecker, index: int) -> Grasps:
+    """The first labelled grasp of sample ``index`` in network-input pixels."""
+    first = checker.labels[index].read_text().splitlines()[0]
+    x, y, theta, opening, jaw = (float(v) for v in first.split(";"))  # Jacquard's x;y;theta;w;h
+    s = checker.input_size / checker.size
+    return Grasps(
+        np.array([[y * s, x * s]]),
+        np.radians([-theta]),
+        np.array([opening * s]),
+        np.array([jaw * s]),
+    )
+
+
+def test_labelled_grasps_lift_and_grasps_on_bare_table_do_not(fresh_root):
+    checker = PhysicsChecker(fresh_root, input_size=128)
+    lifted = [checker(i, _label_grasp(checker, i)) for i in range(4)]
+    corner = Grasps(np.array([[4.0, 4.0]]), np.zeros(1), np.array([20.0]), np.array([10.0]))
+    assert sum(lifted) >= 2, lifted  # the labeller's grasps mostly hold in physics
+    assert not checker(0, corner)
+
+
+def test_a_folder_without_a_generator_manifest_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="pegg_synth.json"):
+        PhysicsChecker(tmp_path, input_size=128)
+
+
+def test_shipped_pegg_net_scores_well_on_fresh_scenes(fresh_root):
+    """Measured: 45 % (9 of 20) on these scenes, 51.2 % on the 240 held-out scenes of its
+    training set (src/pegg/pretrained/sim_pegg_rgbd.json); the bound is far below, so the test
+    tells a working network from a broken or untrained one, not one image from another."""
+    module = load_module("pretrained:sim_pegg_rgbd").eval()
+    hp = module.hparams
+    dataset = JacquardDataset(fresh_root, hp.input_size, hp.modality, depth="stereo")
+    metric = module.make_metric()
+    with torch.inference_mode():
+        for start in range(0, len(dataset), 10):
+            items = [dataset[i] for i in range(start, min(start + 10, len(dataset)))]
+            x = torch.stack([item["x"] for item in items])
+            metric.update(*postprocess(*module(x)), [item["rects"] for item in items])
+    assert len(dataset) == 20
+    assert float(metric.compute()) >= 0.2
+
+
+@pytest.mark.slow
+def test_eval_with_physics_executes_each_best_grasp(fresh_root, tmp_path):
+    from pegg.evaluation import evaluate
+
+    out = tmp_path / "eval"
+    cfg = compose_cfg(
+        "eval",
+        [
+            "ckpt_path=pretrained:sim_pegg_rgbd",
+            "data=synthetic_sim",
+            f"data.root={fresh_root}",
+            "data.scenes=20",
+            "data.scene_seed=12345",
+            "data.train_fraction=0.8",  # 4 held-out scenes
+            "data.num_workers=0",
+            f"paths.output_dir={out}",
+            "num_pictures=1",
+            "physics=true",
+        ],
+    )
+    summary = evaluate(cfg, PhysicsChecker)  # what eval.py physics=true does
+    with open(out / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == summary["images"] == 4 and "lifted" in rows[0]
+    lifted = sum(r["lifted"] == "True" for r in rows)
+    assert summary["lifted"] == lifted and summary["lift_rate"] == pytest.approx(lifted / 4)
+    # each row's verdict is the physics of that row's grasp (pybullet is deterministic here)
+    checker = PhysicsChecker(fresh_root, input_size=128)
+    for r in rows:
+        grasp = Grasps(
+            np.array([[float(r["row"]), float(r["col"])]]),
+            np.radians([float(r["angle_deg"])]),
+            np.array([float(r["opening_px"])]),
+            np.array([float(r["jaw_px"])]),
+        )
+        assert checker(int(r["index"]), grasp) == (r["lifted"] == "True"), r
