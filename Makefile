@@ -12,7 +12,7 @@ DEMO_SCENES ?= 300
 export WANDB_MODE ?= offline
 export WANDB_SILENT ?= true
 
-.PHONY: install data demo test test-all lint bench clean
+.PHONY: install data data-sim demo test test-all lint bench clean
 
 install: $(STAMP)
 
@@ -27,14 +27,25 @@ data: install
 	test -f $(DATA_DIR)/synthetic_jacquard_480/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_jacquard_480 \
 		--scenes $(DEMO_SCENES) --size 480 --seed 0 --background cluttered --objects 1-4
 
-# Train PEGG-Net briefly on the synthetic data, evaluate the best checkpoint, write pictures.
+# The simulator's training set (data=synthetic_sim, experiment=sim/*): 2,400 scenes at 256 px seen
+# from approach heights and tilts, 2 processes (about 15 min on 2 loaded cores).
+data-sim: install
+	test -f $(DATA_DIR)/synthetic_sim_256/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_sim_256 \
+		--scenes 2400 --size 256 --seed 0 --objects 1-4 --background cluttered --object-set mixed \
+		--camera-heights 0.25-0.55 --tilt 10 --workers 2
+
+# Train PEGG-Net briefly on the synthetic data, evaluate the best checkpoint, write pictures; then
+# score the shipped PEGG-Net (pretrained:sim_pegg_rgbd) on the same held-out scenes.
 # Each demo replaces the previous one: its two folders are cleared first (a run never writes
 # into a folder that holds another run's records).
 demo: data
 	rm -rf $(DEMO_DIR)/train $(DEMO_DIR)/eval
 	$(PY) train.py experiment=demo hydra.run.dir=$(DEMO_DIR)/train
 	$(PY) eval.py ckpt_path=$(DEMO_DIR)/train/checkpoints/best.ckpt hydra.run.dir=$(DEMO_DIR)/eval
+	rm -rf $(DEMO_DIR)/eval_shipped
+	$(PY) eval.py ckpt_path=pretrained:sim_pegg_rgbd hydra.run.dir=$(DEMO_DIR)/eval_shipped
 	@echo "demo pictures: $(DEMO_DIR)/eval/pictures.png  per-image results: $(DEMO_DIR)/eval/results.csv"
+	@echo "the shipped PEGG-Net on the same held-out scenes: $(DEMO_DIR)/eval_shipped/summary.json"
 
 test: install
 	$(PY) -m pytest -q
