@@ -67,11 +67,15 @@ def test_a_folder_without_a_generator_manifest_is_refused(tmp_path):
         PhysicsChecker(tmp_path, input_size=128)
 
 
-def test_shipped_pegg_net_scores_well_on_fresh_scenes(fresh_root):
-    """Measured: 45 % (9 of 20) on these scenes, 51.2 % on the 240 held-out scenes of its
-    training set (src/pegg/pretrained/sim_pegg_rgbd.json); the bound is far below, so the test
-    tells a working network from a broken or untrained one, not one image from another."""
-    module = load_module("pretrained:sim_pegg_rgbd").eval()
+@pytest.mark.parametrize(
+    "name", ["sim_pegg_rgbd", "sim_pegg_d", "sim_ggcnn2_rgbd", "sim_grconvnet_rgbd"]
+)
+def test_shipped_networks_score_well_on_fresh_scenes(fresh_root, name):
+    """Measured on these 20 scenes: PEGG-Net RGB-D 45 %, PEGG-Net D 60 %, GG-CNN2 45 %,
+    GR-ConvNet 55 % (51-65 % on the 240 held-out scenes of the training set, in the sidecars);
+    the bound is far below, so the test tells a working network from a broken or untrained one,
+    not one image from another."""
+    module = load_module(f"pretrained:{name}").eval()
     hp = module.hparams
     dataset = JacquardDataset(fresh_root, hp.input_size, hp.modality, depth="stereo")
     metric = module.make_metric()
