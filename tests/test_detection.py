@@ -1,6 +1,8 @@
 """Peak detection on post-processed maps and the raw-maps-to-grasps path (docs/protocol.md
 section 8)."""
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -105,3 +107,16 @@ def test_predict_grasps_is_postprocess_then_detect():
     for g, w in zip(got, want, strict=True):
         assert torch.equal(g.centers, w.centers) and torch.equal(g.openings, w.openings)
     assert got[0].centers.tolist()[0] == [30.0, 33.0]
+
+
+def test_batched_peak_detection_for_gpus_equals_the_per_image_path():
+    """CUDA maps are detected all at once in torch, CPU maps one image at a time: same peaks."""
+    from pegg.detection import _batch_peaks
+
+    for x, min_distance, threshold in random_maps(30, seed=11):
+        t = torch.from_numpy(x)[None]
+        for k in (1, 4):
+            (g,) = detect_grasps(t, t, t, k=k, min_distance=min_distance, threshold=threshold)
+            limit = torch.full((1,), threshold)
+            _, peaks, counts = _batch_peaks(t, limit, k, min_distance, math.inf)
+            assert counts == [len(g)] and torch.equal(g.centers.long(), peaks)

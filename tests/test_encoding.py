@@ -159,3 +159,11 @@ def test_postprocess_rejects_maps_of_the_wrong_shape():
         postprocess(torch.zeros(2, 3, 8, 8), *(torch.zeros(2, 1, 8, 8) for _ in range(3)))
     with pytest.raises(ValueError, match="share one shape"):
         postprocess(torch.zeros(2, 1, 8, 8), torch.zeros(2, 1, 8, 9), *(torch.zeros(2, 8, 8),) * 2)
+
+
+def test_gaussian_blur_of_float64_maps_matches_scipy_too():
+    x = np.random.default_rng(4).normal(size=(2, 30, 41))
+    got = gaussian_blur(torch.from_numpy(x), 2.0).numpy()
+    for i in range(2):
+        want = ndi.gaussian_filter(x[i], 2.0, mode="nearest", truncate=4.0)
+        np.testing.assert_allclose(got[i], want, atol=1e-12)

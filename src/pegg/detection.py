@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import cv2
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -20,8 +22,6 @@ from pegg.encoding import MAP_NAMES, check_maps, postprocess
 from pegg.geometry import Grasps
 
 __all__ = ["detect_grasps", "max_filter", "predict_grasps"]
-
-_CPU_CHUNK_PIXELS = 1 << 18
 
 
 def _max_filter_1d(x: torch.Tensor, radius: int, dim: int) -> torch.Tensor:
@@ -108,6 +108,59 @@ def _spaced_peaks(
     return torch.stack(slots, 1), torch.stack(found, 1)
 
 
+def _batch_peaks(
+    q: torch.Tensor, thr: torch.Tensor, k: int, min_distance: int, p_norm: float
+) -> tuple[torch.Tensor, torch.Tensor, list[int]]:
+    """Peaks of a batch of maps ``(B, H, W)`` at once (GPU maps): image index ``(N,)`` and
+    position ``(N, 2)`` of each, best first within an image, and the count per image."""
+    mask = _peak_mask(q, min_distance, thr)
+    pos, _, valid = _sorted_candidates(mask, q)
+    if pos.shape[1] == 0:
+        found = torch.zeros(q.shape[0], k, dtype=torch.bool, device=q.device)
+        image, peaks = found.nonzero()[:, 0], pos.new_zeros(0, 2)
+    else:
+        slots, found = _spaced_peaks(pos, valid, k, min_distance, p_norm)
+        image, rank = found.nonzero(as_tuple=True)  # per image, best first
+        peaks = pos[image, slots[image, rank]]
+    return image, peaks, found.sum(1).tolist()
+
+
+def _image_peaks(
+    q: np.ndarray, threshold: float, k: int, min_distance: int, p_norm: float
+) -> np.ndarray:
+    """Peaks ``(n, 2)`` int64 (row, col), best first, of one float32 map ``(H, W)`` (CPU maps):
+    the rule of :func:`_peak_mask`, :func:`_sorted_candidates` and :func:`_spaced_peaks`, with
+    OpenCV's window maximum (border replicated, which ignores samples outside the image) and
+    the spacing loop over this image's candidates only."""
+    q = np.ascontiguousarray(q)
+    if min_distance == 0:
+        rows, cols = np.nonzero(q > threshold)
+    elif not q.max() > q.min():  # a constant image has no peak
+        rows = cols = np.zeros(0, dtype=np.int64)
+    else:
+        side = 2 * min_distance + 1
+        window = cv2.dilate(q, np.ones((side, side), np.uint8), borderType=cv2.BORDER_REPLICATE)
+        inner = (slice(min_distance, -min_distance),) * 2
+        rows, cols = np.nonzero((q[inner] == window[inner]) & (q[inner] > threshold))
+        rows, cols = rows + min_distance, cols + min_distance
+    order = np.argsort(-q[rows, cols], kind="stable")  # highest first, ties in row-major order
+    pos = np.stack([rows[order], cols[order]], axis=1).astype(np.int64)
+    posf = pos.astype(np.float64)
+    alive = np.ones(len(pos), dtype=bool)
+    accepted: list[int] = []
+    while len(accepted) < k:
+        live = np.flatnonzero(alive)
+        if not len(live):
+            break
+        best = int(live[0])
+        accepted.append(best)
+        gap = np.abs(posf - posf[best])
+        dist = gap.max(1) if math.isinf(p_norm) else (gap**p_norm).sum(1) ** (1 / p_norm)
+        alive &= dist >= min_distance
+        alive[best] = False
+    return pos[accepted].reshape(-1, 2)
+
+
 def detect_grasps(
     quality: torch.Tensor,
     angle: torch.Tensor,
@@ -139,24 +192,19 @@ def detect_grasps(
         thr = q.flatten(1).amin(1)
     else:
         thr = torch.full((q.shape[0],), float(threshold), dtype=q.dtype, device=q.device)
-    # On CPUs, a few images at a time keep the window maxima in cache.
-    step = q.shape[0] if q.is_cuda else max(1, _CPU_CHUNK_PIXELS // (q.shape[1] * q.shape[2]))
-    mask = torch.cat(
-        [
-            _peak_mask(qc, int(min_distance), tc)
-            for qc, tc in zip(q.split(step), thr.split(step), strict=True)
+    if q.device.type == "cpu":
+        found = [
+            torch.from_numpy(_image_peaks(image, limit, k, int(min_distance), p_norm))
+            for image, limit in zip(q.detach().numpy(), thr.tolist(), strict=True)
         ]
-    )
-    pos, _, valid = _sorted_candidates(mask, q)
-    if pos.shape[1] == 0:
-        found = torch.zeros(q.shape[0], k, dtype=torch.bool, device=q.device)
-        image, peaks = found.nonzero()[:, 0], pos.new_zeros(0, 2)
+        counts = [len(p) for p in found]
+        image = torch.repeat_interleave(
+            torch.arange(q.shape[0]), torch.tensor(counts, dtype=torch.long)
+        )
+        peaks = torch.cat(found) if found else torch.zeros(0, 2, dtype=torch.long)
     else:
-        slots, found = _spaced_peaks(pos, valid, k, int(min_distance), p_norm)
-        image, rank = found.nonzero(as_tuple=True)  # per image, best first
-        peaks = pos[image, slots[image, rank]]
+        image, peaks, counts = _batch_peaks(q, thr, k, int(min_distance), p_norm)
     r, c = peaks[:, 0], peaks[:, 1]
-    counts = found.sum(1).tolist()
     centers = peaks.to(q.dtype).split(counts)
     quality = q[image, r, c].split(counts)
     angles = maps["angle"][image, r, c].split(counts)

@@ -16,6 +16,7 @@ points are ``(row, col)`` pixels.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -160,11 +161,28 @@ def gaussian_kernel1d(sigma: float, truncate: float = 4.0) -> torch.Tensor:
 
 def gaussian_blur(x: torch.Tensor, sigma: float, truncate: float = 4.0) -> torch.Tensor:
     """Gaussian smoothing of maps ``(B, H, W)``: ``scipy.ndimage.gaussian_filter(x, sigma,
-    mode="nearest", truncate=truncate)`` per image (``skimage.filters.gaussian``'s defaults)."""
+    mode="nearest", truncate=truncate)`` per image (``skimage.filters.gaussian``'s defaults).
+
+    float32 CPU maps go through OpenCV's separable filter (border replicated), others through
+    torch; both sum the same taps and agree to float32 rounding (about 1e-7 relative).
+    """
     taps = gaussian_kernel1d(sigma, truncate).to(dtype=x.dtype, device=x.device)
     radius = (len(taps) - 1) // 2
     if radius == 0:
         return x.clone()
+    if x.device.type == "cpu" and x.dtype == torch.float32:
+        kernel = taps.numpy()
+        smoothed = np.empty(tuple(x.shape), dtype=np.float32)
+        for image, blurred in zip(x.detach().numpy(), smoothed, strict=True):
+            cv2.sepFilter2D(
+                np.ascontiguousarray(image),
+                -1,
+                kernel,
+                kernel,
+                dst=blurred,
+                borderType=cv2.BORDER_REPLICATE,
+            )
+        return torch.from_numpy(smoothed)
     padded = F.pad(x[:, None], (radius, radius, radius, radius), mode="replicate")[:, 0]
     for dim in (1, 2):
         n = padded.shape[dim] - 2 * radius

@@ -13,6 +13,7 @@ import numpy as np
 
 __all__ = [
     "MODALITIES",
+    "channel_names",
     "channels_for",
     "check_modality",
     "make_input",
@@ -66,6 +67,13 @@ def normalise_rgb(rgb: np.ndarray) -> np.ndarray:
     image = rgb.astype(np.float32) / 255.0
     image -= image.mean()
     return np.ascontiguousarray(image.transpose(2, 0, 1))
+
+
+def channel_names(modality: str) -> tuple[str, ...]:
+    """The input channels of ``modality`` in :func:`make_input`'s order (depth, then R, G, B)."""
+    return (("depth",) if needs_depth(modality) else ()) + (
+        ("red", "green", "blue") if needs_rgb(modality) else ()
+    )
 
 
 def make_input(depth: np.ndarray | None, rgb: np.ndarray | None, modality: str) -> np.ndarray:

@@ -1,0 +1,218 @@
+"""Per-stage and end-to-end time of ``GraspPredictor`` on every backend and precision, relative
+to eager PyTorch fp32 measured in the same run, and how often the grasps agree with eager fp32.
+
+    python bench/bench_inference.py --repeats 5                       # everything, random frames
+    python bench/bench_inference.py --ckpt best.ckpt --images heldout/ --models pegg --sizes 224
+
+Stages of one frame (``GraspPredictor.predict``): input (centred square, resize, normalise),
+network, post-processing (angle, opening, Gaussian smoothing), detection (best peak). Runs are
+interleaved (each repeat times every run once) so that a busy CPU slows them alike; the medians
+over ``--repeats`` (after two warm-up frames) are reported, and ``x`` columns are the eager fp32
+time of the same model and size divided by the run's. ``other/net`` is the time of the three
+stages besides the network as a share of the network's.
+
+Agreement (``--ckpt`` and ``--images``): the PEGG-Net checkpoint's best grasp on each held-out
+frame (a Jacquard-layout folder, e.g. ``pegg-synth --format jacquard --seed 1``) is the same as
+eager fp32's when both find none, or the centres are within 2 network-input pixels and the
+angles within 5 degrees. Models without ``--ckpt`` run with random weights (timing only).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from pegg.data.dataset import read_depth, read_rgb
+from pegg.geometry import angle_difference
+from pegg.inference import PREDICTION_STAGES, GraspPredictor, InputError
+from pegg.models import available_models, build_model
+
+RUNS = ("torch:fp32", "torch:bf16", "onnxruntime:fp32", "openvino:fp32", "openvino:bf16")
+BASELINE = "torch:fp32"
+CENTRE_PX, ANGLE_DEG = 2.0, 5.0
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--models", nargs="+", default=available_models(), choices=available_models()
+    )
+    parser.add_argument("--sizes", nargs="+", type=int, default=[160, 224, 320, 480])
+    parser.add_argument("--runs", nargs="+", default=list(RUNS), help="backend:precision pairs")
+    parser.add_argument("--repeats", type=int, default=5, help="timed frames per run")
+    parser.add_argument("--threads", type=int, default=1, help="CPU threads of every backend")
+    parser.add_argument("--device", default="cpu", help="cpu or cuda (torch, onnxruntime)")
+    parser.add_argument("--ckpt", type=Path, help="a trained PEGG-Net GraspModule checkpoint")
+    parser.add_argument("--images", type=Path, help="held-out Jacquard-layout scenes")
+    parser.add_argument("--agreement-images", type=int, default=60, help="at most this many")
+    parser.add_argument("--out", type=Path, help="also write the results as JSON")
+    args = parser.parse_args(argv)
+    if BASELINE not in args.runs:
+        args.runs.insert(0, BASELINE)
+    return args
+
+
+def held_out_frames(folder: Path | None, limit: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(rgb, depth)`` of the scenes under ``folder`` (sorted; perfect depth, metres)."""
+    if folder is None:
+        return []
+    frames = []
+    for rgb_path in sorted(folder.rglob("*_RGB.png"))[:limit]:
+        depth_path = rgb_path.with_name(rgb_path.name.replace("_RGB.png", "_perfect_depth.tiff"))
+        frames.append((read_rgb(rgb_path), read_depth(depth_path)))
+    if not frames:
+        raise SystemExit(f"--images {folder}: no *_RGB.png scenes found")
+    return frames
+
+
+def random_frame(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    rgb = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    depth = cv2.GaussianBlur(rng.uniform(0.4, 0.7, (480, 640)).astype(np.float32), (0, 0), 8)
+    return rgb, depth
+
+
+def network_for(name: str, ckpt: Path | None) -> torch.nn.Module | Path:
+    if name == "pegg" and ckpt is not None:
+        return ckpt
+    torch.manual_seed(0)
+    return build_model(name, in_channels=4).eval()
+
+
+def make_predictors(source, size: int, runs: list[str], args) -> dict[str, GraspPredictor]:
+    predictors = {}
+    for run in runs:
+        backend, precision = run.split(":")
+        try:
+            predictors[run] = GraspPredictor(
+                source,
+                backend=backend,
+                precision=precision,
+                device=args.device,
+                threads=args.threads,
+                modality="rgbd",
+                input_size=size,
+            )
+        except InputError as error:
+            print(f"    {run}: skipped ({error})")
+    return predictors
+
+
+def time_runs(predictors: dict, frame, repeats: int) -> dict[str, dict[str, float]]:
+    """Median seconds per stage and end to end of each run, interleaved over repeats."""
+    samples: dict[str, dict[str, list]] = {
+        run: {s: [] for s in (*PREDICTION_STAGES, "total")} for run in predictors
+    }
+    for i in range(repeats + 2):
+        for run, predictor in predictors.items():
+            t0 = time.perf_counter()
+            result = predictor.predict(*frame)
+            total = time.perf_counter() - t0
+            if i >= 2:
+                for stage in PREDICTION_STAGES:
+                    samples[run][stage].append(result.timings[stage])
+                samples[run]["total"].append(total)
+    return {run: {s: statistics.median(v) for s, v in st.items()} for run, st in samples.items()}
+
+
+def same_grasp(a, b) -> bool:
+    """Both found nothing, or the best grasps are within 2 px and 5 degrees."""
+    if len(a.centers) == 0 or len(b.centers) == 0:
+        return len(a.centers) == len(b.centers)
+    gap = float(torch.as_tensor(a.centers[0] - b.centers[0]).double().norm())
+    turn = math.degrees(abs(float(angle_difference(a.angles[0], b.angles[0]))))
+    return gap <= CENTRE_PX and turn <= ANGLE_DEG
+
+
+def agreement(predictors: dict, frames) -> dict[str, float]:
+    """Share of ``frames`` on which each run's best grasp is eager fp32's."""
+    reference = [predictors[BASELINE].predict(*f).input_grasps for f in frames]
+    shares = {}
+    for run, predictor in predictors.items():
+        agree = [
+            same_grasp(predictor.predict(*f).input_grasps, r)
+            for f, r in zip(frames, reference, strict=True)
+        ]
+        shares[run] = sum(agree) / len(agree)
+    found = sum(len(r.centers) > 0 for r in reference)
+    print(f"    eager fp32 finds a grasp on {found} of {len(frames)} held-out frames")
+    return shares
+
+
+def print_table(model: str, size: int, stats: dict, shares: dict) -> None:
+    base = stats[BASELINE]
+    print(
+        f"  {'run':<17}{'input':>7}{'network':>9}{'x':>6}{'post':>7}{'detect':>7}"
+        f"{'total':>9}{'x':>6}{'other/net':>10}{'agree':>8}   (ms)"
+    )
+    for run, s in stats.items():
+        other = s["input"] + s["postprocess"] + s["detect"]
+        agree = f"{100 * shares[run]:.1f}%" if run in shares else "-"
+        print(
+            f"  {run:<17}{1e3 * s['input']:>7.2f}{1e3 * s['network']:>9.2f}"
+            f"{base['network'] / s['network']:>6.1f}{1e3 * s['postprocess']:>7.2f}"
+            f"{1e3 * s['detect']:>7.2f}{1e3 * s['total']:>9.2f}{base['total'] / s['total']:>6.1f}"
+            f"{100 * other / s['network']:>9.1f}%{agree:>8}"
+        )
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    torch.set_num_threads(args.threads)
+    cv2.setNumThreads(args.threads)
+    frames = held_out_frames(args.images, args.agreement_images)
+    timing_frame = frames[0] if frames else random_frame()
+    print(
+        f"GraspPredictor, RGB-D frame {timing_frame[1].shape[1]}x{timing_frame[1].shape[0]}, "
+        f"{args.threads} thread(s), device {args.device}, median of {args.repeats} frames; "
+        f"PEGG-Net weights: {args.ckpt or 'random'}"
+    )
+    results = []
+    for model in args.models:
+        source = network_for(model, args.ckpt)
+        for size in args.sizes:
+            print(f"\n{model} at {size} px")
+            predictors = make_predictors(source, size, args.runs, args)
+            stats = time_runs(predictors, timing_frame, args.repeats)
+            shares = (
+                agreement(predictors, frames)
+                if frames and not isinstance(source, torch.nn.Module)
+                else {}
+            )
+            print_table(model, size, stats, shares)
+            for run, s in stats.items():
+                results.append(
+                    {
+                        "model": model,
+                        "size": size,
+                        "run": run,
+                        **{f"{k}_ms": 1e3 * v for k, v in s.items()},
+                        "network_speedup": stats[BASELINE]["network"] / s["network"],
+                        "total_speedup": stats[BASELINE]["total"] / s["total"],
+                        "agreement": shares.get(run),
+                    }
+                )
+    if args.out:
+        args.out.write_text(
+            json.dumps(
+                {
+                    "args": vars(args)
+                    | {"ckpt": str(args.ckpt), "images": str(args.images), "out": str(args.out)},
+                    "results": results,
+                },
+                indent=2,
+            )
+        )
+        print(f"\nresults: {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,33 @@
+"""Prediction and deployment: one predictor for every consumer, export to ONNX / OpenVINO.
+
+- :class:`GraspPredictor` (:mod:`~pegg.inference.predictor`): RGB-D frames in, grasps out, on
+  eager PyTorch, ONNX Runtime or OpenVINO, fp32 or bf16;
+- :func:`export_model` (:mod:`~pegg.inference.export`): BatchNorm-folded ONNX / OpenVINO files
+  with their metadata; :func:`read_metadata` reads it back;
+- :class:`InputCrop`: training's crop and resize policy, both ways.
+"""
+
+from pegg.inference.crop import InputCrop
+from pegg.inference.errors import BackendUnavailable, InputError
+from pegg.inference.export import EXPORT_FORMATS, export_model, read_metadata
+from pegg.inference.folding import fold_batchnorm
+from pegg.inference.network import Network, load_network
+from pegg.inference.predictor import PREDICTION_STAGES, GraspPredictor, Prediction
+from pegg.inference.runtimes import BACKENDS, PRECISIONS
+
+__all__ = [
+    "BACKENDS",
+    "EXPORT_FORMATS",
+    "PRECISIONS",
+    "PREDICTION_STAGES",
+    "BackendUnavailable",
+    "GraspPredictor",
+    "InputCrop",
+    "InputError",
+    "Network",
+    "Prediction",
+    "export_model",
+    "fold_batchnorm",
+    "load_network",
+    "read_metadata",
+]

@@ -1,0 +1,204 @@
+"""The user's own RGB-D images: finding colour / depth pairs, reading them in metres, filling
+depth holes.
+
+- Colour: PNG or JPG, any bit depth OpenCV reads, returned as ``(H, W, 3)`` uint8 RGB.
+- Depth: a float TIFF (metres), a 16-bit PNG (integer units: give ``depth_scale``, metres per
+  unit, e.g. ``0.001`` for millimetres) or an NPY array (float: metres; integers: as PNG).
+  ``depth_scale`` multiplies any depth. Holes (zero, negative, NaN, inf) are filled with the
+  inpainting the Cornell loader uses (``pegg.data.cornell.inpaint_holes``).
+- Pairs in a folder are matched by name: ``NAME.png`` (or ``.jpg``, ``.jpeg``) with
+  ``NAME_depth.tiff`` (or ``.tif``, ``.npy``, ``.png``); a depth-only network needs only the
+  depth files, a colour-only one only the colour files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pegg.data.cornell import inpaint_holes
+from pegg.data.normalise import needs_depth, needs_rgb
+from pegg.inference.errors import InputError
+
+__all__ = [
+    "COLOUR_SUFFIXES",
+    "DEPTH_SUFFIXES",
+    "DEPTH_TAG",
+    "ImagePair",
+    "fill_depth_holes",
+    "find_pairs",
+    "read_colour",
+    "read_depth_metres",
+    "read_pair",
+]
+
+COLOUR_SUFFIXES = (".png", ".jpg", ".jpeg")
+DEPTH_SUFFIXES = (".tiff", ".tif", ".npy", ".png")
+DEPTH_TAG = "_depth"
+MAX_METRES = 20.0  # a float depth whose median is larger is not in metres
+
+
+@dataclass(frozen=True)
+class ImagePair:
+    """One frame's files: ``name`` (the colour stem), ``rgb`` and ``depth`` paths (either
+    ``None`` when the modality does not use it)."""
+
+    name: str
+    rgb: Path | None
+    depth: Path | None
+
+
+def read_colour(path: Path) -> np.ndarray:
+    """A colour image ``(H, W, 3)`` uint8 RGB (8- or 16-bit files; grey images are repeated)."""
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        state = "is missing" if not path.exists() else "is corrupt or not an image"
+        raise InputError(f"{path}: cannot read the colour image (the file {state})")
+    if image.dtype == np.uint16:
+        image = (image // 257).astype(np.uint8)
+    if image.dtype != np.uint8:
+        raise InputError(f"{path}: colour image of type {image.dtype}; expected 8 or 16 bits")
+    if image.ndim == 2:
+        image = np.repeat(image[..., None], 3, axis=2)
+    if image.shape[2] == 4:
+        image = image[..., :3]
+    return np.ascontiguousarray(cv2.cvtColor(image, cv2.COLOR_BGR2RGB))
+
+
+def _read_depth_raw(path: Path) -> np.ndarray:
+    if path.suffix.lower() == ".npy":
+        try:
+            depth = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as error:
+            raise InputError(f"{path}: cannot read the depth array ({error})") from error
+    else:
+        depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if depth is None:
+            state = "is missing" if not path.exists() else "is corrupt or not an image"
+            raise InputError(f"{path}: cannot read the depth image (the file {state})")
+    if depth.ndim == 3 and depth.shape[2] == 1:
+        depth = depth[..., 0]
+    if depth.ndim != 2:
+        raise InputError(f"{path}: depth of shape {depth.shape}; expected one channel (H, W)")
+    return depth
+
+
+def fill_depth_holes(depth: np.ndarray, path: Path | str = "depth") -> np.ndarray:
+    """``depth`` (metres) with its holes (zero, negative, NaN, inf) inpainted."""
+    depth = np.asarray(depth, dtype=np.float32)
+    valid = np.isfinite(depth) & (depth > 0)
+    if not valid.any():
+        raise InputError(f"{path}: the depth image has no valid (positive) pixel")
+    if valid.all():
+        return depth
+    return inpaint_holes(np.where(valid, depth, 0.0).astype(np.float32))
+
+
+def read_depth_metres(path: Path, depth_scale: float | None = None) -> np.ndarray:
+    """Depth ``(H, W)`` float32 metres of a TIFF, PNG or NPY file, holes filled (module
+    docstring); integer files need ``depth_scale`` (metres per unit)."""
+    raw = _read_depth_raw(path)
+    if depth_scale is not None and not depth_scale > 0:
+        raise InputError(f"--depth-scale {depth_scale}: expected metres per unit > 0")
+    if np.issubdtype(raw.dtype, np.integer) or raw.dtype == np.bool_:
+        if depth_scale is None:
+            raise InputError(
+                f"{path}: integer depth ({raw.dtype}) in unknown units; give --depth-scale in "
+                "metres per unit (0.001 for millimetres)"
+            )
+    elif not np.issubdtype(raw.dtype, np.floating):
+        raise InputError(f"{path}: depth of type {raw.dtype}; expected float metres or integers")
+    depth = raw.astype(np.float32) * np.float32(depth_scale or 1.0)
+    valid = depth[np.isfinite(depth) & (depth > 0)]
+    if depth_scale is None and valid.size and float(np.median(valid)) > MAX_METRES:
+        raise InputError(
+            f"{path}: median depth {float(np.median(valid)):.4g} is not plausible in metres; "
+            "give --depth-scale (metres per unit, 0.001 for millimetres)"
+        )
+    return fill_depth_holes(depth, path)
+
+
+def read_pair(
+    pair: ImagePair, depth_scale: float | None = None
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(rgb, depth)`` of a pair (module docstring); sizes must agree."""
+    rgb = read_colour(pair.rgb) if pair.rgb is not None else None
+    depth = read_depth_metres(pair.depth, depth_scale) if pair.depth is not None else None
+    if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
+        raise InputError(
+            f"{pair.depth}: depth is {depth.shape[1]}x{depth.shape[0]} but {pair.rgb.name} is "
+            f"{rgb.shape[1]}x{rgb.shape[0]}; they must be registered images of one camera"
+        )
+    return rgb, depth
+
+
+def _partner(folder: Path, stem: str, suffixes: tuple[str, ...]) -> Path | None:
+    found = [folder / (stem + s) for s in suffixes if (folder / (stem + s)).is_file()]
+    if len(found) > 1:
+        raise InputError(f"{folder}: {', '.join(p.name for p in found)} are all candidates")
+    return found[0] if found else None
+
+
+def _is_depth_name(path: Path) -> bool:
+    return path.stem.endswith(DEPTH_TAG) and path.suffix.lower() in DEPTH_SUFFIXES
+
+
+def _pair_of(path: Path, modality: str) -> ImagePair:
+    """The pair a colour or depth file belongs to."""
+    if _is_depth_name(path):
+        name = path.stem[: -len(DEPTH_TAG)]
+        rgb = _partner(path.parent, name, COLOUR_SUFFIXES) if needs_rgb(modality) else None
+        depth: Path | None = path
+    elif path.suffix.lower() in COLOUR_SUFFIXES:
+        name, rgb = path.stem, path
+        depth = (
+            _partner(path.parent, name + DEPTH_TAG, DEPTH_SUFFIXES)
+            if needs_depth(modality)
+            else None
+        )
+    else:
+        raise InputError(
+            f"{path}: not a colour image ({', '.join(COLOUR_SUFFIXES)}) or a NAME{DEPTH_TAG} "
+            f"depth file ({', '.join(DEPTH_SUFFIXES)})"
+        )
+    if needs_rgb(modality) and rgb is None:
+        raise InputError(f"{path}: no colour image {name}.png/.jpg beside it (modality {modality})")
+    if needs_depth(modality) and depth is None:
+        raise InputError(
+            f"{path}: no depth file {name}{DEPTH_TAG}.tiff/.npy/.png beside it "
+            f"(modality {modality})"
+        )
+    return ImagePair(
+        name, rgb if needs_rgb(modality) else None, depth if needs_depth(modality) else None
+    )
+
+
+def _leads(path: Path, modality: str) -> bool:
+    """Whether ``path`` names a frame in a folder: its colour image, or for a depth-only
+    network its depth file."""
+    if needs_rgb(modality):
+        return path.suffix.lower() in COLOUR_SUFFIXES and not _is_depth_name(path)
+    return _is_depth_name(path)
+
+
+def find_pairs(inputs: list[Path], modality: str) -> list[ImagePair]:
+    """The frames of ``inputs`` (files or folders; see the module docstring), sorted by name
+    within each folder; each frame once."""
+    pairs: dict[tuple, ImagePair] = {}
+    for item in inputs:
+        if item.is_dir():
+            files = sorted(p for p in item.iterdir() if p.is_file())
+            lead = [p for p in files if _leads(p, modality)]
+            if not lead:
+                raise InputError(f"{item}: no images for modality {modality} in this folder")
+            found = [_pair_of(p, modality) for p in lead]
+        elif item.is_file():
+            found = [_pair_of(item, modality)]
+        else:
+            raise InputError(f"{item}: no such file or folder")
+        for pair in found:
+            pairs.setdefault((pair.rgb, pair.depth), pair)
+    return list(pairs.values())

@@ -1,0 +1,145 @@
+"""A grasp network together with what its inputs must be: the torch side of prediction and export.
+
+:func:`load_network` accepts a ``GraspModule`` checkpoint file, a ``GraspModule`` or a bare
+registered network (``pegg.models.build_model``) and returns a :class:`Network`: the
+``nn.Module`` plus its registry name, options, modality and input size, so that the predictor
+builds the same inputs as training and an export can record them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from torch import nn
+
+from pegg.data.normalise import MODALITIES, channels_for, check_modality
+from pegg.inference.errors import InputError
+from pegg.models import get_model_class
+from pegg.models.registry import available_models
+
+__all__ = ["Network", "check_input_size", "load_network", "model_name_of"]
+
+
+@dataclass
+class Network:
+    """A grasp network ``net`` (evaluation mode) returning ``GraspMaps``, and its inputs.
+
+    ``model``: registry name; ``options``: its ``build_model`` options (without
+    ``in_channels``); ``modality``: ``d``, ``rgb`` or ``rgbd``; ``input_size``: side (pixels) of
+    the square input it runs at; ``source``: where it came from (a checkpoint path or a
+    description).
+    """
+
+    net: nn.Module
+    model: str
+    modality: str
+    input_size: int
+    options: dict[str, Any] = field(default_factory=dict)
+    source: str = "in-memory module"
+
+    @property
+    def in_channels(self) -> int:
+        return channels_for(self.modality)
+
+    @property
+    def input_multiple(self) -> int:
+        """Input sides must be multiples of this (the model's ``input_multiple``)."""
+        return int(get_model_class(self.model).input_multiple)
+
+
+def model_name_of(net: nn.Module) -> str:
+    """The registry name of ``net``'s class (``InputError`` for an unregistered network)."""
+    for name in available_models():
+        if type(net) is get_model_class(name):
+            return name
+    raise InputError(
+        f"{type(net).__name__} is not a registered grasp network; expected one of "
+        f"{', '.join(available_models())} (pegg.models.build_model)"
+    )
+
+
+def check_input_size(size: Any, model: str, what: str = "input size") -> int:
+    """``size`` as a positive int multiple of ``model``'s ``input_multiple`` (else InputError)."""
+    multiple = int(get_model_class(model).input_multiple)
+    if isinstance(size, bool) or not isinstance(size, int) or size <= 0:
+        raise InputError(f"{what} {size!r}: expected a positive whole number of pixels")
+    if size % multiple:
+        lower = size - size % multiple
+        raise InputError(
+            f"{what} {size} does not suit model {model!r}: sides must be multiples of "
+            f"{multiple} (try {lower or multiple} or {lower + multiple})"
+        )
+    return size
+
+
+def _load_checkpoint(path: Path) -> Any:
+    if not path.is_file():
+        raise InputError(f"{path}: no such checkpoint file")
+    from pegg.training.checkpoint import load_module
+
+    try:
+        return load_module(path)
+    except Exception as error:  # any failure to unpickle or rebuild is the file's fault
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise InputError(
+            f"{path}: not a pegg GraspModule checkpoint that loads ({type(error).__name__}: "
+            f"{reason})"
+        ) from error
+
+
+def _from_module(module: Any) -> tuple[nn.Module, str, dict, str, int]:
+    hp = module.hparams
+    options = {k: v for k, v in dict(hp.model).items() if k not in ("name", "in_channels")}
+    return module.net, str(hp.model["name"]), options, str(hp.modality), int(hp.input_size)
+
+
+def load_network(
+    source: str | Path | nn.Module,
+    modality: str | None = None,
+    input_size: int | None = None,
+) -> Network:
+    """The network of ``source``: a checkpoint path, a ``GraspModule`` or a registered network.
+
+    A checkpoint or ``GraspModule`` brings its modality and input size (``input_size``
+    overrides the size; ``modality`` must agree). A bare network takes ``modality`` (default:
+    the one with its number of input channels) and needs ``input_size``.
+    """
+    if isinstance(source, (str, Path)):
+        path = Path(source).expanduser()
+        net, model, options, trained, size = _from_module(_load_checkpoint(path))
+        origin = str(path)
+    elif isinstance(source, nn.Module) and hasattr(source, "hparams") and hasattr(source, "net"):
+        net, model, options, trained, size = _from_module(source)
+        origin = "in-memory GraspModule"
+    elif isinstance(source, nn.Module):
+        net, model, options, origin = source, model_name_of(source), {}, "in-memory module"
+        channels = int(getattr(source, "in_channels", 0))
+        by_channels = [m for m, c in MODALITIES.items() if c == channels]
+        trained = modality or (by_channels[0] if by_channels else None)
+        if trained is None:
+            raise InputError(f"{type(source).__name__}: give modality= (d, rgb or rgbd)")
+        if input_size is None:
+            raise InputError(
+                f"{type(source).__name__}: give input_size= (pixels) for a bare network"
+            )
+        size = int(input_size)
+    else:
+        raise InputError(
+            f"expected a checkpoint path, a GraspModule or a grasp network; got "
+            f"{type(source).__name__}"
+        )
+    if modality is not None and check_modality(modality) != trained:
+        raise InputError(
+            f"{origin}: the network takes modality {trained!r} "
+            f"({channels_for(trained)} channels), not {modality!r}"
+        )
+    size = check_input_size(input_size if input_size is not None else size, model)
+    channels = int(getattr(net, "in_channels", channels_for(trained)))
+    if channels != channels_for(trained):
+        raise InputError(
+            f"{origin}: the network has {channels} input channels but modality {trained!r} "
+            f"has {channels_for(trained)}"
+        )
+    return Network(net.eval(), model, trained, size, options, origin)

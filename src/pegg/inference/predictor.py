@@ -1,0 +1,239 @@
+"""``GraspPredictor``: RGB-D frames in, grasps out, with any backend, as in training.
+
+One predictor serves every consumer (the closed-loop controller, the simulator, evaluation and
+``pegg-predict``). A frame of any size goes through the stages of training and evaluation:
+
+1. ``input``: the largest centred square, resized to the network's input
+   (:class:`~pegg.inference.crop.InputCrop`, ``pegg.data.dataset.resize_square``) and
+   normalised by ``pegg.data.normalise.make_input``;
+2. ``network``: the raw maps ``GraspMaps`` from the chosen runtime
+   (:mod:`pegg.inference.runtimes`: eager ``torch``, ``onnxruntime``, ``openvino``; fp32 or
+   bf16);
+3. ``postprocess``: :func:`pegg.encoding.postprocess` (angle, opening in pixels,
+   Gaussian smoothing);
+4. ``detect``: :func:`pegg.detection.detect_grasps` (the best ``k`` peaks), mapped back
+   to the frame's pixels.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from pegg.data.normalise import make_input, needs_depth, needs_rgb
+from pegg.detection import detect_grasps
+from pegg.encoding import postprocess
+from pegg.geometry import Grasps
+from pegg.inference.crop import InputCrop
+from pegg.inference.errors import InputError
+from pegg.inference.export import find_exported, format_of, is_exported, read_metadata
+from pegg.inference.folding import fold_batchnorm
+from pegg.inference.network import Network, load_network
+from pegg.inference.runtimes import (
+    OnnxRuntime,
+    OpenVINORuntime,
+    Runtime,
+    TorchRuntime,
+    check_backend,
+    check_precision,
+    onnx_model,
+    openvino_model,
+)
+from pegg.models import GraspMaps
+
+__all__ = ["PREDICTION_STAGES", "GraspPredictor", "Prediction"]
+
+PREDICTION_STAGES = ("input", "network", "postprocess", "detect")
+"""The timed stages of :meth:`GraspPredictor.predict` (module docstring)."""
+_NATIVE = {"onnx": "onnxruntime", "openvino": "openvino"}
+
+
+@dataclass
+class Prediction:
+    """One frame's result.
+
+    ``grasps``: the best grasps in the frame's pixels (numpy; centres (row, col), angles rad,
+    openings and jaw sizes px, quality), best first, possibly none; ``input_grasps``: the same in
+    network-input pixels (torch); ``maps``: the raw network maps ``(1, 1, S, S)``;
+    ``quality``, ``angle`` (rad), ``opening`` (px): the post-processed maps ``(S, S)``;
+    ``crop``: how the frame became the input; ``timings``: seconds per stage
+    (:data:`PREDICTION_STAGES`).
+    """
+
+    grasps: Grasps
+    input_grasps: Grasps
+    maps: GraspMaps
+    quality: torch.Tensor
+    angle: torch.Tensor
+    opening: torch.Tensor
+    crop: InputCrop
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def _numpy_grasps(grasps: Grasps) -> Grasps:
+    def to_numpy(x: Any) -> Any:
+        return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else x
+
+    return Grasps(*(to_numpy(getattr(grasps, f)) for f in grasps.__dataclass_fields__))
+
+
+class GraspPredictor:
+    """Grasp detection on RGB-D frames with a trained network and a choice of runtime.
+
+    Args:
+        source: a ``GraspModule`` checkpoint path, a ``GraspModule``, a registered network
+            (``pegg.models.build_model``; give ``input_size``), or an exported model
+            (``.onnx``, OpenVINO ``.xml``, or the folder ``pegg-export`` wrote).
+        backend: ``torch``, ``onnxruntime`` or ``openvino`` (default: ``torch`` for torch
+            sources; ``onnxruntime`` for ``.onnx`` and ``openvino`` for ``.xml`` files). A torch
+            source runs on the other backends by converting it in memory (BatchNorm folded).
+        precision: ``fp32`` or ``bf16`` (default: fp32; an export's own precision).
+        device: ``cpu`` or ``cuda`` (torch and onnxruntime).
+        threads: CPU threads of the onnxruntime/openvino runtime (``None``: its default; the
+            torch backend uses the process's ``torch.set_num_threads``).
+        modality, input_size: override or supply the network's (see ``load_network``); an
+            export runs at the input size it was exported for.
+        k, min_distance, threshold: ``detect_grasps`` options (defaults of
+            ``docs/protocol.md``: 1, 20, 0.2).
+    """
+
+    def __init__(
+        self,
+        source: str | Path | nn.Module,
+        backend: str | None = None,
+        precision: str | None = None,
+        device: str = "cpu",
+        threads: int | None = None,
+        modality: str | None = None,
+        input_size: int | None = None,
+        k: int = 1,
+        min_distance: int = 20,
+        threshold: float | None = 0.2,
+    ) -> None:
+        self.detection = {"k": int(k), "min_distance": int(min_distance), "threshold": threshold}
+        if isinstance(source, (str, Path)) and is_exported(source):
+            path = find_exported(source)
+            meta = read_metadata(path)
+            fmt = format_of(path)
+            backend = check_backend(backend or _NATIVE[fmt])
+            precision = check_precision(precision or meta["precision"])
+            if modality is not None and modality != meta["modality"]:
+                raise InputError(
+                    f"{path}: exported for modality {meta['modality']!r}, not {modality!r}"
+                )
+            if input_size is not None and int(input_size) != int(meta["input_size"]):
+                raise InputError(
+                    f"{path}: exported for {meta['input_size']} px inputs, not {input_size}; "
+                    "export again with --input-size"
+                )
+            if backend == "torch":
+                raise InputError(
+                    f"{path}: an exported model runs with backend 'onnxruntime' or 'openvino', "
+                    "not 'torch' (give the checkpoint for torch)"
+                )
+            if backend == "onnxruntime" and fmt != "onnx":
+                raise InputError(f"{path}: onnxruntime reads .onnx files; use backend='openvino'")
+            self.metadata = meta
+            self.model, self.modality = str(meta["model"]), str(meta["modality"])
+            self.input_size, self.source = int(meta["input_size"]), str(path)
+            self.network: Network | None = None
+            self.runtime = self._runtime(backend, path, precision, device, threads)
+        else:
+            network = load_network(source, modality, input_size)
+            backend = check_backend(backend or "torch")
+            precision = check_precision(precision or "fp32")
+            self.network, self.metadata = network, {}
+            self.model, self.modality = network.model, network.modality
+            self.input_size, self.source = network.input_size, network.source
+            self.runtime = self._runtime(backend, network, precision, device, threads)
+
+    def _runtime(
+        self, backend: str, model: Path | Network, precision: str, device: str, threads: int | None
+    ) -> Runtime:
+        if backend == "torch":
+            assert isinstance(model, Network)
+            return TorchRuntime(model.net, precision, device)
+        if isinstance(model, Network):
+            folded = fold_batchnorm(model.net)
+            if backend == "onnxruntime":
+                graph = onnx_model(folded, model.input_size).SerializeToString()
+                return OnnxRuntime(graph, precision, device, threads)
+            return OpenVINORuntime(
+                openvino_model(folded, model.input_size), precision, device, threads
+            )
+        if backend == "onnxruntime":
+            return OnnxRuntime(model, precision, device, threads)
+        return OpenVINORuntime(model, precision, device, threads)
+
+    @property
+    def backend(self) -> str:
+        return self.runtime.backend
+
+    @property
+    def precision(self) -> str:
+        return self.runtime.precision
+
+    def __repr__(self) -> str:
+        return (
+            f"GraspPredictor({self.model}, {self.modality}, {self.input_size} px, "
+            f"{self.backend} {self.precision} on {self.runtime.device})"
+        )
+
+    def prepare(
+        self, rgb: np.ndarray | None = None, depth: np.ndarray | None = None
+    ) -> tuple[torch.Tensor, InputCrop]:
+        """The network input ``(1, C, S, S)`` of a frame and its crop: ``rgb`` ``(H, W, 3)``
+        uint8 and ``depth`` ``(H, W)`` metres (the ones the modality needs; holes filled, as
+        training saw them), cut to the largest centred square and resized to ``input_size``."""
+        image = depth if needs_depth(self.modality) else rgb
+        if image is None:
+            need = "depth" if needs_depth(self.modality) else "rgb"
+            raise InputError(f"modality {self.modality!r} needs {need}=; got None")
+        if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
+            raise InputError(
+                f"rgb {rgb.shape[:2]} and depth {depth.shape[:2]} differ in size; they must be "
+                "registered images of one camera"
+            )
+        crop = InputCrop.centred(image.shape[:2], self.input_size)
+        x = make_input(
+            crop.image(depth) if needs_depth(self.modality) else None,
+            crop.image(rgb) if needs_rgb(self.modality) else None,
+            self.modality,
+        )
+        return torch.from_numpy(x)[None], crop
+
+    def maps(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
+        """Raw network maps ``(B, 1, S, S)`` float32 (CPU) of inputs ``x`` ``(B, C, S, S)``."""
+        return self.runtime(x)
+
+    def predict(
+        self,
+        rgb: np.ndarray | None = None,
+        depth: np.ndarray | None = None,
+        k: int | None = None,
+    ) -> Prediction:
+        """The best ``k`` (default: the predictor's) grasps of one frame (see :meth:`prepare`)."""
+        t0 = time.perf_counter()
+        x, crop = self.prepare(rgb, depth)
+        t1 = time.perf_counter()
+        raw = self.maps(x)
+        t2 = time.perf_counter()
+        post = postprocess(*raw)
+        t3 = time.perf_counter()
+        options = {**self.detection, **({} if k is None else {"k": int(k)})}
+        (found,) = detect_grasps(*post, **options)
+        t4 = time.perf_counter()
+        timings = dict(zip(PREDICTION_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True))
+        in_image = crop.grasps_to_camera(found) if len(found) else found
+        quality, angle, opening = (m[0] for m in post)
+        return Prediction(
+            _numpy_grasps(in_image), found, raw, quality, angle, opening, crop, timings
+        )
+
+    __call__ = predict
