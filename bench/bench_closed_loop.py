@@ -2,11 +2,13 @@
 
 Stages of one control cycle: render (the eye-in-hand RGB-D camera in pybullet's CPU
 TinyRenderer), input (crop, resize, normalise), network (PEGG-Net, randomly initialised unless
-``--ckpt`` is given), post-processing + tracking, control (world transform + PBVS). The gripper
-holds still above a one-object scene, so every cycle does the same work. ``--oracle`` adds a row
-for the simulated labeller in place of the network.
+``--ckpt`` gives a checkpoint or an exported model; run by ``--backend`` in ``--precision``),
+post-processing + tracking, control (world transform + PBVS). The gripper holds still above a
+one-object scene, so every cycle does the same work. ``--oracle`` adds a row for the simulated
+labeller in place of the network.
 
     python bench/bench_closed_loop.py [--size 224] [--camera 224] [--cycles 30] [--ckpt PATH]
+    python bench/bench_closed_loop.py --backend openvino --precision bf16
 """
 
 from __future__ import annotations
@@ -15,12 +17,16 @@ import argparse
 import statistics
 import time
 
+import cv2
 import numpy as np
 import torch
 
 from pegg.control.grasper import STAGES, ClosedLoopGrasper
+from pegg.inference import BACKENDS, PRECISIONS, GraspPredictor
 from pegg.models import build_model
 from pegg.sim import GraspWorld, OraclePredictor, SimConfig
+
+RANDOM_SIZE = 224
 
 
 def grasper_for(args: argparse.Namespace, world: GraspWorld, oracle: bool) -> ClosedLoopGrasper:
@@ -28,10 +34,16 @@ def grasper_for(args: argparse.Namespace, world: GraspWorld, oracle: bool) -> Cl
     if oracle:
         predictor = OraclePredictor(intrinsics, np.random.default_rng(0))
         return ClosedLoopGrasper(predictor, "d", args.camera, intrinsics)
+    options = dict(backend=args.backend, precision=args.precision, device=args.device)
     if args.ckpt:
-        return ClosedLoopGrasper.from_checkpoint(args.ckpt, intrinsics, device=args.device)
-    net = build_model("pegg", in_channels=4)
-    return ClosedLoopGrasper(net.to(args.device), "rgbd", args.size, intrinsics)
+        source = args.ckpt
+        options["input_size"] = args.size
+    else:
+        torch.manual_seed(0)
+        source = build_model("pegg", in_channels=4)
+        options |= {"input_size": args.size or RANDOM_SIZE, "modality": "rgbd"}
+    predictor = GraspPredictor(source, threads=args.threads, **options)
+    return ClosedLoopGrasper(predictor, intrinsics=intrinsics)
 
 
 def time_cycles(world: GraspWorld, grasper: ClosedLoopGrasper, cycles: int) -> dict[str, list]:
@@ -70,25 +82,35 @@ def report(name: str, times: dict[str, list]) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--size", type=int, default=224, help="network input side (pixels)")
+    parser.add_argument(
+        "--size",
+        type=int,
+        default=None,
+        help=f"network input side (pixels; default: the checkpoint's, {RANDOM_SIZE} for random "
+        "weights)",
+    )
     parser.add_argument("--camera", type=int, default=224, help="camera image side (pixels)")
     parser.add_argument("--cycles", type=int, default=30)
-    parser.add_argument("--ckpt", default=None, help="a GraspModule checkpoint")
+    parser.add_argument("--ckpt", default=None, help="a GraspModule checkpoint or an export")
+    parser.add_argument("--backend", choices=BACKENDS, default=None, help="default: torch")
+    parser.add_argument("--precision", choices=PRECISIONS, default=None, help="default: fp32")
     parser.add_argument("--device", default="cpu")
     parser.add_argument(
-        "--threads", type=int, default=1, help="torch CPU threads (1: steadiest on a busy CPU)"
+        "--threads", type=int, default=1, help="CPU threads (1: steadiest on a busy CPU)"
     )
     parser.add_argument("--oracle", action="store_true", help="also time the simulated oracle")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    cv2.setNumThreads(args.threads)
     config = SimConfig(camera_size=args.camera)
     with GraspWorld(config) as world:
         world.build(np.random.default_rng(0), 1)
-        network = "checkpoint " + args.ckpt if args.ckpt else "PEGG-Net (random init)"
         grasper = grasper_for(args, world, oracle=False)
+        weights = args.ckpt or "random weights"
+        network = f"{grasper.predictor} ({weights})"
         print(
-            f"closed-loop cycle, camera {args.camera} px, {network} at {grasper.input_size} px "
-            f"on {args.device} ({args.threads} CPU threads), {args.cycles} cycles"
+            f"closed-loop cycle, camera {args.camera} px, {network}, {args.threads} CPU "
+            f"thread(s), {args.cycles} cycles"
         )
         report(network, time_cycles(world, grasper, args.cycles))
         if args.oracle:

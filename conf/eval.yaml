@@ -33,3 +33,8 @@ hydra:
 # open loop with the simulator's gripper in pybullet; results.csv gains `lifted`, the summary
 # `lift_rate`
 physics: false
+# how it runs (pegg.inference.GraspPredictor): torch, onnxruntime or openvino; fp32 or bf16;
+# CPU threads of onnxruntime / openvino (null: their default)
+backend: torch
+precision: fp32
+threads: null

@@ -20,7 +20,7 @@ from pegg.control import (
     integrate_pose,
     pose_error,
 )
-from pegg.control.grasper import STAGES, Observation
+from pegg.control.grasper import STAGES
 from pegg.control.pbvs import to_end_effector_frame
 from pegg.control.transforms import (
     TOP_DOWN,
@@ -386,6 +386,21 @@ def test_from_checkpoint_runs_the_saved_network_at_its_modality_and_input_size(t
     x = torch.randn(1, 1, 64, 64)
     with torch.inference_mode():
         expected = module.eval()(x)
-    observation = Observation(None, np.full((96, 96), 0.5, np.float32), top_down(), top_down())
-    maps = grasper.predictor(x, observation, InputCrop.centred((96, 96), 64))
+    maps = grasper.predictor.maps(x)
     assert all(torch.equal(a, b) for a, b in zip(maps, expected, strict=True))
+
+
+def test_grasper_takes_modality_and_input_size_from_its_predictor():
+    from pegg.inference import GraspPredictor
+    from pegg.models import build_model
+
+    intrinsics = PinholeCamera.from_fov(96, 96, 40.0)
+    predictor = GraspPredictor(build_model("ggcnn", in_channels=1), input_size=48)
+    grasper = ClosedLoopGrasper(predictor, intrinsics=intrinsics)
+    assert (grasper.modality, grasper.input_size) == ("d", 48)
+    command = grasper.step(None, np.full((96, 96), 0.5, np.float32), top_down(), top_down())
+    assert set(command.timings) == set(STAGES)
+    with pytest.raises(ValueError, match="input_size=64 but the network takes 48"):
+        ClosedLoopGrasper(predictor, "d", 64, intrinsics)
+    with pytest.raises(ValueError, match="give the camera's intrinsics="):
+        ClosedLoopGrasper(predictor)

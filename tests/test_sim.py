@@ -176,3 +176,22 @@ def test_dynamic_and_clutter_oracle_trials_mostly_succeed():
     assert dynamic.success and dynamic.moved_m >= 0.095 and dynamic.turned_deg >= 24
     assert clutter.cleared >= 2 and clutter.attempts <= 6
     assert math.isfinite(clutter.ms_per_cycle)
+
+
+def test_an_episode_runs_with_an_exported_network_on_openvino_in_bf16(tmp_path, capsys):
+    """The simulator drives the closed loop with an exported model (random weights: whether it
+    lifts the object is not the point; that the exported backend runs every cycle is)."""
+    from pegg.inference import export_model
+    from pegg.models import build_model
+
+    torch.manual_seed(0)
+    net = build_model("ggcnn2", in_channels=1)
+    export_model(net, tmp_path / "ov", "openvino", input_size=64, modality="d")
+    argv = ["--scenario", "static", "--trials", "1", "--size", "96", "--seed", "0"]
+    argv += ["--ckpt", str(tmp_path / "ov"), "--precision", "bf16", "--out", str(tmp_path / "s")]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "GraspPredictor(ggcnn2, d, 64 px, openvino bf16 on cpu)" in out
+    header, row = (tmp_path / "s" / "trials.csv").read_text().splitlines()
+    record = dict(zip(header.split(","), row.split(","), strict=True))
+    assert int(record["attempts"]) >= 1 and int(record["cycles"]) >= 1

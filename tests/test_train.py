@@ -94,6 +94,27 @@ def test_checkpoint_evaluates_and_resumes(jacquard_root, tmp_path):
     )
     assert cv2.imread(str(tmp_path / "eval" / "pictures.png")) is not None
 
+    exported = evaluate(
+        compose_cfg(
+            "eval",
+            [
+                f"ckpt_path={best}",
+                "data=jacquard",
+                f"data.root={jacquard_root}",
+                "data.num_workers=0",
+                f"paths.output_dir={tmp_path / 'eval_ov'}",
+                "num_pictures=0",
+                "backend=openvino",
+            ],
+        )
+    )
+    assert (exported["backend"], exported["precision"]) == ("openvino", "fp32")
+    assert (summary["backend"], summary["precision"]) == ("torch", "fp32")
+    with open(tmp_path / "eval_ov" / "results.csv") as f:
+        on_openvino = list(csv.DictReader(f))
+    assert [(r["row"], r["col"]) for r in on_openvino] == [(r["row"], r["col"]) for r in rows]
+    assert exported["correct"] == summary["correct"]
+
     resumed = fit(
         compose_cfg(
             "train",

@@ -1,4 +1,9 @@
-"""Evaluation of a checkpoint: accuracy, per-image results (CSV) and pictures of grasps."""
+"""Evaluation of a checkpoint: accuracy, per-image results (CSV) and pictures of grasps.
+
+The network runs in a :class:`pegg.inference.GraspPredictor`, so ``backend=`` (``torch``,
+``onnxruntime``, ``openvino``) and ``precision=`` (``fp32``, ``bf16``) score exactly what a
+deployment runs.
+"""
 
 from __future__ import annotations
 
@@ -21,6 +26,7 @@ from pegg.data.jacquard import format_jacquard_grasps, labelled_image_side
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
+from pegg.inference import GraspPredictor, InputError
 from pegg.training.checkpoint import load_module
 from pegg.training.checks import (
     ConfigError,
@@ -191,7 +197,19 @@ def evaluate(
     submission: list[str] | None = [] if cfg.get("jacquard_output") else None
     device = _device(str(cfg.get("device", "auto")))
     metric = module.make_metric(keep_results=True).to(device)
-    module.to(device).eval()
+    backend, precision = str(cfg.get("backend", "torch")), str(cfg.get("precision", "fp32"))
+    try:
+        predictor = GraspPredictor(
+            module,
+            backend=backend,
+            precision=precision,
+            device=str(device),
+            threads=cfg.get("threads"),
+            input_size=int(cfg.data.input_size),
+        )
+    except InputError as error:
+        raise ConfigError(f"backend={backend} precision={precision}: {error}") from error
+    log.info("network: %s", predictor)
     out = output_dir(cfg)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -202,8 +220,8 @@ def evaluate(
     best: list[tuple[float, int, int, dict]] = []  # min-heap of the most confident images
     with torch.inference_mode():
         for batch in tqdm(loader, desc=f"evaluating {cfg.split}", unit="batch"):
-            x = batch["x"].to(device)
-            quality, angle, opening = postprocess(*(p.float() for p in module(x)))
+            maps = [m.to(device) for m in predictor.maps(batch["x"])]
+            quality, angle, opening = postprocess(*maps)
             metric.update(quality, angle, opening, [r.to(device) for r in batch["rects"]])
             grasps = detect_grasps(
                 quality,
@@ -275,6 +293,8 @@ def evaluate(
         "model": hp.model["name"],
         "modality": modality,
         "input_size": int(cfg.data.input_size),
+        "backend": predictor.backend,
+        "precision": predictor.precision,
         "split": str(cfg.split),
         "images": len(rows),
         "correct": int(metric.correct),

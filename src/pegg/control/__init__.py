@@ -10,7 +10,6 @@ from pegg.control.grasper import (
     ClosedLoopGrasper,
     Command,
     InputCrop,
-    NetworkPredictor,
     Observation,
 )
 from pegg.control.pbvs import PBVSController, integrate_pose
@@ -27,7 +26,6 @@ __all__ = [
     "Command",
     "GraspTracker",
     "InputCrop",
-    "NetworkPredictor",
     "Observation",
     "PBVSController",
     "TrackResult",

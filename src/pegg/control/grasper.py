@@ -3,18 +3,21 @@
 One :meth:`ClosedLoopGrasper.step`:
 
 1. ``input``: the camera image's centred square (the largest) is resized to the network input
-   with :func:`pegg.data.dataset.resize_square` (Jacquard's rule) and normalised with
-   :func:`pegg.data.normalise.make_input`, exactly as for training;
-2. ``network``: a predictor turns it into raw maps ``(quality, cos, sin, opening)``;
+   and normalised (:func:`pegg.inference.prepare_input`: ``pegg.data.dataset.resize_square``,
+   Jacquard's rule, and ``pegg.data.normalise.make_input``), exactly as for training;
+2. ``network``: the raw maps ``(quality, cos, sin, opening)`` from a
+   :class:`pegg.inference.GraspPredictor` (eager torch, ONNX Runtime or OpenVINO; fp32 or bf16)
+   or from a simulated network;
 3. ``postprocess``: :func:`pegg.encoding.postprocess`, then :class:`GraspTracker` picks the
    grasp, mapped back to camera pixels with :mod:`pegg.geometry`;
 4. ``control``: the grasp goes into the world (:func:`image_grasp_to_world`), the pre-grasp pose
    ``approach_m`` before it along the approach axis is the PBVS target, and
    :class:`PBVSController` gives the world-frame velocity ``(v, omega)``.
 
-Predictors: :class:`NetworkPredictor` runs a grasp network (or a trained ``GraspModule``); the
-simulator's :class:`pegg.sim.oracle.OraclePredictor` plays a perfect network. The controller
-needs numpy, torch and the inference path only (no pybullet), so a real robot can run it.
+The network is a :class:`~pegg.inference.GraspPredictor` (any checkpoint, module or exported
+model, on any backend); the simulator's :class:`pegg.sim.oracle.OraclePredictor` plays a perfect
+network through the :data:`Predictor` interface. The controller needs numpy, torch and the
+inference path only (no pybullet), so a real robot can run it.
 """
 
 from __future__ import annotations
@@ -42,17 +45,16 @@ from pegg.control.transforms import (
     world_to_pixel,
     yaw_of,
 )
-from pegg.data.normalise import check_modality, make_input, needs_depth, needs_rgb
+from pegg.data.normalise import check_modality
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
-from pegg.inference.crop import InputCrop
+from pegg.inference import GraspPredictor, InputCrop, prepare_input
 
 __all__ = [
     "STAGES",
     "ClosedLoopGrasper",
     "Command",
     "InputCrop",
-    "NetworkPredictor",
     "Observation",
     "Predictor",
 ]
@@ -77,25 +79,9 @@ class Observation:
 
 
 Predictor = Callable[[torch.Tensor, Observation, InputCrop], Sequence[torch.Tensor]]
-"""``predict(x (1, C, S, S), observation, crop) -> (quality, cos, sin, opening)``, each
-``(1, 1, S, S)``: raw network maps of the input ``x`` (which ``observation`` and ``crop``
-produced)."""
-
-
-class NetworkPredictor:
-    """A grasp network (``nn.Module`` returning ``GraspMaps``, e.g. a ``GraspModule``) as a
-    :data:`Predictor`, in evaluation mode and without gradients, on ``device``."""
-
-    def __init__(self, net: nn.Module, device: str | torch.device = "cpu") -> None:
-        self.device = torch.device(device)
-        self.net = net.to(self.device).eval()
-
-    def __call__(
-        self, x: torch.Tensor, observation: Observation, crop: InputCrop
-    ) -> Sequence[torch.Tensor]:
-        with torch.inference_mode():
-            maps = self.net(x.to(self.device))
-        return tuple(m.float().cpu() for m in maps)
+"""A simulated network: ``predict(x (1, C, S, S), observation, crop) -> (quality, cos, sin,
+opening)``, each ``(1, 1, S, S)``, the raw maps of the input ``x`` (which ``observation`` and
+``crop`` produced)."""
 
 
 @dataclass
@@ -122,11 +108,13 @@ class ClosedLoopGrasper:
     """Closed-loop grasp detection, tracking and PBVS (module docstring).
 
     Args:
-        predictor: a :data:`Predictor`, or an ``nn.Module`` (wrapped in
-            :class:`NetworkPredictor`).
-        modality: network input, ``d``, ``rgb`` or ``rgbd``.
-        input_size: side of the square network input (pixels).
-        intrinsics: the camera's intrinsics (pixels of the full camera image).
+        predictor: a :class:`~pegg.inference.GraspPredictor`, a grasp network or
+            ``GraspModule`` (run by a torch ``GraspPredictor``), or a simulated
+            :data:`Predictor`.
+        modality: network input, ``d``, ``rgb`` or ``rgbd`` (default: the predictor's; needed
+            for a :data:`Predictor`).
+        input_size: side of the square network input in pixels (as ``modality``).
+        intrinsics: the camera's intrinsics (pixels of the full camera image; required).
         tracker: grasp tracker (default ``GraspTracker()``: top 5, 20 px, threshold 0.2).
         controller: PBVS controller (default ``PBVSController()``).
         approach_m: distance (metres) of the pre-grasp pose before the grasp point along the
@@ -141,10 +129,10 @@ class ClosedLoopGrasper:
 
     def __init__(
         self,
-        predictor: Predictor | nn.Module,
-        modality: str,
-        input_size: int,
-        intrinsics: PinholeCamera,
+        predictor: GraspPredictor | Predictor | nn.Module,
+        modality: str | None = None,
+        input_size: int | None = None,
+        intrinsics: PinholeCamera | None = None,
         tracker: GraspTracker | None = None,
         controller: PBVSController | None = None,
         approach_m: float = 0.2,
@@ -154,12 +142,26 @@ class ClosedLoopGrasper:
     ) -> None:
         if not 0 <= smoothing < 1:
             raise ValueError(f"ClosedLoopGrasper: smoothing must be in [0, 1); got {smoothing}")
+        if intrinsics is None:
+            raise ValueError("ClosedLoopGrasper: give the camera's intrinsics=")
         if isinstance(predictor, nn.Module):
-            predictor = NetworkPredictor(predictor)
+            predictor = GraspPredictor(predictor, modality=modality, input_size=input_size)
+        if isinstance(predictor, GraspPredictor):
+            for name, value in (("modality", modality), ("input_size", input_size)):
+                if value is not None and value != getattr(predictor, name):
+                    raise ValueError(
+                        f"ClosedLoopGrasper: {name}={value!r} but the network takes "
+                        f"{getattr(predictor, name)!r}"
+                    )
+            modality, input_size = predictor.modality, predictor.input_size
+        if modality is None or input_size is None:
+            raise ValueError(
+                "ClosedLoopGrasper: a simulated predictor needs modality= and input_size="
+            )
         self.predictor = predictor
         self.modality = check_modality(modality)
         self.input_size = int(input_size)
-        self.intrinsics = intrinsics
+        self.intrinsics: PinholeCamera = intrinsics
         self.tracker = tracker or GraspTracker()
         self.controller = controller or PBVSController()
         self.approach_m = float(approach_m)
@@ -170,20 +172,22 @@ class ClosedLoopGrasper:
 
     @classmethod
     def from_checkpoint(
-        cls, ckpt_path: str | Path, intrinsics: PinholeCamera, device: str = "cpu", **kwargs
+        cls,
+        source: str | Path,
+        intrinsics: PinholeCamera,
+        device: str = "cpu",
+        backend: str | None = None,
+        precision: str | None = None,
+        threads: int | None = None,
+        **kwargs,
     ) -> ClosedLoopGrasper:
-        """A grasper running a trained ``GraspModule`` checkpoint, with its modality and input
-        size (``hparams.modality`` / ``hparams.input_size``)."""
-        from pegg.training.checkpoint import load_module  # lazily: training loads Lightning
-
-        module = load_module(ckpt_path)
-        return cls(
-            NetworkPredictor(module, device),
-            module.hparams["modality"],
-            int(module.hparams["input_size"]),
-            intrinsics,
-            **kwargs,
+        """A grasper running a trained ``GraspModule`` checkpoint or an exported model at its
+        modality and input size, on ``backend`` in ``precision`` (``GraspPredictor``'s
+        arguments); ``kwargs`` go to the constructor."""
+        predictor = GraspPredictor(
+            source, backend=backend, precision=precision, device=device, threads=threads
         )
+        return cls(predictor, intrinsics=intrinsics, **kwargs)
 
     def reset(self) -> None:
         """Start a new attempt: forget the tracked grasp and target."""
@@ -237,18 +241,12 @@ class ClosedLoopGrasper:
         ``segmentation`` and ``true_depth`` exist in simulation only, for the oracle)."""
         observation = Observation(rgb, depth, T_world_camera, T_world_ee, segmentation, true_depth)
         t0 = time.perf_counter()
-        crop = InputCrop.centred(depth.shape, self.input_size)
-        if rgb is None and needs_rgb(self.modality):
-            raise ValueError(
-                f"ClosedLoopGrasper.step: modality {self.modality!r} needs an rgb image"
-            )
-        x = make_input(
-            crop.image(depth) if needs_depth(self.modality) else None,
-            crop.image(rgb) if rgb is not None and needs_rgb(self.modality) else None,
-            self.modality,
-        )
+        x, crop = prepare_input(rgb, depth, self.modality, self.input_size)
         t1 = time.perf_counter()
-        maps = self.predictor(torch.from_numpy(x)[None], observation, crop)
+        if isinstance(self.predictor, GraspPredictor):
+            maps: Sequence[torch.Tensor] = self.predictor.maps(x)
+        else:
+            maps = self.predictor(x, observation, crop)
         t2 = time.perf_counter()
         quality, angle, opening = postprocess(*maps)
         track = self.tracker.update(

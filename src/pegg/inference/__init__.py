@@ -12,7 +12,7 @@ from pegg.inference.errors import BackendUnavailable, InputError
 from pegg.inference.export import EXPORT_FORMATS, export_model, read_metadata
 from pegg.inference.folding import fold_batchnorm
 from pegg.inference.network import Network, load_network
-from pegg.inference.predictor import PREDICTION_STAGES, GraspPredictor, Prediction
+from pegg.inference.predictor import PREDICTION_STAGES, GraspPredictor, Prediction, prepare_input
 from pegg.inference.runtimes import BACKENDS, PRECISIONS
 
 __all__ = [
@@ -29,5 +29,6 @@ __all__ = [
     "export_model",
     "fold_batchnorm",
     "load_network",
+    "prepare_input",
     "read_metadata",
 ]

@@ -47,7 +47,7 @@ from pegg.inference.runtimes import (
 )
 from pegg.models import GraspMaps
 
-__all__ = ["PREDICTION_STAGES", "GraspPredictor", "Prediction"]
+__all__ = ["PREDICTION_STAGES", "GraspPredictor", "Prediction", "prepare_input"]
 
 PREDICTION_STAGES = ("input", "network", "postprocess", "detect")
 """The timed stages of :meth:`GraspPredictor.predict` (module docstring)."""
@@ -81,6 +81,30 @@ def _numpy_grasps(grasps: Grasps) -> Grasps:
         return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else x
 
     return Grasps(*(to_numpy(getattr(grasps, f)) for f in grasps.__dataclass_fields__))
+
+
+def prepare_input(
+    rgb: np.ndarray | None, depth: np.ndarray | None, modality: str, input_size: int
+) -> tuple[torch.Tensor, InputCrop]:
+    """The network input ``(1, C, S, S)`` of a frame and its crop: ``rgb`` ``(H, W, 3)`` uint8
+    and ``depth`` ``(H, W)`` metres (the ones ``modality`` needs; holes filled, as training saw
+    them), cut to the largest centred square, resized to ``input_size`` and normalised."""
+    image = depth if needs_depth(modality) else rgb
+    if image is None:
+        need = "depth" if needs_depth(modality) else "rgb"
+        raise InputError(f"modality {modality!r} needs {need}=; got None")
+    if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
+        raise InputError(
+            f"rgb {rgb.shape[:2]} and depth {depth.shape[:2]} differ in size; they must be "
+            "registered images of one camera"
+        )
+    crop = InputCrop.centred(image.shape[:2], input_size)
+    x = make_input(
+        crop.image(depth) if needs_depth(modality) and depth is not None else None,
+        crop.image(rgb) if needs_rgb(modality) and rgb is not None else None,
+        modality,
+    )
+    return torch.from_numpy(x)[None], crop
 
 
 class GraspPredictor:
@@ -188,25 +212,8 @@ class GraspPredictor:
     def prepare(
         self, rgb: np.ndarray | None = None, depth: np.ndarray | None = None
     ) -> tuple[torch.Tensor, InputCrop]:
-        """The network input ``(1, C, S, S)`` of a frame and its crop: ``rgb`` ``(H, W, 3)``
-        uint8 and ``depth`` ``(H, W)`` metres (the ones the modality needs; holes filled, as
-        training saw them), cut to the largest centred square and resized to ``input_size``."""
-        image = depth if needs_depth(self.modality) else rgb
-        if image is None:
-            need = "depth" if needs_depth(self.modality) else "rgb"
-            raise InputError(f"modality {self.modality!r} needs {need}=; got None")
-        if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
-            raise InputError(
-                f"rgb {rgb.shape[:2]} and depth {depth.shape[:2]} differ in size; they must be "
-                "registered images of one camera"
-            )
-        crop = InputCrop.centred(image.shape[:2], self.input_size)
-        x = make_input(
-            crop.image(depth) if needs_depth(self.modality) else None,
-            crop.image(rgb) if needs_rgb(self.modality) else None,
-            self.modality,
-        )
-        return torch.from_numpy(x)[None], crop
+        """The network input ``(1, C, S, S)`` of a frame and its crop (:func:`prepare_input`)."""
+        return prepare_input(rgb, depth, self.modality, self.input_size)
 
     def maps(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
         """Raw network maps ``(B, 1, S, S)`` float32 (CPU) of inputs ``x`` ``(B, C, S, S)``."""

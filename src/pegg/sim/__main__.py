@@ -3,6 +3,7 @@
     python -m pegg.sim --scenario static --trials 10 --seed 0 --oracle --out logs/sim/static
     python -m pegg.sim --scenario clutter --trials 3 --ckpt logs/demo/train/checkpoints/best.ckpt
     python -m pegg.sim --scenario static --trials 10 --ckpt pretrained:sim_pegg_rgbd
+    python -m pegg.sim --scenario static --trials 3 --ckpt exports/demo_ov --precision bf16
 
 Prints each trial and the success rate (objects lifted / attempts), writes ``trials.csv`` and
 ``episode.png`` (camera frames of the first trial's first attempt with the tracked grasp, and a
@@ -17,6 +18,7 @@ import argparse
 import csv
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +27,8 @@ import torch
 from pegg.camera import PinholeCamera
 from pegg.control.grasper import ClosedLoopGrasper
 from pegg.errors import one_line_errors
+from pegg.inference import BACKENDS, PRECISIONS, GraspPredictor
+from pegg.inference.export import is_exported
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.sim.config import MIN_CAMERA_SIZE, SimConfig
 from pegg.sim.oracle import OraclePredictor
@@ -43,7 +47,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=0)
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
-        "--ckpt", help="a trained GraspModule checkpoint, or pretrained:<name> (a shipped one)"
+        "--ckpt",
+        help="a trained GraspModule checkpoint, pretrained:<name> (a shipped one) or an "
+        "exported model (pegg-export)",
     )
     source.add_argument(
         "--oracle", action="store_true", help="the simulated labeller as the network (default)"
@@ -52,8 +58,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--objects", type=int, default=5, help="objects in a clutter scene")
     parser.add_argument("--object-set", choices=OBJECT_SETS, default="everyday")
     parser.add_argument("--stereo", action="store_true", help="stereo-like depth noise and holes")
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default=None,
+        help="runtime of the network (default: torch for a checkpoint, the export's own)",
+    )
+    parser.add_argument(
+        "--precision", choices=PRECISIONS, default=None, help="fp32 (default) or bf16"
+    )
     parser.add_argument("--device", default="cpu", help="device of the network (--ckpt)")
-    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument("--threads", type=int, default=1, help="CPU threads of the network")
     parser.add_argument(
         "--out", type=Path, default=None, help="default: a new logs/sim/<scenario>/<date>_<time>"
     )
@@ -77,7 +92,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             f"--out {args.out} already holds trials.csv from an earlier run; choose another "
             "folder, leave --out out (a new folder per run) or pass --overwrite"
         )
-    if args.ckpt is not None:
+    if args.ckpt is None and (args.backend or args.precision):
+        parser.error("--backend and --precision choose how the network of --ckpt runs")
+    if args.ckpt is not None and is_exported(args.ckpt):
+        args.ckpt = Path(args.ckpt)
+    elif args.ckpt is not None:
         try:
             path = resolve_checkpoint(args.ckpt)
         except PretrainedError as err:
@@ -118,9 +137,9 @@ def fresh_run_folder(base: Path) -> Path:
     raise FileExistsError(f"{base}: no free folder name for {stamp}")
 
 
-def make_grasper_factory(args: argparse.Namespace, config: SimConfig):
-    """``make_grasper(intrinsics, rng)`` for :func:`run_trial`: the oracle, or the network of
-    ``--ckpt`` (loaded once)."""
+def make_grasper_factory(args: argparse.Namespace, config: SimConfig) -> tuple[Callable, str]:
+    """``make_grasper(intrinsics, rng)`` for :func:`run_trial` and what it runs: the oracle, or
+    the network of ``--ckpt`` (loaded once, run by ``--backend`` in ``--precision``)."""
     if args.ckpt is None:
 
         def oracle(intrinsics: PinholeCamera, rng: np.random.Generator) -> ClosedLoopGrasper:
@@ -132,17 +151,19 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig):
                 approach_m=config.approach_m,
             )
 
-        return oracle
-    loaded: dict[str, ClosedLoopGrasper] = {}
+        return oracle, "oracle (antipodal labeller)"
+    predictor = GraspPredictor(
+        args.ckpt,
+        backend=args.backend,
+        precision=args.precision,
+        device=args.device,
+        threads=args.threads,
+    )
 
     def network(intrinsics: PinholeCamera, rng: np.random.Generator) -> ClosedLoopGrasper:
-        if "grasper" not in loaded:
-            loaded["grasper"] = ClosedLoopGrasper.from_checkpoint(
-                args.ckpt, intrinsics, device=args.device, approach_m=config.approach_m
-            )
-        return loaded["grasper"]
+        return ClosedLoopGrasper(predictor, intrinsics=intrinsics, approach_m=config.approach_m)
 
-    return network
+    return network, f"{predictor} from {args.ckpt}"
 
 
 def write_csv(results: list[TrialResult], path: Path) -> None:
@@ -157,7 +178,7 @@ def write_csv(results: list[TrialResult], path: Path) -> None:
 @one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    if args.ckpt is not None:  # a bad file is one line now, not a traceback in the first trial
+    if args.ckpt is not None and not is_exported(args.ckpt):  # a bad file is one line now
         from pegg.training.checkpoint import read_checkpoint  # lazily: it loads Lightning
 
         read_checkpoint(args.ckpt, key="--ckpt")
@@ -168,9 +189,9 @@ def main(argv: list[str] | None = None) -> int:
         clutter_objects=args.objects,
         stereo=args.stereo,
     )
+    # the network loads before any trial: a bad file or backend is one line, not a traceback
+    make_grasper, source = make_grasper_factory(args, config)
     out = args.out or fresh_run_folder(Path("logs/sim") / args.scenario)
-    make_grasper = make_grasper_factory(args, config)
-    source = f"checkpoint {args.ckpt}" if args.ckpt else "oracle (antipodal labeller)"
     print(f"{args.scenario}: {args.trials} trial(s), seed {args.seed}, {source}, {args.size} px")
     results = []
     for trial in range(args.trials):
