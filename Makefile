@@ -55,6 +55,7 @@ bench: install
 	$(PY) bench/bench_metric.py
 	$(PY) bench/bench_loaders.py
 	$(PY) bench/bench_synthetic.py
+	$(PY) bench/bench_inference.py --repeats 3
 
 clean:
 	rm -rf $(VENV) logs outputs multirun .pytest_cache
