@@ -215,7 +215,8 @@ def test_openvino_bf16_export_records_its_precision(checkpoint, tmp_path):
     assert (predictor.backend, predictor.precision) == ("openvino", "bf16")
 
 
-def test_checkpoint_that_does_not_load_is_one_line_naming_it(tmp_path, capsys):
+def test_checkpoint_that_does_not_load_is_one_line_naming_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)  # one line, not the traceback
     bad = tmp_path / "broken.ckpt"
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(SystemExit) as exit_info:
@@ -223,7 +224,9 @@ def test_checkpoint_that_does_not_load_is_one_line_naming_it(tmp_path, capsys):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
-    assert err.startswith(f"pegg-export: error: {bad}: not a pegg GraspModule checkpoint")
+    assert err.startswith(
+        f"pegg: checkpoint error: checkpoint='{bad}' is not a readable checkpoint"
+    )
     assert not (tmp_path / "o").exists()
 
 

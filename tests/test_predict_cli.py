@@ -138,6 +138,12 @@ def test_max_opening_keeps_only_grasps_the_gripper_can_take(model, tmp_path):
     assert [g["rank"] for g in kept] == list(range(1, len(kept) + 1)) and 0 < len(kept) < len(every)
 
 
+@pytest.fixture
+def one_line(monkeypatch):
+    """Errors as the user sees them: one line, not the traceback the test suite asks for."""
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+
+
 def one_line_error(capsys, code_holder) -> str:
     assert code_holder.value.code == 2
     err = capsys.readouterr().err.strip()
@@ -160,7 +166,7 @@ def one_line_error(capsys, code_holder) -> str:
     ],
 )
 def test_bad_inputs_are_one_line_naming_the_file_and_nothing_is_written(
-    model, tmp_path, capsys, case, message
+    model, tmp_path, capsys, one_line, case, message
 ):
     rgb, depth = scene()
     write_png(tmp_path / "a.png", rgb)
@@ -180,12 +186,12 @@ def test_bad_inputs_are_one_line_naming_the_file_and_nothing_is_written(
     with pytest.raises(SystemExit) as code:
         run(model, tmp_path / "a.png", "--out", tmp_path / "out", *extra)
     err = one_line_error(capsys, code)
-    assert err.startswith("pegg-predict: error: ") and message in err
+    assert err.startswith("pegg: input error: ") and message in err
     assert not (tmp_path / "out").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
 
 
-def test_outputs_are_not_replaced_without_force(model, tmp_path, capsys):
+def test_outputs_are_not_replaced_without_force(model, tmp_path, capsys, one_line):
     rgb, depth = scene()
     write_png(tmp_path / "a.png", rgb)
     cv2.imwrite(str(tmp_path / "a_depth.tiff"), depth)

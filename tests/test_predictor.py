@@ -10,6 +10,7 @@ from pegg.data.dataset import resize_square
 from pegg.data.normalise import make_input
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
+from pegg.errors import ConfigError
 from pegg.inference import PREDICTION_STAGES, GraspPredictor, InputError, export_model
 from pegg.models import build_model
 
@@ -118,7 +119,7 @@ def test_frames_that_do_not_fit_are_refused_with_a_reason(net):
         GraspPredictor(net)
     with pytest.raises(InputError, match="expected a checkpoint path, a GraspModule"):
         GraspPredictor(42)
-    with pytest.raises(InputError, match="no such checkpoint file"):
+    with pytest.raises(ConfigError, match="checkpoint='missing.ckpt' is not a checkpoint file"):
         GraspPredictor("missing.ckpt")
 
 

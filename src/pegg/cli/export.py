@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pegg.inference.errors import InputError
+from pegg.errors import one_line_errors
 from pegg.inference.export import EXPORT_FORMATS, export_model
 from pegg.inference.runtimes import PRECISIONS
 
@@ -44,20 +44,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        result = export_model(
-            args.checkpoint,
-            args.out,
-            args.format,
-            args.precision,
-            input_size=args.input_size,
-            force=args.force,
-        )
-    except InputError as error:
-        parser.exit(2, f"pegg-export: error: {error}\n")
+    """Bad input (a checkpoint that does not load, a size the model cannot take, files in the
+    way, a backend not installed) ends with one line, ``pegg: <kind>: ...``, and status 2."""
+    args = build_parser().parse_args(argv)
+    result = export_model(
+        args.checkpoint,
+        args.out,
+        args.format,
+        args.precision,
+        input_size=args.input_size,
+        force=args.force,
+    )
     meta = result.metadata
     print(
         f"{meta['model']} ({meta['modality']}, {meta['input_size']} px, {meta['precision']}) -> "

@@ -33,6 +33,7 @@ from tqdm import tqdm
 
 from pegg.camera import PinholeCamera
 from pegg.control.transforms import robust_depth
+from pegg.errors import one_line_errors
 from pegg.geometry import Grasps
 from pegg.inference.errors import InputError
 from pegg.inference.files import staged_folder
@@ -315,13 +316,10 @@ def frame_record(
     }
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        out, frames, grasps = predict_files(args)
-    except InputError as error:
-        parser.exit(2, f"pegg-predict: error: {error}\n")
+    """Bad input ends with one line naming the file or flag, ``pegg: <kind>: ...``, status 2."""
+    out, frames, grasps = predict_files(build_parser().parse_args(argv))
     print(f"{frames} image(s), {grasps} grasp(s) -> {out} (NAME.json, NAME.png, grasps.csv)")
     return 0
 

@@ -74,25 +74,18 @@ def check_input_size(size: Any, model: str, what: str = "input size") -> int:
     return size
 
 
-def _load_checkpoint(path: Path) -> Any:
-    if not path.is_file():
-        raise InputError(f"{path}: no such checkpoint file")
-    from pegg.training.checkpoint import load_module
+def _load_checkpoint(source: str | Path) -> Any:
+    """The ``GraspModule`` of a checkpoint file or ``pretrained:<name>``; a bad one is a
+    ``pegg.errors.CheckpointError`` naming it."""
+    from pegg.training.checkpoint import load_module  # lazily: training loads Lightning
 
-    try:
-        return load_module(path)
-    except Exception as error:  # any failure to unpickle or rebuild is the file's fault
-        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise InputError(
-            f"{path}: not a pegg GraspModule checkpoint that loads ({type(error).__name__}: "
-            f"{reason})"
-        ) from error
+    return load_module(source, key="checkpoint")
 
 
 def _from_module(module: Any) -> tuple[nn.Module, str, dict, str, int]:
     hp = module.hparams
-    options = {k: v for k, v in dict(hp.model).items() if k not in ("name", "in_channels")}
-    return module.net, str(hp.model["name"]), options, str(hp.modality), int(hp.input_size)
+    options = {k: v for k, v in dict(hp["model"]).items() if k not in ("name", "in_channels")}
+    return module.net, str(hp["model"]["name"]), options, str(hp["modality"]), int(hp["input_size"])
 
 
 def load_network(
@@ -100,16 +93,16 @@ def load_network(
     modality: str | None = None,
     input_size: int | None = None,
 ) -> Network:
-    """The network of ``source``: a checkpoint path, a ``GraspModule`` or a registered network.
+    """The network of ``source``: a checkpoint path (or ``pretrained:<name>``), a
+    ``GraspModule`` or a registered network.
 
     A checkpoint or ``GraspModule`` brings its modality and input size (``input_size``
     overrides the size; ``modality`` must agree). A bare network takes ``modality`` (default:
     the one with its number of input channels) and needs ``input_size``.
     """
     if isinstance(source, (str, Path)):
-        path = Path(source).expanduser()
-        net, model, options, trained, size = _from_module(_load_checkpoint(path))
-        origin = str(path)
+        net, model, options, trained, size = _from_module(_load_checkpoint(source))
+        origin = str(source)
     elif isinstance(source, nn.Module) and hasattr(source, "hparams") and hasattr(source, "net"):
         net, model, options, trained, size = _from_module(source)
         origin = "in-memory GraspModule"
