@@ -19,7 +19,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q "$(TORCH_SPEC)"
-	$(PY) -m pip install -q -e ".[dev]"
+	$(PY) -m pip install -q -e ".[dev,deploy]"
 	touch $(STAMP)
 
 # The embedded default dataset: complex synthetic scenes in Jacquard's layout (a few minutes).
@@ -66,6 +66,7 @@ bench: install
 	$(PY) bench/bench_metric.py
 	$(PY) bench/bench_loaders.py
 	$(PY) bench/bench_synthetic.py
+	$(PY) bench/bench_inference.py --repeats 3
 
 clean:
 	rm -rf $(VENV) logs outputs multirun .pytest_cache
