@@ -231,7 +231,7 @@ def test_imported_checkpoint_drives_the_closed_loop_grasper(tmp_path):
     assert pegg_import([str(src), "--out", str(out)]) == 0
     grasper = ClosedLoopGrasper.from_checkpoint(out, PinholeCamera.from_fov(96, 96, 40.0))
     assert (grasper.modality, grasper.input_size) == ("d", 480)
-    assert_same_outputs(net, grasper.predictor.net.net, SIDES["pegg"])
+    assert_same_outputs(net, grasper.predictor.network.net, SIDES["pegg"])
 
 
 def test_imported_checkpoint_is_scored_by_eval(tmp_path):
