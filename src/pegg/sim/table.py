@@ -168,7 +168,7 @@ def write_chart(cells: Sequence[Cell], path: Path) -> Path:
     ]
     paper = [float(np.mean(PAPER[s])) for s in SCENARIOS]
     width = 0.8 / (len(bars) + 1)
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = plt.subplots(figsize=(11, 4))
     x = np.arange(len(SCENARIOS))
     for k, (label, row) in enumerate(bars):
         values = [100 * c.rate if c is not None and c.attempts else 0.0 for c in row]
@@ -177,7 +177,7 @@ def write_chart(cells: Sequence[Cell], path: Path) -> Path:
     ax.set_xticks(x + 0.4 - width / 2, SCENARIOS)
     ax.set_ylabel("success % (lifted / attempts)")
     ax.set_ylim(0, 100)
-    ax.legend(fontsize=7, ncol=2, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title("closed-loop grasping in simulation")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
