@@ -117,12 +117,32 @@ def test_a_batch_fetched_at_once_equals_its_items_stacked(cornell_root, source):
     assert batch["index"].tolist() == stacked["index"].tolist() == [4, 0, 4]
 
 
+_TWO_PROCESSES = """
+import sys
+from pathlib import Path
+from pegg.data.prepared import PreparedSettings, check_prepared, prepare_dataset
+root, out = Path(sys.argv[1]), Path(sys.argv[2])
+settings = PreparedSettings("cornell", 32, "rgbd")
+one = prepare_dataset(settings, root, out / "one", progress=False)
+two = prepare_dataset(settings, root, out / "two", workers=2, chunk=2)
+for name in ("x.npy", "rects.npy", "offsets.npy"):
+    assert (one / name).read_bytes() == (two / name).read_bytes(), name
+assert check_prepared(two, settings, root, None) == []
+print("same")
+"""
+
+
 def test_preparing_in_two_processes_writes_the_same_folder_as_one(cornell_root, tmp_path):
-    one = prepare_dataset(CORNELL, cornell_root, tmp_path / "one", progress=False)
-    two = prepare_dataset(CORNELL, cornell_root, tmp_path / "two", workers=2, chunk=2)
-    for name in ("x.npy", "rects.npy", "offsets.npy"):
-        assert (one / name).read_bytes() == (two / name).read_bytes(), name
-    assert differences(CORNELL, cornell_root, two) == []
+    """Run in a fresh interpreter, as pegg-prepare is: late in the whole suite's process (after
+    pybullet, OpenVINO and ONNX Runtime were loaded there) the worker pool crashed that process
+    with a segmentation fault, which no smaller set of test files reproduced."""
+    done = subprocess.run(
+        [sys.executable, "-c", _TWO_PROCESSES, str(cornell_root), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0 and done.stdout.strip() == "same", done.stderr[-2000:]
 
 
 def test_prepared_data_module_batches_equal_the_raw_modules(cornell_root, tmp_path):
