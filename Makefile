@@ -48,10 +48,12 @@ demo: data
 	@echo "the shipped PEGG-Net on the same held-out scenes: $(DEMO_DIR)/eval_shipped/summary.json"
 
 test: install
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -m "not slow and not runtimes"
+	$(PY) -m pytest -q -m "runtimes and not slow"
 
 test-all: install
-	$(PY) -m pytest -q -m ""
+	$(PY) -m pytest -q -m "not runtimes"
+	$(PY) -m pytest -q -m runtimes
 
 # ruff (lint + format) everywhere; mypy on the public modules listed in pyproject.toml [tool.mypy].
 # The same hooks run before each commit after `$(VENV)/bin/pre-commit install`.

@@ -24,6 +24,8 @@ from pegg.inference import export as export_module
 from pegg.models import available_models, build_model
 from pegg.training.module import GraspModule
 
+pytestmark = pytest.mark.runtimes  # OpenVINO / ONNX Runtime: a pytest process of their own
+
 SIZE = 32
 
 

@@ -14,6 +14,8 @@ from pegg.cli.predict import main
 from pegg.inference import GraspPredictor
 from pegg.inference.images import fill_depth_holes
 
+pytestmark = pytest.mark.runtimes  # OpenVINO / ONNX Runtime: a pytest process of their own
+
 H, W = 120, 160
 K = {"fx": 100.0, "fy": 100.0, "cx": 79.5, "cy": 59.5, "width": W, "height": H}
 # random weights give flat maps: accept every peak, a few pixels apart

@@ -14,6 +14,8 @@ from pegg.errors import ConfigError
 from pegg.inference import PREDICTION_STAGES, GraspPredictor, InputError, export_model
 from pegg.models import build_model
 
+pytestmark = pytest.mark.runtimes  # OpenVINO / ONNX Runtime: a pytest process of their own
+
 
 def frame(height=60, width=80, seed=0):
     rng = np.random.default_rng(seed)

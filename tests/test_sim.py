@@ -178,6 +178,7 @@ def test_dynamic_and_clutter_oracle_trials_mostly_succeed():
     assert math.isfinite(clutter.ms_per_cycle)
 
 
+@pytest.mark.runtimes
 def test_an_episode_runs_with_an_exported_network_on_openvino_in_bf16(tmp_path, capsys):
     """The simulator drives the closed loop with an exported model (random weights: whether it
     lifts the object is not the point; that the exported backend runs every cycle is)."""

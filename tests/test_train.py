@@ -61,6 +61,7 @@ def test_synthetic_default_generates_on_first_use_and_tests_best_checkpoint(tmp_
     assert "test/acc" in result["metrics"]  # the best checkpoint reloaded for testing
 
 
+@pytest.mark.runtimes
 def test_checkpoint_evaluates_and_resumes(jacquard_root, tmp_path):
     from pegg.evaluation import CSV_FIELDS, evaluate
 
