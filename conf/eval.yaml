@@ -33,6 +33,10 @@ hydra:
 # open loop with the simulator's gripper in pybullet; results.csv gains `lifted`, the summary
 # `lift_rate`
 physics: false
+# with physics=true, also execute one labelled grasp per image (drawn with the image index as
+# seed): results.csv gains `label_lifted`, the summary `label_lift_rate`, the lift rate of a
+# network that hits the labels (the reference for `lift_rate`)
+physics_labels: false
 # how it runs (pegg.inference.GraspPredictor): torch, onnxruntime or openvino; fp32 or bf16;
 # CPU threads of onnxruntime / openvino (null: their default)
 backend: torch

@@ -337,6 +337,46 @@ def test_grasper_keeps_its_target_on_a_frame_without_grasps_and_stops_when_reach
     assert done.done and np.allclose(done.velocity, 0.0)
 
 
+def test_a_committed_target_ignores_jitter_but_follows_a_moved_object():
+    intrinsics = PinholeCamera.from_fov(64, 64, 40.0)
+    network = StubNetwork((32, 32), 0.0, 20.0)
+    grasper = ClosedLoopGrasper(network, "d", 64, intrinsics, smoothing=0.0)
+    depth = np.full((64, 64), 0.5, np.float32)
+    camera = top_down(height=0.5)
+    far = grasper.step(None, depth, camera, camera)  # the camera 0.2 m above the pre-grasp
+    assert not grasper.committed
+    network.peak, network.theta = (33, 33), math.radians(8)  # jitter: 1 px, 8 degrees
+    moved = grasper.step(None, depth, camera, camera)  # not committed: the target follows
+    assert not np.allclose(moved.target.position, far.target.position)
+    assert moved.target.yaw == pytest.approx(math.radians(8), abs=1e-5)
+    near = make_pose(TOP_DOWN, moved.pregrasp[:3, 3] + [0.02, 0.0, 0.0])  # 2 cm from it
+    committed = grasper.step(None, depth, camera, near).target
+    assert grasper.committed
+    network.peak, network.theta = (32, 32), 0.0  # jitter back: ignored once committed
+    held = grasper.step(None, depth, camera, near)
+    assert held.target is committed and not held.lost
+    assert held.target.yaw == pytest.approx(math.radians(8), abs=1e-5)
+    assert held.done is False and np.linalg.norm(held.velocity[:3]) > 0  # PBVS goes on to it
+    network.peak = (32, 42)  # the object moved 10 px (about 6 cm): the target follows
+    followed = grasper.step(None, depth, camera, near)
+    assert followed.target.position[0] > moved.target.position[0] + 0.04
+    assert grasper.committed is False
+    grasper.reset()
+    assert grasper.committed is False and grasper.target is None
+    with pytest.raises(ValueError, match="commit_m must be >= 0"):
+        ClosedLoopGrasper(network, "d", 64, intrinsics, commit_m=-1.0)
+
+
+def test_commit_zero_never_commits():
+    intrinsics = PinholeCamera.from_fov(64, 64, 40.0)
+    grasper = ClosedLoopGrasper(StubNetwork((32, 32), 0.0, 20.0), "d", 64, intrinsics, commit_m=0)
+    depth = np.full((64, 64), 0.5, np.float32)
+    camera = top_down(height=0.5)
+    first = grasper.step(None, depth, camera, camera)
+    grasper.step(None, depth, camera, first.pregrasp)
+    assert not grasper.committed
+
+
 # --- dependencies --------------------------------------------------------------------------------
 
 

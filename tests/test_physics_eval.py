@@ -106,6 +106,7 @@ def test_eval_with_physics_executes_each_best_grasp(fresh_root, tmp_path):
             f"paths.output_dir={out}",
             "num_pictures=1",
             "physics=true",
+            "physics_labels=true",
         ],
     )
     summary = evaluate(cfg, PhysicsChecker)  # what eval.py physics=true does
@@ -114,6 +115,8 @@ def test_eval_with_physics_executes_each_best_grasp(fresh_root, tmp_path):
     assert len(rows) == summary["images"] == 4 and "lifted" in rows[0]
     lifted = sum(r["lifted"] == "True" for r in rows)
     assert summary["lifted"] == lifted and summary["lift_rate"] == pytest.approx(lifted / 4)
+    label_lifted = sum(r["label_lifted"] == "True" for r in rows)
+    assert summary["label_lifted"] == label_lifted >= 2  # the labels mostly hold (28/30 measured)
     # each row's verdict is the physics of that row's grasp (pybullet is deterministic here)
     checker = PhysicsChecker(fresh_root, input_size=128)
     for r in rows:
@@ -124,3 +127,47 @@ def test_eval_with_physics_executes_each_best_grasp(fresh_root, tmp_path):
             np.array([float(r["jaw_px"])]),
         )
         assert checker(int(r["index"]), grasp) == (r["lifted"] == "True"), r
+
+
+def test_the_reference_label_is_one_of_the_image_labels_and_the_same_every_run():
+    from pegg.evaluation import label_grasp
+    from pegg.geometry import grasps_to_rectangles
+
+    centers = np.array([[10.0, 20.0], [40.0, 50.0], [70.0, 30.0]])
+    angles, openings, jaws = (
+        np.array([0.3, -1.0, 1.2]),
+        np.array([20.0, 30.0, 25.0]),
+        np.full(3, 8.0),
+    )
+    rects = torch.as_tensor(grasps_to_rectangles(centers, angles, openings, jaws))
+    picks = []
+    for index in range(12):
+        grasp = label_grasp(rects, index)
+        again = label_grasp(rects, index)
+        assert np.allclose(grasp.centers, again.centers)
+        k = int(np.argmin(np.linalg.norm(centers - np.asarray(grasp.centers)[0], axis=1)))
+        assert np.allclose(np.asarray(grasp.centers)[0], centers[k])
+        assert np.isclose(float(np.asarray(grasp.angles)[0]), angles[k])
+        assert np.isclose(float(np.asarray(grasp.openings)[0]), openings[k])
+        picks.append(k)
+    assert len(set(picks)) > 1  # drawn, not always the first label
+    with pytest.raises(ValueError, match="image 3 has no labelled grasp"):
+        label_grasp(torch.zeros(0, 4, 2), 3)
+
+
+def test_physics_labels_without_physics_is_a_config_error(fresh_root, tmp_path):
+    from pegg.evaluation import evaluate
+    from pegg.training.checks import ConfigError
+
+    cfg = compose_cfg(
+        "eval",
+        [
+            "ckpt_path=pretrained:sim_pegg_rgbd",
+            "data=synthetic_sim",
+            f"data.root={fresh_root}",
+            f"paths.output_dir={tmp_path / 'eval'}",
+            "physics_labels=true",
+        ],
+    )
+    with pytest.raises(ConfigError, match="physics_labels=true .* needs physics=true"):
+        evaluate(cfg, None)

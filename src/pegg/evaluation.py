@@ -25,7 +25,7 @@ from pegg.data.dataset import GraspDataset
 from pegg.data.jacquard import format_jacquard_grasps, labelled_image_side
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
-from pegg.geometry import Grasps
+from pegg.geometry import Grasps, rectangles_to_grasps
 from pegg.inference import GraspPredictor, InputError
 from pegg.training.checkpoint import load_module
 from pegg.training.checks import (
@@ -98,6 +98,18 @@ def _lifts(check: PhysicsCheck, index: int, grasps: Grasps) -> bool:
         first(grasps.centers), first(grasps.angles), first(grasps.openings), first(grasps.jaws)
     )
     return bool(check(index, best))
+
+
+def label_grasp(rects: torch.Tensor, index: int) -> Grasps:
+    """The reference grasp of physics-checked scoring: one of image ``index``'s labelled
+    rectangles ``(N, 4, 2)`` (network-input pixels), drawn uniformly with a generator seeded by
+    ``index`` (the same label every run)."""
+    rects = torch.as_tensor(rects).detach().cpu().to(torch.float64)
+    if rects.shape[0] == 0:
+        raise ValueError(f"image {index} has no labelled grasp to execute")
+    pick = int(np.random.default_rng(index).integers(rects.shape[0]))
+    centers, angles, openings, jaws = rectangles_to_grasps(rects[pick : pick + 1].numpy())
+    return Grasps(centers, angles, openings, jaws)
 
 
 def _top_quality(grasps: Grasps) -> float:
@@ -178,7 +190,10 @@ def evaluate(
     testing use); the per-image rows are that metric's kept scores. ``physics(data_root,
     input_size)``, when given, makes a :data:`PhysicsCheck` that executes each image's best
     grasp: ``results.csv`` gains a ``lifted`` column and the summary a ``lift_rate`` (an image
-    without a detected grasp counts as not lifted).
+    without a detected grasp counts as not lifted). With ``cfg.physics_labels`` it also executes
+    one labelled grasp per image (:func:`label_grasp`): the column ``label_lifted`` and the
+    summary's ``label_lift_rate`` are what a network that hits the labels would lift, the
+    reference for ``lift_rate``.
     """
     ckpt = check_checkpoint(cfg.ckpt_path)
     module = load_module(ckpt)
@@ -191,6 +206,9 @@ def evaluate(
     if cfg.get("jacquard_output"):
         check_jacquard_output(cfg.data)
     check = None if physics is None else physics(str(cfg.data.root), int(cfg.data.input_size))
+    check_labels = check is not None and bool(cfg.get("physics_labels"))
+    if cfg.get("physics_labels") and check is None:
+        raise ConfigError("physics_labels=true executes labelled grasps: it needs physics=true")
 
     datamodule = instantiate(cfg.data, _convert_="all")
     loader = _loader(datamodule, str(cfg.split))
@@ -217,6 +235,7 @@ def evaluate(
     num_gt: list[int] = []
     top: list[float] = []
     lifted: list[bool] = []
+    label_lifted: list[bool] = []
     best: list[tuple[float, int, int, dict]] = []  # min-heap of the most confident images
     with torch.inference_mode():
         for batch in tqdm(loader, desc=f"evaluating {cfg.split}", unit="batch"):
@@ -240,6 +259,8 @@ def evaluate(
                 top.append(_top_quality(grasps[i]))
                 if check is not None:
                     lifted.append(_lifts(check, index, grasps[i]))
+                if check is not None and check_labels:
+                    label_lifted.append(bool(check(index, label_grasp(batch["rects"][i], index))))
                 key = -1.0 if math.isnan(top[-1]) else top[-1]
                 item = (
                     key,
@@ -266,6 +287,10 @@ def evaluate(
         fields.append("lifted")
         for row, lift in zip(rows, lifted, strict=True):
             row["lifted"] = lift
+    if check_labels:
+        fields.append("label_lifted")
+        for row, lift in zip(rows, label_lifted, strict=True):
+            row["label_lifted"] = lift
     with open(out / "results.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
@@ -305,6 +330,16 @@ def evaluate(
             else {
                 "lifted": sum(lifted),
                 "lift_rate": sum(lifted) / len(lifted) if lifted else math.nan,
+            }
+        ),
+        **(
+            {}
+            if not check_labels
+            else {
+                "label_lifted": sum(label_lifted),
+                "label_lift_rate": (
+                    sum(label_lifted) / len(label_lifted) if label_lifted else math.nan
+                ),
             }
         ),
         "results_csv": str(out / "results.csv"),

@@ -33,6 +33,11 @@ def run(cfg: DictConfig) -> float:
             f"\nphysics-checked: {summary['lift_rate'] * 100:.1f} % lifted "
             f"({summary['lifted']}/{summary['images']} best grasps executed in pybullet)"
         )
+    if "label_lift_rate" in summary:
+        lifted += (
+            f"; labelled grasps: {summary['label_lift_rate'] * 100:.1f} % lifted "
+            f"({summary['label_lifted']}/{summary['images']}, one per image)"
+        )
     print(
         f"accuracy {summary['accuracy'] * 100:.1f} % ({summary['correct']}/{summary['images']} "
         f"images, {summary['model']}, {summary['modality']}, {summary['input_size']} px, "

@@ -12,7 +12,11 @@ One :meth:`ClosedLoopGrasper.step`:
    grasp, mapped back to camera pixels with :mod:`pegg.geometry`;
 4. ``control``: the grasp goes into the world (:func:`image_grasp_to_world`), the pre-grasp pose
    ``approach_m`` before it along the approach axis is the PBVS target, and
-   :class:`PBVSController` gives the world-frame velocity ``(v, omega)``.
+   :class:`PBVSController` gives the world-frame velocity ``(v, omega)``. Once the end
+   effector is within ``commit_m`` of the pre-grasp pose the target is committed: detections
+   within ``reset_m`` of it no longer move it (their frame-to-frame jitter would keep PBVS from
+   ever settling within its tolerances), a detection farther away (the object was moved, or
+   another grasp won) replaces it and the approach goes on.
 
 The network is a :class:`~pegg.inference.GraspPredictor` (any checkpoint, module or exported
 model, on any backend); the simulator's :class:`pegg.sim.oracle.OraclePredictor` plays a perfect
@@ -125,6 +129,8 @@ class ClosedLoopGrasper:
             of the detections; a new grasp farther than ``reset_m`` from the filtered one
             replaces it outright.
         reset_m: distance (metres) beyond which a new grasp is not filtered with the old one.
+        commit_m: distance (metres) of the end effector from the pre-grasp pose under which
+            the target is committed (module docstring); ``0`` never commits.
     """
 
     def __init__(
@@ -139,9 +145,12 @@ class ClosedLoopGrasper:
         depth_window: int = 2,
         smoothing: float = 0.5,
         reset_m: float = 0.03,
+        commit_m: float = 0.03,
     ) -> None:
         if not 0 <= smoothing < 1:
             raise ValueError(f"ClosedLoopGrasper: smoothing must be in [0, 1); got {smoothing}")
+        if not commit_m >= 0:
+            raise ValueError(f"ClosedLoopGrasper: commit_m must be >= 0; got {commit_m}")
         if intrinsics is None:
             raise ValueError("ClosedLoopGrasper: give the camera's intrinsics=")
         if isinstance(predictor, nn.Module):
@@ -168,7 +177,9 @@ class ClosedLoopGrasper:
         self.depth_window = int(depth_window)
         self.smoothing = float(smoothing)
         self.reset_m = float(reset_m)
+        self.commit_m = float(commit_m)
         self.target: WorldGrasp | None = None
+        self.committed = False
 
     @classmethod
     def from_checkpoint(
@@ -193,6 +204,7 @@ class ClosedLoopGrasper:
         """Start a new attempt: forget the tracked grasp and target."""
         self.tracker.reset()
         self.target = None
+        self.committed = False
 
     def pregrasp_pose(self, target: WorldGrasp) -> np.ndarray:
         """``T_world_ee`` of the pre-grasp: the grasp frame moved back ``approach_m`` along its
@@ -218,6 +230,14 @@ class ClosedLoopGrasper:
             )
         rotation = nearest_grasp_rotation(seen.rotation, T_world_ee[:3, :3])
         return dataclasses.replace(seen, rotation=rotation, yaw=yaw_of(rotation))
+
+    def _holds(self, seen: WorldGrasp) -> bool:
+        """Whether a committed target stays as it is for grasp ``seen`` (within ``reset_m``)."""
+        return (
+            self.committed
+            and self.target is not None
+            and bool(np.linalg.norm(seen.position - self.target.position) <= self.reset_m)
+        )
 
     def _reference(self, T_world_camera: np.ndarray, crop: InputCrop) -> tuple[float, float] | None:
         """The current target's position in this frame's network-input pixels (or ``None``)."""
@@ -260,14 +280,17 @@ class ClosedLoopGrasper:
             )
             if seen is None:
                 grasp = None
-            else:
+            elif not self._holds(seen):
                 self.target = self._filtered(seen, T_world_ee)
+                self.committed = False
         pregrasp = None if self.target is None else self.pregrasp_pose(self.target)
         if pregrasp is None:
             velocity, done = np.zeros(6), False
         else:
             velocity = self.controller.command(T_world_ee, pregrasp)
             done = self.controller.reached(T_world_ee, pregrasp)
+            near = np.linalg.norm(pregrasp[:3, 3] - np.asarray(T_world_ee)[:3, 3])
+            self.committed |= bool(self.commit_m > 0 and near <= self.commit_m)
         t4 = time.perf_counter()
         timings = dict(zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True))
         return Command(velocity, self.target, pregrasp, done, grasp is None, grasp, timings)
