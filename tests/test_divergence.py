@@ -6,8 +6,7 @@ import re
 
 import pytest
 import torch
-from datasets_fixtures import make_jacquard
-from training_fixtures import compose_cfg, tiny
+from training_fixtures import compose_cfg, ggcnn_schedule
 
 from pegg.errors import EXIT_DIVERGED, TrainingDiverged
 from pegg.losses import build_loss
@@ -17,24 +16,12 @@ STEPS_PER_EPOCH = 3
 
 
 @pytest.fixture(scope="module")
-def jacquard_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("jacquard")
-    make_jacquard(root, count=10, size=96)
-    return root
+def jacquard_root(small_jacquard_root):
+    return small_jacquard_root
 
 
 def schedule(root, out, *extra):
-    return tiny(
-        root,
-        out,
-        "model=ggcnn",
-        "trainer.precision=32-true",
-        f"data.batches_per_epoch={STEPS_PER_EPOCH}",
-        "trainer.limit_val_batches=1",
-        "callbacks.grasp_images.num_images=0",
-        "test=false",
-        *extra,
-    )
+    return ggcnn_schedule(root, out, STEPS_PER_EPOCH, *extra)
 
 
 def checkpoints_are_finite(folder):

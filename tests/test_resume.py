@@ -11,8 +11,7 @@ import time
 
 import pytest
 import torch
-from datasets_fixtures import make_jacquard
-from training_fixtures import REPO, compose_cfg, tiny
+from training_fixtures import REPO, compose_cfg, ggcnn_schedule
 
 from pegg.training.run import train
 
@@ -22,26 +21,13 @@ KILL_AFTER_EPOCH = 1
 
 
 @pytest.fixture(scope="module")
-def jacquard_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("jacquard")
-    make_jacquard(root, count=10, size=96)
-    return root
+def jacquard_root(small_jacquard_root):
+    return small_jacquard_root
 
 
 def schedule(root, out, *extra):
     """GG-CNN, fp32, EPOCHS epochs of STEPS_PER_EPOCH steps; no test pass."""
-    return tiny(
-        root,
-        out,
-        "model=ggcnn",
-        "trainer.precision=32-true",
-        f"trainer.max_epochs={EPOCHS}",
-        f"data.batches_per_epoch={STEPS_PER_EPOCH}",
-        "trainer.limit_val_batches=1",
-        "callbacks.grasp_images.num_images=0",
-        "test=false",
-        *extra,
-    )
+    return ggcnn_schedule(root, out, STEPS_PER_EPOCH, f"trainer.max_epochs={EPOCHS}", *extra)
 
 
 def checkpoint_state(path):

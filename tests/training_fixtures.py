@@ -35,6 +35,22 @@ def tiny(root, out, *extra, data="jacquard") -> list[str]:
     ]
 
 
+def ggcnn_schedule(root, out, steps_per_epoch: int, *extra) -> list[str]:
+    """:func:`tiny` for GG-CNN in fp32 with ``steps_per_epoch`` steps an epoch, one validation
+    batch, no pictures and no test pass: the fault tests' (resume, divergence) short runs."""
+    return tiny(
+        root,
+        out,
+        "model=ggcnn",
+        "trainer.precision=32-true",
+        f"data.batches_per_epoch={steps_per_epoch}",
+        "trainer.limit_val_batches=1",
+        "callbacks.grasp_images.num_images=0",
+        "test=false",
+        *extra,
+    )
+
+
 def compose_cfg(name: str, overrides: list[str]) -> DictConfig:
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         return compose(name, overrides=overrides)
