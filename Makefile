@@ -35,7 +35,8 @@ data-sim: install
 		--camera-heights 0.25-0.55 --tilt 10 --workers 2
 
 # Train PEGG-Net briefly on the synthetic data, evaluate the best checkpoint, write pictures; then
-# score the shipped PEGG-Net (pretrained:sim_pegg_rgbd) on the same held-out scenes.
+# score the shipped PEGG-Net (pretrained:sim_pegg_rgbd) on the same held-out scenes, reading the
+# stereo-like depth it was trained on.
 # Each demo replaces the previous one: its two folders are cleared first (a run never writes
 # into a folder that holds another run's records).
 demo: data
@@ -43,7 +44,7 @@ demo: data
 	$(PY) train.py experiment=demo hydra.run.dir=$(DEMO_DIR)/train
 	$(PY) eval.py ckpt_path=$(DEMO_DIR)/train/checkpoints/best.ckpt hydra.run.dir=$(DEMO_DIR)/eval
 	rm -rf $(DEMO_DIR)/eval_shipped
-	$(PY) eval.py ckpt_path=pretrained:sim_pegg_rgbd hydra.run.dir=$(DEMO_DIR)/eval_shipped
+	$(PY) eval.py ckpt_path=pretrained:sim_pegg_rgbd data.depth=stereo hydra.run.dir=$(DEMO_DIR)/eval_shipped
 	@echo "demo pictures: $(DEMO_DIR)/eval/pictures.png  per-image results: $(DEMO_DIR)/eval/results.csv"
 	@echo "the shipped PEGG-Net on the same held-out scenes: $(DEMO_DIR)/eval_shipped/summary.json"
 

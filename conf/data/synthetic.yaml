@@ -8,6 +8,9 @@ scenes: 300
 size: 480
 objects: [1, 4]
 background: cluttered
+# which depth image the network reads: perfect (the renderer's) or stereo (the stereo-like sensor's,
+# with noise and holes); both are written for every scene
+depth: perfect
 input_size: 224
 modality: rgbd
 train_fraction: 0.9
