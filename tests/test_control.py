@@ -229,6 +229,18 @@ def test_tracker_reset_returns_to_the_global_maximum():
     assert centre(track(tracker, [(30, 30, 0.7), (30, 70, 0.8)])) == [30.0, 70.0]
 
 
+def test_tracker_keeps_a_grasp_whose_neighbour_14_px_away_grows_higher():
+    tracker = GraspTracker()
+    first = track(tracker, [(50, 43, 0.9), (50, 57, 0.8)])
+    assert np.allclose(first.grasp.centers, [[50, 43]])
+    later = track(tracker, [(50, 43, 0.8), (50, 57, 0.9)])  # the heights trade places
+    assert np.allclose(later.grasp.centers, [[50, 43]]) and not later.lost
+    # with the metric's 20 px spacing the lower peak is suppressed and the tracker jumps
+    wide = GraspTracker(min_distance=20)
+    track(wide, [(50, 43, 0.9), (50, 57, 0.8)])
+    assert np.allclose(track(wide, [(50, 43, 0.8), (50, 57, 0.9)]).grasp.centers, [[50, 57]])
+
+
 def test_tracker_stays_near_a_given_reference_point():
     tracker = GraspTracker()
     track(tracker, [(30, 30, 0.8)])

@@ -119,7 +119,7 @@ class ClosedLoopGrasper:
             for a :data:`Predictor`).
         input_size: side of the square network input in pixels (as ``modality``).
         intrinsics: the camera's intrinsics (pixels of the full camera image; required).
-        tracker: grasp tracker (default ``GraspTracker()``: top 5, 20 px, threshold 0.2).
+        tracker: grasp tracker (default ``GraspTracker()``: top 5, 8 px, threshold 0.2).
         controller: PBVS controller (default ``PBVSController()``).
         approach_m: distance (metres) of the pre-grasp pose before the grasp point along the
             approach axis (the end effector's ``z``); the final approach is left to the caller.

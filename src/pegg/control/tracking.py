@@ -59,10 +59,14 @@ class GraspTracker:
     Args:
         k: number of best peaks considered after the first frame.
         min_distance: minimum peak spacing and border margin (pixels), as in ``detect_grasps``.
+            Smaller than the metric's 20 px: two grasps closer than the spacing are one peak,
+            the higher of the two in each frame, so a tracker with the metric's spacing jumps
+            between neighbouring grasps (two faces of a cube) whenever their heights trade
+            places, and the approach never settles.
         threshold: absolute quality threshold of a peak.
     """
 
-    def __init__(self, k: int = 5, min_distance: int = 20, threshold: float = 0.2) -> None:
+    def __init__(self, k: int = 5, min_distance: int = 8, threshold: float = 0.2) -> None:
         if k < 1:
             raise ValueError(f"GraspTracker: k must be >= 1; got {k}")
         self.k = int(k)
