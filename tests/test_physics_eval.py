@@ -67,14 +67,26 @@ def test_a_folder_without_a_generator_manifest_is_refused(tmp_path):
         PhysicsChecker(tmp_path, input_size=128)
 
 
-@pytest.mark.parametrize(
-    "name", ["sim_pegg_rgbd", "sim_pegg_d", "sim_ggcnn2_rgbd", "sim_grconvnet_rgbd"]
-)
+# Measured on these 20 scenes (the held-out 240 of the training set in brackets, from the
+# sidecars): PEGG-Net RGB-D 90 % (92.5 %), PEGG-Net D 60 % (60.0 %), GG-CNN2 90 % (85.4 %),
+# GR-ConvNet 85 % (91.2 %). Each bound is 20 points (4 scenes) below: it tells a working network
+# from a broken, stale or untrained one, not one scene from another.
+SHIPPED_BOUNDS = {
+    "sim_pegg_rgbd": 0.70,
+    "sim_pegg_d": 0.40,
+    "sim_ggcnn2_rgbd": 0.70,
+    "sim_grconvnet_rgbd": 0.65,
+}
+
+
+def test_every_shipped_network_has_an_accuracy_bound():
+    from pegg.models.shipped import available_pretrained
+
+    assert set(SHIPPED_BOUNDS) == set(available_pretrained())
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED_BOUNDS))
 def test_shipped_networks_score_well_on_fresh_scenes(fresh_root, name):
-    """Measured on these 20 scenes: PEGG-Net RGB-D 45 %, PEGG-Net D 60 %, GG-CNN2 45 %,
-    GR-ConvNet 55 % (51-65 % on the 240 held-out scenes of the training set, in the sidecars);
-    the bound is far below, so the test tells a working network from a broken or untrained one,
-    not one image from another."""
     module = load_module(f"pretrained:{name}").eval()
     hp = module.hparams
     dataset = JacquardDataset(fresh_root, hp.input_size, hp.modality, depth="stereo")
@@ -85,7 +97,7 @@ def test_shipped_networks_score_well_on_fresh_scenes(fresh_root, name):
             x = torch.stack([item["x"] for item in items])
             metric.update(*postprocess(*module(x)), [item["rects"] for item in items])
     assert len(dataset) == 20
-    assert float(metric.compute()) >= 0.2
+    assert float(metric.compute()) >= SHIPPED_BOUNDS[name]
 
 
 @pytest.mark.slow
