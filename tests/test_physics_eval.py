@@ -138,7 +138,7 @@ def test_eval_with_physics_executes_each_best_grasp(fresh_root, tmp_path):
             np.array([float(r["opening_px"])]),
             np.array([float(r["jaw_px"])]),
         )
-        assert checker(int(r["index"]), grasp) == (r["lifted"] == "True"), r
+        assert checker(r["image"], grasp) == (r["lifted"] == "True"), r
 
 
 def test_the_reference_label_is_one_of_the_image_labels_and_the_same_every_run():
@@ -183,3 +183,46 @@ def test_physics_labels_without_physics_is_a_config_error(fresh_root, tmp_path):
     )
     with pytest.raises(ConfigError, match="physics_labels=true .* needs physics=true"):
         evaluate(cfg, None)
+
+
+def test_physics_checks_each_held_out_image_by_its_file_not_its_position(fresh_root, tmp_path):
+    """The held-out split's position ``i`` is not the folder's ``i``-th scene: the check must be
+    handed each image's own label file (a position would rebuild a training scene)."""
+    from pegg.evaluation import evaluate
+
+    seen = []
+
+    def physics(root, input_size):
+        def check(label, grasp):
+            seen.append(label)
+            return True
+
+        return check
+
+    out = tmp_path / "eval"
+    cfg = compose_cfg(
+        "eval",
+        [
+            "ckpt_path=pretrained:sim_pegg_rgbd",
+            "data=synthetic_sim",
+            f"data.root={fresh_root}",
+            "data.scenes=20",
+            "data.scene_seed=12345",
+            "data.train_fraction=0.8",
+            "data.num_workers=0",
+            f"paths.output_dir={out}",
+            "num_pictures=0",
+            "physics=true",
+        ],
+    )
+    summary = evaluate(cfg, physics)
+    with open(out / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert summary["lifted"] == len(rows) == 4
+    assert [p.name for p in seen] == [f"{r['image']}_grasps.txt" for r in rows]
+    checker = PhysicsChecker(fresh_root, input_size=128)
+    held_out = [checker.scene_of(p) for p in seen]
+    assert [checker.scene_of(int(r["index"])) for r in rows] != held_out  # positions differ
+    dataset = JacquardDataset(fresh_root, 128, "rgbd", depth="stereo")
+    names = {s.name for s in dataset.samples}
+    assert {r["image"] for r in rows} <= names

@@ -13,6 +13,7 @@ import json
 import logging
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,6 +49,7 @@ JACQUARD_OUTPUT = "jacquard_output.txt"
 
 CSV_FIELDS = [
     "index",
+    "image",
     "correct",
     "iou",
     "angle_error_deg",
@@ -86,7 +88,7 @@ def _loader(datamodule, split: str):
     raise ValueError(f"split={split!r}: expected 'test' or 'val'")
 
 
-def _lifts(check: PhysicsCheck, index: int, grasps: Grasps) -> bool:
+def _lifts(check: PhysicsCheck, label: Path, grasps: Grasps) -> bool:
     """Whether the best of an image's detected ``grasps`` lifts an object (``False`` if none)."""
     if len(grasps) == 0:
         return False
@@ -97,7 +99,7 @@ def _lifts(check: PhysicsCheck, index: int, grasps: Grasps) -> bool:
     best = Grasps(
         first(grasps.centers), first(grasps.angles), first(grasps.openings), first(grasps.jaws)
     )
-    return bool(check(index, best))
+    return bool(check(label, best))
 
 
 def label_grasp(rects: torch.Tensor, index: int) -> Grasps:
@@ -119,7 +121,11 @@ def _top_quality(grasps: Grasps) -> float:
 
 
 def _rows(
-    indices: list[int], num_gt: list[int], top: list[float], scores: dict[str, torch.Tensor]
+    indices: list[int],
+    names: list[str],
+    num_gt: list[int],
+    top: list[float],
+    scores: dict[str, torch.Tensor],
 ) -> list[dict[str, Any]]:
     """``results.csv`` rows from the metric's per-image scores (see :data:`CSV_FIELDS`)."""
     rows = []
@@ -128,6 +134,7 @@ def _rows(
         rows.append(
             {
                 "index": index,
+                "image": names[i],
                 "correct": bool(scores["correct"][i]),
                 "iou": float(scores["iou"][i]),
                 "angle_error_deg": float(scores["angle_error"][i]),
@@ -175,9 +182,10 @@ def jacquard_lines(dataset: GraspDataset, index: int, grasps: Any) -> list[str]:
     ]
 
 
-PhysicsCheck = Callable[[int, Grasps], bool]
-"""``check(index, grasp)``: whether ``grasp`` (one grasp, network-input pixels) on dataset sample
-``index`` lifts an object when executed (``pegg.sim.physics.PhysicsChecker``)."""
+PhysicsCheck = Callable[[Path, Grasps], bool]
+"""``check(label_path, grasp)``: whether ``grasp`` (one grasp, network-input pixels) on the image
+of label file ``label_path`` lifts an object when executed (``pegg.sim.physics.PhysicsChecker``).
+The image is named by its file, not by its position in the split being scored."""
 
 
 def evaluate(
@@ -232,6 +240,7 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
 
     indices: list[int] = []
+    names: list[str] = []
     num_gt: list[int] = []
     top: list[float] = []
     lifted: list[bool] = []
@@ -255,12 +264,15 @@ def evaluate(
                     submission += jacquard_lines(loader.dataset, index, grasps[i])
                 position = len(indices)
                 indices.append(index)
+                sample = loader.dataset.samples[index]
+                names.append(sample.name)
                 num_gt.append(int(batch["rects"][i].shape[0]))
                 top.append(_top_quality(grasps[i]))
                 if check is not None:
-                    lifted.append(_lifts(check, index, grasps[i]))
+                    lifted.append(_lifts(check, sample.label_path, grasps[i]))
                 if check is not None and check_labels:
-                    label_lifted.append(bool(check(index, label_grasp(batch["rects"][i], index))))
+                    reference = label_grasp(batch["rects"][i], index)
+                    label_lifted.append(bool(check(sample.label_path, reference)))
                 key = -1.0 if math.isnan(top[-1]) else top[-1]
                 item = (
                     key,
@@ -281,7 +293,7 @@ def evaluate(
                     heapq.heapreplace(best, item)
 
     accuracy = float(metric.compute()) if indices else math.nan
-    rows = _rows(indices, num_gt, top, metric.results())
+    rows = _rows(indices, names, num_gt, top, metric.results())
     fields = list(CSV_FIELDS)
     if check is not None:
         fields.append("lifted")

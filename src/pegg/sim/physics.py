@@ -80,16 +80,18 @@ class PhysicsChecker:
         self.sampling = None if sampling is None else Sampling(**sampling)
         self.labels = jacquard_label_files(self.root)
 
-    def scene_of(self, index: int) -> int:
-        """The generator's scene number of dataset sample ``index`` (files sorted by path)."""
-        match = _SCENE.search(self.labels[index].name)
+    def scene_of(self, image: int | str | Path) -> int:
+        """The generator's scene number of ``image``: a position in the folder's label files
+        (sorted by path), or a label file / image name (``..._scene<k>...``)."""
+        name = self.labels[image].name if isinstance(image, int) else Path(image).name
+        match = _SCENE.search(name)
         if match is None:
-            raise ValueError(f"{self.labels[index]}: not a pegg-synth scene file name")
+            raise ValueError(f"{image}: not a pegg-synth scene file or image name")
         return int(match.group(1))
 
-    def __call__(self, index: int, grasp: Grasps) -> bool:
-        """Whether grasp ``grasp`` (length 1, network-input pixels) on sample ``index`` lifts an
-        object."""
+    def __call__(self, image: int | str | Path, grasp: Grasps) -> bool:
+        """Whether grasp ``grasp`` (length 1, network-input pixels) on ``image`` (see
+        :meth:`scene_of`; evaluation passes each image's label file) lifts an object."""
         m, cfg = self.manifest, self.config
         scale = self.size / self.input_size
         with GraspWorld(cfg) as world:
@@ -97,7 +99,7 @@ class PhysicsChecker:
                 world.world,
                 camera_for("jacquard", self.size),
                 int(m["seed"]),
-                self.scene_of(index),
+                self.scene_of(image),
                 tuple(m["objects"]),
                 m["background"],
                 m["object_set"],
