@@ -6,7 +6,8 @@
 # first N epochs of a longer run are an N-epoch run), bf16-mixed + channels_last, validation on
 # the held-out 10 % (240 scenes) every 5 epochs.
 # Each recipe adds the model and modality (pegg_rgbd also the official PEGG-Net RGB-D learning
-# rate, 1e-2); all four have the same budget of steps, batches and input size.
+# rate, 1e-2); pegg_rgbd, ggcnn2_rgbd and grconvnet_rgbd have the same budget of steps, batches
+# and input size (pegg_d keeps the 400-step schedule of its shipped network).
 defaults:
   - override /data: synthetic_sim
   - override /trainer: cpu
