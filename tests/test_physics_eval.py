@@ -100,12 +100,10 @@ def test_shipped_networks_score_well_on_fresh_scenes(fresh_root, name):
     assert float(metric.compute()) >= SHIPPED_BOUNDS[name]
 
 
-@pytest.mark.slow
-def test_eval_with_physics_executes_each_best_grasp(fresh_root, tmp_path):
-    from pegg.evaluation import evaluate
-
-    out = tmp_path / "eval"
-    cfg = compose_cfg(
+def _fresh_eval_cfg(fresh_root, out, *extra):
+    """eval.py's config scoring the shipped PEGG-Net on the 4 held-out scenes of ``fresh_root``
+    with physics=true, writing into ``out``."""
+    return compose_cfg(
         "eval",
         [
             "ckpt_path=pretrained:sim_pegg_rgbd",
@@ -116,11 +114,18 @@ def test_eval_with_physics_executes_each_best_grasp(fresh_root, tmp_path):
             "data.train_fraction=0.8",  # 4 held-out scenes
             "data.num_workers=0",
             f"paths.output_dir={out}",
-            "num_pictures=1",
             "physics=true",
-            "physics_labels=true",
+            *extra,
         ],
     )
+
+
+@pytest.mark.slow
+def test_eval_with_physics_executes_each_best_grasp(fresh_root, tmp_path):
+    from pegg.evaluation import evaluate
+
+    out = tmp_path / "eval"
+    cfg = _fresh_eval_cfg(fresh_root, out, "num_pictures=1", "physics_labels=true")
     summary = evaluate(cfg, PhysicsChecker)  # what eval.py physics=true does
     with open(out / "results.csv") as f:
         rows = list(csv.DictReader(f))
@@ -200,21 +205,7 @@ def test_physics_checks_each_held_out_image_by_its_file_not_its_position(fresh_r
         return check
 
     out = tmp_path / "eval"
-    cfg = compose_cfg(
-        "eval",
-        [
-            "ckpt_path=pretrained:sim_pegg_rgbd",
-            "data=synthetic_sim",
-            f"data.root={fresh_root}",
-            "data.scenes=20",
-            "data.scene_seed=12345",
-            "data.train_fraction=0.8",
-            "data.num_workers=0",
-            f"paths.output_dir={out}",
-            "num_pictures=0",
-            "physics=true",
-        ],
-    )
+    cfg = _fresh_eval_cfg(fresh_root, out, "num_pictures=0")
     summary = evaluate(cfg, physics)
     with open(out / "results.csv") as f:
         rows = list(csv.DictReader(f))
