@@ -3,6 +3,12 @@
 base -> data -> models -> metric -> training -> inference -> control -> sim -> cli. Imports are
 read from the source with ``ast`` (module level and inside functions alike), so a lazy import
 that would break the rule at run time breaks it here too.
+
+One exemption, and only one: a ``__main__`` module that is a pure shim (a docstring,
+``import sys``, ``from pegg.cli.<command> import main`` and ``sys.exit(main())``, nothing else)
+may import its command from ``pegg.cli``, so ``python -m pegg.sim`` runs the command that lives
+with every other command. Any other statement in a ``__main__`` module makes it an ordinary module
+again, held to the rule.
 """
 
 from __future__ import annotations
@@ -79,6 +85,22 @@ def _is_module(base: str, alias: ast.alias) -> bool:
     return target.with_suffix(".py").is_file() or (target / "__init__.py").is_file()
 
 
+def is_cli_shim(path: Path) -> bool:
+    """``path`` is a ``__main__.py`` that only runs one command's ``main`` (module docstring)."""
+    if path.name != "__main__.py":
+        return False
+    body = ast.parse(path.read_text(), str(path)).body
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        body = body[1:]  # the docstring
+    expected = ["import sys", "from pegg.cli.{} import main", "sys.exit(main())"]
+    if len(body) != len(expected) or not isinstance(body[1], ast.ImportFrom):
+        return False
+    command = (body[1].module or "").removeprefix("pegg.cli.")
+    return [ast.unparse(node) for node in body] == [
+        line.format(command) for line in expected
+    ] and command.isidentifier()
+
+
 def sources() -> list[Path]:
     return sorted(PACKAGE.rglob("*.py"))
 
@@ -95,10 +117,32 @@ def test_no_module_imports_a_later_stage():
         importer = module_name(path)
         rank = stage_of(importer)
         for imported in sorted(imported_modules(path)):
+            if is_cli_shim(path) and imported.startswith("pegg.cli."):
+                continue
             other = stage_of(imported)
             if rank is not None and other is not None and other > rank:
                 violations.append(f"{importer} ({names[rank]}) imports {imported} ({names[other]})")
     assert not violations, "later stages imported:\n" + "\n".join(violations)
+
+
+def test_every_main_module_outside_the_cli_is_a_pure_shim_of_a_command():
+    shims = [p for p in sources() if p.name == "__main__.py" and "cli" not in p.parts]
+    assert shims, "python -m pegg.sim and friends have __main__ modules"
+    assert [module_name(p) for p in shims if not is_cli_shim(p)] == []
+
+
+def test_only_a_pure_shim_is_exempt(tmp_path):
+    shim = tmp_path / "__main__.py"
+    shim.write_text(
+        '"""Doc."""\n\nimport sys\n\nfrom pegg.cli.sim import main\n\nsys.exit(main())\n'
+    )
+    assert is_cli_shim(shim)
+    shim.write_text("import sys\n\nfrom pegg.cli.sim import main\n\nx = 1\nsys.exit(main())\n")
+    assert not is_cli_shim(shim)
+    shim.write_text("import sys\n\nfrom pegg.cli.sim import main, parse_args\n\nsys.exit(main())\n")
+    assert not is_cli_shim(shim)
+    (tmp_path / "table.py").write_text(shim.read_text().replace(", parse_args", ""))
+    assert not is_cli_shim(tmp_path / "table.py")
 
 
 def test_training_writes_results_without_the_sweeps_and_evaluation_uses_no_run_internals():

@@ -243,7 +243,7 @@ SYNTHETIC_DATA = {"input_size": 32, "modality": "d", "batch_size": 1}
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory) -> Path:
     """A dataset written by the pegg-synth command with the settings of ``SYNTHETIC``."""
-    from pegg.data.synthetic.cli import main
+    from pegg.cli.synth import main
 
     root = tmp_path_factory.mktemp("synthetic") / "set"
     flags = ["--format", "jacquard", "--out", str(root), "--scenes", "2", "--seed", "3"]
@@ -306,7 +306,7 @@ def test_the_make_data_set_matches_the_default_synthetic_config(tmp_path):
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate
 
-    from pegg.data.synthetic.cli import main
+    from pegg.cli.synth import main
 
     root = tmp_path / "synthetic_jacquard_480"
     flags = ["--format", "jacquard", "--out", str(root), "--scenes", "2", "--size", "32"]

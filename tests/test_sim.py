@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from pegg.camera import PinholeCamera
+from pegg.cli.sim import main
 from pegg.control import ClosedLoopGrasper, GraspTracker, InputCrop, Observation
 from pegg.control.transforms import TOP_DOWN, make_pose, rotation_x, rotation_z, world_to_pixel
 from pegg.encoding import postprocess
@@ -21,7 +22,6 @@ from pegg.sim import (
     SimConfig,
     run_trial,
 )
-from pegg.sim.__main__ import main
 from pegg.world import RenderCamera
 
 

@@ -9,7 +9,7 @@ import time
 import pytest
 import torch
 
-from pegg.sim.__main__ import fresh_run_folder, main, parse_args
+from pegg.cli.sim import fresh_run_folder, main, parse_args
 
 
 def _refusal(capsys, argv: list[str]) -> str:

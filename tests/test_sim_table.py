@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from pegg.sim.table import PAPER, cell_path, main, read_cells, table_markdown, write_report
+from pegg.cli.sim_table import main
+from pegg.sim.table import PAPER, cell_path, read_cells, table_markdown, write_report
 
 FIELDS = ["trial", "scenario", "objects", "attempts", "cleared", "success", "outcomes"]
 

@@ -17,11 +17,11 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from pegg.cli.common import CONFIG_DIR
+from pegg.cli.sweeps import main
 from pegg.sweeps import (
     NO_RESULT,
     SweepResults,
     collect_results,
-    main,
     parse_overrides,
     results_table,
     write_results,

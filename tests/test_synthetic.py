@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from pegg.camera import PinholeCamera
+from pegg.cli.synth import main, parse_objects
 from pegg.data.cornell import pcd_to_depth, read_cornell_grasps
 from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
 from pegg.data.synthetic import dataset_exists, generate_dataset
 from pegg.data.synthetic import generator as generator_module
-from pegg.data.synthetic.cli import main, parse_objects
 from pegg.data.synthetic.generator import camera_for, make_scene
 from pegg.data.synthetic.writers import (
     cornell_lines,

@@ -11,8 +11,8 @@ import cv2
 import numpy as np
 import pytest
 
+from pegg.cli.synth import main
 from pegg.data.synthetic import Views, generate_dataset
-from pegg.data.synthetic.cli import main
 from pegg.data.synthetic.generator import PRESETS, camera_for, make_scene
 from pegg.world import TabletopWorld
 

@@ -9,10 +9,12 @@ rate = objects cleared / attempts). Each attempt is :func:`pegg.sim.attempt.run_
 
 from __future__ import annotations
 
+import csv
 import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -22,8 +24,9 @@ from pegg.sim.attempt import AttemptResult, run_attempt
 from pegg.sim.config import SimConfig
 from pegg.sim.world import Disturbance, GraspWorld
 
-__all__ = ["SCENARIOS", "TrialResult", "run_trial", "success_rate"]
+__all__ = ["SCENARIOS", "TrialResult", "run_trial", "success_rate", "write_trials"]
 
+#: The paper's closed-loop scenarios, in its table's order.
 SCENARIOS = ("static", "dynamic", "clutter")
 
 
@@ -117,3 +120,14 @@ def success_rate(results: list[TrialResult]) -> float:
     trials, as each has one attempt)."""
     attempts = sum(r.attempts for r in results)
     return sum(r.cleared for r in results) / attempts if attempts else math.nan
+
+
+def write_trials(results: list[TrialResult], path: Path) -> Path:
+    """``results`` as a CSV at ``path``, one :meth:`TrialResult.row` per trial (folders made)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = [r.row() for r in results]
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return path

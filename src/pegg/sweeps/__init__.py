@@ -10,13 +10,14 @@ For an existing (e.g. interrupted) sweep::
 
 One module per job: :mod:`~pegg.sweeps.collect` (job folders -> records, ``results.csv``),
 :mod:`~pegg.sweeps.table` (``results.md``), :mod:`~pegg.sweeps.chart` (``results.png``),
-:mod:`~pegg.sweeps.callback` (the Hydra callback) and :mod:`~pegg.sweeps.cli` (the command line).
+:mod:`~pegg.sweeps.callback` (the Hydra callback) and :mod:`~pegg.sweeps.rebuild` (an existing
+sweep's files again; the command is :mod:`pegg.cli.sweeps`).
 Scores in ``result.json`` are fractions in [0, 1]; the table and the chart show percent.
 """
 
 from pegg.sweeps.callback import OUTPUT_FILES, SweepResults, write_results
-from pegg.sweeps.cli import main
 from pegg.sweeps.collect import NO_RESULT, collect_results, parse_overrides
+from pegg.sweeps.rebuild import rebuild_results
 from pegg.sweeps.table import results_table
 
 __all__ = [
@@ -24,8 +25,8 @@ __all__ = [
     "OUTPUT_FILES",
     "SweepResults",
     "collect_results",
-    "main",
     "parse_overrides",
+    "rebuild_results",
     "results_table",
     "write_results",
 ]

@@ -1,5 +1,7 @@
-"""``python -m pegg.sweeps``: see :mod:`pegg.sweeps.cli`."""
+"""``python -m pegg.sweeps``: the command :mod:`pegg.cli.sweeps`."""
 
-from pegg.sweeps.cli import main
+import sys
 
-main()
+from pegg.cli.sweeps import main
+
+sys.exit(main())

@@ -1,7 +1,7 @@
-"""``python -m pegg.data.synthetic``: the ``pegg-synth`` command."""
+"""``python -m pegg.data.synthetic``: the ``pegg-synth`` command, :mod:`pegg.cli.synth`."""
 
 import sys
 
-from pegg.data.synthetic.cli import main
+from pegg.cli.synth import main
 
 sys.exit(main())

@@ -1,0 +1,31 @@
+"""The paper's closed-loop table in simulation (``python -m pegg.sim.table``, the command
+:mod:`pegg.cli.sim_table`).
+
+Static, dynamic and clutter trials (:func:`pegg.sim.trials.run_trial`, fixed seeds) for each
+shipped network (:mod:`pegg.models.shipped`) and the oracle, with the depth noise off (the
+renderer's depth) and on (the stereo-like sensor), written as ``results.md`` / ``results.png``
+laid out like the paper's table, the paper's real-robot figures beside ours.
+
+- :mod:`~pegg.sim.table.cells`: one cell's trials, run and kept as
+  ``<out>/cells/<network>__<noise>__<scenario>.csv``;
+- :mod:`~pegg.sim.table.report`: the table and chart, rebuilt from every cell file present, so
+  runs with different trial counts (stated in each cell) add up in one folder.
+"""
+
+from pegg.sim.table.cells import NOISE, ORACLE, Cell, cell_path, read_cell, read_cells, run_cell
+from pegg.sim.table.report import PAPER, cell_text, table_markdown, write_chart, write_report
+
+__all__ = [
+    "NOISE",
+    "ORACLE",
+    "PAPER",
+    "Cell",
+    "cell_path",
+    "cell_text",
+    "read_cell",
+    "read_cells",
+    "run_cell",
+    "table_markdown",
+    "write_chart",
+    "write_report",
+]

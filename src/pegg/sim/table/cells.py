@@ -1,0 +1,92 @@
+"""The table's cells: the trials of one network, depth-noise setting and scenario, kept as
+``<out>/cells/<network>__<noise>__<scenario>.csv`` (one ``TrialResult`` row per trial)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from pegg.inference import GraspPredictor
+from pegg.models.shipped import pretrained
+from pegg.sim.config import SimConfig
+from pegg.sim.graspers import GrasperFactory, grasper_factory
+from pegg.sim.trials import TrialResult, run_trial, write_trials
+
+__all__ = ["NOISE", "ORACLE", "Cell", "cell_path", "read_cell", "read_cells", "run_cell"]
+
+#: The network name of the oracle (the simulated labeller), beside the shipped networks.
+ORACLE = "oracle"
+NOISE = {"off": False, "on": True}
+"""``--noise`` settings: the simulator's ``SimConfig.stereo``."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    """The trials of one network, noise setting and scenario: trials run, attempts made and
+    objects lifted (static / dynamic: one attempt per trial)."""
+
+    network: str
+    noise: str
+    scenario: str
+    trials: int
+    attempts: int
+    lifted: int
+
+    @property
+    def rate(self) -> float:
+        """Objects lifted / attempts (``nan`` without attempts)."""
+        return self.lifted / self.attempts if self.attempts else math.nan
+
+
+def cell_path(out: Path, network: str, noise: str, scenario: str) -> Path:
+    return out / "cells" / f"{network}__{noise}__{scenario}.csv"
+
+
+def read_cell(path: Path) -> Cell:
+    """A cell file (``<network>__<noise>__<scenario>.csv``, one ``TrialResult`` row per trial)."""
+    network, noise, scenario = path.stem.split("__")
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    attempts = sum(int(r["attempts"]) for r in rows)
+    return Cell(network, noise, scenario, len(rows), attempts, sum(int(r["cleared"]) for r in rows))
+
+
+def read_cells(out: Path) -> list[Cell]:
+    """Every cell file under ``out/cells`` as a :class:`Cell`."""
+    return [read_cell(path) for path in sorted((out / "cells").glob("*__*__*.csv"))]
+
+
+def cell_grasper(network: str, config: SimConfig, device: str = "cpu") -> GrasperFactory:
+    """The graspers of ``network``: the oracle, or the shipped network of that name (loaded
+    once, on ``device``)."""
+    if network == ORACLE:
+        return grasper_factory(config)
+    return grasper_factory(config, GraspPredictor(pretrained(network), device=device))
+
+
+def run_cell(
+    network: str,
+    noise: str,
+    scenario: str,
+    trials: int,
+    seed: int,
+    out: Path,
+    size: int = 160,
+    objects: int = 5,
+    device: str = "cpu",
+    on_trial: Callable[[TrialResult], None] | None = None,
+) -> Cell:
+    """Run one cell's trials (``0..trials-1`` of ``seed``; camera ``size`` px, clutter scenes
+    of ``objects``), write its CSV and read it back; ``on_trial`` sees each trial's result."""
+    config = SimConfig(camera_size=size, clutter_objects=objects, stereo=NOISE[noise])
+    make_grasper = cell_grasper(network, config, device)
+    results = []
+    for trial in range(trials):
+        result, _ = run_trial(scenario, trial, seed, config, make_grasper)
+        results.append(result)
+        if on_trial is not None:
+            on_trial(result)
+    return read_cell(write_trials(results, cell_path(out, network, noise, scenario)))
