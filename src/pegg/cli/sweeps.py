@@ -12,7 +12,7 @@ from pegg.sweeps.rebuild import OVERRIDABLE, rebuild_results
 __all__ = ["main"]
 
 
-def main(argv: Sequence[str] | None = None) -> None:
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m pegg.sweeps",
         description="Rebuild results.csv/.md/.png of an existing sweep directory. Settings not "
@@ -28,3 +28,4 @@ def main(argv: Sequence[str] | None = None) -> None:
         rebuild_results(args.sweep_dir, **{k: getattr(args, k) for k in OVERRIDABLE})
     except (FileNotFoundError, ValueError) as error:
         parser.exit(2, f"pegg.sweeps: {error}\n")
+    return 0

@@ -89,6 +89,8 @@ def grasp_rows(
 ) -> list[dict[str, Any]]:
     """One record per grasp (module docstring), best first; metres where ``camera`` and
     ``depth`` (metres) are given."""
+    if grasps.quality is None:
+        raise ValueError("grasp_rows: the grasps need their quality")
     rows = []
     for i in range(len(grasps)):
         row, col = (float(v) for v in grasps.centers[i])
