@@ -191,13 +191,13 @@ def stages(raw: GraspDataset, ready: PreparedDataset, repeats: int = 16) -> dict
     n = len(raw)
     modality = raw.modality
     use = (needs_depth(modality), needs_rgb(modality))
-    views = [raw._view(i, *use) for i in range(n)]
-    inputs = [ready._input(i) for i in range(n)]
+    views = [raw.view(i, *use) for i in range(n)]
+    inputs = [ready.network_input(i) for i in range(n)]
     augmented = [raw.augmentation(x, r, sample_rng(0, i, 0)) for i, (x, r) in enumerate(inputs)]
     return {
-        "decode + crop/resize": _ms(lambda i: raw._view(i % n, *use), repeats),
+        "decode + crop/resize": _ms(lambda i: raw.view(i % n, *use), repeats),
         "normalise": _ms(lambda i: make_input(views[i % n].depth, views[i % n].rgb, modality), 50),
-        "read prepared": _ms(lambda i: ready._input(i % n)[0].copy(), 50),
+        "read prepared": _ms(lambda i: ready.network_input(i % n)[0].copy(), 50),
         "augment": _ms(lambda i: raw.augmentation(*inputs[i % n], sample_rng(0, i, 1)), 50),
         "targets": _ms(lambda i: grasp_targets(augmented[i % n][1], raw.input_size), 50),
     }

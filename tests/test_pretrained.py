@@ -18,7 +18,7 @@ from pegg.models.shipped import (
     resolve_checkpoint,
     sha256_of,
 )
-from pegg.training.checks import check_checkpoint
+from pegg.training.checkpoint import check_checkpoint
 
 SHIPPED = ("sim_pegg_rgbd", "sim_pegg_d", "sim_ggcnn2_rgbd", "sim_grconvnet_rgbd")
 """Networks the repository must ship (more may be present)."""

@@ -37,11 +37,19 @@ import numpy as np
 from PIL import Image
 from tqdm.auto import tqdm
 
-from pegg.data.dataset import GraspDataset, GraspSample, View, png_size, read_depth, read_rgb
+from pegg.data.dataset import (
+    GraspDataset,
+    GraspSample,
+    View,
+    check_fits,
+    png_size,
+    read_depth,
+    read_rgb,
+)
 from pegg.data.files import read_text, write_atomically
 from pegg.data.manifest import check_complete
 from pegg.data.normalise import needs_depth
-from pegg.errors import ConfigError, DataError
+from pegg.errors import DataError
 from pegg.geometry import offset_rectangles
 
 __all__ = [
@@ -589,17 +597,18 @@ class CornellDataset(GraspDataset):
                 "a valid grasp rectangle (rectangles with NaN are dropped); no sample to use"
             )
         small = min(self.samples, key=lambda s: min(s.shape), default=None)
-        if small is not None and input_size > min(small.shape):
-            raise ConfigError(
-                f"input_size={input_size} is larger than the image {small.rgb_path} "
-                f"({small.shape[1]}x{small.shape[0]}); use input_size <= {min(small.shape)}"
+        if small is not None:
+            check_fits(
+                input_size,
+                min(small.shape),
+                f"the image {small.rgb_path} ({small.shape[1]}x{small.shape[0]})",
             )
 
     def prepare_depth(self, progress: bool = True, workers: int = 1) -> int:
         """Derive the missing depth images (see :func:`prepare_cornell_depth`)."""
         return prepare_cornell_depth(self.samples, self.root, self.depth_cache, progress, workers)
 
-    def _view(self, index: int, depth: bool, rgb: bool) -> View:
+    def view(self, index: int, depth: bool, rgb: bool) -> View:
         sample: CornellSample = self.samples[index]
         size = self.input_size
         top, left = crop_window(sample.rects, sample.shape, size)

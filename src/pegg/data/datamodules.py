@@ -28,7 +28,7 @@ from pegg.data.cornell import (
     first_cornell_image,
     prepare_cornell_depth,
 )
-from pegg.data.dataset import EpochSampler, GraspDataset, collate_grasps, png_size
+from pegg.data.dataset import EpochSampler, GraspDataset, check_fits, collate_grasps, png_size
 from pegg.data.jacquard import (
     JacquardDataset,
     check_depth_kind,
@@ -64,14 +64,6 @@ def _positive_int(name: str, value: Any, allow_none: bool = False) -> Any:
     if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
         raise ValueError(f"{name} must be a positive integer; got {value!r}")
     return value
-
-
-def _check_size(input_size: int, side: int, path: Path) -> None:
-    if input_size > side:
-        raise ValueError(
-            f"input_size={input_size} is larger than the image {path} (smaller side {side} px); "
-            f"use input_size <= {side}"
-        )
 
 
 def _init_worker(worker_id: int) -> None:
@@ -322,7 +314,8 @@ class CornellDataModule(GraspDataModule):
         self.depth_cache = depth_cache
         self.val_as_test = bool(val_as_test)
         image = first_cornell_image(self.root)
-        _check_size(self.input_size, min(png_size(image)), image)
+        side = min(png_size(image))
+        check_fits(self.input_size, side, f"the image {image} (smaller side {side} px)")
         self.save_hyperparameters()
 
     def prepare_data(self) -> None:
@@ -408,11 +401,9 @@ class JacquardDataModule(GraspDataModule):
         self.limit = _positive_int("limit", limit, allow_none=True)
         first = first_jacquard_sample(self.root, self.depth)
         use_rgb = needs_rgb(self.modality)
-        _check_size(
-            self.input_size,
-            image_side(first, rgb=use_rgb),
-            first.rgb_path if use_rgb else first.depth_path,
-        )
+        side = image_side(first, rgb=use_rgb)
+        image = first.rgb_path if use_rgb else first.depth_path
+        check_fits(self.input_size, side, f"the image {image} (smaller side {side} px)")
         self.save_hyperparameters()
 
     def _full_dataset(self) -> GraspDataset:
@@ -489,10 +480,12 @@ class SyntheticDataModule(L.LightningDataModule):
         self.workers = _positive_int("workers", workers)
         self.modality = check_modality(kwargs.get("modality", "rgbd"))
         input_size = _positive_int("input_size", kwargs.get("input_size", 224))
-        if format == "jacquard" and input_size > size:
-            raise ValueError(
-                f"input_size={input_size} is larger than the synthetic images ({size}x{size}); "
-                f"use input_size <= {size} or generate with size >= {input_size}"
+        if format == "jacquard":
+            check_fits(
+                input_size,
+                size,
+                f"the synthetic images ({size}x{size})",
+                f" or generate with size >= {input_size}",
             )
         self._wrapped_class = wrapped
         self._kwargs = kwargs

@@ -30,6 +30,7 @@ from torch.utils.data import Dataset, Sampler, default_collate, get_worker_info
 from pegg.data.augment import Augmentation, sample_rng
 from pegg.data.normalise import channels_for, check_modality, make_input, needs_depth, needs_rgb
 from pegg.encoding import grasp_targets
+from pegg.errors import ConfigError
 
 __all__ = [
     "EpochSampler",
@@ -157,6 +158,17 @@ class EpochSampler(Sampler):
             draw += 1
 
 
+def check_fits(input_size: int, side: int, images: str, advice: str = "") -> None:
+    """The data's own input-size rule: a network input of side ``input_size`` must fit in images
+    whose smaller side is ``side`` (pixels), else a ``ConfigError`` that names the ``images``
+    (e.g. ``the image <path> (640x480)``) and ends with ``advice``. Whether a model takes that
+    side is the model registry's rule (:func:`pegg.models.check_input_size`)."""
+    if input_size > side:
+        raise ConfigError(
+            f"input_size={input_size} is larger than {images}; use input_size <= {side}{advice}"
+        )
+
+
 class GraspDataset(Dataset):
     """Base of the grasp datasets (see the module docstring for the items).
 
@@ -198,8 +210,10 @@ class GraspDataset(Dataset):
             )
         return kept
 
-    def _view(self, index: int, depth: bool, rgb: bool) -> View:
-        """The unaugmented view of sample ``index``; implemented by each dataset format."""
+    def view(self, index: int, depth: bool, rgb: bool) -> View:
+        """The unaugmented view of the sample at position ``index`` (``0 .. len - 1``): its depth
+        (when ``depth``) and colour (when ``rgb``) images cropped or resized to ``S`` and its
+        rectangles in those pixels; implemented by each dataset format."""
         raise NotImplementedError
 
     def __len__(self) -> int:
@@ -215,11 +229,12 @@ class GraspDataset(Dataset):
             raise IndexError(f"index {index} out of range for {len(self.samples)} samples")
         return position
 
-    def _input(self, index: int) -> tuple[np.ndarray, np.ndarray]:
-        """Unaugmented network input ``(C, S, S)`` float32 and rectangles ``(N, 4, 2)`` of sample
-        ``index``: :func:`~pegg.data.normalise.make_input` of its view (a prepared dataset reads
-        them from its cache instead)."""
-        view = self._view(index, needs_depth(self.modality), needs_rgb(self.modality))
+    def network_input(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """Unaugmented network input ``(C, S, S)`` float32 and rectangles ``(N, 4, 2)`` of the
+        sample at position ``index``: :func:`~pegg.data.normalise.make_input` of its
+        :meth:`view` (a prepared dataset reads them from its arrays instead). What a prepared
+        dataset stores and the loader augments."""
+        view = self.view(index, needs_depth(self.modality), needs_rgb(self.modality))
         return make_input(view.depth, view.rgb, self.modality), view.rects
 
     def _fill(
@@ -229,7 +244,7 @@ class GraspDataset(Dataset):
         ``target`` ``(4, S, S)``; returns its rectangles (a float32 tensor) and position."""
         index, *stream = key if isinstance(key, tuple) else (key,)
         index = self._position(index)
-        image, rects = self._input(index)
+        image, rects = self.network_input(index)
         if self.augment:
             rng = sample_rng(self.seed, index, *stream)
             _, rects = self.augmentation(image, rects, rng, out=x)
@@ -272,12 +287,12 @@ class GraspDataset(Dataset):
     def load_rgb(self, index: int) -> np.ndarray:
         """Colour view ``(S, S, 3)`` uint8 RGB of sample ``index`` (cropped or resized,
         unaugmented), for pictures."""
-        return self._view(self._position(index), depth=False, rgb=True).rgb
+        return self.view(self._position(index), depth=False, rgb=True).rgb
 
     def load_depth(self, index: int) -> np.ndarray:
         """Depth view ``(S, S)`` float32 metres of sample ``index`` (cropped or resized,
         unaugmented), for pictures."""
-        return self._view(self._position(index), depth=True, rgb=False).depth
+        return self.view(self._position(index), depth=True, rgb=False).depth
 
     def subset(self, indices: Sequence[int], augment: bool | None = None) -> GraspDataset:
         """A dataset of the samples at ``indices`` (renumbered ``0 ..``), optionally changing

@@ -20,6 +20,7 @@ from pegg.data.dataset import (
     GraspDataset,
     GraspSample,
     View,
+    check_fits,
     png_size,
     read_depth,
     read_rgb,
@@ -259,13 +260,13 @@ class JacquardDataset(GraspDataset):
                 "valid grasp (grasps with a non-finite value are dropped); no sample to use"
             )
         side = image_side(self.samples[0], rgb=needs_rgb(modality))
-        if input_size > side:
-            raise ConfigError(
-                f"input_size={input_size} is larger than the images of {self.root} "
-                f"({side}x{side}, e.g. {self.samples[0].label_path}); use input_size <= {side}"
-            )
+        check_fits(
+            input_size,
+            side,
+            f"the images of {self.root} ({side}x{side}, e.g. {self.samples[0].label_path})",
+        )
 
-    def _view(self, index: int, depth: bool, rgb: bool) -> View:
+    def view(self, index: int, depth: bool, rgb: bool) -> View:
         sample: JacquardSample = self.samples[index]
         images = {}
         if rgb:

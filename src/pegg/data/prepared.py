@@ -4,8 +4,8 @@ memory-mapped arrays and read back by :class:`PreparedDataset`.
 A prepared dataset is a folder (see :func:`prepared_location`) holding
 
 - ``x.npy`` ``(N, C, S, S)`` float32: each sample's unaugmented network input exactly as
-  :meth:`GraspDataset._input <pegg.data.dataset.GraspDataset._input>` builds it (the crop or
-  resize of ``docs/protocol.md`` section 4, then the normalisation of section 5);
+  :meth:`pegg.data.dataset.GraspDataset.network_input` builds it (the crop or resize of
+  ``docs/protocol.md`` section 4, then the normalisation of section 5);
 - ``rects.npy`` ``(M, 4, 2)`` and ``offsets.npy`` ``(N + 1,)`` int64: the rectangles of the views,
   sample ``i`` owning ``rects[offsets[i]:offsets[i + 1]]`` (row, col) px, kept as they are;
 - ``manifest.json``: the settings (dataset, input size, modality and channels, depth kind, crop
@@ -222,7 +222,7 @@ def _prepare_chunk(start: int, stop: int) -> tuple[int, list[np.ndarray], list[l
     for index in range(start, stop):
         sample = dataset.samples[index]
         files = [[_relative(p, _WORKER["root"]), *_stat(p)] for p in _sample_files(dataset, sample)]
-        x, view_rects = dataset._input(index)
+        x, view_rects = dataset.network_input(index)
         if x.shape != inputs.shape[1:] or x.dtype != inputs.dtype:
             raise ValueError(
                 f"{sample.label_path}: the input is {x.dtype} {x.shape}; expected "
@@ -589,13 +589,13 @@ class PreparedDataset(GraspDataset):
         state["_inputs"] = None  # each process maps the file itself
         return state
 
-    def _input(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+    def network_input(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         if self._inputs is None:
             self._inputs = np.load(self.location / "x.npy", mmap_mode="r")
         sample: PreparedSample = self.samples[index]
         return self._inputs[sample.row], sample.rects
 
-    def _view(self, index: int, depth: bool, rgb: bool) -> View:
+    def view(self, index: int, depth: bool, rgb: bool) -> View:
         raise NotImplementedError(
             f"{self.location} holds normalised network inputs, not the source images; read "
             "pictures from the raw dataset (prepared=false)"

@@ -16,7 +16,8 @@ from torch import nn
 
 from pegg.data.normalise import MODALITIES, channels_for, check_modality
 from pegg.inference.errors import InputError
-from pegg.models import get_model_class
+from pegg.models import ModelInputError, get_model_class
+from pegg.models import check_input_size as check_input_size_of
 from pegg.models.registry import available_models
 
 __all__ = ["Network", "check_input_size", "load_network", "model_name_of"]
@@ -61,17 +62,12 @@ def model_name_of(net: nn.Module) -> str:
 
 
 def check_input_size(size: Any, model: str, what: str = "input size") -> int:
-    """``size`` as a positive int multiple of ``model``'s ``input_multiple`` (else InputError)."""
-    multiple = int(get_model_class(model).input_multiple)
-    if isinstance(size, bool) or not isinstance(size, int) or size <= 0:
-        raise InputError(f"{what} {size!r}: expected a positive whole number of pixels")
-    if size % multiple:
-        lower = size - size % multiple
-        raise InputError(
-            f"{what} {size} does not suit model {model!r}: sides must be multiples of "
-            f"{multiple} (try {lower or multiple} or {lower + multiple})"
-        )
-    return size
+    """``size`` (pixels) if ``model`` takes it (:func:`pegg.models.check_input_size`); a refusal
+    is an ``InputError`` naming ``what``."""
+    try:
+        return check_input_size_of(model, size)
+    except ModelInputError as err:
+        raise InputError(f"{what} {err}") from None
 
 
 def _load_checkpoint(source: str | Path) -> Any:

@@ -7,8 +7,11 @@ opening)`, each `(B, 1, H, W)`.
 from . import ggcnn, ggcnn2, grconvnet, pegg_net  # noqa: F401  (register the models)
 from .blocks import GraspMaps, make_activation
 from .registry import (
+    ModelInputError,
     available_models,
     build_model,
+    check_in_channels,
+    check_input_size,
     get_model_class,
     model_options,
     register_model,
@@ -19,12 +22,15 @@ from .summary import count_flops, count_parameters, model_summary
 
 __all__ = [
     "GraspMaps",
+    "ModelInputError",
     "PretrainedError",
     "ReleasedWeights",
     "ReleasedWeightsError",
     "available_models",
     "available_pretrained",
     "build_model",
+    "check_in_channels",
+    "check_input_size",
     "count_flops",
     "count_parameters",
     "get_model_class",

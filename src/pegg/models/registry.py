@@ -1,7 +1,9 @@
 """Model registry: `@register_model("name")` on a model class, `build_model("name", **options)`.
 
 A registered class takes `in_channels` plus keyword options and exposes the class attribute
-`input_multiple` (input sides must be multiples of it; 1 if any side works).
+`input_multiple` (input sides must be multiples of it; 1 if any side works). The rules on a
+network's inputs live here, once: :func:`check_input_size` (from ``input_multiple``) and
+:func:`check_in_channels` (from the modality), both raising :class:`ModelInputError`.
 """
 
 from __future__ import annotations
@@ -12,9 +14,14 @@ from typing import Any, TypeVar
 
 from torch import nn
 
+from pegg.data.normalise import channels_for
+
 __all__ = [
+    "ModelInputError",
     "available_models",
     "build_model",
+    "check_in_channels",
+    "check_input_size",
     "get_model_class",
     "model_options",
     "register_model",
@@ -49,6 +56,41 @@ def get_model_class(name: str) -> type[nn.Module]:
     if name not in _REGISTRY:
         raise ValueError(f"unknown model {name!r}; available: {', '.join(available_models())}")
     return _REGISTRY[name]
+
+
+class ModelInputError(ValueError):
+    """An input a model cannot take (a side, a number of channels). The message is the reason
+    without the setting's name (``100 does not suit model 'pegg': ...``): callers prefix the key
+    they read the value from and raise it in their own error family."""
+
+
+def check_input_size(name: str, size: Any) -> int:
+    """``size`` (pixels), if model ``name`` takes square inputs of that side: a positive int
+    multiple of the model's ``input_multiple``; else :class:`ModelInputError` naming the two
+    nearest sides that fit. An unknown ``name`` is a ``ValueError`` (:func:`get_model_class`)."""
+    multiple = int(getattr(get_model_class(name), "input_multiple", 1))
+    if isinstance(size, bool) or not isinstance(size, int) or size <= 0:
+        raise ModelInputError(f"{size!r} must be a positive integer number of pixels")
+    if size % multiple:
+        lower = size - size % multiple
+        raise ModelInputError(
+            f"{size} does not suit model {name!r}: input sides must be multiples of "
+            f"{multiple} (try {lower or multiple} or {lower + multiple})"
+        )
+    return size
+
+
+def check_in_channels(in_channels: Any, modality: str, modality_key: str = "modality") -> int:
+    """The input channels of a network for ``modality`` (:func:`pegg.data.normalise.channels_for`:
+    d 1, rgb 3, rgbd 4); an explicit ``in_channels`` (``None``: unset) must agree with it, else
+    :class:`ModelInputError` naming ``modality_key``, the setting ``modality`` was read from."""
+    channels = channels_for(modality)
+    if in_channels is not None and in_channels != channels:
+        raise ModelInputError(
+            f"{in_channels!r} contradicts {modality_key}={modality!r} ({channels} input "
+            "channels); leave it unset, it follows from the modality"
+        )
+    return channels
 
 
 def model_options(name: str) -> list[str]:

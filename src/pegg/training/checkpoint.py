@@ -17,11 +17,17 @@ from typing import Any
 import lightning.pytorch as pl
 import torch
 
-from pegg.errors import CheckpointError
-from pegg.training.checks import check_checkpoint
+from pegg.errors import CheckpointError, ConfigError
+from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.training.module import GraspModule
 
-__all__ = ["check_resumable", "load_module", "read_checkpoint", "save_checkpoint"]
+__all__ = [
+    "check_checkpoint",
+    "check_resumable",
+    "load_module",
+    "read_checkpoint",
+    "save_checkpoint",
+]
 
 #: The hyperparameters every ``GraspModule`` checkpoint holds (what evaluation reads first).
 REQUIRED_HPARAMS = ("model", "modality", "input_size")
@@ -31,6 +37,18 @@ EXPECTED = "expected a GraspModule checkpoint written by pegg training (checkpoi
 
 #: What resuming needs besides the weights (Lightning's training state).
 TRAINING_STATE = ("epoch", "global_step", "optimizer_states", "loops")
+
+
+def check_checkpoint(ckpt_path: Any, key: str = "ckpt_path") -> Path:
+    """The checkpoint file ``ckpt_path`` names (a path, or ``pretrained:<name>`` for a shipped
+    network); a ``ConfigError`` naming ``key`` if there is none or a shipped one is damaged."""
+    try:
+        path = resolve_checkpoint(str(ckpt_path))
+    except PretrainedError as err:
+        raise ConfigError(f"{key}: {err}") from err
+    if not path.is_file():
+        raise ConfigError(f"{key}={str(path)!r} is not a checkpoint file")
+    return path
 
 
 def read_checkpoint(

@@ -1,4 +1,9 @@
-"""Configuration checks that stop a run before any work, with a message saying what to change."""
+"""Configuration checks that stop a run before any work, with a message saying what to change.
+
+The rules themselves live where their knowledge does (the modality in :mod:`pegg.data.normalise`,
+the model's inputs in :mod:`pegg.models.registry`); the ``config_*`` functions here ask them and
+turn a refusal into a :class:`~pegg.errors.ConfigError` naming the config key.
+"""
 
 from __future__ import annotations
 
@@ -7,43 +12,47 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from pegg.data.normalise import MODALITIES, channels_for
-from pegg.data.normalise import check_modality as check_known_modality
+from pegg.data.normalise import MODALITIES, channels_for, check_modality
 from pegg.errors import ConfigError
-from pegg.models.shipped import PretrainedError, resolve_checkpoint
+from pegg.models.registry import (
+    ModelInputError,
+    available_models,
+    check_in_channels,
+    check_input_size,
+)
 
 
-def check_modality(modality: Any, key: str = "data.modality") -> str:
-    """:func:`pegg.data.normalise.check_modality`; refuses with a ``ConfigError`` naming ``key``."""
+def config_modality(modality: Any, key: str = "data.modality") -> str:
+    """``modality`` checked by :func:`pegg.data.normalise.check_modality`, its refusal as a
+    ``ConfigError`` naming ``key``."""
     try:
-        return check_known_modality(modality)
+        return check_modality(modality)
     except ValueError:
         raise ConfigError(
             f"{key}={modality!r} is not a modality; expected one of {tuple(MODALITIES)}"
         ) from None
 
 
-def check_in_channels(in_channels: Any, modality: str, key: str = "model.in_channels") -> None:
-    """``in_channels`` follows from the modality; an explicit value must agree with it."""
-    if in_channels is not None and in_channels != channels_for(modality):
-        raise ConfigError(
-            f"{key}={in_channels!r} contradicts data.modality={modality!r} "
-            f"({channels_for(modality)} input channels); leave {key} unset"
-        )
+def config_in_channels(in_channels: Any, modality: str, key: str = "model.in_channels") -> int:
+    """:func:`pegg.models.check_in_channels` of a config (``data.modality``), its refusal as a
+    ``ConfigError`` naming ``key``."""
+    try:
+        return check_in_channels(in_channels, modality, modality_key="data.modality")
+    except ModelInputError as err:
+        raise ConfigError(f"{key}={err}") from None
 
 
-def check_input_size(
-    size: Any, model_name: str, multiple: int, key: str = "data.input_size"
-) -> int:
-    if not isinstance(size, int) or isinstance(size, bool) or size <= 0:
-        raise ConfigError(f"{key}={size!r} must be a positive integer number of pixels")
-    if size % multiple:
-        lower, upper = size - size % multiple, size - size % multiple + multiple
+def config_input_size(size: Any, model_name: str, key: str = "data.input_size") -> int:
+    """:func:`pegg.models.check_input_size` of a config: the model must be registered and take
+    squares of side ``size`` (pixels); a refusal is a ``ConfigError`` naming ``key``."""
+    if model_name not in available_models():
         raise ConfigError(
-            f"{key}={size} does not suit model {model_name!r}: input sides must be multiples of "
-            f"{multiple} (try {lower or multiple} or {upper})"
+            f"model.name={model_name!r} is not a model; expected one of {available_models()}"
         )
-    return size
+    try:
+        return check_input_size(model_name, size)
+    except ModelInputError as err:
+        raise ConfigError(f"{key}={err}") from None
 
 
 def check_data_root(data_cfg: DictConfig) -> None:
@@ -59,29 +68,6 @@ def check_data_root(data_cfg: DictConfig) -> None:
         )
 
 
-def input_multiple(model_name: str) -> int:
-    """The side multiple a registered model needs (1 when any side works)."""
-    from pegg.models import available_models, get_model_class
-
-    if model_name not in available_models():
-        raise ConfigError(
-            f"model.name={model_name!r} is not a model; expected one of {available_models()}"
-        )
-    return int(getattr(get_model_class(model_name), "input_multiple", 1))
-
-
-def check_checkpoint(ckpt_path: Any, key: str = "ckpt_path") -> Path:
-    """The checkpoint file ``ckpt_path`` names (a path, or ``pretrained:<name>`` for a shipped
-    network); a ``ConfigError`` naming ``key`` if there is none or a shipped one is damaged."""
-    try:
-        path = resolve_checkpoint(str(ckpt_path))
-    except PretrainedError as err:
-        raise ConfigError(f"{key}: {err}") from err
-    if not path.is_file():
-        raise ConfigError(f"{key}={str(path)!r} is not a checkpoint file")
-    return path
-
-
 def check_checkpoint_matches(hparams: dict, modality: str | None) -> None:
     """Refuse data of another modality than the checkpoint's network was trained on."""
     trained = hparams.get("modality")
@@ -95,12 +81,11 @@ def check_checkpoint_matches(hparams: dict, modality: str | None) -> None:
 
 def validate_train_config(cfg: DictConfig) -> None:
     """All checks of a training config; raises :class:`ConfigError` on the first problem."""
-    modality = check_modality(cfg.data.modality)
-    check_in_channels(cfg.model.get("in_channels"), modality)
-    name = str(cfg.model.name)
-    check_input_size(cfg.data.input_size, name, input_multiple(name))
+    modality = config_modality(cfg.data.modality)
+    config_in_channels(cfg.model.get("in_channels"), modality)
+    config_input_size(cfg.data.input_size, str(cfg.model.name))
     check_data_root(cfg.data)
     if cfg.get("ckpt_path"):
-        from pegg.training.checkpoint import read_checkpoint  # lazily: it loads torch
+        from pegg.training.checkpoint import read_checkpoint  # lazily: it loads Lightning
 
         check_checkpoint_matches(read_checkpoint(cfg.ckpt_path)["hyper_parameters"], modality)

@@ -14,7 +14,7 @@ from pathlib import Path
 from pegg.data.normalise import MODALITIES, channels_for
 from pegg.models.released import ReleasedWeights, read_released
 from pegg.training.checkpoint import save_checkpoint
-from pegg.training.checks import ConfigError, check_input_size, check_modality, input_multiple
+from pegg.training.checks import ConfigError, config_input_size, config_modality
 from pegg.training.module import GraspModule
 
 __all__ = ["IMPORT_KEY", "import_weights", "save_imported"]
@@ -33,7 +33,7 @@ def _modality(released: ReleasedWeights, modality: str | None) -> str:
                 f"modality ({', '.join(f'{m} = {n}' for m, n in MODALITIES.items())})"
             )
         return matching[0]
-    check_modality(modality, key="modality")
+    config_modality(modality, key="modality")
     if channels_for(modality) != channels:
         raise ConfigError(
             f"modality={modality!r} has {channels_for(modality)} input channels but the network "
@@ -50,8 +50,7 @@ def _input_size(released: ReleasedWeights, input_size: int | None) -> tuple[int,
         size, origin = released.folder["input_size"], "the release folder's name"
     else:
         size, origin = released.default_input_size, "the original training script's default"
-    name = released.model["name"]
-    return check_input_size(size, name, input_multiple(name), key="input_size"), origin
+    return config_input_size(size, released.model["name"], key="input_size"), origin
 
 
 def import_weights(
