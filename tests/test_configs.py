@@ -8,6 +8,7 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 from pegg.cli.common import CONFIG_DIR
+from pegg.models import available_models
 
 GROUPS = [
     "model",
@@ -137,7 +138,7 @@ def test_ddp_trainer_and_slurm_launcher_configs():
     assert cfg.hydra.launcher.tasks_per_node == cfg.hydra.launcher.gpus_per_node
 
 
-@pytest.mark.parametrize("name", ["pegg", "ggcnn", "ggcnn2", "grconvnet"])
+@pytest.mark.parametrize("name", available_models())
 def test_module_instantiates_with_the_right_network(name):
     from pegg.models import count_parameters
 

@@ -17,7 +17,7 @@ import released_originals as originals
 import torch
 
 from pegg.cli.import_weights import main as pegg_import
-from pegg.models import ReleasedWeightsError, count_parameters, read_released
+from pegg.models import ReleasedWeightsError, available_models, count_parameters, read_released
 from pegg.models.released import ORIGINAL_LAYERS, RELEASED_MODELS
 from pegg.training.checkpoint import load_module, save_checkpoint
 from pegg.training.checks import ConfigError
@@ -152,7 +152,7 @@ def test_every_pegg_tensor_has_exactly_one_original_layer():
     for name, layers in ORIGINAL_LAYERS.items():
         originals_ = [o for o, _ in layers]
         assert len(set(originals_)) == len(originals_), name
-    assert set(ORIGINAL_LAYERS) == set(RELEASED_MODELS) == {"pegg", "grconvnet", "ggcnn", "ggcnn2"}
+    assert set(ORIGINAL_LAYERS) == set(RELEASED_MODELS) == set(available_models())
 
 
 def test_original_classes_are_never_instantiated_by_the_import(tmp_path):

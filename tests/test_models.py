@@ -13,8 +13,11 @@ from torch import nn
 
 from pegg.models import (
     GraspMaps,
+    ModelInputError,
     available_models,
     build_model,
+    check_in_channels,
+    check_input_size,
     count_flops,
     count_parameters,
     get_model_class,
@@ -23,7 +26,7 @@ from pegg.models import (
 )
 from pegg.models.blocks import SPP, fit_to_size
 
-MODELS = ["ggcnn", "ggcnn2", "grconvnet", "pegg"]
+MODELS = available_models()
 
 
 @functools.cache
@@ -41,7 +44,7 @@ def _forward(model: nn.Module, side: int, in_channels: int) -> GraspMaps:
 
 
 def test_available_models_are_the_four_networks():
-    assert available_models() == MODELS
+    assert available_models() == ["ggcnn", "ggcnn2", "grconvnet", "pegg"]
 
 
 def test_unknown_model_name_lists_the_choices():
@@ -64,6 +67,31 @@ def test_models_expose_in_channels_and_input_multiple():
         "pegg": 8,
     }
     assert build_model("ggcnn2", in_channels=3).in_channels == 3
+
+
+def test_input_size_rule_takes_multiples_of_the_model_stride_and_names_the_nearest():
+    assert {n: check_input_size(n, 104) for n in MODELS} == dict.fromkeys(MODELS, 104)
+    assert check_input_size("ggcnn", 101) == 101
+    with pytest.raises(
+        ModelInputError,
+        match=r"^100 does not suit model 'pegg': input sides must "
+        r"be multiples of 8 \(try 96 or 104\)$",
+    ):
+        check_input_size("pegg", 100)
+    with pytest.raises(ModelInputError, match=r"^4 does not suit .* \(try 8 or 8\)$"):
+        check_input_size("pegg", 4)
+    for bad in (0, -8, 8.0, True, "224"):
+        with pytest.raises(ModelInputError, match="must be a positive integer number of pixels"):
+            check_input_size("ggcnn", bad)
+
+
+def test_in_channels_rule_follows_the_modality_and_refuses_a_contradiction():
+    assert [check_in_channels(None, m) for m in ("d", "rgb", "rgbd")] == [1, 3, 4]
+    assert check_in_channels(3, "rgb") == 3
+    with pytest.raises(
+        ModelInputError, match=r"^4 contradicts data.modality='d' \(1 input channels\)"
+    ):
+        check_in_channels(4, "d", modality_key="data.modality")
 
 
 # --- parameter counts (docs/protocol.md section 10) -----------------------------------------

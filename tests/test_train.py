@@ -11,6 +11,7 @@ import torch
 from datasets_fixtures import make_jacquard
 from training_fixtures import compose_cfg, tiny
 
+from pegg.models import available_models
 from pegg.training.checks import ConfigError
 from pegg.training.run import fit
 
@@ -22,7 +23,7 @@ def jacquard_root(tmp_path_factory):
     return root
 
 
-@pytest.mark.parametrize("model", ["pegg", "ggcnn", "ggcnn2", "grconvnet"])
+@pytest.mark.parametrize("model", available_models())
 def test_every_model_trains_checkpoints_and_logs(model, jacquard_root, tmp_path):
     """With the default loggers: offline Weights & Biases plus CSV."""
     overrides = tiny(jacquard_root, tmp_path, f"model={model}", "logger=wandb")

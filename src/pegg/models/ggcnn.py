@@ -10,6 +10,7 @@ import torch
 from torch import nn
 
 from .blocks import GraspHeads, GraspMaps, check_input, fit_to_size, init_conv_weights
+from .original import ORIGINAL_HEADS, Original
 from .registry import register_model
 
 __all__ = ["GGCNN"]
@@ -53,3 +54,22 @@ class GGCNN(nn.Module):
         check_input(x, "GGCNN", self.in_channels)
         maps = self.heads(self.decoder(self.encoder(x)))
         return GraspMaps(*(fit_to_size(m, (x.shape[2], x.shape[3])) for m in maps))
+
+
+#: The released GG-CNN (``models.ggcnn.GGCNN``, ``*_statedict.pt`` files).
+ORIGINAL = Original(
+    "GG-CNN",
+    ("models.ggcnn.GGCNN",),
+    ("conv1.weight", "convt1.weight"),
+    "conv1.weight",
+    300,
+    [
+        ("conv1", "encoder.0"),
+        ("conv2", "encoder.2"),
+        ("conv3", "encoder.4"),
+        ("convt1", "decoder.0"),
+        ("convt2", "decoder.2"),
+        ("convt3", "decoder.4"),
+        *ORIGINAL_HEADS,
+    ],
+)

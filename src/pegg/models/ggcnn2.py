@@ -11,6 +11,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from .blocks import GraspHeads, GraspMaps, check_input, init_conv_weights
+from .original import ORIGINAL_HEADS, Original
 from .registry import register_model
 
 __all__ = ["GGCNN2"]
@@ -58,3 +59,26 @@ class GGCNN2(nn.Module):
         d = self.dec1(F.interpolate(d, size=e2.shape[2:], mode="bilinear", align_corners=True))
         d = self.dec2(F.interpolate(d, size=e1.shape[2:], mode="bilinear", align_corners=True))
         return self.heads(d)
+
+
+#: The released GG-CNN2 (``models.ggcnn2.GGCNN2``). The original's ``features`` Sequential:
+#: convs at 0, 2, 5, 7, 10, 12; bilinear x2 at 14 and 17, each followed by a conv (15, 18);
+#: ReLUs and max-pools between hold no tensors.
+ORIGINAL = Original(
+    "GG-CNN2",
+    ("models.ggcnn2.GGCNN2",),
+    ("features.0.weight", "features.18.weight"),
+    "features.0.weight",
+    300,
+    [
+        ("features.0", "enc1.0"),
+        ("features.2", "enc1.2"),
+        ("features.5", "enc2.1"),
+        ("features.7", "enc2.3"),
+        ("features.10", "enc3.1"),
+        ("features.12", "enc3.3"),
+        ("features.15", "dec1.0"),
+        ("features.18", "dec2.0"),
+        *ORIGINAL_HEADS,
+    ],
+)

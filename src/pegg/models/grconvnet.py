@@ -6,10 +6,15 @@ input channels and `channel_size` 32.
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
+from typing import Any
+
 import torch
 from torch import nn
 
 from .blocks import GraspHeads, GraspMaps, check_input, fit_to_size, init_conv_weights
+from .original import ORIGINAL_HEADS, Original
 from .registry import register_model
 
 __all__ = ["GRConvNet", "GRResidualBlock"]
@@ -71,3 +76,53 @@ class GRConvNet(nn.Module):
         check_input(x, "GRConvNet", self.in_channels)
         maps = self.heads(self.decoder(self.residuals(self.encoder(x))))
         return GraspMaps(*(fit_to_size(m, (x.shape[2], x.shape[3])) for m in maps))
+
+
+def _released_options(
+    tensors: Mapping[str, torch.Tensor], attributes: Mapping[str, Mapping[str, Any]]
+) -> dict[str, Any]:
+    """``channel_size`` from the first conv; ``dropout`` from a pickled network's attributes
+    (0 for a state dict or a network trained without it)."""
+    root, pos = attributes.get(""), attributes.get("dropout_pos", {})
+    return {
+        "channel_size": int(tensors["conv1.weight"].shape[0]),
+        "dropout": float(pos.get("p", 0.0)) if root and root.get("dropout") else 0.0,
+    }
+
+
+#: The released GR-ConvNet (``inference.models.grconvnet3.GenerativeResnet``).
+ORIGINAL = Original(
+    "GR-ConvNet",
+    ("inference.models.grconvnet3.GenerativeResnet",),
+    ("conv1.weight", "res1.conv1.weight", "conv6.weight"),
+    "conv1.weight",
+    224,
+    [
+        *(
+            pair
+            for i in (1, 2, 3)
+            for pair in ((f"conv{i}", f"encoder.{i - 1}.0"), (f"bn{i}", f"encoder.{i - 1}.1"))
+        ),
+        *(
+            pair
+            for r in range(1, 6)
+            for pair in (
+                (f"res{r}.conv1", f"residuals.{r - 1}.conv1.0"),
+                (f"res{r}.bn1", f"residuals.{r - 1}.conv1.1"),
+                (f"res{r}.conv2", f"residuals.{r - 1}.conv2.0"),
+                (f"res{r}.bn2", f"residuals.{r - 1}.conv2.1"),
+            )
+        ),
+        ("conv4", "decoder.0.0"),
+        ("bn4", "decoder.0.1"),
+        ("conv5", "decoder.1.0"),
+        ("bn5", "decoder.1.1"),
+        ("conv6", "decoder.2"),
+        *ORIGINAL_HEADS,
+    ],
+    re.compile(
+        r"^(?P<dataset>cornell|jacquard)(?:-(?P<split>[a-z]+))?-(?P<modality>d|rgb|rgbd)"
+        r"-grconvnet3-drop[01]-ch\d+$"
+    ),
+    _released_options,
+)

@@ -6,6 +6,10 @@ mirror it: `stem, enc1..enc3, neck, spp, dec1..dec4, heads`.
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
+from typing import Any
+
 import torch
 from torch import nn
 
@@ -20,6 +24,7 @@ from .blocks import (
     check_input,
     init_conv_weights,
 )
+from .original import ORIGINAL_HEADS, Original
 from .registry import register_model
 
 __all__ = ["EncoderStage", "PEGGNet"]
@@ -79,3 +84,46 @@ class PEGGNet(nn.Module):
         d = self.dec3(d, e1)
         d = torch.cat([self.dec4(d), s], dim=1)
         return self.heads(d)
+
+
+def _cbm(original: str, ours: str) -> list[tuple[str, str]]:
+    """The original's ``Conv_Bn_Activation`` (``conv``: Conv2d, BatchNorm2d, act) -> ConvBnAct."""
+    return [(f"{original}.conv.0", f"{ours}.conv"), (f"{original}.conv.1", f"{ours}.bn")]
+
+
+def _released_options(
+    tensors: Mapping[str, torch.Tensor], attributes: Mapping[str, Mapping[str, Any]]
+) -> dict[str, Any]:
+    """The released class: Mish everywhere but dec 4, stride-2 downsampling."""
+    return {"activation": "mish", "downsampling": "strided"}
+
+
+#: The released PEGG-Net (``models.peggnet.PEGG_NET``, ``epoch_NN_iou_0.XX`` files).
+ORIGINAL = Original(
+    "PEGG-Net",
+    ("models.peggnet.PEGG_NET",),
+    ("en_conv1.conv.0.weight", "en_resblock1.module_list.0.0.conv.0.weight"),
+    "en_conv1.conv.0.weight",
+    480,
+    [
+        *_cbm("en_conv1", "stem"),
+        *(
+            pair
+            for i in (1, 2, 3)
+            for pair in (
+                *_cbm(f"en_resblock{i}.module_list.0.0", f"enc{i}.residual.conv1"),
+                *_cbm(f"en_resblock{i}.module_list.0.1", f"enc{i}.residual.conv2"),
+                *_cbm(f"en_conv{i + 1}", f"enc{i}.down.conv"),
+            )
+        ),
+        *_cbm("en_conv5", "neck.0"),
+        *_cbm("en_conv6", "neck.1"),
+        *(pair for i in (1, 2, 3) for pair in _cbm(f"de_conv{i}", f"dec{i}.conv")),
+        *_cbm("de_conv4", "dec4"),
+        *ORIGINAL_HEADS,
+    ],
+    re.compile(
+        r"_peggnet_(?P<dataset>cornell|jacquard)_(?P<modality>d|rgb|rgbd)_(?P<input_size>\d+)$"
+    ),
+    _released_options,
+)

@@ -19,7 +19,8 @@ refused with an error naming it. Only the tensors (and GR-ConvNet's dropout sett
 
 The architecture is recognised from the tensor names (or given), its options (input channels,
 GR-ConvNet's channel size) from their shapes, and every original tensor is renamed to the pegg
-module that holds the same layer (``ORIGINAL_LAYERS``); the names and shapes must match exactly.
+module that holds the same layer (each network file's ``ORIGINAL``, :mod:`pegg.models.original`);
+the names and shapes must match exactly.
 
 Example::
 
@@ -33,7 +34,6 @@ import collections
 import hashlib
 import io
 import pickle
-import re
 import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -45,7 +45,8 @@ from torch import nn
 
 from pegg.errors import UserError
 
-from .blocks import GraspMaps
+from . import ggcnn, ggcnn2, grconvnet, pegg_net
+from .original import Original
 from .registry import build_model
 
 __all__ = [
@@ -399,132 +400,17 @@ def _read_bytes(path: Path) -> bytes:
 
 # --- the released networks ------------------------------------------------------------------
 
-
-def _cbm(original: str, ours: str) -> list[tuple[str, str]]:
-    """PEGG-Net's ``Conv_Bn_Activation`` (``conv`` = [Conv2d, BatchNorm2d, act]) -> ConvBnAct."""
-    return [(f"{original}.conv.0", f"{ours}.conv"), (f"{original}.conv.1", f"{ours}.bn")]
-
-
-#: The four heads of every original network, in pegg's ``GraspMaps`` order.
-_HEADS = list(
-    zip(
-        ("pos_output", "cos_output", "sin_output", "width_output"),
-        (f"heads.{name}" for name in GraspMaps._fields),
-        strict=True,
-    )
-)
-
-#: Original layer prefix -> pegg module prefix, per registered model (layer order of both).
-ORIGINAL_LAYERS: dict[str, list[tuple[str, str]]] = {
-    "pegg": [
-        *_cbm("en_conv1", "stem"),
-        *(
-            pair
-            for i in (1, 2, 3)
-            for pair in (
-                *_cbm(f"en_resblock{i}.module_list.0.0", f"enc{i}.residual.conv1"),
-                *_cbm(f"en_resblock{i}.module_list.0.1", f"enc{i}.residual.conv2"),
-                *_cbm(f"en_conv{i + 1}", f"enc{i}.down.conv"),
-            )
-        ),
-        *_cbm("en_conv5", "neck.0"),
-        *_cbm("en_conv6", "neck.1"),
-        *(pair for i in (1, 2, 3) for pair in _cbm(f"de_conv{i}", f"dec{i}.conv")),
-        *_cbm("de_conv4", "dec4"),
-        *_HEADS,
-    ],
-    "grconvnet": [
-        *(
-            pair
-            for i in (1, 2, 3)
-            for pair in ((f"conv{i}", f"encoder.{i - 1}.0"), (f"bn{i}", f"encoder.{i - 1}.1"))
-        ),
-        *(
-            pair
-            for r in range(1, 6)
-            for pair in (
-                (f"res{r}.conv1", f"residuals.{r - 1}.conv1.0"),
-                (f"res{r}.bn1", f"residuals.{r - 1}.conv1.1"),
-                (f"res{r}.conv2", f"residuals.{r - 1}.conv2.0"),
-                (f"res{r}.bn2", f"residuals.{r - 1}.conv2.1"),
-            )
-        ),
-        ("conv4", "decoder.0.0"),
-        ("bn4", "decoder.0.1"),
-        ("conv5", "decoder.1.0"),
-        ("bn5", "decoder.1.1"),
-        ("conv6", "decoder.2"),
-        *_HEADS,
-    ],
-    "ggcnn": [
-        ("conv1", "encoder.0"),
-        ("conv2", "encoder.2"),
-        ("conv3", "encoder.4"),
-        ("convt1", "decoder.0"),
-        ("convt2", "decoder.2"),
-        ("convt3", "decoder.4"),
-        *_HEADS,
-    ],
-    # the original's `features` Sequential: convs at 0, 2, 5, 7, 10, 12; bilinear x2 at 14 and 17,
-    # each followed by a conv (15, 18); ReLUs and max-pools between hold no tensors
-    "ggcnn2": [
-        ("features.0", "enc1.0"),
-        ("features.2", "enc1.2"),
-        ("features.5", "enc2.1"),
-        ("features.7", "enc2.3"),
-        ("features.10", "enc3.1"),
-        ("features.12", "enc3.3"),
-        ("features.15", "dec1.0"),
-        ("features.18", "dec2.0"),
-        *_HEADS,
-    ],
+#: The released networks by pegg model name, each declared in its network's file.
+RELEASED_MODELS: dict[str, Original] = {
+    "pegg": pegg_net.ORIGINAL,
+    "grconvnet": grconvnet.ORIGINAL,
+    "ggcnn": ggcnn.ORIGINAL,
+    "ggcnn2": ggcnn2.ORIGINAL,
 }
 
-
-@dataclass(frozen=True)
-class _Released:
-    """What is known of one released network: where it comes from and how to read its options."""
-
-    title: str
-    classes: tuple[str, ...]  # the pickled network's class
-    signature: tuple[str, ...]  # original tensors that identify it
-    first_conv: str  # its weight's dim 1 = input channels
-    default_input_size: int  # the original training script's default side (pixels)
-    folder: re.Pattern[str] | None = None  # the release folder's name (dataset, modality, size)
-
-
-RELEASED_MODELS: dict[str, _Released] = {
-    "pegg": _Released(
-        "PEGG-Net",
-        ("models.peggnet.PEGG_NET",),
-        ("en_conv1.conv.0.weight", "en_resblock1.module_list.0.0.conv.0.weight"),
-        "en_conv1.conv.0.weight",
-        480,
-        re.compile(
-            r"_peggnet_(?P<dataset>cornell|jacquard)_(?P<modality>d|rgb|rgbd)_(?P<input_size>\d+)$"
-        ),
-    ),
-    "grconvnet": _Released(
-        "GR-ConvNet",
-        ("inference.models.grconvnet3.GenerativeResnet",),
-        ("conv1.weight", "res1.conv1.weight", "conv6.weight"),
-        "conv1.weight",
-        224,
-        re.compile(
-            r"^(?P<dataset>cornell|jacquard)(?:-(?P<split>[a-z]+))?-(?P<modality>d|rgb|rgbd)"
-            r"-grconvnet3-drop[01]-ch\d+$"
-        ),
-    ),
-    "ggcnn": _Released(
-        "GG-CNN", ("models.ggcnn.GGCNN",), ("conv1.weight", "convt1.weight"), "conv1.weight", 300
-    ),
-    "ggcnn2": _Released(
-        "GG-CNN2",
-        ("models.ggcnn2.GGCNN2",),
-        ("features.0.weight", "features.18.weight"),
-        "features.0.weight",
-        300,
-    ),
+#: Original layer prefix -> pegg module prefix, per released model (layer order of both).
+ORIGINAL_LAYERS: dict[str, list[tuple[str, str]]] = {
+    name: original.layers for name, original in RELEASED_MODELS.items()
 }
 
 
@@ -587,14 +473,8 @@ def _detect(path: Path, content: TorchFileContent) -> str:
 
 
 def _options(name: str, content: TorchFileContent, in_channels: int) -> dict[str, Any]:
-    options: dict[str, Any] = {"name": name, "in_channels": in_channels}
-    if name == "pegg":  # the released class: Mish everywhere but dec 4, stride-2 downsampling
-        options.update(activation="mish", downsampling="strided")
-    if name == "grconvnet":
-        options["channel_size"] = int(content.tensors["conv1.weight"].shape[0])
-        root, pos = content.attributes.get(""), content.attributes.get("dropout_pos", {})
-        options["dropout"] = float(pos.get("p", 0.0)) if root and root.get("dropout") else 0.0
-    return options
+    options = RELEASED_MODELS[name].options(content.tensors, content.attributes)
+    return {"name": name, "in_channels": in_channels, **options}
 
 
 def original_names(name: str, pegg_names: list[str]) -> dict[str, str]:
