@@ -2,8 +2,9 @@
 
 - :func:`detect_grasps`: the best local maxima of quality with the semantics of
   ``skimage.feature.peak_local_max(q, min_distance, threshold_abs, num_peaks=k)``;
-- :func:`predict_grasps`: raw network maps to grasps, :func:`pegg.encoding.postprocess` then
-  :func:`detect_grasps`, the one path that training, evaluation and prediction share.
+- :func:`detect_outputs`: raw network maps to grasps, :func:`pegg.encoding.postprocess` then
+  :func:`detect_grasps`, keeping the post-processed maps: the one path that validation,
+  testing, evaluation and prediction share (:func:`predict_grasps` is its grasps).
 
 Maps are ``(B, H, W)`` (or ``(B, 1, H, W)`` for the raw maps); points are ``(row, col)`` pixels.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -21,7 +23,7 @@ import torch.nn.functional as F
 from pegg.encoding import MAP_NAMES, check_maps, postprocess
 from pegg.geometry import Grasps
 
-__all__ = ["detect_grasps", "max_filter", "predict_grasps"]
+__all__ = ["Detection", "detect_grasps", "detect_outputs", "max_filter", "predict_grasps"]
 
 
 def _max_filter_1d(x: torch.Tensor, radius: int, dim: int) -> torch.Tensor:
@@ -216,6 +218,39 @@ def detect_grasps(
     ]
 
 
+class Detection(NamedTuple):
+    """A batch's post-processed maps ``(B, H, W)`` (quality, angle in radians, opening in
+    pixels: :func:`pegg.encoding.postprocess`) and the grasps detected on them, one
+    :class:`~pegg.geometry.Grasps` per image, best first."""
+
+    quality: torch.Tensor
+    angle: torch.Tensor
+    opening_px: torch.Tensor
+    grasps: list[Grasps]
+
+
+def detect_outputs(
+    outputs: Sequence[torch.Tensor],
+    k: int = 1,
+    min_distance: int = 20,
+    threshold: float | None = 0.2,
+    p_norm: float = math.inf,
+) -> Detection:
+    """The single path from raw network outputs ``(quality, cos, sin, opening)`` (e.g. a
+    ``GraspMaps``) to grasps: :func:`pegg.encoding.postprocess`, then :func:`detect_grasps`
+    with these options; the post-processed maps are kept for scoring and pictures."""
+    if len(outputs) != len(MAP_NAMES):
+        raise ValueError(
+            f"detect_outputs: expected {len(MAP_NAMES)} maps ({', '.join(MAP_NAMES)}), "
+            f"got {len(outputs)}"
+        )
+    maps = postprocess(*outputs)
+    grasps = detect_grasps(
+        *maps, k=k, min_distance=min_distance, threshold=threshold, p_norm=p_norm
+    )
+    return Detection(*maps, grasps)
+
+
 def predict_grasps(
     outputs: Sequence[torch.Tensor],
     k: int = 1,
@@ -223,13 +258,6 @@ def predict_grasps(
     threshold: float | None = 0.2,
     p_norm: float = math.inf,
 ) -> list[Grasps]:
-    """Grasps from raw network outputs ``(quality, cos, sin, opening)`` (e.g. a ``GraspMaps``):
-    :func:`pegg.encoding.postprocess` then :func:`detect_grasps`."""
-    if len(outputs) != len(MAP_NAMES):
-        raise ValueError(
-            f"predict_grasps: expected {len(MAP_NAMES)} maps ({', '.join(MAP_NAMES)}), "
-            f"got {len(outputs)}"
-        )
-    return detect_grasps(
-        *postprocess(*outputs), k=k, min_distance=min_distance, threshold=threshold, p_norm=p_norm
-    )
+    """Grasps from raw network outputs ``(quality, cos, sin, opening)``: the grasps of
+    :func:`detect_outputs`."""
+    return detect_outputs(outputs, k, min_distance, threshold, p_norm).grasps

@@ -13,6 +13,7 @@ import json
 import logging
 import math
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,19 +25,16 @@ from tqdm import tqdm
 
 from pegg.data.dataset import GraspDataset
 from pegg.data.jacquard import format_jacquard_grasps, labelled_image_side
-from pegg.detection import detect_grasps
-from pegg.encoding import postprocess
+from pegg.detection import Detection
 from pegg.geometry import Grasps, rectangles_to_grasps
 from pegg.inference import GraspPredictor, InputError
-from pegg.training.checkpoint import load_module
+from pegg.training.checkpoint import check_checkpoint, load_module
 from pegg.training.checks import (
     ConfigError,
-    check_checkpoint,
     check_checkpoint_matches,
     check_data_root,
-    check_input_size,
-    check_modality,
-    input_multiple,
+    config_input_size,
+    config_modality,
 )
 from pegg.training.pictures import prediction_figure
 from pegg.training.results import output_dir
@@ -188,6 +186,178 @@ of label file ``label_path`` lifts an object when executed (``pegg.sim.physics.P
 The image is named by its file, not by its position in the split being scored."""
 
 
+@dataclass
+class _Images:
+    """What evaluation keeps of each scored image, in loader order, and the pictures' heap."""
+
+    num_pictures: int
+    indices: list[int] = field(default_factory=list)
+    names: list[str] = field(default_factory=list)
+    num_gt: list[int] = field(default_factory=list)
+    top: list[float] = field(default_factory=list)
+    lifted: list[bool] = field(default_factory=list)
+    label_lifted: list[bool] = field(default_factory=list)
+    submission: list[str] | None = None
+    #: min-heap of the most confident images: (quality or -1, index, position, picture inputs)
+    best: list[tuple[float, int, int, dict]] = field(default_factory=list)
+
+    def keep_picture(self, key: float, index: int, position: int, picture: dict) -> None:
+        item = (key, index, position, picture)
+        if len(self.best) < self.num_pictures:
+            heapq.heappush(self.best, item)
+        elif self.best and key > self.best[0][0]:
+            heapq.heapreplace(self.best, item)
+
+
+def _checked_module(cfg: DictConfig) -> tuple[Path, Any, str]:
+    """The checkpoint file, its ``GraspModule`` and the modality, after the config checks
+    (``data.modality`` / ``data.input_size`` left unset take the checkpoint's)."""
+    ckpt = check_checkpoint(cfg.ckpt_path)
+    module = load_module(ckpt)
+    hp = module.hparams
+    _fill_from_checkpoint(cfg, hp)
+    modality = config_modality(cfg.data.modality)
+    check_checkpoint_matches(hp, modality)
+    config_input_size(cfg.data.input_size, hp.model["name"])
+    check_data_root(cfg.data)
+    if cfg.get("jacquard_output"):
+        check_jacquard_output(cfg.data)
+    return ckpt, module, modality
+
+
+def _physics_check(
+    cfg: DictConfig, physics: Callable[[str, int], PhysicsCheck] | None
+) -> tuple[PhysicsCheck | None, bool]:
+    """The physics check of detected grasps (``None`` without ``physics``) and whether
+    labelled grasps are executed too (``physics_labels``)."""
+    check = None if physics is None else physics(str(cfg.data.root), int(cfg.data.input_size))
+    if cfg.get("physics_labels") and check is None:
+        raise ConfigError("physics_labels=true executes labelled grasps: it needs physics=true")
+    return check, check is not None and bool(cfg.get("physics_labels"))
+
+
+def _predictor(cfg: DictConfig, module: Any, device: torch.device) -> GraspPredictor:
+    """The module in the configured ``backend`` and ``precision`` (a refusal: ``ConfigError``)."""
+    backend, precision = str(cfg.get("backend", "torch")), str(cfg.get("precision", "fp32"))
+    try:
+        predictor = GraspPredictor(
+            module,
+            backend=backend,
+            precision=precision,
+            device=str(device),
+            threads=cfg.get("threads"),
+            input_size=int(cfg.data.input_size),
+        )
+    except InputError as error:
+        raise ConfigError(f"backend={backend} precision={precision}: {error}") from error
+    log.info("network: %s", predictor)
+    return predictor
+
+
+def _keep_batch(
+    images: _Images,
+    batch: dict[str, Any],
+    found: Detection,
+    dataset: GraspDataset,
+    check: PhysicsCheck | None,
+    check_labels: bool,
+) -> None:
+    """Record each image of a scored batch: its row's fields, its Jacquard lines, its physics
+    checks and, if it is among the most confident, its picture."""
+    for i, index in enumerate(batch["index"].tolist()):
+        grasps = found.grasps[i]
+        if images.submission is not None:
+            images.submission += jacquard_lines(dataset, index, grasps)
+        position = len(images.indices)
+        sample = dataset.samples[index]
+        images.indices.append(index)
+        images.names.append(sample.name)
+        images.num_gt.append(int(batch["rects"][i].shape[0]))
+        images.top.append(_top_quality(grasps))
+        if check is not None:
+            images.lifted.append(_lifts(check, sample.label_path, grasps))
+        if check is not None and check_labels:
+            reference = label_grasp(batch["rects"][i], index)
+            images.label_lifted.append(bool(check(sample.label_path, reference)))
+        top = images.top[-1]
+        picture = {
+            "x": batch["x"][i],
+            "quality": found.quality[i],
+            "angle": found.angle[i],
+            "opening": found.opening_px[i],
+            "grasps": grasps,
+            "rects": batch["rects"][i],
+        }
+        images.keep_picture(-1.0 if math.isnan(top) else top, index, position, picture)
+
+
+def _score(
+    loader: Any,
+    predictor: GraspPredictor,
+    metric: Any,
+    images: _Images,
+    device: torch.device,
+    check: PhysicsCheck | None,
+    check_labels: bool,
+    split: str,
+) -> None:
+    """Run the predictor over ``loader``: each batch's grasps are detected once
+    (``metric.detect``), scored by ``metric`` and recorded in ``images``."""
+    with torch.inference_mode():
+        for batch in tqdm(loader, desc=f"evaluating {split}", unit="batch"):
+            found = metric.detect([m.to(device) for m in predictor.maps(batch["x"])])
+            rects = [r.to(device) for r in batch["rects"]]
+            metric.update(found.quality, found.angle, found.opening_px, rects, found.grasps)
+            _keep_batch(images, batch, found, loader.dataset, check, check_labels)
+
+
+def _write_results(
+    path: Path, rows: list[dict[str, Any]], images: _Images, check: Any, check_labels: bool
+) -> None:
+    """``results.csv``: :data:`CSV_FIELDS`, then ``lifted`` / ``label_lifted`` when checked."""
+    fields = list(CSV_FIELDS)
+    if check is not None:
+        fields.append("lifted")
+        for row, lift in zip(rows, images.lifted, strict=True):
+            row["lifted"] = lift
+    if check_labels:
+        fields.append("label_lifted")
+        for row, lift in zip(rows, images.label_lifted, strict=True):
+            row["label_lifted"] = lift
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _write_pictures(
+    path: Path, best: list[tuple[float, int, int, dict]], rows: list[dict], modality: str
+) -> Path | None:
+    """``pictures.png`` of the most confident images, best first (``None`` when none)."""
+    if not best:
+        return None
+    figures = [
+        prediction_figure(
+            b["x"],
+            modality,
+            b["quality"],
+            b["angle"],
+            b["opening"],
+            b["grasps"],
+            b["rects"],
+            title=f"image {index}: quality {key:.2f}, "
+            f"{'correct' if rows[position]['correct'] else 'wrong'}",
+        )
+        for key, index, position, b in sorted(best, key=lambda item: item[:3], reverse=True)
+    ]
+    save_png(np.concatenate(figures, axis=0), path)
+    return path
+
+
+def _rate(kept: list[bool]) -> float:
+    return sum(kept) / len(kept) if kept else math.nan
+
+
 def evaluate(
     cfg: DictConfig, physics: Callable[[str, int], PhysicsCheck] | None = None
 ) -> dict[str, Any]:
@@ -203,131 +373,25 @@ def evaluate(
     summary's ``label_lift_rate`` are what a network that hits the labels would lift, the
     reference for ``lift_rate``.
     """
-    ckpt = check_checkpoint(cfg.ckpt_path)
-    module = load_module(ckpt)
-    hp = module.hparams
-    _fill_from_checkpoint(cfg, hp)
-    modality = check_modality(cfg.data.modality)
-    check_checkpoint_matches(hp, modality)
-    check_input_size(cfg.data.input_size, hp.model["name"], input_multiple(hp.model["name"]))
-    check_data_root(cfg.data)
-    if cfg.get("jacquard_output"):
-        check_jacquard_output(cfg.data)
-    check = None if physics is None else physics(str(cfg.data.root), int(cfg.data.input_size))
-    check_labels = check is not None and bool(cfg.get("physics_labels"))
-    if cfg.get("physics_labels") and check is None:
-        raise ConfigError("physics_labels=true executes labelled grasps: it needs physics=true")
-
-    datamodule = instantiate(cfg.data, _convert_="all")
-    loader = _loader(datamodule, str(cfg.split))
-    submission: list[str] | None = [] if cfg.get("jacquard_output") else None
+    ckpt, module, modality = _checked_module(cfg)
+    check, check_labels = _physics_check(cfg, physics)
+    loader = _loader(instantiate(cfg.data, _convert_="all"), str(cfg.split))
     device = _device(str(cfg.get("device", "auto")))
     metric = module.make_metric(keep_results=True).to(device)
-    backend, precision = str(cfg.get("backend", "torch")), str(cfg.get("precision", "fp32"))
-    try:
-        predictor = GraspPredictor(
-            module,
-            backend=backend,
-            precision=precision,
-            device=str(device),
-            threads=cfg.get("threads"),
-            input_size=int(cfg.data.input_size),
-        )
-    except InputError as error:
-        raise ConfigError(f"backend={backend} precision={precision}: {error}") from error
-    log.info("network: %s", predictor)
+    predictor = _predictor(cfg, module, device)
     out = output_dir(cfg)
     out.mkdir(parents=True, exist_ok=True)
 
-    indices: list[int] = []
-    names: list[str] = []
-    num_gt: list[int] = []
-    top: list[float] = []
-    lifted: list[bool] = []
-    label_lifted: list[bool] = []
-    best: list[tuple[float, int, int, dict]] = []  # min-heap of the most confident images
-    with torch.inference_mode():
-        for batch in tqdm(loader, desc=f"evaluating {cfg.split}", unit="batch"):
-            maps = [m.to(device) for m in predictor.maps(batch["x"])]
-            quality, angle, opening = postprocess(*maps)
-            metric.update(quality, angle, opening, [r.to(device) for r in batch["rects"]])
-            grasps = detect_grasps(
-                quality,
-                angle,
-                opening,
-                k=metric.top_k,
-                min_distance=metric.min_distance,
-                threshold=metric.threshold,
-            )
-            for i, index in enumerate(batch["index"].tolist()):
-                if submission is not None:
-                    submission += jacquard_lines(loader.dataset, index, grasps[i])
-                position = len(indices)
-                indices.append(index)
-                sample = loader.dataset.samples[index]
-                names.append(sample.name)
-                num_gt.append(int(batch["rects"][i].shape[0]))
-                top.append(_top_quality(grasps[i]))
-                if check is not None:
-                    lifted.append(_lifts(check, sample.label_path, grasps[i]))
-                if check is not None and check_labels:
-                    reference = label_grasp(batch["rects"][i], index)
-                    label_lifted.append(bool(check(sample.label_path, reference)))
-                key = -1.0 if math.isnan(top[-1]) else top[-1]
-                item = (
-                    key,
-                    index,
-                    position,
-                    {
-                        "x": batch["x"][i],
-                        "quality": quality[i],
-                        "angle": angle[i],
-                        "opening": opening[i],
-                        "grasps": grasps[i],
-                        "rects": batch["rects"][i],
-                    },
-                )
-                if len(best) < int(cfg.num_pictures):
-                    heapq.heappush(best, item)
-                elif best and key > best[0][0]:
-                    heapq.heapreplace(best, item)
+    images = _Images(int(cfg.num_pictures), submission=[] if cfg.get("jacquard_output") else None)
+    _score(loader, predictor, metric, images, device, check, check_labels, str(cfg.split))
 
-    accuracy = float(metric.compute()) if indices else math.nan
-    rows = _rows(indices, names, num_gt, top, metric.results())
-    fields = list(CSV_FIELDS)
-    if check is not None:
-        fields.append("lifted")
-        for row, lift in zip(rows, lifted, strict=True):
-            row["lifted"] = lift
-    if check_labels:
-        fields.append("label_lifted")
-        for row, lift in zip(rows, label_lifted, strict=True):
-            row["label_lifted"] = lift
-    with open(out / "results.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows(rows)
-    pictures = None
-    if best:
-        figures = [
-            prediction_figure(
-                b["x"],
-                modality,
-                b["quality"],
-                b["angle"],
-                b["opening"],
-                b["grasps"],
-                b["rects"],
-                title=f"image {index}: quality {key:.2f}, "
-                f"{'correct' if rows[position]['correct'] else 'wrong'}",
-            )
-            for key, index, position, b in sorted(best, key=lambda item: item[:3], reverse=True)
-        ]
-        pictures = out / "pictures.png"
-        save_png(np.concatenate(figures, axis=0), pictures)
+    accuracy = float(metric.compute()) if images.indices else math.nan
+    rows = _rows(images.indices, images.names, images.num_gt, images.top, metric.results())
+    _write_results(out / "results.csv", rows, images, check, check_labels)
+    pictures = _write_pictures(out / "pictures.png", images.best, rows, modality)
     summary = {
         "checkpoint": str(ckpt),
-        "model": hp.model["name"],
+        "model": module.hparams.model["name"],
         "modality": modality,
         "input_size": int(cfg.data.input_size),
         "backend": predictor.backend,
@@ -339,26 +403,21 @@ def evaluate(
         **(
             {}
             if check is None
-            else {
-                "lifted": sum(lifted),
-                "lift_rate": sum(lifted) / len(lifted) if lifted else math.nan,
-            }
+            else {"lifted": sum(images.lifted), "lift_rate": _rate(images.lifted)}
         ),
         **(
             {}
             if not check_labels
             else {
-                "label_lifted": sum(label_lifted),
-                "label_lift_rate": (
-                    sum(label_lifted) / len(label_lifted) if label_lifted else math.nan
-                ),
+                "label_lifted": sum(images.label_lifted),
+                "label_lift_rate": _rate(images.label_lifted),
             }
         ),
         "results_csv": str(out / "results.csv"),
         "pictures": str(pictures) if pictures else None,
     }
-    if submission is not None:
-        (out / JACQUARD_OUTPUT).write_text("".join(f"{line}\n" for line in submission))
+    if images.submission is not None:
+        (out / JACQUARD_OUTPUT).write_text("".join(f"{line}\n" for line in images.submission))
         summary["jacquard_output"] = str(out / JACQUARD_OUTPUT)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

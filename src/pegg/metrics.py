@@ -17,7 +17,7 @@ import torch
 from torchmetrics import Metric
 from torchmetrics.utilities import dim_zero_cat
 
-from pegg.detection import detect_grasps
+from pegg.detection import Detection, detect_grasps, detect_outputs
 from pegg.geometry import Grasps, angle_difference, grasps_to_rectangles, rectangles_to_grasps
 from pegg.iou import rectangle_iou_exact, rectangle_iou_raster_pairs
 
@@ -155,8 +155,10 @@ class RectangleMetric(Metric):
     angle in radians, opening in pixels, as ``pegg.encoding.postprocess`` gives) and one
     ground-truth corner set ``(N_i, 4, 2)`` (row, col) per image; it detects the ``top_k`` best
     grasps (``detect_grasps`` with ``min_distance`` and ``threshold``) and counts an image as
-    correct when any of them matches. ``iou="raster"`` (default) reproduces the reference
-    implementations' pixel-set decisions; ``"exact"`` uses the polygons' exact IoU.
+    correct when any of them matches (``grasps=``, e.g. from :meth:`detect`, gives detections
+    already made, so a caller that needs them too detects once). ``iou="raster"`` (default)
+    reproduces the reference implementations' pixel-set decisions; ``"exact"`` uses the
+    polygons' exact IoU.
 
     With ``keep_results=True`` the per-image scores are also kept (list states, gathered across
     processes) and :meth:`results` returns them.
@@ -201,24 +203,43 @@ class RectangleMetric(Metric):
             for name in ("result_correct", "result_iou", "result_angle_error", "result_grasp"):
                 self.add_state(name, [], dist_reduce_fx="cat")
 
-    def score(
-        self, quality: torch.Tensor, angle: torch.Tensor, opening: torch.Tensor, targets: Sequence
-    ) -> RectangleScores:
-        """Per-image scores of a batch, without touching the metric's state."""
-        grasps = detect_grasps(
-            quality,
-            angle,
-            opening,
-            k=self.top_k,
-            min_distance=self.min_distance,
-            threshold=self.threshold,
+    def detect(self, outputs: Sequence[torch.Tensor]) -> Detection:
+        """Raw network outputs ``(quality, cos, sin, opening)`` post-processed and detected with
+        this metric's settings (:func:`pegg.detection.detect_outputs`), for :meth:`update`."""
+        return detect_outputs(
+            outputs, k=self.top_k, min_distance=self.min_distance, threshold=self.threshold
         )
+
+    def score(
+        self,
+        quality: torch.Tensor,
+        angle: torch.Tensor,
+        opening: torch.Tensor,
+        targets: Sequence,
+        grasps: list[Grasps] | None = None,
+    ) -> RectangleScores:
+        """Per-image scores of a batch, without touching the metric's state; ``grasps``: the
+        detections of these maps when already made (:meth:`detect`), else detected here."""
+        if grasps is None:
+            grasps = detect_grasps(
+                quality,
+                angle,
+                opening,
+                k=self.top_k,
+                min_distance=self.min_distance,
+                threshold=self.threshold,
+            )
         return score_grasps(grasps, targets, self.iou_threshold, self.angle_threshold, self.iou)
 
     def update(
-        self, quality: torch.Tensor, angle: torch.Tensor, opening: torch.Tensor, targets: Sequence
+        self,
+        quality: torch.Tensor,
+        angle: torch.Tensor,
+        opening: torch.Tensor,
+        targets: Sequence,
+        grasps: list[Grasps] | None = None,
     ) -> None:
-        scores = self.score(quality, angle, opening, targets)
+        scores = self.score(quality, angle, opening, targets, grasps)
         self.correct += scores.correct.sum().to(self.correct.device)
         self.total += len(scores.correct)
         if self.keep_results:

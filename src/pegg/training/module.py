@@ -10,13 +10,11 @@ import torch
 from lightning.pytorch.trainer.states import TrainerFn
 from omegaconf import DictConfig, OmegaConf
 
-from pegg.data.normalise import channels_for
 from pegg.detection import predict_grasps
-from pegg.encoding import postprocess
 from pegg.errors import TrainingDiverged
 from pegg.losses import build_loss
 from pegg.metrics import RectangleMetric
-from pegg.models import build_model
+from pegg.models import ModelInputError, build_model, check_in_channels
 
 
 def _plain(value: Any) -> Any:
@@ -27,15 +25,14 @@ def _plain(value: Any) -> Any:
 
 
 def _model_options(model: dict[str, Any], modality: str) -> dict[str, Any]:
-    """``model`` with ``in_channels`` set from ``modality``; a contradicting value is an error."""
-    channels = channels_for(modality)
-    given = model.get("in_channels", channels)
-    if given != channels:
-        raise ValueError(
-            f"model.in_channels={given!r} contradicts modality {modality!r} ({channels} input "
-            "channels); leave model.in_channels unset, it follows from the modality"
-        )
-    return {"name": model.get("name"), "in_channels": channels, **model}
+    """``model`` with ``in_channels`` set from ``modality``; a contradicting value is a
+    ``ValueError`` (:func:`pegg.models.check_in_channels`)."""
+    try:
+        channels = check_in_channels(model.get("in_channels"), modality)
+    except ModelInputError as err:
+        raise ValueError(f"model.in_channels={err}") from None
+    options = {k: v for k, v in model.items() if k != "in_channels"}
+    return {"name": model.get("name"), "in_channels": channels, **options}
 
 
 class GraspModule(L.LightningModule):
@@ -185,8 +182,8 @@ class GraspModule(L.LightningModule):
 
     def _score(self, batch: Mapping[str, Any], stage: str, metric: RectangleMetric) -> dict:
         _, pred = self._shared_step(batch, stage)
-        quality, angle, opening = postprocess(*(p.float() for p in pred))
-        metric.update(quality, angle, opening, batch["rects"])
+        quality, angle, opening, grasps = metric.detect([p.float() for p in pred])
+        metric.update(quality, angle, opening, batch["rects"], grasps)
         self.log(
             f"{stage}/acc",
             metric,
