@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from pegg.data.synthetic import generate_dataset
-from pegg.data.synthetic.generator import camera_for, scene_rng
+from pegg.data.synthetic.generator import format_camera, scene_rng
 from pegg.data.synthetic.writers import make_writer
 from pegg.labeller import sample_grasps
 from pegg.world import TabletopWorld, stereo_depth
@@ -31,7 +31,7 @@ def end_to_end(fmt: str, size: int, scenes: int) -> float:
 
 def stages(fmt: str, size: int, scenes: int) -> dict[str, float]:
     """Mean seconds per scene of each stage (first attempt of each scene)."""
-    camera = camera_for(fmt, size)
+    camera = format_camera(fmt, size)
     totals = dict.fromkeys(("render", "stereo", "labels", "write"), 0.0)
     fx = camera.pinhole.fx
     with tempfile.TemporaryDirectory() as tmp, TabletopWorld() as world:

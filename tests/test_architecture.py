@@ -19,6 +19,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
         (
             "pegg",
             "pegg.errors",
+            "pegg.provenance",
             "pegg.geometry",
             "pegg.iou",
             "pegg.camera",

@@ -40,7 +40,7 @@ from pegg.data.cornell import (
 )
 from pegg.data.datamodules import CornellDataModule, JacquardDataModule, SyntheticDataModule
 from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
-from pegg.data.manifest import CAMERA_FILE, MANIFEST, IncompleteDatasetError
+from pegg.data.manifest import CAMERA_FILE, SYNTH_MANIFEST, IncompleteDatasetError
 from pegg.errors import ConfigError, DataError
 
 SHAPE = (72, 96)
@@ -178,7 +178,7 @@ def test_derived_depth_gets_a_normal_files_mode(tmp_path, umask, mode):
 
 def _write_manifest(root: Path, fmt: str, complete: bool, camera: bool = True) -> None:
     manifest = {"generator": "pegg-synth", "format": fmt, "scenes": 9, "complete": complete}
-    (root / MANIFEST).write_text(json.dumps(manifest))
+    (root / SYNTH_MANIFEST).write_text(json.dumps(manifest))
     if camera:
         (root / CAMERA_FILE).write_text("{}")
 
@@ -320,13 +320,13 @@ def test_the_make_data_set_matches_the_default_synthetic_config(tmp_path):
 
 def test_a_stopped_generation_is_generated_again_by_the_synthetic_module(generated, tmp_path):
     root = _copy(generated, tmp_path)
-    manifest = json.loads((root / MANIFEST).read_text())
-    (root / MANIFEST).write_text(json.dumps({**manifest, "complete": False}))
+    manifest = json.loads((root / SYNTH_MANIFEST).read_text())
+    (root / SYNTH_MANIFEST).write_text(json.dumps({**manifest, "complete": False}))
     (root / CAMERA_FILE).unlink()
     datamodule = SyntheticDataModule(root, **SYNTHETIC, **SYNTHETIC_DATA)
     assert datamodule.check_cached() == "incomplete"
     datamodule.prepare_data()
-    assert json.loads((root / MANIFEST).read_text()) == manifest
+    assert json.loads((root / SYNTH_MANIFEST).read_text()) == manifest
     assert (root / CAMERA_FILE).read_text() == (generated / CAMERA_FILE).read_text()
     assert datamodule.check_cached() == "matching"
 

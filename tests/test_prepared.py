@@ -33,6 +33,7 @@ from pegg.data.prepared import (
     prepared_location,
     raw_dataset,
 )
+from pegg.provenance import pegg_version
 
 CORNELL = PreparedSettings("cornell", 32, "rgbd")
 JACQUARD = PreparedSettings("jacquard", 32, "rgbd", "perfect")
@@ -244,7 +245,7 @@ def test_a_folder_of_other_settings_is_named_setting_by_setting(cornell_root):
 
 def test_a_folder_of_another_pegg_version_is_named(cornell_root, monkeypatch):
     prepare(CORNELL, cornell_root)
-    monkeypatch.setattr(prepared, "_pegg_version", lambda: "9.9")
+    monkeypatch.setattr(prepared, "pegg_version", lambda: "9.9")
     [found] = differences(CORNELL, cornell_root)
     assert found.startswith("pegg version: prepared by ") and found.endswith(", this is 9.9")
 
@@ -381,7 +382,7 @@ def test_the_manifest_records_settings_sources_and_versions(cornell_root):
         "view": prepared.VIEWS["cornell"],
     }
     assert manifest["format_version"] == prepared.FORMAT_VERSION
-    assert manifest["pegg_version"] == prepared._pegg_version()
+    assert manifest["pegg_version"] == pegg_version()
     assert manifest["arrays"] == {"x": [6, 4, 32, 32], "rects": [12, 4, 2], "offsets": [7]}
     first = [entry[0] for entry in manifest["sources"] if entry[3] == 0]
     assert first == ["01/pcd0100cpos.txt", "01/pcd0100r.png", "01/pcd0100d.tiff", "01/pcd0100.txt"]

@@ -16,8 +16,8 @@ from pegg.models.shipped import (
     pretrained,
     pretrained_card,
     resolve_checkpoint,
-    sha256_of,
 )
+from pegg.provenance import sha256_of
 from pegg.training.checks import check_checkpoint
 
 SHIPPED = ("sim_pegg_rgbd", "sim_pegg_d", "sim_ggcnn2_rgbd", "sim_grconvnet_rgbd")

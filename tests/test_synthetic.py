@@ -16,11 +16,11 @@ from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
 from pegg.data.synthetic import dataset_exists, generate_dataset
 from pegg.data.synthetic import generator as generator_module
 from pegg.data.synthetic.cli import main, parse_objects
-from pegg.data.synthetic.generator import camera_for, make_scene
+from pegg.data.synthetic.generator import format_camera, make_scene
 from pegg.data.synthetic.writers import (
     cornell_lines,
     format_number,
-    jacquard_lines,
+    jacquard_dataset_lines,
     pack_rgb,
     pcd_text,
 )
@@ -72,7 +72,7 @@ def test_numbers_are_plain_decimals_with_up_to_three_places():
 
 def test_jacquard_line_is_col_row_flipped_degrees_opening_jaw():
     grasps = _grasps([[10, 20]], [math.pi / 6], [12.5], [4])
-    assert jacquard_lines(grasps) == ["20.0;10.0;-30.0;12.5;4.0"]
+    assert jacquard_dataset_lines(grasps) == ["20.0;10.0;-30.0;12.5;4.0"]
 
 
 def test_cornell_lines_are_geometry_corners_as_col_row():
@@ -177,7 +177,7 @@ def test_packed_colour_round_trips_through_uint32_bits():
 
 
 def test_camera_projection_matches_the_renderer_matrices():
-    camera = camera_for("cornell", 0)
+    camera = format_camera("cornell", 0)
     view = np.array(camera.view_matrix()).reshape(4, 4).T
     proj = np.array(camera.projection_matrix()).reshape(4, 4).T
     world = np.array([[0.1, 0.05, 0.03], [-0.12, -0.08, 0.0], [0.0, 0.0, 0.1]])
@@ -189,13 +189,13 @@ def test_camera_projection_matches_the_renderer_matrices():
 
 
 def test_cornell_camera_is_640_by_480_whatever_the_size():
-    camera = camera_for("cornell", 96)
+    camera = format_camera("cornell", 96)
     assert (camera.pinhole.width, camera.pinhole.height) == (640, 480)
     assert (camera.pinhole.cx, camera.pinhole.cy) == (319.5, 239.5)
 
 
 def test_rendered_table_lies_at_the_camera_height():
-    camera = camera_for("jacquard", 64)
+    camera = format_camera("jacquard", 64)
     with TabletopWorld() as world:
         scene = world.render_scene(np.random.default_rng(0), camera, 1, "everyday", "plain")
     table = scene.labels == 0
@@ -239,7 +239,7 @@ def test_stereo_depth_is_perfect_depth_with_noise_and_holes(jacquard_root):
 
 def test_camera_json_stores_intrinsics_height_and_depth_units(jacquard_root):
     info = json.loads((jacquard_root / "camera.json").read_text())
-    camera = camera_for("jacquard", SIZE)
+    camera = format_camera("jacquard", SIZE)
     assert info["fx"] == pytest.approx(camera.pinhole.fx) and info["cy"] == pytest.approx(63.5)
     assert info["camera_height_m"] == 0.5 and info["depth_units"] == "metres"
 
@@ -320,7 +320,7 @@ def test_cornell_rectangle_files_have_col_row_float_pairs_in_fours(cornell_root)
 
 
 def test_cornell_point_norms_are_ranges_to_the_camera(cornell_root):
-    camera = camera_for("cornell", 0).pinhole
+    camera = format_camera("cornell", 0).pinhole
     lines = (cornell_root / "01/pcd0100.txt").read_text().splitlines()
     assert lines[6] == f"WIDTH {len(lines) - 11}"
     data = np.array([[float(v) for v in ln.split()] for ln in lines[11:2011]])
@@ -328,7 +328,7 @@ def test_cornell_point_norms_are_ranges_to_the_camera(cornell_root):
     z = data[:, 2] / 1000
     ray = np.sqrt(1 + ((cols - camera.cx) / camera.fx) ** 2 + ((rows - camera.cy) / camera.fy) ** 2)
     np.testing.assert_allclose(np.linalg.norm(data[:, :3], axis=1) / 1000, z * ray, rtol=1e-5)
-    assert np.all(np.abs(z - camera_for("cornell", 0).height_m) < 0.01)  # the first rows: table
+    assert np.all(np.abs(z - format_camera("cornell", 0).height_m) < 0.01)  # the first rows: table
 
 
 # --- through the project's loaders -----------------------------------------------------------
@@ -336,7 +336,7 @@ def test_cornell_point_norms_are_ranges_to_the_camera(cornell_root):
 
 def _first_scene(fmt: str, size: int = 0):
     with TabletopWorld() as world:
-        return make_scene(world, camera_for(fmt, size), seed=0, index=0)
+        return make_scene(world, format_camera(fmt, size), seed=0, index=0)
 
 
 def test_jacquard_grasps_load_back_through_the_project_reader(jacquard_root):
@@ -351,7 +351,7 @@ def test_cornell_rectangles_and_depth_load_back_through_the_project_readers(corn
     rects = read_cornell_grasps(cornell_root / "01/pcd0100cpos.txt")
     np.testing.assert_allclose(rects, sample.labels.positives.rectangles(), atol=1e-3)
     depth = pcd_to_depth(cornell_root / "01/pcd0100.txt")
-    camera = camera_for("cornell", 0).pinhole
+    camera = format_camera("cornell", 0).pinhole
     rows, cols = np.nonzero(sample.stereo > 0)
     ray = np.sqrt(1 + ((cols - camera.cx) / camera.fx) ** 2 + ((rows - camera.cy) / camera.fy) ** 2)
     np.testing.assert_allclose(depth[rows, cols], sample.stereo[rows, cols] * ray, rtol=1e-5)
@@ -368,8 +368,8 @@ def test_same_seed_gives_the_same_grasp_bytes(tmp_path, jacquard_root):
 
 def test_a_scene_does_not_depend_on_the_scenes_before_it(jacquard_root):
     with TabletopWorld() as world:  # scene 2 alone, in a fresh world
-        sample = make_scene(world, camera_for("jacquard", SIZE), seed=0, index=2)
-    alone = "".join(line + "\n" for line in jacquard_lines(sample.labels.positives))
+        sample = make_scene(world, format_camera("jacquard", SIZE), seed=0, index=2)
+    alone = "".join(line + "\n" for line in jacquard_dataset_lines(sample.labels.positives))
     assert _grasp_files(jacquard_root)[2].read_text() == alone
 
 

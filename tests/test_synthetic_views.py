@@ -13,7 +13,7 @@ import pytest
 
 from pegg.data.synthetic import Views, generate_dataset
 from pegg.data.synthetic.cli import main
-from pegg.data.synthetic.generator import PRESETS, camera_for, make_scene
+from pegg.data.synthetic.generator import PRESETS, format_camera, make_scene
 from pegg.world import TabletopWorld
 
 SIZE = 96
@@ -42,7 +42,7 @@ def test_heights_put_the_table_at_the_drawn_camera_height():
     with TabletopWorld() as world:
         tables = []
         for index in range(4):
-            sample = make_scene(world, camera_for("jacquard", SIZE), 0, index, views=views)
+            sample = make_scene(world, format_camera("jacquard", SIZE), 0, index, views=views)
             table = sample.scene.depth[sample.scene.labels == 0]
             assert sample.camera.height_m == pytest.approx(float(np.median(table)), abs=1e-3)
             assert 0.25 <= sample.camera.height_m <= 0.55 and sample.tilt is None
@@ -53,7 +53,7 @@ def test_heights_put_the_table_at_the_drawn_camera_height():
 def test_a_tilted_camera_sees_the_table_slope_away():
     views = Views(max_tilt_deg=15.0)
     with TabletopWorld() as world:
-        sample = make_scene(world, camera_for("jacquard", SIZE), 0, 1, views=views)
+        sample = make_scene(world, format_camera("jacquard", SIZE), 0, 1, views=views)
     tilt, azimuth = sample.tilt
     assert 0.0 < tilt <= math.radians(15.0)
     depth = np.where(sample.scene.labels == 0, sample.scene.depth, np.nan)
@@ -69,7 +69,7 @@ def test_a_tilted_camera_sees_the_table_slope_away():
 
 def test_default_scenes_draw_no_view():
     with TabletopWorld() as world:
-        sample = make_scene(world, camera_for("jacquard", SIZE), 0, 0)
+        sample = make_scene(world, format_camera("jacquard", SIZE), 0, 0)
     assert sample.tilt is None and sample.camera.height_m == 0.5
 
 
@@ -118,7 +118,7 @@ def test_cornell_preset_gives_cornell_like_labels(tmp_path):
 
 def test_cornell_preset_openings_are_a_centimetre_longer_than_the_default_labels():
     preset = PRESETS["cornell"]
-    camera = camera_for("cornell", 0)
+    camera = format_camera("cornell", 0)
     options = dict(objects=(1, 1), background="light", object_set="everyday")
     with TabletopWorld() as world:
         default = make_scene(world, camera, 0, 0, **options)

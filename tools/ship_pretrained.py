@@ -22,7 +22,8 @@ from pathlib import Path
 import torch
 import yaml
 
-from pegg.models.shipped import PRETRAINED_DIR, sha256_of
+from pegg.models.shipped import PRETRAINED_DIR
+from pegg.provenance import sha256_of
 
 KEPT = ("pytorch-lightning_version", "hparams_name", "hyper_parameters", "epoch", "global_step")
 

@@ -169,7 +169,7 @@ def check_jacquard_output(data: DictConfig) -> None:
         )
 
 
-def jacquard_lines(dataset: GraspDataset, index: int, grasps: Any) -> list[str]:
+def jacquard_submission_lines(dataset: GraspDataset, index: int, grasps: Any) -> list[str]:
     """The submission lines of sample ``index`` of a Jacquard dataset (raw or prepared): per
     detected grasp, the image's name (``<n>_<object>``) then ``x;y;theta;w;h`` in the original
     image's pixels (scaled by the image side / ``input_size``, for any input size) and
@@ -261,7 +261,7 @@ def evaluate(
             )
             for i, index in enumerate(batch["index"].tolist()):
                 if submission is not None:
-                    submission += jacquard_lines(loader.dataset, index, grasps[i])
+                    submission += jacquard_submission_lines(loader.dataset, index, grasps[i])
                 position = len(indices)
                 indices.append(index)
                 sample = loader.dataset.samples[index]

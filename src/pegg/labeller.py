@@ -42,7 +42,12 @@ from pegg.geometry import Grasps, angle_difference, grasps_to_rectangles
 
 @dataclass(frozen=True)
 class Gripper:
-    """A parallel-jaw gripper, metres and degrees."""
+    """A parallel-jaw gripper, metres and degrees.
+
+    ``max_opening_m`` is the one source of the gripper's size: the widest opening a label may
+    have (contacts plus ``margin_m`` on each side); :attr:`full_opening_m` derives the fingers'
+    travel from it.
+    """
 
     min_opening_m: float = 0.01
     max_opening_m: float = 0.08
@@ -52,7 +57,14 @@ class Gripper:
     friction_deg: float = 20.0
     table_tolerance_m: float = 0.003
 
+    @property
+    def full_opening_m(self) -> float:
+        """How far the fingers open (metres): ``max_opening_m`` plus ``margin_m`` on each side,
+        so that the widest labelled grasp still opens wider than its label before closing."""
+        return self.max_opening_m + 2 * self.margin_m
+
     def to_json(self) -> dict:
+        """The fields (not the derived :attr:`full_opening_m`), as the manifests record them."""
         return asdict(self)
 
 

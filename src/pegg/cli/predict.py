@@ -103,7 +103,7 @@ def read_intrinsics(path: Path) -> dict[str, float]:
     return {k: data[k] for k in ("fx", "fy", "cx", "cy", "width", "height") if k in data}
 
 
-def camera_for(
+def camera_from_intrinsics(
     intrinsics: dict[str, float], shape: tuple[int, int], image: Path, source: Path
 ) -> PinholeCamera:
     """The camera of an image of ``shape`` (H, W); the intrinsics' size must be the image's."""
@@ -280,7 +280,9 @@ def frame_camera(
     return (
         rgb,
         depth,
-        camera_for(intrinsics, image.shape[:2], pair.depth or pair.rgb, args.intrinsics),
+        camera_from_intrinsics(
+            intrinsics, image.shape[:2], pair.depth or pair.rgb, args.intrinsics
+        ),
     )
 
 

@@ -38,7 +38,7 @@ from pegg.data.jacquard import (
 from pegg.data.manifest import IncompleteDatasetError, check_complete, read_manifest
 from pegg.data.normalise import channels_for, check_modality, needs_depth, needs_rgb
 from pegg.data.prepared import (
-    MANIFEST,
+    PREPARED_MANIFEST,
     PreparedDataset,
     PreparedMismatchError,
     PreparedSettings,
@@ -155,7 +155,7 @@ class GraspDataModule(L.LightningDataModule):
         if not differences:
             log.info("prepared dataset %s matches %s", location, self.root)
             return location
-        if (location / MANIFEST).exists():
+        if (location / PREPARED_MANIFEST).exists():
             log.warning("rebuilding %s: %s", location, describe_differences(differences))
         return prepare_dataset(
             self._prepared_settings(),
@@ -186,7 +186,7 @@ class GraspDataModule(L.LightningDataModule):
                 f"{describe_differences(differences)}; prepare it again (pegg-prepare with the "
                 "same data settings, or prepare_data()) or set prepared=false"
             )
-        if (location / MANIFEST).exists():
+        if (location / PREPARED_MANIFEST).exists():
             log.warning(
                 "reading the raw files of %s, not %s: %s",
                 self.root,

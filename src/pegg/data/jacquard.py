@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +45,7 @@ __all__ = [
     "labelled_image_side",
     "jacquard_label_files",
     "read_jacquard_grasps",
+    "two_decimals",
 ]
 
 DEPTH_KINDS = ("perfect", "stereo")
@@ -101,20 +103,32 @@ def read_jacquard_grasps(path: Path | str, scale: float = 1.0) -> np.ndarray:
     return scale_rectangles(rects, scale)
 
 
+def two_decimals(value: float) -> str:
+    """``12.50``: how Jacquard's own files and its submission files write a number."""
+    return f"{value:.2f}"
+
+
 def format_jacquard_grasps(
-    centers: np.ndarray, angles: np.ndarray, openings: np.ndarray, jaws: np.ndarray, scale: float
+    centers: np.ndarray,
+    angles: np.ndarray,
+    openings: np.ndarray,
+    jaws: np.ndarray,
+    scale: float = 1.0,
+    number: Callable[[float], str] = two_decimals,
 ) -> list[str]:
-    """Grasp lines ``x;y;theta;w;h`` (two decimals), the inverse of :func:`read_jacquard_grasps`.
+    """Grasp lines ``x;y;theta;w;h``, the inverse of :func:`read_jacquard_grasps`: the one
+    formatter of the line format.
 
     ``centers`` ``(N, 2)`` (row, col) px, ``angles`` rad, ``openings`` and ``jaws`` px of an
     image resized by ``1 / scale``: coordinates and sizes are multiplied by ``scale`` (back to
     the original image's pixels) and the angle is written in Jacquard's degrees (``-angle``).
+    ``number`` writes each field (default :func:`two_decimals`).
     """
     centers = np.asarray(centers, dtype=np.float64).reshape(-1, 2) * scale
     degrees = -np.degrees(np.asarray(angles, dtype=np.float64)).reshape(-1)
     sizes = np.stack([np.asarray(openings), np.asarray(jaws)], axis=1).astype(np.float64) * scale
     return [
-        f"{col:.2f};{row:.2f};{theta:.2f};{opening:.2f};{jaw:.2f}"
+        ";".join(number(float(v)) for v in (col, row, theta, opening, jaw))
         for (row, col), theta, (opening, jaw) in zip(centers, degrees, sizes, strict=True)
     ]
 

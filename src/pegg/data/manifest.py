@@ -14,9 +14,17 @@ from pathlib import Path
 
 from pegg.errors import DataError
 
-__all__ = ["CAMERA_FILE", "MANIFEST", "IncompleteDatasetError", "check_complete", "read_manifest"]
+__all__ = [
+    "CAMERA_FILE",
+    "SYNTH_MANIFEST",
+    "IncompleteDatasetError",
+    "check_complete",
+    "read_manifest",
+]
 
-MANIFEST = "pegg_synth.json"
+SYNTH_MANIFEST = "pegg_synth.json"
+"""File name of a ``pegg-synth`` dataset's manifest (a prepared dataset's is
+:data:`pegg.data.prepared.PREPARED_MANIFEST`)."""
 CAMERA_FILE = "camera.json"
 
 
@@ -26,7 +34,7 @@ class IncompleteDatasetError(DataError):
 
 def read_manifest(root: Path | str) -> dict | None:
     """The generator's manifest in ``root``, or ``None`` when there is none."""
-    path = Path(root) / MANIFEST
+    path = Path(root) / SYNTH_MANIFEST
     if not path.is_file():
         return None
     try:

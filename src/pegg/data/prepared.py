@@ -32,7 +32,6 @@ import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -51,10 +50,11 @@ from pegg.data.dataset import GraspDataset, GraspSample, View
 from pegg.data.jacquard import JacquardDataset, JacquardSample, jacquard_label_files
 from pegg.data.normalise import channels_for, needs_depth, needs_rgb
 from pegg.errors import DataError
+from pegg.provenance import pegg_version
 
 __all__ = [
     "FORMAT_VERSION",
-    "MANIFEST",
+    "PREPARED_MANIFEST",
     "PreparedDataset",
     "PreparedMismatchError",
     "PreparedSample",
@@ -73,7 +73,9 @@ log = logging.getLogger(__name__)
 FORMAT_VERSION = 1
 """Layout version of the prepared folder; a folder of another version is rebuilt."""
 
-MANIFEST = "manifest.json"
+PREPARED_MANIFEST = "manifest.json"
+"""File name of a prepared dataset's manifest, written last (a ``pegg-synth`` dataset's is
+:data:`pegg.data.manifest.SYNTH_MANIFEST`)."""
 
 #: How each dataset's view is made (recorded in the manifest; a change of policy in the code must
 #: change this text, so that older folders no longer match).
@@ -98,13 +100,6 @@ def check_prepared_mode(prepared: Any) -> bool | str:
         f"prepared must be true, false or auto; got {prepared!r} (true: build the prepared "
         "dataset when missing or stale and read it; auto: read it when one matches)"
     )
-
-
-def _pegg_version() -> str:
-    try:
-        return metadata.version("pegg")
-    except metadata.PackageNotFoundError:
-        return "unknown"
 
 
 @dataclass(frozen=True)
@@ -321,7 +316,7 @@ def prepare_dataset(
         manifest = _manifest(dataset, settings, root, label_files, rects, sources)
         for path in temp.iterdir():
             _fsync(path)
-        with open(temp / MANIFEST, "w") as f:
+        with open(temp / PREPARED_MANIFEST, "w") as f:
             json.dump(manifest, f, separators=(",", ":"))
             f.flush()
             os.fsync(f.fileno())
@@ -400,7 +395,7 @@ def _manifest(
     return {
         "format": "pegg prepared dataset",
         "format_version": FORMAT_VERSION,
-        "pegg_version": _pegg_version(),
+        "pegg_version": pegg_version(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "settings": settings.record(),
         "root": root.as_posix(),
@@ -435,7 +430,7 @@ def _time(ns: int) -> str:
 
 
 def _read_manifest(location: Path) -> dict[str, Any]:
-    with open(location / MANIFEST) as f:
+    with open(location / PREPARED_MANIFEST) as f:
         return json.load(f)
 
 
@@ -456,23 +451,23 @@ def check_prepared(
     """
     location = Path(location).expanduser()
     root = Path(root).expanduser().resolve()
-    if not (location / MANIFEST).is_file():
+    if not (location / PREPARED_MANIFEST).is_file():
         left = list(location.parent.glob(f".{location.name}.tmp-*"))
         note = f" ({len(left)} unfinished preparation folder(s) beside it)" if left else ""
         return [f"no prepared dataset at {location}{note}"]
     try:
         manifest = _read_manifest(location)
     except (OSError, ValueError) as error:
-        return [f"{location / MANIFEST} cannot be read: {error}"]
+        return [f"{location / PREPARED_MANIFEST} cannot be read: {error}"]
     if manifest.get("format_version") != FORMAT_VERSION:
         return [
             f"format version: {manifest.get('format_version')!r} in the folder, this pegg "
             f"writes {FORMAT_VERSION}"
         ]
     differences = []
-    if manifest["pegg_version"] != _pegg_version():
+    if manifest["pegg_version"] != pegg_version():
         differences.append(
-            f"pegg version: prepared by {manifest['pegg_version']}, this is {_pegg_version()}"
+            f"pegg version: prepared by {manifest['pegg_version']}, this is {pegg_version()}"
         )
     for key, wanted in settings.record().items():
         if manifest["settings"].get(key) != wanted:

@@ -18,8 +18,6 @@ are never replaced unless ``force``.
 
 from __future__ import annotations
 
-import hashlib
-import importlib.metadata
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,6 +50,7 @@ from pegg.inference.runtimes import (
     openvino_model,
     require,
 )
+from pegg.provenance import pegg_version, sha256_of
 
 __all__ = [
     "EXPORT_FORMATS",
@@ -84,21 +83,6 @@ class Export:
 
 def _first_line(doc: str | None) -> str:
     return " ".join((doc or "").strip().split("\n\n")[0].split())
-
-
-def _pegg_version() -> str:
-    try:
-        return importlib.metadata.version("pegg")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def make_metadata(network: Network, fmt: str, precision: str, max_error: float) -> dict[str, Any]:
@@ -134,9 +118,9 @@ def make_metadata(network: Network, fmt: str, precision: str, max_error: float) 
         "export_format": fmt,
         "precision": precision,
         "max_abs_error_fp32": max_error,
-        "pegg_version": _pegg_version(),
+        "pegg_version": pegg_version(),
         "source": network.source,
-        "source_sha256": _sha256(source) if source.is_file() else None,
+        "source_sha256": sha256_of(source) if source.is_file() else None,
     }
 
 

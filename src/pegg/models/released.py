@@ -30,7 +30,6 @@ Example::
 from __future__ import annotations
 
 import collections
-import hashlib
 import io
 import pickle
 import re
@@ -44,6 +43,7 @@ import torch
 from torch import nn
 
 from pegg.errors import UserError
+from pegg.provenance import sha256_of
 
 from .blocks import GraspMaps
 from .registry import build_model
@@ -673,7 +673,7 @@ def read_released(
             folder["input_size"] = int(folder["input_size"])
     return ReleasedWeights(
         source=path,
-        sha256=hashlib.sha256(data).hexdigest(),
+        sha256=sha256_of(data),
         container=content.container,
         original=content.original,
         model=options,

@@ -10,12 +10,12 @@ checks files; loading them is ``pegg.training.checkpoint.load_module``.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
 from pegg.errors import CheckpointError
+from pegg.provenance import sha256_of
 
 __all__ = [
     "PRETRAINED_DIR",
@@ -25,7 +25,6 @@ __all__ = [
     "pretrained",
     "pretrained_card",
     "resolve_checkpoint",
-    "sha256_of",
 ]
 
 PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"
@@ -43,15 +42,6 @@ def available_pretrained(root: Path | None = None) -> list[str]:
     """The names of the shipped networks (those with a sidecar in ``root``, default
     :data:`PRETRAINED_DIR`), sorted."""
     return sorted(p.stem for p in (root or PRETRAINED_DIR).glob("*.json"))
-
-
-def sha256_of(path: Path) -> str:
-    """Hex sha256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def pretrained_card(name: str, root: Path | None = None) -> dict[str, Any]:

@@ -80,7 +80,7 @@ def run_attempt(
     """One attempt (module docstring) from the start pose; ``record`` keeps the camera frames
     and a side view for pictures."""
     cfg, gripper = world.config, world.gripper
-    gripper.teleport(world.start_pose(), gripper.max_opening_m)
+    gripper.teleport(world.start_pose(), gripper.full_opening_m)
     grasper.reset()
     t_start = world.time_s
     steps_per_cycle = max(1, int(round(1.0 / (cfg.control_hz * world.dt))))
@@ -136,7 +136,7 @@ def execute_grasp(
     cfg, gripper = world.config, world.gripper
     grasp_pose = _grasp_pose(target, rotation, cfg)
     opening = target.opening_m + cfg.opening_margin_m
-    gripper.set_opening(min(opening, gripper.max_opening_m))
+    gripper.set_opening(min(opening, gripper.full_opening_m))
     world.wait(0.2)
     world.move_to(grasp_pose, cfg.descend_speed)
     world.wait(0.1)

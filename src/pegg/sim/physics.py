@@ -24,7 +24,7 @@ import numpy as np
 
 from pegg.control.transforms import image_grasp_to_world, invert_pose, make_pose
 from pegg.data.jacquard import jacquard_label_files
-from pegg.data.synthetic.generator import Views, camera_for, make_scene
+from pegg.data.synthetic.generator import Views, format_camera, make_scene
 from pegg.data.synthetic.writers import read_manifest
 from pegg.geometry import Grasps
 from pegg.labeller import Sampling
@@ -97,7 +97,7 @@ class PhysicsChecker:
         with GraspWorld(cfg) as world:
             sample = make_scene(
                 world.world,
-                camera_for("jacquard", self.size),
+                format_camera("jacquard", self.size),
                 int(m["seed"]),
                 self.scene_of(image),
                 tuple(m["objects"]),
@@ -121,7 +121,7 @@ class PhysicsChecker:
                 return False
             rotation = target.rotation
             start = make_pose(rotation, target.position - cfg.approach_m * rotation[:, 2])
-            world.gripper.teleport(start, world.gripper.max_opening_m)
+            world.gripper.teleport(start, world.gripper.full_opening_m)
             world.wait(0.1)
             lifted, _ = execute_grasp(world, target, rotation)
         return bool(lifted)

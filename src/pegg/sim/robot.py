@@ -102,7 +102,6 @@ class FloatingGripper:
         self.finger_length_m = float(finger_length_m)
         self.grip_force = float(grip_force)
         self.max_force = float(max_force)
-        self.max_opening_m = self.spec.max_opening_m + 2 * self.spec.margin_m
         self.body = self._build(pose)
         position, orientation = self._pose_args(pose)
         self.constraint = p.createConstraint(
@@ -119,7 +118,12 @@ class FloatingGripper:
         )
         self.target = np.asarray(pose, dtype=np.float64).copy()
         self.set_target(self.target)
-        self.teleport(pose, self.max_opening_m)
+        self.teleport(pose, self.full_opening_m)
+
+    @property
+    def full_opening_m(self) -> float:
+        """How far the fingers open (metres): :attr:`pegg.labeller.Gripper.full_opening_m`."""
+        return self.spec.full_opening_m
 
     @staticmethod
     def _pose_args(pose: np.ndarray) -> tuple[list[float], list[float]]:
@@ -128,7 +132,7 @@ class FloatingGripper:
 
     def _build(self, pose: np.ndarray) -> int:
         c, spec, length = self.client, self.spec, self.finger_length_m
-        half_palm = [self.max_opening_m / 2 + spec.finger_m, spec.jaw_m, self.palm_thickness_m / 2]
+        half_palm = [self.full_opening_m / 2 + spec.finger_m, spec.jaw_m, self.palm_thickness_m / 2]
         palm_at = [0.0, 0.0, -(length + self.palm_thickness_m / 2)]
         half_finger = [spec.finger_m / 2, spec.jaw_m / 2, length / 2]
         palm_col = p.createCollisionShape(
@@ -227,7 +231,7 @@ class FloatingGripper:
     # --- the fingers -----------------------------------------------------------------------------
 
     def _joint_value(self, opening_m: float) -> float:
-        opening = float(np.clip(opening_m, 0.0, self.max_opening_m))
+        opening = float(np.clip(opening_m, 0.0, self.full_opening_m))
         return opening / 2 + self.spec.finger_m / 2
 
     def set_opening(self, opening_m: float) -> None:

@@ -88,7 +88,7 @@ def run_trial(
                     if world.lowest_point(obj) > config.success_height_m:
                         world.remove(obj)
                         cleared += 1
-            world.gripper.teleport(world.start_pose(), world.gripper.max_opening_m)
+            world.gripper.teleport(world.start_pose(), world.gripper.full_opening_m)
             world.wait(0.3)
             world.remove_strays()
             if len(attempts) >= 2 and all(a.outcome == "no grasp" for a in attempts[-2:]):

@@ -62,7 +62,7 @@ everyday object on a plain pale table seen from Cornell's camera (the Cornell la
 image, openings 1 cm wider than the object on each side (about 12 px) instead of 5 mm."""
 
 
-def camera_for(fmt: str, size: int) -> RenderCamera:
+def format_camera(fmt: str, size: int) -> RenderCamera:
     """The camera of a dataset format: Jacquard ``size x size`` (40 deg, 0.5 m high),
     Cornell always 640x480 (45 deg vertical field of view, about a Kinect, 0.5 m high)."""
     if fmt == "jacquard":
@@ -296,7 +296,7 @@ def generation_arguments(**arguments: Any) -> dict:
         for name, value in bound.arguments.items()
         if name not in UNRECORDED
     }
-    camera = camera_for(record["format"], record["size"])
+    camera = format_camera(record["format"], record["size"])
     record["size"] = [camera.pinhole.width, camera.pinhole.height]
     return json.loads(json.dumps(record))
 
@@ -375,7 +375,7 @@ def generate_dataset(
     recorded = generation_arguments(**arguments)
     root = Path(out)
     _prepare_output(root, overwrite)
-    camera = camera_for(fmt, size)
+    camera = format_camera(fmt, size)
     writer = make_writer(fmt, root, camera)
     files = [f for i in range(scenes) for f in writer.scene_files(i)] + [CAMERA_FILE]
     clashes = [f for f in files if (root / f).exists()]
@@ -420,7 +420,7 @@ __all__ = [
     "GenerationReport",
     "LabelledScene",
     "Views",
-    "camera_for",
+    "format_camera",
     "dataset_exists",
     "generate_dataset",
     "generation_arguments",

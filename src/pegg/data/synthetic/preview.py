@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pegg.data.synthetic.generator import LabelledScene, Views, camera_for, make_scene
+from pegg.data.synthetic.generator import LabelledScene, Views, format_camera, make_scene
 from pegg.geometry import scale_rectangles
 from pegg.labeller import Gripper, Sampling
 from pegg.world import TabletopWorld
@@ -100,7 +100,7 @@ def write_preview(
 ) -> Path:
     """Render the first ``scenes`` scenes of the dataset these arguments define and save the grid
     as a PNG at ``path``; return the path."""
-    camera = camera_for(fmt, size)
+    camera = format_camera(fmt, size)
     with TabletopWorld() as world:
         samples = [
             make_scene(

@@ -18,14 +18,14 @@ generator writes and the files derived from them by the project's loaders, such 
 from __future__ import annotations
 
 import json
-import math
 import re
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from pegg.data.manifest import CAMERA_FILE, MANIFEST
+from pegg.data.jacquard import format_jacquard_grasps
+from pegg.data.manifest import CAMERA_FILE, SYNTH_MANIFEST
 from pegg.data.manifest import read_manifest as read_manifest  # re-exported for the generator
 from pegg.geometry import Grasps
 from pegg.labeller import GraspLabels, Gripper
@@ -65,16 +65,12 @@ def format_number(value: float) -> str:
     return "0.0" if text == "-0.0" else text
 
 
-def jacquard_lines(grasps: Grasps) -> list[str]:
-    """``x;y;theta;w;h`` lines of image grasps (centre (row, col) px, angle rad)."""
-    lines = []
-    for (row, col), angle, length, width in zip(
-        grasps.centers, grasps.angles, grasps.openings, grasps.jaws, strict=True
-    ):
-        theta = -math.degrees(float(angle))
-        fields = (col, row, theta, length, width)
-        lines.append(";".join(format_number(float(v)) for v in fields))
-    return lines
+def jacquard_dataset_lines(grasps: Grasps) -> list[str]:
+    """The lines of a generated dataset's ``grasps.txt``: ``x;y;theta;w;h`` of image grasps
+    (centre (row, col) px, angle rad) in :func:`format_number`'s plain decimals."""
+    return format_jacquard_grasps(
+        grasps.centers, grasps.angles, grasps.openings, grasps.jaws, number=format_number
+    )
 
 
 def cornell_lines(grasps: Grasps) -> list[str]:
@@ -167,7 +163,7 @@ class JacquardWriter:
         _write_tiff(depth, scene.depth)
         _write_tiff(stereo_path, stereo)
         _write_png(mask, np.where(scene.labels > 0, 255, 0).astype(np.uint8))
-        _write_lines(grasps, jacquard_lines(labels.positives))
+        _write_lines(grasps, jacquard_dataset_lines(labels.positives))
 
 
 class CornellWriter:
@@ -240,7 +236,7 @@ def camera_record(fmt: str, camera: RenderCamera, gripper: Gripper) -> dict:
 
 
 def write_manifest(root: Path, manifest: dict) -> None:
-    (Path(root) / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    (Path(root) / SYNTH_MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
 
 
 def layout_files(root: Path, fmt: str) -> list[str]:
@@ -262,7 +258,9 @@ def remove_generated(root: Path, manifest: dict) -> int:
     listed = manifest.get("files", []) + manifest.get("derived", [])
     for relative in listed:
         if not _is_generated(relative) or root not in (root / relative).resolve().parents:
-            raise ValueError(f"{root / MANIFEST}: 'files' lists {relative!r}, not a generated file")
+            raise ValueError(
+                f"{root / SYNTH_MANIFEST}: 'files' lists {relative!r}, not a generated file"
+            )
     removed = 0
     for relative in listed:
         path = root / relative
@@ -273,5 +271,5 @@ def remove_generated(root: Path, manifest: dict) -> int:
         path = (root / relative).resolve()
         if root in path.parents and path.is_dir() and not any(path.iterdir()):
             path.rmdir()
-    (root / MANIFEST).unlink(missing_ok=True)
+    (root / SYNTH_MANIFEST).unlink(missing_ok=True)
     return removed
