@@ -57,7 +57,7 @@ def test_grasps_are_the_training_detections_mapped_back_to_the_frame(net):
     np.testing.assert_allclose(result.grasps.openings, want.openings.numpy() * 40 / 32, rtol=1e-5)
     np.testing.assert_allclose(result.grasps.quality, want.quality.numpy())
     assert set(result.timings) == set(PREDICTION_STAGES)
-    assert result.quality.shape == result.angle.shape == result.opening.shape == (SIZE, SIZE)
+    assert result.quality.shape == result.angle.shape == result.opening_px.shape == (SIZE, SIZE)
 
 
 OPTIONS = dict(input_size=SIZE, k=2, min_distance=4, threshold=None)

@@ -164,7 +164,7 @@ def _image_peaks(
 def detect_grasps(
     quality: torch.Tensor,
     angle: torch.Tensor,
-    opening: torch.Tensor,
+    opening_px: torch.Tensor,
     k: int = 1,
     min_distance: int = 20,
     threshold: float | None = 0.2,
@@ -180,9 +180,9 @@ def detect_grasps(
 
     Each image gives a :class:`pegg.geometry.Grasps` of torch tensors (possibly empty: a
     failure): centre = peak (row, col), angle = ``angle[peak]`` (rad), opening ``length =
-    opening[peak]`` (px), jaw size ``length / 2`` and ``quality[peak]``.
+    opening_px[peak]`` (px), jaw size ``length / 2`` and ``quality[peak]``.
     """
-    maps = check_maps(quality=quality, angle=angle, opening=opening)
+    maps = check_maps(quality=quality, angle=angle, opening_px=opening_px)
     if k < 1 or min_distance < 0:
         raise ValueError(
             f"detect_grasps: need k >= 1 and min_distance >= 0; got {k}, {min_distance}"
@@ -208,7 +208,7 @@ def detect_grasps(
     centers = peaks.to(q.dtype).split(counts)
     quality = q[image, r, c].split(counts)
     angles = maps["angle"][image, r, c].split(counts)
-    length = maps["opening"][image, r, c]
+    length = maps["opening_px"][image, r, c]
     openings, jaws = length.split(counts), (length / 2).split(counts)
     return [
         Grasps(centers=ce, angles=an, openings=le, jaws=wi, quality=qu)

@@ -3,12 +3,13 @@
 The one place that says what the four maps mean:
 
 - :data:`MAP_NAMES`: channel order of targets and network outputs (quality, cos, sin, opening);
+  ``opening`` names the normalised map (``opening_px / OPENING_SCALE``, in [0, 1]);
 - :func:`draw_grasp_maps` / :func:`grasp_targets`: rectangles to training targets, quality 1 on
   each rectangle's centre third, ``cos(2 theta)``, ``sin(2 theta)`` and
   ``clip(opening, 0, OPENING_SCALE) / OPENING_SCALE``;
 - :func:`postprocess`: raw maps back to smoothed quality, angle (radians,
-  ``atan2(sin, cos) / 2``) and opening (pixels, ``opening * OPENING_SCALE``), as the reference
-  implementations do with ``skimage.filters.gaussian(x, sigma, preserve_range=True)``.
+  ``atan2(sin, cos) / 2``) and ``opening_px`` (pixels, ``opening * OPENING_SCALE``), as the
+  reference implementations do with ``skimage.filters.gaussian(x, sigma, preserve_range=True)``.
 
 Target maps are numpy ``(H, W)``; network maps are torch ``(B, H, W)`` or ``(B, 1, H, W)``;
 points are ``(row, col)`` pixels.
@@ -95,17 +96,17 @@ def draw_grasp_maps(
 
     For each rectangle in order, its centre third (same centre and angle, ``opening / 3``, full
     jaw size) is painted with quality 1, its angle (radians) and its full opening (pixels);
-    later rectangles overwrite earlier ones. Returns ``(quality, angle, opening)``, each (H, W).
+    later rectangles overwrite earlier ones. Returns ``(quality, angle, opening_px)``, each (H, W).
     A rectangle's pixels are :func:`pegg.geometry.polygon_mask`'s.
     """
     quality = np.zeros(shape, dtype=np.float32)
     angle = np.zeros(shape, dtype=np.float32)
-    opening = np.zeros(shape, dtype=np.float32)
+    opening_px = np.zeros(shape, dtype=np.float32)
     pixels, owners, angles, openings = _paint_centre_thirds(rects, shape)
     quality.flat[pixels] = 1.0
     angle.flat[pixels] = angles.astype(np.float32)[owners]
-    opening.flat[pixels] = openings.astype(np.float32)[owners]
-    return quality, angle, opening
+    opening_px.flat[pixels] = openings.astype(np.float32)[owners]
+    return quality, angle, opening_px
 
 
 def grasp_targets(rects: Array, size: int, out: np.ndarray | None = None) -> np.ndarray:

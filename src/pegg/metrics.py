@@ -151,8 +151,8 @@ def score_grasps(
 class RectangleMetric(Metric):
     """Grasp-detection accuracy: correct images / images (``compute`` returns a float tensor).
 
-    ``update(quality, angle, opening, targets)`` takes post-processed maps ``(B, H, W)`` (quality,
-    angle in radians, opening in pixels, as ``pegg.encoding.postprocess`` gives) and one
+    ``update(quality, angle, opening_px, targets)`` takes post-processed maps ``(B, H, W)``
+    (quality, angle in radians, opening in pixels, as ``pegg.encoding.postprocess`` gives) and one
     ground-truth corner set ``(N_i, 4, 2)`` (row, col) per image; it detects the ``top_k`` best
     grasps (``detect_grasps`` with ``min_distance`` and ``threshold``) and counts an image as
     correct when any of them matches. ``iou="raster"`` (default) reproduces the reference
@@ -202,13 +202,17 @@ class RectangleMetric(Metric):
                 self.add_state(name, [], dist_reduce_fx="cat")
 
     def score(
-        self, quality: torch.Tensor, angle: torch.Tensor, opening: torch.Tensor, targets: Sequence
+        self,
+        quality: torch.Tensor,
+        angle: torch.Tensor,
+        opening_px: torch.Tensor,
+        targets: Sequence,
     ) -> RectangleScores:
         """Per-image scores of a batch, without touching the metric's state."""
         grasps = detect_grasps(
             quality,
             angle,
-            opening,
+            opening_px,
             k=self.top_k,
             min_distance=self.min_distance,
             threshold=self.threshold,
@@ -216,9 +220,13 @@ class RectangleMetric(Metric):
         return score_grasps(grasps, targets, self.iou_threshold, self.angle_threshold, self.iou)
 
     def update(
-        self, quality: torch.Tensor, angle: torch.Tensor, opening: torch.Tensor, targets: Sequence
+        self,
+        quality: torch.Tensor,
+        angle: torch.Tensor,
+        opening_px: torch.Tensor,
+        targets: Sequence,
     ) -> None:
-        scores = self.score(quality, angle, opening, targets)
+        scores = self.score(quality, angle, opening_px, targets)
         self.correct += scores.correct.sum().to(self.correct.device)
         self.total += len(scores.correct)
         if self.keep_results:

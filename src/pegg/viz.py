@@ -108,16 +108,16 @@ def grasp_figure(
     image: Any,
     quality: Any,
     angle: Any,
-    opening: Any,
+    opening_px: Any,
     grasps: Grasps | None = None,
     gt_rects: Any = None,
     title: str | None = None,
     dpi: int = 80,
 ) -> np.ndarray:
     """RGB figure ``(H, W, 3)`` uint8: the input with ground truth (green) and grasps, beside the
-    quality ([0, 1]), angle (radians, [-pi/2, pi/2]) and opening (pixels, [0, ``OPENING_SCALE``])
-    maps, each with a colour bar. Maps are ``(H, W)`` arrays or tensors; the figure size does not
-    depend on them.
+    quality ([0, 1]), angle (radians, [-pi/2, pi/2]) and opening (``opening_px``, pixels,
+    [0, ``OPENING_SCALE``]) maps, each with a colour bar. Maps are ``(H, W)`` arrays or tensors;
+    the figure size does not depend on them.
     """
     picture = to_rgb(image)
     if gt_rects is not None:
@@ -132,7 +132,7 @@ def grasp_figure(
     panels = (
         ("quality", quality, "viridis", 0.0, 1.0),
         ("angle (rad)", angle, "hsv", -math.pi / 2, math.pi / 2),
-        ("opening (px)", opening, "magma", 0.0, OPENING_SCALE),
+        ("opening (px)", opening_px, "magma", 0.0, OPENING_SCALE),
     )
     for ax, (name, data, cmap, vmin, vmax) in zip(axes[1:], panels, strict=True):
         shown = ax.imshow(np.squeeze(_numpy(data)), cmap=cmap, vmin=vmin, vmax=vmax)

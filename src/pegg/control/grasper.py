@@ -268,9 +268,9 @@ class ClosedLoopGrasper:
         else:
             maps = self.predictor(x, observation, crop)
         t2 = time.perf_counter()
-        quality, angle, opening = postprocess(*maps)
+        quality, angle, opening_px = postprocess(*maps)
         track = self.tracker.update(
-            quality[0], angle[0], opening[0], reference=self._reference(T_world_camera, crop)
+            quality[0], angle[0], opening_px[0], reference=self._reference(T_world_camera, crop)
         )
         grasp = None if track.lost or track.grasp is None else crop.grasps_to_camera(track.grasp)
         t3 = time.perf_counter()

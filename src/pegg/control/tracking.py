@@ -82,10 +82,10 @@ class GraspTracker:
         self,
         quality: torch.Tensor,
         angle: torch.Tensor,
-        opening: torch.Tensor,
+        opening_px: torch.Tensor,
         reference: tuple[float, float] | None = None,
     ) -> TrackResult:
-        """Track on one frame's maps ``(H, W)`` (quality, angle rad, opening px).
+        """Track on one frame's maps ``(H, W)`` (quality, angle rad, ``opening_px``).
 
         ``reference`` ``(row, col)`` replaces the previous grasp's centre as the point to stay
         near (e.g. the previous world target projected into the current image of a moving
@@ -94,7 +94,7 @@ class GraspTracker:
         candidates = detect_grasps(
             _as_map(quality),
             _as_map(angle),
-            _as_map(opening),
+            _as_map(opening_px),
             k=self.k,
             min_distance=self.min_distance,
             threshold=self.threshold,

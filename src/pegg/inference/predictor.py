@@ -61,7 +61,7 @@ class Prediction:
     ``grasps``: the best grasps in the frame's pixels (numpy; centres (row, col), angles rad,
     openings and jaw sizes px, quality), best first, possibly none; ``input_grasps``: the same in
     network-input pixels (torch); ``maps``: the raw network maps ``(1, 1, S, S)``;
-    ``quality``, ``angle`` (rad), ``opening`` (px): the post-processed maps ``(S, S)``;
+    ``quality``, ``angle`` (rad), ``opening_px`` (px): the post-processed maps ``(S, S)``;
     ``crop``: how the frame became the input; ``timings``: seconds per stage
     (:data:`PREDICTION_STAGES`).
     """
@@ -71,7 +71,7 @@ class Prediction:
     maps: GraspMaps
     quality: torch.Tensor
     angle: torch.Tensor
-    opening: torch.Tensor
+    opening_px: torch.Tensor
     crop: InputCrop
     timings: dict[str, float] = field(default_factory=dict)
 
@@ -238,9 +238,9 @@ class GraspPredictor:
         t4 = time.perf_counter()
         timings = dict(zip(PREDICTION_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True))
         in_image = crop.grasps_to_camera(found) if len(found) else found
-        quality, angle, opening = (m[0] for m in post)
+        quality, angle, opening_px = (m[0] for m in post)
         return Prediction(
-            _numpy_grasps(in_image), found, raw, quality, angle, opening, crop, timings
+            _numpy_grasps(in_image), found, raw, quality, angle, opening_px, crop, timings
         )
 
     __call__ = predict

@@ -30,7 +30,8 @@ class GraspMaps(NamedTuple):
     """Pixel-wise network output, each map `(B, 1, H, W)` at the input's size.
 
     Targets they are compared with: `quality` in [0, 1], `cos` = cos(2 theta) and `sin` =
-    sin(2 theta) in [-1, 1], `opening` = opening in pixels / 150 in [0, 1] (`pegg.encoding`).
+    sin(2 theta) in [-1, 1], `opening` = opening in pixels / 150 in [0, 1] (`pegg.encoding`;
+    `postprocess` turns it into `opening_px`, pixels).
     """
 
     quality: torch.Tensor

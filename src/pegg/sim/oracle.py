@@ -88,10 +88,10 @@ class OraclePredictor:
         count = np.zeros(shape, np.float32)
         sums = np.zeros((3, *shape), np.float32)  # cos(2 theta), sin(2 theta), opening / 150
         for rect in crop.rects_to_input(self.labels(observation).rectangles()):
-            covered, angle, opening = draw_grasp_maps(rect[None], shape)
+            covered, angle, opening_px = draw_grasp_maps(rect[None], shape)
             count += covered
             sums += covered * np.stack(
-                [np.cos(2 * angle), np.sin(2 * angle), opening / OPENING_SCALE]
+                [np.cos(2 * angle), np.sin(2 * angle), opening_px / OPENING_SCALE]
             )
         seen = count > 0
         mean = np.where(seen, sums / np.maximum(count, 1), [[[1.0]], [[0.0]], [[0.0]]])

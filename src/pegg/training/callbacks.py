@@ -69,14 +69,14 @@ class GraspImageLogger(L.Callback):
             return
         b, self._batch = self._batch, None
         hp = pl_module.hparams
-        grasps = detect_grasps(b["quality"], b["angle"], b["opening"], **hp.detection)
+        grasps = detect_grasps(b["quality"], b["angle"], b["opening_px"], **hp.detection)
         figures = [
             prediction_figure(
                 b["x"][i],
                 hp.modality,
                 b["quality"][i],
                 b["angle"][i],
-                b["opening"][i],
+                b["opening_px"][i],
                 grasps[i],
                 b["rects"][i],
                 title=f"epoch {trainer.current_epoch} image {i}",

@@ -185,8 +185,8 @@ class GraspModule(L.LightningModule):
 
     def _score(self, batch: Mapping[str, Any], stage: str, metric: RectangleMetric) -> dict:
         _, pred = self._shared_step(batch, stage)
-        quality, angle, opening = postprocess(*(p.float() for p in pred))
-        metric.update(quality, angle, opening, batch["rects"])
+        quality, angle, opening_px = postprocess(*(p.float() for p in pred))
+        metric.update(quality, angle, opening_px, batch["rects"])
         self.log(
             f"{stage}/acc",
             metric,
@@ -195,7 +195,7 @@ class GraspModule(L.LightningModule):
             on_epoch=True,
             batch_size=batch["x"].shape[0],
         )
-        return {"quality": quality, "angle": angle, "opening": opening}
+        return {"quality": quality, "angle": angle, "opening_px": opening_px}
 
     def validation_step(self, batch: Mapping[str, Any], batch_idx: int) -> dict:
         return self._score(batch, "val", self.val_metric)
