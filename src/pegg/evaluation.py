@@ -167,7 +167,7 @@ def check_jacquard_output(data: DictConfig) -> None:
         )
 
 
-def jacquard_lines(dataset: GraspDataset, index: int, grasps: Any) -> list[str]:
+def jacquard_submission_lines(dataset: GraspDataset, index: int, grasps: Any) -> list[str]:
     """The submission lines of sample ``index`` of a Jacquard dataset (raw or prepared): per
     detected grasp, the image's name (``<n>_<object>``) then ``x;y;theta;w;h`` in the original
     image's pixels (scaled by the image side / ``input_size``, for any input size) and
@@ -267,7 +267,7 @@ def _keep_batch(
     for i, index in enumerate(batch["index"].tolist()):
         grasps = found.grasps[i]
         if images.submission is not None:
-            images.submission += jacquard_lines(dataset, index, grasps)
+            images.submission += jacquard_submission_lines(dataset, index, grasps)
         position = len(images.indices)
         sample = dataset.samples[index]
         images.indices.append(index)

@@ -151,8 +151,8 @@ def score_grasps(
 class RectangleMetric(Metric):
     """Grasp-detection accuracy: correct images / images (``compute`` returns a float tensor).
 
-    ``update(quality, angle, opening, targets)`` takes post-processed maps ``(B, H, W)`` (quality,
-    angle in radians, opening in pixels, as ``pegg.encoding.postprocess`` gives) and one
+    ``update(quality, angle, opening_px, targets)`` takes post-processed maps ``(B, H, W)``
+    (quality, angle in radians, opening in pixels, as ``pegg.encoding.postprocess`` gives) and one
     ground-truth corner set ``(N_i, 4, 2)`` (row, col) per image; it detects the ``top_k`` best
     grasps (``detect_grasps`` with ``min_distance`` and ``threshold``) and counts an image as
     correct when any of them matches (``grasps=``, e.g. from :meth:`detect`, gives detections
@@ -214,7 +214,7 @@ class RectangleMetric(Metric):
         self,
         quality: torch.Tensor,
         angle: torch.Tensor,
-        opening: torch.Tensor,
+        opening_px: torch.Tensor,
         targets: Sequence,
         grasps: list[Grasps] | None = None,
     ) -> RectangleScores:
@@ -224,7 +224,7 @@ class RectangleMetric(Metric):
             grasps = detect_grasps(
                 quality,
                 angle,
-                opening,
+                opening_px,
                 k=self.top_k,
                 min_distance=self.min_distance,
                 threshold=self.threshold,
@@ -235,11 +235,11 @@ class RectangleMetric(Metric):
         self,
         quality: torch.Tensor,
         angle: torch.Tensor,
-        opening: torch.Tensor,
+        opening_px: torch.Tensor,
         targets: Sequence,
         grasps: list[Grasps] | None = None,
     ) -> None:
-        scores = self.score(quality, angle, opening, targets, grasps)
+        scores = self.score(quality, angle, opening_px, targets, grasps)
         self.correct += scores.correct.sum().to(self.correct.device)
         self.total += len(scores.correct)
         if self.keep_results:

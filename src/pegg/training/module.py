@@ -182,8 +182,8 @@ class GraspModule(L.LightningModule):
 
     def _score(self, batch: Mapping[str, Any], stage: str, metric: RectangleMetric) -> dict:
         _, pred = self._shared_step(batch, stage)
-        quality, angle, opening, grasps = metric.detect([p.float() for p in pred])
-        metric.update(quality, angle, opening, batch["rects"], grasps)
+        quality, angle, opening_px, grasps = metric.detect([p.float() for p in pred])
+        metric.update(quality, angle, opening_px, batch["rects"], grasps)
         self.log(
             f"{stage}/acc",
             metric,
@@ -192,7 +192,7 @@ class GraspModule(L.LightningModule):
             on_epoch=True,
             batch_size=batch["x"].shape[0],
         )
-        return {"quality": quality, "angle": angle, "opening": opening}
+        return {"quality": quality, "angle": angle, "opening_px": opening_px}
 
     def validation_step(self, batch: Mapping[str, Any], batch_idx: int) -> dict:
         return self._score(batch, "val", self.val_metric)
