@@ -2,11 +2,15 @@
 
 - :mod:`pegg.world.scene`: :class:`TabletopWorld`, the physics client that lays out, settles and
   renders scenes (table, objects) and moves their objects;
-- :mod:`pegg.world.objects`: the ``pybullet_data`` object sets;
+- :mod:`pegg.world.objects`: the object sets (``pybullet_data`` models, procedural families);
+- :mod:`pegg.world.shapes`: the procedural families (tools, clamps, flat objects, bottles, ...);
 - :mod:`pegg.world.textures`: procedural table textures and distractor patches;
+- :mod:`pegg.world.style`: :class:`SceneStyle`, the draws of realistic scenes (sensor, field of
+  view, table style, bin, shiny objects, colour jitter);
 - :mod:`pegg.world.camera`: the render camera (a :class:`pegg.camera.PinholeCamera` with field of
   view, clipping planes and top-down pose), lights, z-buffer to depth;
-- :mod:`pegg.world.sensor`: the stereo-like depth sensor model.
+- :mod:`pegg.world.sensor`: the depth sensor models (perfect, stereo, structured light, active
+  stereo, industrial) by name.
 
 Both users hold a :class:`TabletopWorld` (composition) and use only its public methods.
 """
@@ -23,7 +27,9 @@ from pegg.world.camera import (
 )
 from pegg.world.objects import OBJECT_SETS, ObjectModel, choose_objects
 from pegg.world.scene import BACKGROUNDS, RenderedScene, SceneObject, TabletopWorld
-from pegg.world.sensor import stereo_depth
+from pegg.world.sensor import SENSORS, sense, stereo_depth
+from pegg.world.style import SceneStyle
+from pegg.world.textures import TABLE_STYLES
 
 __all__ = [
     "BACKGROUNDS",
@@ -34,12 +40,16 @@ __all__ = [
     "ObjectModel",
     "RenderCamera",
     "RenderedScene",
+    "SENSORS",
     "SceneObject",
+    "SceneStyle",
+    "TABLE_STYLES",
     "TabletopWorld",
     "choose_objects",
     "look_at_view_matrix",
     "random_light",
     "render",
+    "sense",
     "stereo_depth",
     "tilted_view_matrix",
 ]

@@ -1,4 +1,5 @@
-"""The objects of the tabletop world: ``pybullet_data`` models and how a scene picks them."""
+"""The objects of the tabletop world: ``pybullet_data`` models, procedural families
+(:mod:`pegg.world.shapes`) and how a scene picks them."""
 
 from __future__ import annotations
 
@@ -6,19 +7,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["EVERYDAY_OBJECTS", "OBJECT_SETS", "RANDOM_OBJECTS", "ObjectModel", "choose_objects"]
+__all__ = [
+    "EVERYDAY_OBJECTS",
+    "HOUSEHOLD_OBJECTS",
+    "OBJECT_SETS",
+    "RANDOM_OBJECTS",
+    "TOOL_OBJECTS",
+    "ObjectModel",
+    "choose_objects",
+]
 
-OBJECT_SETS = ("random", "everyday", "mixed")
+OBJECT_SETS = ("random", "everyday", "mixed", "tools", "household", "realistic")
 
 
 @dataclass(frozen=True)
 class ObjectModel:
     """A pybullet_data URDF (path relative to the data root) and the range of its largest side
-    after scaling, metres."""
+    after scaling, metres; or (``family`` set, ``urdf`` empty) a procedural family of
+    :mod:`pegg.world.shapes` whose sizes the family draws."""
 
     name: str
     urdf: str
     extent_m: tuple[float, float]
+    family: str | None = None
 
 
 EVERYDAY_OBJECTS = (
@@ -37,10 +48,24 @@ RANDOM_OBJECTS = tuple(
     for i in range(1000)
 )
 
+TOOL_OBJECTS = tuple(ObjectModel(f, "", (0.0, 0.0), family=f) for f in ("tool", "clamp"))
+HOUSEHOLD_OBJECTS = tuple(
+    ObjectModel(f, "", (0.0, 0.0), family=f) for f in ("flat", "bottle", "can", "toy")
+)
+_CATALOGUES = {
+    "random": RANDOM_OBJECTS,
+    "everyday": EVERYDAY_OBJECTS,
+    "tools": TOOL_OBJECTS,
+    "household": HOUSEHOLD_OBJECTS,
+}
+_POOLS = {"realistic": ("everyday", "tools", "household")}  # drawn with equal odds
+
 
 def choose_objects(rng: np.random.Generator, object_set: str, count: int) -> list[ObjectModel]:
     """``count`` models from ``object_set`` (``random``: pybullet's 1000 random shapes,
-    ``everyday``: its household items, ``mixed``: either with equal odds)."""
+    ``everyday``: its household items, ``mixed``: either with equal odds; ``tools``: procedural
+    tools and clamps, ``household``: procedural flat objects, bottles, cans and toys,
+    ``realistic``: everyday, tools or household with equal odds)."""
     if object_set not in OBJECT_SETS:
         raise ValueError(f"object set must be one of {OBJECT_SETS}; got {object_set!r}")
     models = []
@@ -48,6 +73,8 @@ def choose_objects(rng: np.random.Generator, object_set: str, count: int) -> lis
         pool = object_set
         if pool == "mixed":
             pool = "random" if rng.random() < 0.5 else "everyday"
-        catalogue = RANDOM_OBJECTS if pool == "random" else EVERYDAY_OBJECTS
+        elif pool in _POOLS:
+            pool = _POOLS[pool][int(rng.integers(len(_POOLS[pool])))]
+        catalogue = _CATALOGUES[pool]
         models.append(catalogue[int(rng.integers(len(catalogue)))])
     return models

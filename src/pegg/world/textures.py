@@ -14,6 +14,10 @@ import numpy as np
 
 TEXTURE_KINDS = ("noise", "stripes", "checkers", "blobs")
 
+BACKGROUNDS = ("plain", "textured", "cluttered", "light")
+"""Table backgrounds: a uniform colour, a procedural texture, a texture with flat distractor
+patches, or a uniform pale table (Cornell's)."""
+
 
 def random_colour(
     rng: np.random.Generator, saturation: tuple[float, float] = (0.2, 1.0)
@@ -171,3 +175,75 @@ def add_distractors(
                 cv2.LINE_AA,
             )
     return image
+
+
+def _saturated(rng: np.random.Generator, size: int) -> np.ndarray:
+    """A strongly saturated uniform colour (saturation 0.7-1) with faint shading."""
+    base = random_colour(rng, saturation=(0.7, 1.0))
+    shade = 0.9 + 0.1 * _value_noise(rng, size, octaves=2)
+    return np.clip(base * shade[..., None], 0, 255).astype(np.uint8)
+
+
+def _dark(rng: np.random.Generator, size: int) -> np.ndarray:
+    """A dark table (value 0.03-0.2: black, navy, dark wood) with faint noise."""
+    hsv = [[[rng.uniform(0, 180), rng.uniform(0.0, 0.6) * 255, rng.uniform(0.03, 0.2) * 255]]]
+    base = cv2.cvtColor(np.uint8(hsv), cv2.COLOR_HSV2RGB)[0, 0].astype(np.float64)
+    shade = 0.8 + 0.4 * _value_noise(rng, size, octaves=3)
+    return np.clip(base * shade[..., None], 0, 255).astype(np.uint8)
+
+
+def _wood(rng: np.random.Generator, size: int) -> np.ndarray:
+    """Wood grain: growth rings of a trunk seen from the side, warped by value noise, in two
+    browns."""
+    u, v = _rotated_coordinates(rng, size)
+    rings = rng.uniform(size / 60, size / 15)
+    warp = _value_noise(rng, size) * rng.uniform(2.0, 8.0) * rings
+    ratio = rng.uniform(0.1, 0.4)  # grain stretched along the board
+    phase = np.sqrt((v - size / 2) ** 2 + (ratio * u) ** 2) + warp
+    grain = (0.5 + 0.5 * np.sin(2 * math.pi * phase / rings)) ** rng.uniform(1.0, 4.0)
+    hue = rng.uniform(8, 20)  # OpenCV hue (0-180): orange-brown
+    light = cv2.cvtColor(
+        np.uint8([[[hue, rng.uniform(0.35, 0.6) * 255, rng.uniform(0.55, 0.9) * 255]]]),
+        cv2.COLOR_HSV2RGB,
+    )[0, 0].astype(np.float64)
+    return _blend(grain, light, light * rng.uniform(0.45, 0.75))
+
+
+def _foam(rng: np.random.Generator, size: int) -> np.ndarray:
+    """Packing foam: a grey, black, blue or pink base with fine cell speckle."""
+    base = [(70, 70, 75), (25, 25, 28), (60, 90, 160), (230, 170, 190)][int(rng.integers(4))]
+    cells = rng.normal(0.0, rng.uniform(0.06, 0.15), (size, size)).astype(np.float32)
+    cells = cv2.GaussianBlur(cells, (0, 0), rng.uniform(0.6, 1.5))
+    shade = 1.0 + cells + 0.1 * (_value_noise(rng, size, octaves=2) - 0.5)
+    return np.clip(np.float64(base) * shade[..., None], 0, 255).astype(np.uint8)
+
+
+def _metal(rng: np.random.Generator, size: int) -> np.ndarray:
+    """Brushed sheet metal: pale grey with streaks along one direction."""
+    u, _ = _rotated_coordinates(rng, size)
+    streaks = rng.random(size * 2).astype(np.float32)
+    streaks = cv2.GaussianBlur(streaks[None], (0, 0), 1.5)[0]
+    line = streaks[np.clip(u.astype(np.int64) + size // 2, 0, 2 * size - 1)]
+    grey = rng.uniform(140, 210)
+    weight = np.clip((line - line.min()) / max(float(np.ptp(line)), 1e-6), 0, 1)
+    return _blend(weight, np.full(3, grey * 0.85), np.full(3, min(grey * 1.15, 255.0)))
+
+
+STYLED_TABLES = {
+    "saturated": _saturated,
+    "dark": _dark,
+    "wood": _wood,
+    "foam": _foam,
+    "metal": _metal,
+}
+"""Table textures of realistic scenes (:class:`pegg.world.SceneStyle`), by name."""
+
+TABLE_STYLES = BACKGROUNDS + tuple(STYLED_TABLES)
+"""Every table a scene may have: the :data:`BACKGROUNDS` and the :data:`STYLED_TABLES`."""
+
+
+def styled_texture(rng: np.random.Generator, size: int, style: str) -> np.ndarray:
+    """A ``(size, size, 3)`` uint8 table texture of one of :data:`STYLED_TABLES`."""
+    if style not in STYLED_TABLES:
+        raise ValueError(f"table style must be one of {', '.join(STYLED_TABLES)}; got {style!r}")
+    return STYLED_TABLES[style](rng, size)

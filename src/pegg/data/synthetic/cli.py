@@ -21,6 +21,11 @@ from pegg.data.synthetic.generator import (
     generate_dataset,
 )
 from pegg.data.synthetic.preview import write_preview
+from pegg.data.synthetic.style_options import (
+    add_style_arguments,
+    preset_defaults,
+    style_from_arguments,
+)
 from pegg.data.synthetic.writers import FORMATS
 from pegg.world import BACKGROUNDS, OBJECT_SETS
 
@@ -65,8 +70,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--preset",
         choices=sorted(PRESETS),
         help="named settings: cornell = one everyday object on a plain pale table in the Cornell "
-        "layout, at most 5 positive and 3 negative rectangles per image, Cornell-long openings "
-        "(flags given explicitly override the preset's)",
+        "layout, at most 5 positive and 3 negative rectangles per image, Cornell-long openings; "
+        "cornell_sl = cornell through the structured-light sensor from 0.6-0.7 m; realistic = "
+        "the realistic training ranges; transfer_* = held-out sets outside them (docs/"
+        "synthetic.md) (flags given explicitly override the preset's)",
     )
     parser.add_argument("--out", help="output folder (omit with --preview to only preview)")
     parser.add_argument("--scenes", type=int, default=240, help="number of scenes (default 240)")
@@ -119,6 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"write a PNG grid of the first scenes with their grasps (default {DEFAULT_PREVIEW})",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_style_arguments(parser)
     return parser
 
 
@@ -128,9 +136,9 @@ def main(argv: list[str] | None = None) -> int:
     labelling: dict = {}
     if args.preset is not None:
         preset = dict(PRESETS[args.preset])
-        labelling = {k: preset.pop(k) for k in ("sampling", "gripper")}
+        labelling = {k: preset.pop(k) for k in ("sampling", "gripper") if k in preset}
         preset["format"] = preset.pop("fmt")
-        parser.set_defaults(**preset)
+        parser.set_defaults(**preset_defaults(preset))
         args = parser.parse_args(argv)
     if args.format is None:
         parser.error("--format is required (or give a --preset)")
@@ -151,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
             views = Views(heights_m=args.camera_heights, max_tilt_deg=args.tilt)
         if views is not None:
             common["views"] = views
+        if (style := style_from_arguments(args)) is not None:
+            common["style"] = style
         if args.out is not None:
             report = generate_dataset(
                 out=args.out,

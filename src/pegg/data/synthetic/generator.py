@@ -13,7 +13,7 @@ import json
 import math
 import multiprocessing
 import time
-from dataclasses import asdict, dataclass, is_dataclass
+from dataclasses import asdict, dataclass, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,31 +35,18 @@ from pegg.labeller import GraspLabels, Gripper, Sampling, sample_grasps
 from pegg.world import (
     BACKGROUNDS,
     OBJECT_SETS,
+    TABLE_STYLES,
     RenderCamera,
     RenderedScene,
+    SceneStyle,
     TabletopWorld,
+    sense,
     stereo_depth,
 )
 
 MAX_ATTEMPTS = 20
 MAX_OBJECTS = 8
 """The most objects a scene may ask for."""
-
-
-PRESETS: dict[str, dict] = {
-    "cornell": {
-        "fmt": "cornell",
-        "objects": (1, 1),
-        "background": "light",
-        "object_set": "everyday",
-        "sampling": Sampling(max_positives=5, max_negatives=3),
-        "gripper": Gripper(margin_m=0.01),
-    },
-}
-"""Named settings of :func:`generate_dataset` (``pegg-synth --preset NAME``). ``cornell``: one
-everyday object on a plain pale table seen from Cornell's camera (the Cornell layout's 0.5 m,
-640x480), labelled like Cornell's human rectangles: at most 5 positives and 3 negatives per
-image, openings 1 cm wider than the object on each side (about 12 px) instead of 5 mm."""
 
 
 def camera_for(fmt: str, size: int) -> RenderCamera:
@@ -109,6 +96,76 @@ class Views:
         return asdict(self)
 
 
+_CORNELL = {
+    "fmt": "cornell",
+    "objects": (1, 1),
+    "background": "light",
+    "object_set": "everyday",
+    "sampling": Sampling(max_positives=5, max_negatives=3),
+    "gripper": Gripper(margin_m=0.01),
+}
+TRAINING_SENSORS = ("stereo", "structured_light", "industrial")
+TRAINING_TABLES = ("plain", "textured", "cluttered", "saturated", "dark", "wood", "foam")
+_REALISTIC_STYLE = SceneStyle(
+    sensors=TRAINING_SENSORS,
+    fov_y_deg=(35.0, 55.0),
+    tables=TRAINING_TABLES,
+    bin_probability=0.3,
+    shiny_probability=0.25,
+    colour_jitter=0.6,
+)
+_REALISTIC = {
+    "fmt": "jacquard",
+    "size": 320,
+    "objects": (1, 5),
+    "background": "cluttered",
+    "object_set": "realistic",
+    "views": Views(heights_m=(0.35, 0.8), max_tilt_deg=15.0),
+    "style": _REALISTIC_STYLE,
+}
+
+
+def _held_out(**changes: Any) -> dict:
+    """The ``realistic`` preset with ``views`` / ``style`` fields or other settings replaced."""
+    preset = dict(_REALISTIC)
+    for key in ("views", "style"):
+        fields = {k: changes.pop(k) for k in list(changes) if hasattr(preset[key], k)}
+        preset[key] = replace(preset[key], **fields)
+    return {**preset, **changes}
+
+
+PRESETS: dict[str, dict] = {
+    "cornell": _CORNELL,
+    "cornell_sl": {
+        **_CORNELL,
+        "views": Views(heights_m=(0.6, 0.7)),
+        "style": SceneStyle(sensors=("structured_light",), fov_y_deg=(45.0, 45.0)),
+    },
+    "realistic": _REALISTIC,
+    "transfer_sensor": _held_out(sensors=("active_stereo",)),
+    "transfer_distance": _held_out(heights_m=(0.85, 1.0)),
+    "transfer_table": _held_out(tables=("metal", "light")),
+    "transfer_objects": _held_out(object_set="random"),
+}
+"""Named settings of :func:`generate_dataset` (``pegg-synth --preset NAME``).
+
+- ``cornell``: one everyday object on a plain pale table seen from Cornell's camera (the Cornell
+  layout's 0.5 m, 640x480), labelled like Cornell's human rectangles: at most 5 positives and 3
+  negatives per image, openings 1 cm wider than the object on each side (about 12 px) instead of
+  5 mm.
+- ``cornell_sl``: ``cornell`` through the ``structured_light`` (Kinect v1-like) sensor from
+  0.6-0.7 m (45 degree vertical, 58 degree horizontal field of view at 640x480).
+- ``realistic``: the training ranges of realistic scenes: 320 px Jacquard layout, 1-5 objects
+  (everyday, tools, household), cameras 0.35-0.8 m above the table with 35-55 degree vertical
+  field of view tilted up to 15 degrees, the :data:`TRAINING_SENSORS` and
+  :data:`TRAINING_TABLES`, bins in 30 % of scenes, 25 % shiny objects, colour jitter 0.6.
+- held-out sets outside those ranges, ``realistic`` otherwise: ``transfer_sensor`` (the
+  ``active_stereo`` sensor), ``transfer_distance`` (cameras 0.85-1.0 m above the table:
+  smaller objects in the image), ``transfer_table`` (``metal`` and ``light`` tables),
+  ``transfer_objects`` (pybullet's ``random`` shapes).
+"""
+
+
 @dataclass
 class GenerationReport:
     """What :func:`generate_dataset` did: scenes written, scenes re-rendered because no grasp was
@@ -133,9 +190,9 @@ class GenerationReport:
 
 @dataclass
 class LabelledScene:
-    """A rendered scene, its stereo-like depth (metres, holes 0), its grasp labels, the renders
-    it took, and the camera that saw it with its tilt ``(tilt_rad, azimuth_rad)`` (``None``:
-    top-down; :class:`Views`)."""
+    """A rendered scene, its sensor depth (metres, holes 0; the stereo-like model unless a
+    style chose another, named ``sensor``), its grasp labels, the renders it took, and the camera
+    that saw it with its tilt ``(tilt_rad, azimuth_rad)`` (``None``: top-down; :class:`Views`)."""
 
     scene: RenderedScene
     stereo: np.ndarray
@@ -143,6 +200,21 @@ class LabelledScene:
     attempts: int
     camera: RenderCamera
     tilt: tuple[float, float] | None = None
+    sensor: str = "stereo"
+
+    def record(self) -> dict:
+        """What the scene's sensor and scale were: the sensor model, ``fx`` (pixels), the
+        camera's height (metres), metres per pixel at the table (height / fx), the vertical
+        field of view and the tilt (degrees)."""
+        fx, height = self.camera.pinhole.fx, self.camera.height_m
+        return {
+            "sensor": self.sensor,
+            "fx": fx,
+            "camera_height_m": height,
+            "metres_per_pixel": height / fx,
+            "fov_y_deg": self.camera.fov_y_deg,
+            "tilt_deg": 0.0 if self.tilt is None else math.degrees(self.tilt[0]),
+        }
 
 
 def scene_rng(seed: int, index: int, attempt: int) -> np.random.Generator:
@@ -176,12 +248,16 @@ def make_scene(
     gripper: Gripper | None = None,
     views: Views | None = None,
     sampling: Sampling | None = None,
+    style: SceneStyle | None = None,
 ) -> LabelledScene:
     """Render and label scene ``index``; re-render (next attempt) until a grasp is found.
 
     ``cluttered`` scenes take the larger of two draws of the object count. ``views`` draws the
     scene's camera pose (after the object count); ``None`` keeps ``camera`` top-down.
-    ``sampling`` sets how many grasps are labelled (``pegg.labeller.Sampling``).
+    ``sampling`` sets how many grasps are labelled (``pegg.labeller.Sampling``). ``style``
+    (:class:`pegg.world.SceneStyle`) draws, after the pose, the field of view, then the scene's
+    table, bin, shininess and colour jitter (:meth:`TabletopWorld.render_scene`), then its
+    sensor model; ``None`` renders the stereo-like depth.
     """
     lo, hi = objects
     for attempt in range(MAX_ATTEMPTS):
@@ -190,14 +266,21 @@ def make_scene(
         if background == "cluttered":
             count = max(count, int(rng.integers(lo, hi + 1)))
         view, tilt = (camera, None) if views is None else views.draw(rng, camera)
-        scene = world.render_scene(rng, view, count, object_set, background, tilt)
+        sensor = "stereo"
+        if style is None:
+            scene = world.render_scene(rng, view, count, object_set, background, tilt)
+            stereo = stereo_depth(scene.depth, view.pinhole.fx, rng)
+        else:
+            view = style.draw_camera(rng, view)
+            scene = world.render_scene(rng, view, count, object_set, background, tilt, style)
+            sensor = style.draw_sensor(rng)
+            stereo = sense(sensor, scene.depth, view.pinhole.fx, rng, scene.rgb, scene.shiny)
         fx = view.pinhole.fx
-        stereo = stereo_depth(scene.depth, fx, rng)
         # a tilted table is no longer at one depth: its nearest point bounds the free-table test
         table_depth = view.height_m if tilt is None else float(scene.depth[scene.labels == 0].min())
         labels = sample_grasps(scene.depth, scene.labels, table_depth, fx, rng, gripper, sampling)
         if len(labels.positives) > 0:
-            return LabelledScene(scene, stereo, labels, attempt + 1, view, tilt)
+            return LabelledScene(scene, stereo, labels, attempt + 1, view, tilt, sensor)
     raise RuntimeError(
         f"scene {index} (seed {seed}): no grasp found in {MAX_ATTEMPTS} renders; "
         "check the gripper range against the object sizes"
@@ -218,13 +301,15 @@ class _Job:
     gripper: Gripper
     views: Views | None
     sampling: Sampling | None
+    style: SceneStyle | None = None
 
 
 _worker_state: dict = {}
 
 
-def _write_scene(world: TabletopWorld, job: _Job, index: int) -> tuple[int, int, int]:
-    """Render, label and write scene ``index``: its attempts, positives and negatives."""
+def _write_scene(world: TabletopWorld, job: _Job, index: int) -> tuple[int, int, int, dict]:
+    """Render, label and write scene ``index``: its attempts, positives, negatives and
+    :meth:`LabelledScene.record` (with its ``index``)."""
     sample = make_scene(
         world,
         job.camera,
@@ -236,11 +321,13 @@ def _write_scene(world: TabletopWorld, job: _Job, index: int) -> tuple[int, int,
         job.gripper,
         job.views,
         job.sampling,
+        job.style,
     )
     make_writer(job.fmt, job.root, job.camera).write(
         index, sample.scene, sample.stereo, sample.labels
     )
-    return sample.attempts, len(sample.labels.positives), len(sample.labels.negatives)
+    counts = sample.attempts, len(sample.labels.positives), len(sample.labels.negatives)
+    return *counts, {"index": index, **sample.record()}
 
 
 def _start_worker(job: _Job) -> None:
@@ -248,7 +335,7 @@ def _start_worker(job: _Job) -> None:
     _worker_state["job"] = job
 
 
-def _worker_scene(index: int) -> tuple[int, int, int]:
+def _worker_scene(index: int) -> tuple[int, int, int, dict]:
     return _write_scene(_worker_state["world"], _worker_state["job"], index)
 
 
@@ -341,6 +428,7 @@ def generate_dataset(
     sampling: Sampling | None = None,
     gripper: Gripper | None = None,
     workers: int = 1,
+    style: SceneStyle | None = None,
 ) -> GenerationReport:
     """Write ``scenes`` synthetic scenes in the ``fmt`` layout (``jacquard`` or ``cornell``) under
     ``out``.
@@ -352,11 +440,14 @@ def generate_dataset(
     scenes). ``views`` draws a camera pose per scene (heights, tilts), ``sampling`` and
     ``gripper`` set the labelling (defaults: ``pegg.labeller``'s). A folder already holding a
     dataset is refused unless ``overwrite``, which deletes only the files this generator wrote
-    there. The manifest records :func:`generation_arguments` of the call.
+    there. The manifest records :func:`generation_arguments` of the call. ``style``
+    (:class:`pegg.world.SceneStyle`) makes realistic scenes (sensor models, fields of view,
+    table styles, bins, shiny objects, colour jitter; :data:`PRESETS` ``realistic``); its
+    datasets' ``camera.json`` also records the style and each scene's sensor and scale.
     """
     arguments = dict(locals())  # first: locals() holds exactly the arguments
     check_choice("format", fmt, FORMATS)
-    check_choice("background", background, BACKGROUNDS)
+    check_choice("background", background, BACKGROUNDS if style is None else TABLE_STYLES)
     check_choice("object set", object_set, OBJECT_SETS)
     objects = check_objects(objects)
     if scenes < 1:
@@ -396,17 +487,24 @@ def generate_dataset(
 
     start = time.perf_counter()
     regenerated = grasps = negatives = 0
-    job = _Job(fmt, root, camera, seed, objects, background, object_set, gripper, views, sampling)
+    job = _Job(
+        fmt, root, camera, seed, objects, background, object_set, gripper, views, sampling, style
+    )
     bar = tqdm(total=scenes, desc=f"pegg-synth {fmt}", unit="scene", disable=not progress)
-    for attempts, positives, negative_count in _run_jobs(job, scenes, workers):
+    records = []
+    for attempts, positives, negative_count, record in _run_jobs(job, scenes, workers):
+        records.append(record)
         regenerated += attempts - 1
         grasps += positives
         negatives += negative_count
         bar.update()
     bar.close()
-    (root / CAMERA_FILE).write_text(
-        json.dumps(camera_record(fmt, camera, gripper), indent=2) + "\n"
-    )
+    record = camera_record(fmt, camera, gripper)
+    if style is not None:
+        record["sensor_depth"] = "the stereo depth files hold each scene's sensor model's depth"
+        record["style"] = style.to_json()
+        record["scenes"] = sorted(records, key=lambda r: r["index"])
+    (root / CAMERA_FILE).write_text(json.dumps(record, indent=2) + "\n")
     manifest["complete"] = True
     write_manifest(root, manifest)
     return GenerationReport(
@@ -417,6 +515,8 @@ def generate_dataset(
 __all__ = [
     "MAX_OBJECTS",
     "PRESETS",
+    "TRAINING_SENSORS",
+    "TRAINING_TABLES",
     "GenerationReport",
     "LabelledScene",
     "Views",

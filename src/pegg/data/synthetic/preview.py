@@ -1,6 +1,6 @@
 """A PNG grid of synthetic scenes with their grasp labels drawn, to check the labels by eye.
 
-Each scene shows two tiles: the RGB image and the stereo-like depth (holes black), both with
+Each scene shows two tiles: the RGB image and the sensor depth (holes black), both with
 grasp rectangles whose opening edges are green and whose jaws are red.
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 from pegg.data.synthetic.generator import LabelledScene, Views, camera_for, make_scene
 from pegg.geometry import scale_rectangles
 from pegg.labeller import Gripper, Sampling
-from pegg.world import TabletopWorld
+from pegg.world import SceneStyle, TabletopWorld
 
 OPENING_COLOUR = (40, 220, 40)  # RGB
 JAW_COLOUR = (235, 30, 30)
@@ -97,6 +97,7 @@ def write_preview(
     views: Views | None = None,
     sampling: Sampling | None = None,
     gripper: Gripper | None = None,
+    style: SceneStyle | None = None,
 ) -> Path:
     """Render the first ``scenes`` scenes of the dataset these arguments define and save the grid
     as a PNG at ``path``; return the path."""
@@ -104,7 +105,17 @@ def write_preview(
     with TabletopWorld() as world:
         samples = [
             make_scene(
-                world, camera, seed, i, objects, background, object_set, gripper, views, sampling
+                world,
+                camera,
+                seed,
+                i,
+                objects,
+                background,
+                object_set,
+                gripper,
+                views,
+                sampling,
+                style,
             )
             for i in range(scenes)
         ]
