@@ -32,7 +32,7 @@ from pegg.sim.attempt import execute_grasp
 from pegg.sim.config import SimConfig
 from pegg.sim.robot import GL_FROM_CV
 from pegg.sim.world import GraspWorld
-from pegg.world import RENDERER_AXIS_SHIFT, RenderCamera
+from pegg.world import RENDERER_AXIS_SHIFT, RenderCamera, SceneStyle
 
 __all__ = ["PhysicsChecker", "camera_pose"]
 
@@ -78,6 +78,8 @@ class PhysicsChecker:
         )
         sampling = manifest.get("sampling")
         self.sampling = None if sampling is None else Sampling(**sampling)
+        style = manifest.get("style")
+        self.style = None if style is None else SceneStyle(**style)
         self.labels = jacquard_label_files(self.root)
 
     def scene_of(self, image: int | str | Path) -> int:
@@ -105,6 +107,7 @@ class PhysicsChecker:
                 m["object_set"],
                 views=self.views,
                 sampling=self.sampling,
+                style=self.style,
             )
             world.add_gripper()
             scaled = Grasps(
