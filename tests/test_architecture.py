@@ -27,6 +27,8 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
             "pegg.viz",
             "pegg.world",
             "pegg.labeller",
+            "pegg.scale",
+            "pegg.plausibility",
         ),
     ),
     ("data", ("pegg.data",)),

@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["PinholeCamera"]
+__all__ = ["PinholeCamera", "robust_depth"]
 
 
 @dataclass(frozen=True)
@@ -77,3 +77,16 @@ class PinholeCamera:
     def to_json(self) -> dict:
         """``width, height, fx, fy, cx, cy`` as a JSON-ready dict."""
         return asdict(self)
+
+
+def robust_depth(depth: np.ndarray, row: float, col: float, radius: int = 2) -> float:
+    """Median z-depth (metres) of the ``(2 radius + 1)``-square window around pixel
+    ``(row, col)``, ignoring holes (zero, negative or non-finite); ``nan`` if all are holes."""
+    depth = np.asarray(depth)
+    r, c = int(round(float(row))), int(round(float(col)))
+    window = depth[
+        max(0, r - radius) : r + radius + 1,
+        max(0, c - radius) : c + radius + 1,
+    ]
+    valid = window[np.isfinite(window) & (window > 0)]
+    return float(np.median(valid)) if valid.size else math.nan

@@ -56,6 +56,13 @@ def _parser() -> argparse.ArgumentParser:
         help="input side in pixels (default: from the release folder's name, else the "
         "original training script's default: PEGG-Net 480, GR-ConvNet 224, GG-CNN(2) 300)",
     )
+    parser.add_argument(
+        "--scale",
+        type=float,
+        metavar="M_PER_PX",
+        help="metres per input pixel at the grasp plane the network was trained at (default: "
+        "the nominal value of the dataset the release folder names, else Cornell's, 0.0011)",
+    )
     parser.add_argument("--force", action="store_true", help="overwrite an existing --out")
     parser.add_argument("--debug", action="store_true", help="keep the traceback of an error")
     return parser
@@ -75,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         _check_output(Path(args.out), args.force)
-        module = import_weights(args.src, args.model, args.modality, args.input_size)
+        module = import_weights(args.src, args.model, args.modality, args.input_size, args.scale)
         out = save_imported(module, args.out, overwrite=args.force)
     except UserError as error:
         if args.debug or full_tracebacks():
@@ -92,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         f"  network: {source['network']} ({hp.model['name']}: {options})\n"
         f"  modality {hp.modality}, input {hp.input_size} px ({source['input_size_from']})\n"
         f"  from {source['source']} ({source['format']}; sha256 {source['sha256'][:16]}...)\n"
+        f"  scale {module.training_scale.describe()}\n"
         f"evaluate: python eval.py ckpt_path={out} data=<cornell|jacquard> data.root=<dataset>"
     )
     return 0

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pegg.camera import PinholeCamera
+from pegg.camera import PinholeCamera, robust_depth
 from pegg.geometry import Grasps, wrap_angle
 
 __all__ = [
@@ -193,19 +193,6 @@ def world_to_pixel(
     """Pixel ``(rows, cols)`` and z-depths ``(...,)`` of world points ``(..., 3)`` (metres):
     the inverse of ``K.back_project`` followed by :func:`camera_to_world`."""
     return K.project(camera_to_world(points, invert_pose(T_world_camera)))
-
-
-def robust_depth(depth: np.ndarray, row: float, col: float, radius: int = 2) -> float:
-    """Median z-depth (metres) of the ``(2 radius + 1)``-square window around pixel
-    ``(row, col)``, ignoring holes (zero, negative or non-finite); ``nan`` if all are holes."""
-    depth = np.asarray(depth)
-    r, c = int(round(float(row))), int(round(float(col)))
-    window = depth[
-        max(0, r - radius) : r + radius + 1,
-        max(0, c - radius) : c + radius + 1,
-    ]
-    valid = window[np.isfinite(window) & (window > 0)]
-    return float(np.median(valid)) if valid.size else math.nan
 
 
 def grasp_rotation(theta: float, R_world_camera: np.ndarray) -> np.ndarray:

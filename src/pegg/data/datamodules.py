@@ -35,7 +35,12 @@ from pegg.data.jacquard import (
     first_jacquard_sample,
     image_side,
 )
-from pegg.data.manifest import IncompleteDatasetError, check_complete, read_manifest
+from pegg.data.manifest import (
+    CAMERA_FILE,
+    IncompleteDatasetError,
+    check_complete,
+    read_manifest,
+)
 from pegg.data.normalise import channels_for, check_modality, needs_depth, needs_rgb
 from pegg.data.prepared import (
     MANIFEST,
@@ -49,7 +54,8 @@ from pegg.data.prepared import (
     prepared_location,
 )
 from pegg.data.splits import SPLITS, split_indices
-from pegg.errors import ConfigError
+from pegg.errors import ConfigError, DataError
+from pegg.scale import TrainingScale, cornell_scale, jacquard_scale, synthetic_scale
 
 __all__ = ["CornellDataModule", "GraspDataModule", "JacquardDataModule", "SyntheticDataModule"]
 
@@ -352,6 +358,10 @@ class CornellDataModule(GraspDataModule):
         fit, val = split_indices(len(train), self.split, self.train_fraction, 0, self.seed)
         return [train[i] for i in fit], [train[i] for i in val], held
 
+    def training_scale(self) -> TrainingScale:
+        """Cornell's nominal metres per input pixel (:func:`pegg.scale.cornell_scale`)."""
+        return cornell_scale()
+
     def _split_text(self) -> str:
         return f"{self.split}-wise split fold {self.fold}"
 
@@ -422,6 +432,10 @@ class JacquardDataModule(GraspDataModule):
 
     def _prepared_settings(self) -> PreparedSettings:
         return PreparedSettings("jacquard", self.input_size, self.modality, self.depth)
+
+    def training_scale(self) -> TrainingScale:
+        """Jacquard's nominal metres per input pixel (:func:`pegg.scale.jacquard_scale`)."""
+        return jacquard_scale(self.input_size)
 
     def _split_text(self) -> str:
         limit = f", first {self.limit}" if self.limit else ""
@@ -599,6 +613,17 @@ class SyntheticDataModule(L.LightningDataModule):
     @property
     def test_dataset(self) -> GraspDataset | None:
         return self._module.test_dataset if self._module else None
+
+    def training_scale(self) -> TrainingScale:
+        """Metres per input pixel of this set (:func:`pegg.scale.synthetic_scale`), from the
+        generated ``camera.json`` and the camera heights and tilt of the generation."""
+        path = self.root / CAMERA_FILE
+        try:
+            camera = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise DataError(f"{path}: cannot read the synthetic set's camera ({error})") from None
+        input_size = int(self._kwargs.get("input_size", 224))
+        return synthetic_scale(camera, self.format, input_size, self.camera_heights, self.tilt)
 
     def describe(self) -> str:
         """One line: the generation settings and the wrapped module's summary."""

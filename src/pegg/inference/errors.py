@@ -5,7 +5,14 @@ from __future__ import annotations
 
 from pegg.errors import UserError
 
-__all__ = ["BackendUnavailable", "InputError"]
+__all__ = [
+    "BackendUnavailable",
+    "FrameSizeError",
+    "InputError",
+    "IntrinsicsError",
+    "PlaneDistanceError",
+    "RegionError",
+]
 
 
 class InputError(UserError, ValueError):
@@ -18,3 +25,28 @@ class BackendUnavailable(InputError, ImportError):
     """An inference backend whose runtime is not installed; the message says what to install."""
 
     kind = "missing backend"
+
+
+class IntrinsicsError(InputError):
+    """Camera intrinsics that cannot be: a focal length <= 0, a principal point outside the
+    frame, or a camera of another image size."""
+
+    kind = "intrinsics error"
+
+
+class PlaneDistanceError(InputError):
+    """A working plane fitted at an implausible distance (usually a wrong depth scale)."""
+
+    kind = "depth scale error"
+
+
+class RegionError(InputError):
+    """A region of interest outside the frame, or a workspace mask of another size."""
+
+    kind = "region error"
+
+
+class FrameSizeError(InputError):
+    """A depth image of another size than the colour image of the same frame."""
+
+    kind = "frame size error"

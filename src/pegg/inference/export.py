@@ -10,8 +10,10 @@ random input, and writes into the output folder
   OpenVINO ``rt_info`` under the key ``pegg``), so the file alone is enough.
 
 The metadata (:func:`read_metadata`) names the model and its options, the modality, input size,
-channel order, normalisation and crop, the output maps and the opening scale, the precision the
-file is meant to run in, the pegg version and the source checkpoint. Files appear all at once
+channel order, normalisation and crop, the output maps and the opening scale, the scale the
+network was trained at (``pegg_scale``: metres per input pixel at the grasp plane, nominal and
+range, :mod:`pegg.scale`; ``null`` when its checkpoint records none), the precision the file is
+meant to run in, the pegg version and the source checkpoint. Files appear all at once
 (they are written to a temporary folder beside the output and moved into it) and existing ones
 are never replaced unless ``force``.
 """
@@ -39,6 +41,7 @@ from pegg.data.normalise import (
     normalise_rgb,
 )
 from pegg.encoding import MAP_NAMES, OPENING_SCALE
+from pegg.scale import SCALE_KEY
 from pegg.inference.errors import InputError
 from pegg.inference.files import check_free, staged_folder
 from pegg.inference.folding import fold_batchnorm
@@ -130,6 +133,7 @@ def make_metadata(network: Network, fmt: str, precision: str, max_error: float) 
         f"{_first_line(resize_square.__doc__)})",
         "outputs": list(MAP_NAMES),
         "opening_scale": OPENING_SCALE,
+        SCALE_KEY: None if network.scale is None else network.scale.to_json(),
         "batchnorm_folded": True,
         "export_format": fmt,
         "precision": precision,

@@ -18,6 +18,7 @@ from pegg.data.normalise import MODALITIES, channels_for, check_modality
 from pegg.inference.errors import InputError
 from pegg.models import get_model_class
 from pegg.models.registry import available_models
+from pegg.scale import TrainingScale
 
 __all__ = ["Network", "check_input_size", "load_network", "model_name_of"]
 
@@ -29,7 +30,8 @@ class Network:
     ``model``: registry name; ``options``: its ``build_model`` options (without
     ``in_channels``); ``modality``: ``d``, ``rgb`` or ``rgbd``; ``input_size``: side (pixels) of
     the square input it runs at; ``source``: where it came from (a checkpoint path or a
-    description).
+    description); ``scale``: the metres per input pixel it was trained at (:mod:`pegg.scale`;
+    ``None`` when its checkpoint does not record one).
     """
 
     net: nn.Module
@@ -38,6 +40,7 @@ class Network:
     input_size: int
     options: dict[str, Any] = field(default_factory=dict)
     source: str = "in-memory module"
+    scale: TrainingScale | None = None
 
     @property
     def in_channels(self) -> int:
@@ -100,12 +103,14 @@ def load_network(
     overrides the size; ``modality`` must agree). A bare network takes ``modality`` (default:
     the one with its number of input channels) and needs ``input_size``.
     """
+    scale = None
     if isinstance(source, (str, Path)):
-        net, model, options, trained, size = _from_module(_load_checkpoint(source))
-        origin = str(source)
+        module = _load_checkpoint(source)
+        net, model, options, trained, size = _from_module(module)
+        origin, scale = str(source), module.training_scale
     elif isinstance(source, nn.Module) and hasattr(source, "hparams") and hasattr(source, "net"):
         net, model, options, trained, size = _from_module(source)
-        origin = "in-memory GraspModule"
+        origin, scale = "in-memory GraspModule", getattr(source, "training_scale", None)
     elif isinstance(source, nn.Module):
         net, model, options, origin = source, model_name_of(source), {}, "in-memory module"
         channels = int(getattr(source, "in_channels", 0))
@@ -135,4 +140,4 @@ def load_network(
             f"{origin}: the network has {channels} input channels but modality {trained!r} "
             f"has {channels_for(trained)}"
         )
-    return Network(net.eval(), model, trained, size, options, origin)
+    return Network(net.eval(), model, trained, size, options, origin, scale)

@@ -13,11 +13,18 @@ One predictor serves every consumer (the closed-loop controller, the simulator, 
    Gaussian smoothing);
 4. ``detect``: :func:`pegg.detection.detect_grasps` (the best ``k`` peaks), mapped back
    to the frame's pixels.
+
+Depth holes (zero, negative, NaN) are filled first, by the one function ``pegg-predict``'s
+file reading uses (:func:`pegg.inference.images.fill_depth_holes`). Given the frame's
+``intrinsics``, :meth:`GraspPredictor.predict` instead works at the network's training scale
+(:mod:`pegg.inference.metric`: plane fit, resampling, batched tiles, grasps in metres); without
+them it warns once (:class:`ScaleWarning`) that the centred crop ignores the scale.
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,14 +33,17 @@ import numpy as np
 import torch
 from torch import nn
 
+from pegg.camera import PinholeCamera
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
 from pegg.inference.crop import InputCrop
-from pegg.inference.errors import InputError
+from pegg.inference.errors import FrameSizeError, InputError
 from pegg.inference.export import find_exported, format_of, is_exported, read_metadata
 from pegg.inference.folding import fold_batchnorm
+from pegg.inference.images import fill_depth_holes
+from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.network import Network, load_network
 from pegg.inference.runtimes import (
     OnnxRuntime,
@@ -46,12 +56,22 @@ from pegg.inference.runtimes import (
     openvino_model,
 )
 from pegg.models import GraspMaps
+from pegg.scale import SCALE_KEY, TrainingScale
 
-__all__ = ["PREDICTION_STAGES", "GraspPredictor", "Prediction", "prepare_input"]
+__all__ = ["PREDICTION_STAGES", "GraspPredictor", "Prediction", "ScaleWarning", "prepare_input"]
 
 PREDICTION_STAGES = ("input", "network", "postprocess", "detect")
 """The timed stages of :meth:`GraspPredictor.predict` (module docstring)."""
 _NATIVE = {"onnx": "onnxruntime", "openvino": "openvino"}
+NO_SCALE = (
+    "no intrinsics: the frame's largest centred square is resized to the network's input "
+    "whatever the camera's distance, so the grasps are not at the scale the network was trained "
+    "at, and openings are in pixels only (give intrinsics= for metric-scale grasps)"
+)
+
+
+class ScaleWarning(UserWarning):
+    """A prediction without intrinsics: no metric scale (see :data:`NO_SCALE`)."""
 
 
 @dataclass
@@ -87,14 +107,17 @@ def prepare_input(
     rgb: np.ndarray | None, depth: np.ndarray | None, modality: str, input_size: int
 ) -> tuple[torch.Tensor, InputCrop]:
     """The network input ``(1, C, S, S)`` of a frame and its crop: ``rgb`` ``(H, W, 3)`` uint8
-    and ``depth`` ``(H, W)`` metres (the ones ``modality`` needs; holes filled, as training saw
-    them), cut to the largest centred square, resized to ``input_size`` and normalised."""
+    and ``depth`` ``(H, W)`` metres (the ones ``modality`` needs; holes, zero or NaN, are
+    filled as ``pegg-predict`` fills them: :func:`~pegg.inference.images.fill_depth_holes`),
+    cut to the largest centred square, resized to ``input_size`` and normalised."""
+    if depth is not None and needs_depth(modality):
+        depth = fill_depth_holes(depth)
     image = depth if needs_depth(modality) else rgb
     if image is None:
         need = "depth" if needs_depth(modality) else "rgb"
         raise InputError(f"modality {modality!r} needs {need}=; got None")
     if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
-        raise InputError(
+        raise FrameSizeError(
             f"rgb {rgb.shape[:2]} and depth {depth.shape[:2]} differ in size; they must be "
             "registered images of one camera"
         )
@@ -125,6 +148,9 @@ class GraspPredictor:
             export runs at the input size it was exported for.
         k, min_distance, threshold: ``detect_grasps`` options (defaults of
             ``docs/protocol.md``: 1, 20, 0.2).
+        scale: metres per input pixel the network was trained at (a
+            :class:`~pegg.scale.TrainingScale` or a number), overriding the checkpoint's or
+            export's record (:attr:`scale`); metric-scale prediction needs one.
     """
 
     def __init__(
@@ -139,7 +165,9 @@ class GraspPredictor:
         k: int = 1,
         min_distance: int = 20,
         threshold: float | None = 0.2,
+        scale: TrainingScale | float | None = None,
     ) -> None:
+        self._warned = False
         self.detection = {"k": int(k), "min_distance": int(min_distance), "threshold": threshold}
         if isinstance(source, (str, Path)) and is_exported(source):
             path = find_exported(source)
@@ -166,6 +194,8 @@ class GraspPredictor:
             self.metadata = meta
             self.model, self.modality = str(meta["model"]), str(meta["modality"])
             self.input_size, self.source = int(meta["input_size"]), str(path)
+            recorded = meta.get(SCALE_KEY)
+            self.scale = None if recorded is None else TrainingScale.from_json(recorded, str(path))
             self.network: Network | None = None
             self.runtime = self._runtime(backend, path, precision, device, threads)
         else:
@@ -175,7 +205,12 @@ class GraspPredictor:
             self.network, self.metadata = network, {}
             self.model, self.modality = network.model, network.modality
             self.input_size, self.source = network.input_size, network.source
+            self.scale = network.scale
             self.runtime = self._runtime(backend, network, precision, device, threads)
+        if scale is not None:
+            self.scale = (
+                scale if isinstance(scale, TrainingScale) else TrainingScale.given(scale, "given")
+            )
 
     def _runtime(
         self, backend: str, model: Path | Network, precision: str, device: str, threads: int | None
@@ -224,8 +259,26 @@ class GraspPredictor:
         rgb: np.ndarray | None = None,
         depth: np.ndarray | None = None,
         k: int | None = None,
-    ) -> Prediction:
-        """The best ``k`` (default: the predictor's) grasps of one frame (see :meth:`prepare`)."""
+        intrinsics: PinholeCamera | None = None,
+        roi: tuple[int, int, int, int] | None = None,
+        workspace_mask: np.ndarray | None = None,
+        depth_input: str = "depth",
+    ) -> Prediction | MetricPrediction:
+        """The best ``k`` (default: the predictor's) grasps of one frame.
+
+        With ``intrinsics`` (the frame's camera): at the network's training scale, over the
+        ``roi`` ``(x, y, w, h)`` and/or boolean ``workspace_mask`` (:meth:`predict_metric`).
+        Without: the centred crop (:meth:`prepare`), after a :class:`ScaleWarning` (once).
+        """
+        if intrinsics is not None:
+            return self.predict_metric(
+                rgb, depth, intrinsics, k, roi, workspace_mask, depth_input
+            )
+        if roi is not None or workspace_mask is not None:
+            raise InputError("roi= and workspace_mask= need intrinsics= (metric-scale prediction)")
+        if not self._warned:
+            warnings.warn(NO_SCALE, ScaleWarning, stacklevel=2)
+            self._warned = True
         t0 = time.perf_counter()
         x, crop = self.prepare(rgb, depth)
         t1 = time.perf_counter()
@@ -241,6 +294,38 @@ class GraspPredictor:
         quality, angle, opening = (m[0] for m in post)
         return Prediction(
             _numpy_grasps(in_image), found, raw, quality, angle, opening, crop, timings
+        )
+
+    def predict_metric(
+        self,
+        rgb: np.ndarray | None,
+        depth: np.ndarray,
+        intrinsics: PinholeCamera,
+        k: int | None = None,
+        roi: tuple[int, int, int, int] | None = None,
+        workspace_mask: np.ndarray | None = None,
+        depth_input: str = "depth",
+    ) -> MetricPrediction:
+        """The best ``k`` grasps of a frame at the network's training scale, in frame pixels
+        and metres (:func:`pegg.inference.metric.predict_metric`)."""
+        if self.scale is None:
+            raise InputError(
+                f"{self.source}: records no training scale (metres per input pixel); give "
+                "GraspPredictor(..., scale=M_PER_PX)"
+            )
+        options = {**self.detection, **({} if k is None else {"k": int(k)})}
+        return predict_metric(
+            self.maps,
+            self.modality,
+            self.input_size,
+            self.scale,
+            rgb,
+            depth,
+            intrinsics,
+            roi,
+            workspace_mask,
+            depth_input=depth_input,
+            **options,
         )
 
     __call__ = predict

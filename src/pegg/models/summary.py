@@ -8,6 +8,8 @@ import torch
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
+from pegg.scale import TrainingScale
+
 __all__ = ["count_flops", "count_parameters", "model_summary"]
 
 
@@ -50,8 +52,14 @@ def count_flops(model: nn.Module, in_channels: int, input_size: int | tuple[int,
     return int(counter.get_total_flops())
 
 
-def model_summary(model: nn.Module, in_channels: int, input_size: int | tuple[int, int]) -> str:
-    """A short table: model name, input shape, parameters, GFLOPs and each output's shape."""
+def model_summary(
+    model: nn.Module,
+    in_channels: int,
+    input_size: int | tuple[int, int],
+    scale: TrainingScale | None = None,
+) -> str:
+    """A short table: model name, input shape, parameters, GFLOPs, each output's shape and,
+    when known, the ``scale`` it is trained at (metres per input pixel, :mod:`pegg.scale`)."""
     x = _probe(model, in_channels, input_size)
     counter = FlopCounterMode(display=False)
     out = _eval_forward(model, x, counter)
@@ -62,6 +70,7 @@ def model_summary(model: nn.Module, in_channels: int, input_size: int | tuple[in
         ("parameters", f"{count_parameters(model):,}"),
         ("GFLOPs", f"{counter.get_total_flops() / 1e9:.2f}"),
         *((f"out {name}", str(tuple(t.shape))) for name, t in zip(names, out, strict=True)),
+        *([("scale", scale.describe())] if scale is not None else []),
     ]
     width = max(len(key) for key, _ in rows)
     return "\n".join(f"{key:<{width}}  {value}" for key, value in rows)

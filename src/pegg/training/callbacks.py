@@ -17,11 +17,13 @@ from pegg.viz import save_png
 
 
 class NetworkSummary(L.Callback):
-    """Prints parameters and FLOPs of the network at its input size when fitting starts."""
+    """Prints parameters and FLOPs of the network at its input size, and the scale it is trained
+    at (metres per input pixel, :mod:`pegg.scale`), when fitting starts."""
 
     def on_fit_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         hp = pl_module.hparams
-        text = model_summary(pl_module.net, hp.model["in_channels"], hp.input_size)
+        scale = getattr(pl_module, "training_scale", None)
+        text = model_summary(pl_module.net, hp.model["in_channels"], hp.input_size, scale)
         rank_zero_info(f"{hp.model['name']} ({hp.modality}, {hp.input_size} px)\n{text}")
 
 

@@ -18,10 +18,18 @@ import lightning.pytorch as pl
 import torch
 
 from pegg.errors import CheckpointError
+from pegg.models.shipped import PREFIX, pretrained_card
+from pegg.scale import SCALE_KEY, TrainingScale
 from pegg.training.checks import check_checkpoint
 from pegg.training.module import GraspModule
 
-__all__ = ["check_resumable", "load_module", "read_checkpoint", "save_checkpoint"]
+__all__ = [
+    "check_resumable",
+    "checkpoint_scale",
+    "load_module",
+    "read_checkpoint",
+    "save_checkpoint",
+]
 
 #: The hyperparameters every ``GraspModule`` checkpoint holds (what evaluation reads first).
 REQUIRED_HPARAMS = ("model", "modality", "input_size")
@@ -81,6 +89,19 @@ def _load_weights(module: GraspModule, state: dict[str, Any], key: str, path: An
         ) from None
 
 
+def checkpoint_scale(state: Mapping[str, Any], path: str | Path) -> TrainingScale | None:
+    """The training scale a checkpoint records (its ``pegg_scale`` entry; for a shipped
+    ``pretrained:<name>`` without one, its model card's), or ``None``."""
+    where = f"{path}: {SCALE_KEY}"
+    if SCALE_KEY in state:
+        return TrainingScale.from_json(state[SCALE_KEY], where)
+    if str(path).startswith(PREFIX):
+        card = pretrained_card(str(path)[len(PREFIX) :])
+        if SCALE_KEY in card:
+            return TrainingScale.from_json(card[SCALE_KEY], where)
+    return None
+
+
 def load_module(
     path: str | Path, map_location: str | torch.device = "cpu", key: str = "ckpt_path"
 ) -> GraspModule:
@@ -103,6 +124,7 @@ def load_module(
             f"{EXPECTED}"
         ) from None
     _load_weights(module, state, key, path)
+    module.training_scale = checkpoint_scale(state, path)
     return module.to(torch.device(map_location))
 
 
@@ -141,6 +163,7 @@ def save_checkpoint(
         "pytorch-lightning_version": pl.__version__,
         "state_dict": module.state_dict(),
         "hyper_parameters": dict(module.hparams),
+        **({} if module.training_scale is None else {SCALE_KEY: module.training_scale.to_json()}),
         **(extra or {}),
     }
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,9 @@
 The checkpoint is Lightning's format (``state_dict`` + ``hyper_parameters``), so ``eval.py
 ckpt_path=...``, ``python -m pegg.sim --ckpt ...`` and ``GraspModule.load_from_checkpoint`` take
 it like a trained one; its ``imported_from`` entry records the source file, its sha256, its format
-and what its release folder's name says.
+and what its release folder's name says, and its ``pegg_scale`` entry the metres per input pixel
+the network was trained at (:mod:`pegg.scale`): given, or the nominal value of the dataset the
+release folder names (Cornell when it names none: the lineage's reference dataset).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from pathlib import Path
 
 from pegg.data.normalise import MODALITIES, channels_for
 from pegg.models.released import ReleasedWeights, read_released
+from pegg.scale import TrainingScale, nominal_scale
 from pegg.training.checkpoint import save_checkpoint
 from pegg.training.checks import ConfigError, check_input_size, check_modality, input_multiple
 from pegg.training.module import GraspModule
@@ -54,18 +57,28 @@ def _input_size(released: ReleasedWeights, input_size: int | None) -> tuple[int,
     return check_input_size(size, name, input_multiple(name), key="input_size"), origin
 
 
+def _scale(released: ReleasedWeights, scale: float | None, input_size: int) -> TrainingScale:
+    """``scale`` (metres per input pixel) as given, else the lineage's nominal value."""
+    if scale is not None:
+        return TrainingScale.given(scale, "given with --scale")
+    return nominal_scale(released.folder.get("dataset", "cornell"), input_size)
+
+
 def import_weights(
     path: str | Path,
     model: str | None = None,
     modality: str | None = None,
     input_size: int | None = None,
+    scale: float | None = None,
 ) -> GraspModule:
     """A ``GraspModule`` (eval mode) holding released weights (``pegg.models.read_released``).
 
     ``model``, ``modality`` (``d``, ``rgb``, ``rgbd``) and ``input_size`` (pixels) override what
     is detected: the network from the file, the modality from its input channels, the size from
-    the release folder's name (PEGG-Net) or the original training script's default. The module's
-    ``imported_from`` attribute records the provenance that ``save_imported`` writes.
+    the release folder's name (PEGG-Net) or the original training script's default; ``scale``
+    (metres per input pixel) the nominal training scale (module docstring). The module's
+    ``imported_from`` attribute records the provenance that ``save_imported`` writes, its
+    ``training_scale`` the scale.
     Raises ``ReleasedWeightsError`` for a file it cannot use, ``ConfigError`` for an option.
     """
     released = read_released(path, model)
@@ -73,6 +86,7 @@ def import_weights(
     size, origin = _input_size(released, input_size)
     module = GraspModule(model=released.model, modality=modality, input_size=size)
     module.net.load_state_dict(released.state_dict, strict=True)
+    module.training_scale = _scale(released, scale, size)
     module.imported_from = {
         "source": str(Path(path).resolve()),
         "sha256": released.sha256,
@@ -85,6 +99,7 @@ def import_weights(
 
 
 def save_imported(module: GraspModule, out: str | Path, overwrite: bool = False) -> Path:
-    """Write an imported module as a checkpoint at ``out`` with its ``imported_from`` entry
-    (``pegg.training.checkpoint.save_checkpoint``: atomic, no overwrite unless asked)."""
+    """Write an imported module as a checkpoint at ``out`` with its ``imported_from`` and
+    ``pegg_scale`` entries (``pegg.training.checkpoint.save_checkpoint``: atomic, no overwrite
+    unless asked)."""
     return save_checkpoint(module, out, overwrite, {IMPORT_KEY: dict(module.imported_from)})

@@ -17,6 +17,7 @@ from pegg.errors import TrainingDiverged
 from pegg.losses import build_loss
 from pegg.metrics import RectangleMetric
 from pegg.models import build_model
+from pegg.scale import SCALE_KEY, TrainingScale
 
 
 def _plain(value: Any) -> Any:
@@ -109,6 +110,24 @@ class GraspModule(L.LightningModule):
             self.net = self.net.to(memory_format=torch.channels_last)
         self.val_metric = self.make_metric()
         self.test_metric = self.make_metric()
+        #: Metres per input pixel of the training data (:mod:`pegg.scale`): taken from the
+        #: datamodule's ``training_scale()`` when fitting starts, saved in checkpoints as
+        #: ``pegg_scale``; ``None`` when unknown.
+        self.training_scale: TrainingScale | None = None
+
+    def setup(self, stage: str) -> None:
+        """When fitting, record the datamodule's training scale (if it states one)."""
+        datamodule = getattr(self._trainer, "datamodule", None) if self._trainer else None
+        if stage == "fit" and hasattr(datamodule, "training_scale"):
+            self.training_scale = datamodule.training_scale()
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        if self.training_scale is not None:
+            checkpoint[SCALE_KEY] = self.training_scale.to_json()
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        if SCALE_KEY in checkpoint:
+            self.training_scale = TrainingScale.from_json(checkpoint[SCALE_KEY], SCALE_KEY)
 
     def make_metric(self, **overrides: Any) -> RectangleMetric:
         """A fresh ``RectangleMetric`` with this module's metric and peak-detection settings."""

@@ -1,0 +1,147 @@
+"""A frame at the network's scale in tiles of its input, and grasps back, exactly.
+
+- :func:`check_region`: the pixels to search, from a ``roi`` ``(x, y, w, h)`` (pixels: column,
+  row, width, height) or a boolean workspace mask, and their bounding box;
+- :class:`Tiling`: the region resampled by ``factor`` (network-input pixels per frame pixel,
+  isotropic), ``resampled = factor * (frame - box corner)`` with pixel centres at integer
+  coordinates (:func:`resample` is this map through ``cv2.warpAffine``), covered by
+  overlapping square tiles of the input side; :meth:`Tiling.grasps_to_frame` is its exact
+  inverse for grasps (centres, openings and jaw sizes; angles are unchanged);
+- :func:`suppress`: greedy suppression of grasps closer than a distance in metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from pegg.geometry import Grasps
+from pegg.inference.errors import RegionError
+
+__all__ = ["Tiling", "check_region", "resample", "suppress", "tile_starts"]
+
+
+def check_region(
+    shape: tuple[int, int],
+    roi: tuple[int, int, int, int] | None = None,
+    workspace_mask: np.ndarray | None = None,
+) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """The boolean region ``(H, W)`` of a frame of ``shape`` to search and its bounding box
+    ``(top, left, height, width)``: the whole frame, the ``roi`` ``(x, y, w, h)`` and/or the
+    ``workspace_mask`` (both: their intersection). A ROI outside the frame, a mask of another
+    size or an empty region is a :class:`RegionError`."""
+    height, width = int(shape[0]), int(shape[1])
+    region = np.ones((height, width), dtype=bool)
+    if roi is not None:
+        x, y, w, h = (int(v) for v in roi)
+        if w <= 0 or h <= 0 or x < 0 or y < 0 or x + w > width or y + h > height:
+            raise RegionError(
+                f"roi {tuple(roi)}: (x, y, w, h) must lie inside the {width}x{height} frame "
+                "with w, h > 0"
+            )
+        region[:] = False
+        region[y : y + h, x : x + w] = True
+    if workspace_mask is not None:
+        mask = np.asarray(workspace_mask)
+        if mask.shape != (height, width):
+            raise RegionError(
+                f"workspace mask of shape {mask.shape}: expected the frame's ({height}, {width})"
+            )
+        region &= mask.astype(bool)
+    rows, cols = np.nonzero(region)
+    if not len(rows):
+        raise RegionError("the region to search is empty (roi and workspace mask share no pixel)")
+    top, left = int(rows.min()), int(cols.min())
+    return region, (top, left, int(rows.max()) - top + 1, int(cols.max()) - left + 1)
+
+
+def tile_starts(length: int, size: int, stride: int) -> list[int]:
+    """Starts of tiles of ``size`` covering ``[0, length)`` (``length >= size``) every
+    ``stride`` pixels, the last one flush with the end."""
+    last = max(length - size, 0)
+    starts = list(range(0, last, max(int(stride), 1))) + [last]
+    return sorted(set(starts))
+
+
+def resample(image: np.ndarray, tiling: Tiling, depth: bool = False) -> np.ndarray:
+    """``image`` ``(H, W[, C])`` on the tiling's canvas: ``canvas(v, u) = image(top + v / f,
+    left + u / f)``, bilinear, borders replicated; a downsampling (``f < 1``) first blurs with
+    a Gaussian of ``sqrt(1 / f^2 - 1) / 2`` pixels so that it does not alias."""
+    f = tiling.factor
+    src = np.ascontiguousarray(image, dtype=np.float32 if depth else image.dtype)
+    if f < 1:
+        sigma = math.sqrt(1 / f**2 - 1) / 2
+        src = cv2.GaussianBlur(src, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
+    matrix = np.array([[f, 0, -f * tiling.left], [0, f, -f * tiling.top]], dtype=np.float64)
+    height, width = tiling.canvas
+    return cv2.warpAffine(
+        src, matrix, (width, height), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    )
+
+
+@dataclass(frozen=True)
+class Tiling:
+    """The region box ``(top, left)`` (frame pixels) resampled by ``factor`` onto a canvas of
+    ``canvas`` ``(H, W)`` pixels, covered by tiles of side ``size`` at ``starts`` ``(row,
+    col)`` (canvas pixels)."""
+
+    top: int
+    left: int
+    factor: float
+    canvas: tuple[int, int]
+    size: int
+    starts: tuple[tuple[int, int], ...]
+
+    @classmethod
+    def plan(
+        cls, box: tuple[int, int, int, int], factor: float, size: int, stride: int
+    ) -> Tiling:
+        """Tiles of side ``size`` every ``stride`` pixels over the region ``box`` ``(top,
+        left, height, width)`` (frame pixels) resampled by ``factor``; a canvas smaller than
+        a tile grows to one tile (filled from the frame around the box)."""
+        top, left, height, width = box
+        canvas = (max(math.ceil(height * factor), size), max(math.ceil(width * factor), size))
+        rows, cols = (tile_starts(n, size, stride) for n in canvas)
+        return cls(top, left, float(factor), canvas, size, tuple((r, c) for r in rows for c in cols))
+
+    def tiles(self, canvas: np.ndarray) -> np.ndarray:
+        """The tiles ``(N, size, size, ...)`` of a resampled image (:func:`resample`)."""
+        s = self.size
+        return np.stack([canvas[r : r + s, c : c + s] for r, c in self.starts])
+
+    def to_frame(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Canvas pixels ``(row, col)`` -> frame pixels."""
+        return self.top + np.asarray(rows) / self.factor, self.left + np.asarray(cols) / self.factor
+
+    def grasps_to_frame(self, grasps: Grasps, tile: int) -> Grasps:
+        """Grasps (numpy) found in tile ``tile`` (its pixels) -> frame pixels (quality kept)."""
+        r0, c0 = self.starts[tile]
+        rows, cols = self.to_frame(grasps.centers[:, 0] + r0, grasps.centers[:, 1] + c0)
+        return Grasps(
+            np.stack([rows, cols], axis=1),
+            np.asarray(grasps.angles, dtype=np.float64),
+            np.asarray(grasps.openings, dtype=np.float64) / self.factor,
+            np.asarray(grasps.jaws, dtype=np.float64) / self.factor,
+            None if grasps.quality is None else np.asarray(grasps.quality, dtype=np.float64),
+        )
+
+    def frame_boxes(self) -> np.ndarray:
+        """Each tile's area in frame pixels ``(N, 4)``: top, left, bottom, right."""
+        starts = np.asarray(self.starts, dtype=np.float64).reshape(-1, 2)
+        top, left = self.to_frame(starts[:, 0], starts[:, 1])
+        bottom, right = self.to_frame(starts[:, 0] + self.size, starts[:, 1] + self.size)
+        return np.stack([top, left, bottom, right], axis=1)
+
+
+def suppress(centres_m: np.ndarray, quality: np.ndarray, min_separation_m: float) -> np.ndarray:
+    """Indices of the grasps kept, best first: greedily by ``quality``, each kept grasp drops
+    the later ones whose centre ``(N, 3)`` (metres) lies within ``min_separation_m``."""
+    order = np.argsort(-np.asarray(quality, dtype=np.float64), kind="stable")
+    kept: list[int] = []
+    for i in order:
+        if all(np.linalg.norm(centres_m[i] - centres_m[j]) >= min_separation_m for j in kept):
+            kept.append(int(i))
+    return np.asarray(kept, dtype=np.int64)

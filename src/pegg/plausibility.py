@@ -1,0 +1,88 @@
+"""Whether detected grasps could work, judged from object masks alone (numpy, batched).
+
+A grasp is *plausible* when
+
+1. its centre lies on an object (a non-zero pixel of the frame's object mask);
+2. both jaw ends, the centre +- opening / 2 along the grasp axis (``docs/protocol.md``
+   section 1: the axis at ``theta`` is ``(drow, dcol) = (-sin theta, cos theta)``), lie off
+   every object (the fingers close from free space, not through it or a neighbour; an end
+   outside the frame counts as free space);
+3. its opening in metres, ``opening_px * depth / fx`` (``depth``: the z-depth at the centre),
+   is within 5-85 mm (a Robotiq-85-like gripper).
+
+Per set of frames: the top-1 plausible rate (the best grasp is plausible) and the share of
+plausible grasps among the top 5; a missing grasp (fewer detected) counts as implausible.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["MAX_OPENING_M", "MIN_OPENING_M", "plausible_grasps", "plausibility_scores"]
+
+MIN_OPENING_M = 0.005
+"""The narrowest plausible opening, metres."""
+MAX_OPENING_M = 0.085
+"""The widest plausible opening, metres (a Robotiq 2F-85)."""
+
+
+def _on_object(masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Whether points ``(B, K)`` of each frame's mask ``(B, H, W)`` are on an object (points
+    outside the frame are not)."""
+    b, height, width = masks.shape
+    r, c = np.rint(rows).astype(np.int64), np.rint(cols).astype(np.int64)
+    inside = (r >= 0) & (r < height) & (c >= 0) & (c < width)
+    frame = np.broadcast_to(np.arange(b)[:, None], r.shape)
+    hit = np.zeros(r.shape, dtype=bool)
+    hit[inside] = masks[frame[inside], r[inside], c[inside]] != 0
+    return hit
+
+
+def plausible_grasps(
+    centers: np.ndarray,
+    angles: np.ndarray,
+    openings_px: np.ndarray,
+    valid: np.ndarray,
+    masks: np.ndarray,
+    depth: np.ndarray,
+    fx: float | np.ndarray,
+    min_opening_m: float = MIN_OPENING_M,
+    max_opening_m: float = MAX_OPENING_M,
+) -> np.ndarray:
+    """Which grasps ``(B, K)`` are plausible (module docstring).
+
+    ``centers`` ``(B, K, 2)`` (row, col) px, ``angles`` ``(B, K)`` rad, ``openings_px``
+    ``(B, K)``, ``valid`` ``(B, K)`` (False for padding: a missing grasp, never plausible);
+    ``masks`` ``(B, H, W)`` object masks (non-zero on any object), ``depth`` ``(B, H, W)``
+    z-depth metres, ``fx`` the focal length in pixels (a number or ``(B,)``).
+    """
+    centers = np.asarray(centers, dtype=np.float64)
+    angles, openings = (np.asarray(a, dtype=np.float64) for a in (angles, openings_px))
+    masks, depth = np.asarray(masks), np.asarray(depth, dtype=np.float64)
+    rows, cols = centers[..., 0], centers[..., 1]
+    half_r, half_c = -np.sin(angles) * openings / 2, np.cos(angles) * openings / 2
+    centre_on = _on_object(masks, rows, cols)
+    jaws_off = ~_on_object(masks, rows + half_r, cols + half_c) & ~_on_object(
+        masks, rows - half_r, cols - half_c
+    )
+    b, height, width = depth.shape
+    r = np.clip(np.rint(rows).astype(np.int64), 0, height - 1)
+    c = np.clip(np.rint(cols).astype(np.int64), 0, width - 1)
+    z = depth[np.arange(b)[:, None], r, c]
+    opening_m = openings * z / np.broadcast_to(np.asarray(fx, dtype=np.float64), (b,))[:, None]
+    fits = (opening_m >= min_opening_m) & (opening_m <= max_opening_m)
+    return np.asarray(valid, dtype=bool) & centre_on & jaws_off & fits
+
+
+def plausibility_scores(plausible: np.ndarray, top: int = 5) -> dict[str, float]:
+    """``top1_plausible``: the share of frames whose best grasp is plausible;
+    ``top5_plausible_share``: plausible grasps among the first ``top`` slots of every frame
+    (``plausible`` ``(B, K)``, best first; slots beyond ``K`` are missing grasps)."""
+    plausible = np.asarray(plausible, dtype=bool)
+    if plausible.ndim != 2 or plausible.shape[0] == 0:
+        raise ValueError(f"plausibility_scores: expected (frames, grasps); got {plausible.shape}")
+    first = plausible[:, :top]
+    return {
+        "top1_plausible": float(plausible[:, 0].mean()) if plausible.shape[1] else 0.0,
+        f"top{top}_plausible_share": float(first.sum() / (plausible.shape[0] * top)),
+    }
