@@ -19,6 +19,7 @@ import torch
 from pegg.cli.import_weights import main as pegg_import
 from pegg.models import ReleasedWeightsError, count_parameters, read_released
 from pegg.models.released import ORIGINAL_LAYERS, RELEASED_MODELS
+from pegg.scale import SCALE_KEY, TrainingScale, cornell_scale, jacquard_scale
 from pegg.training.checkpoint import load_module, save_checkpoint
 from pegg.training.checks import ConfigError
 from pegg.training.import_weights import IMPORT_KEY, import_weights
@@ -174,6 +175,21 @@ def test_release_folder_name_gives_pegg_modality_and_input_size(tmp_path):
     assert (module.hparams.modality, module.hparams.input_size) == ("rgbd", 224)
     assert module.imported_from["input_size_from"] == "the release folder's name"
     assert module.imported_from["folder_dataset"] == "cornell"
+    assert module.training_scale == cornell_scale()  # the lineage's nominal value
+
+
+def test_scale_is_the_folders_datasets_nominal_or_given_and_read_back(tmp_path, capsys):
+    folder = tmp_path / "220216_1426_peggnet_jacquard_d_224"
+    path = save(original("pegg", 1).state_dict(), folder / "epoch_36_iou_0.99_statedict.pt")
+    assert import_weights(path).training_scale == jacquard_scale(224)
+    out = tmp_path / "given.ckpt"
+    assert pegg_import([str(path), "--out", str(out), "--scale", "0.0011"]) == 0
+    assert "scale 1.1 mm/px (1.1-1.1 mm/px; given with --scale)" in capsys.readouterr().out
+    assert torch.load(out, weights_only=True)[SCALE_KEY]["m_per_px"] == 0.0011
+    assert load_module(out).training_scale == TrainingScale.given(0.0011, "given with --scale")
+    assert pegg_import([str(path), "--out", str(tmp_path / "bad.ckpt"), "--scale", "-1"]) == 2
+    assert "pegg: scale error: scale -1.0: expected metres per pixel > 0" in capsys.readouterr().err
+    assert not (tmp_path / "bad.ckpt").exists()
 
 
 def test_input_size_defaults_to_the_original_training_script_and_can_be_given(tmp_path):

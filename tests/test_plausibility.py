@@ -1,4 +1,4 @@
-"""Specification of the plausibility score: each rule on a hand-made frame, and the per-set rates."""
+"""Specification of the plausibility score: each rule on hand-made frames, and the rates."""
 
 import math
 
@@ -23,8 +23,13 @@ def judge(center, angle=0.0, opening=40.0):
     mask, depth = scene()
     return bool(
         plausible_grasps(
-            np.array([[center]]), np.array([[angle]]), np.array([[opening]]), [[True]], mask,
-            depth, FX,
+            np.array([[center]]),
+            np.array([[angle]]),
+            np.array([[opening]]),
+            [[True]],
+            mask,
+            depth,
+            FX,
         )[0, 0]
     )
 
@@ -70,7 +75,9 @@ def test_missing_grasps_count_as_implausible_in_both_rates():
     mask, depth = np.repeat(mask, 2, 0), np.repeat(depth, 2, 0)
     centers = np.array([[[50, 40], [20, 40]], [[50, 40], [0, 0]]], dtype=float)
     valid = np.array([[True, True], [False, False]])  # frame 2 found nothing
-    good = plausible_grasps(centers, np.zeros((2, 2)), np.full((2, 2), 30.0), valid, mask, depth, FX)
+    good = plausible_grasps(
+        centers, np.zeros((2, 2)), np.full((2, 2), 30.0), valid, mask, depth, FX
+    )
     assert good.tolist() == [[True, False], [False, False]]
     scores = plausibility_scores(good)
     assert scores == {"top1_plausible": 0.5, "top5_plausible_share": pytest.approx(1 / 10)}

@@ -90,7 +90,9 @@ def test_fitting_records_the_datamodules_scale_and_checkpoints_keep_it(tmp_path)
     path = save_checkpoint(module, tmp_path / "net.ckpt")
     assert torch.load(path, weights_only=True)[SCALE_KEY] == scale.to_json()
     assert load_module(path).training_scale == scale
-    assert load_module(save_checkpoint(tiny_module(), tmp_path / "none.ckpt")).training_scale is None
+    assert (
+        load_module(save_checkpoint(tiny_module(), tmp_path / "none.ckpt")).training_scale is None
+    )
 
 
 def test_shipped_networks_cards_record_the_sim_sets_scale():

@@ -147,7 +147,9 @@ def synthetic_scale(
     own = float(camera["camera_height_m"])
     lo, hi = heights_m if heights_m is not None else (own, own)
     far = hi / math.cos(math.radians(tilt_deg))
-    factor = min(int(camera["width"]), int(camera["height"])) / input_size if fmt == "jacquard" else 1
+    factor = (
+        min(int(camera["width"]), int(camera["height"])) / input_size if fmt == "jacquard" else 1
+    )
     views = f"camera {lo:g}-{hi:g} m" + (f", tilt <= {tilt_deg:g} deg" if tilt_deg else "")
     source = (
         f"synthetic {fmt} set: camera.json fx {fx:.1f} px, {views}, "

@@ -41,7 +41,6 @@ from pegg.data.normalise import (
     normalise_rgb,
 )
 from pegg.encoding import MAP_NAMES, OPENING_SCALE
-from pegg.scale import SCALE_KEY
 from pegg.inference.errors import InputError
 from pegg.inference.files import check_free, staged_folder
 from pegg.inference.folding import fold_batchnorm
@@ -55,6 +54,7 @@ from pegg.inference.runtimes import (
     openvino_model,
     require,
 )
+from pegg.scale import SCALE_KEY
 
 __all__ = [
     "EXPORT_FORMATS",

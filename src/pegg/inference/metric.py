@@ -2,7 +2,7 @@
 
 Given the frame's intrinsics, :func:`predict_metric`
 
-1. fits the working plane to the depth (:func:`pegg.inference.plane.fit_plane`);
+1. fits the working plane to the whole frame's depth (:func:`pegg.inference.plane.fit_plane`);
 2. resamples the region (the frame, a ``roi`` or a workspace mask's box) so that one pixel
    covers the network's training metres per pixel (:class:`pegg.scale.TrainingScale`) at the
    plane's z-depth under the region's centre (:mod:`pegg.inference.tiling`);
@@ -152,7 +152,9 @@ def _concat(found: list[Grasps]) -> Grasps:
 
 
 def _numpy(grasps: Grasps) -> Grasps:
-    return Grasps(*(np.asarray(getattr(grasps, f).detach().cpu()) for f in grasps.__dataclass_fields__))
+    return Grasps(
+        *(np.asarray(getattr(grasps, f).detach().cpu()) for f in grasps.__dataclass_fields__)
+    )
 
 
 def predict_metric(
@@ -189,8 +191,8 @@ def predict_metric(
     check_intrinsics(camera, depth.shape)
     region, box = check_region(depth.shape, roi, workspace_mask)
     t0 = time.perf_counter()
-    plane = fit_plane(depth, camera, region, seed=seed)
-    filled = fill_depth_holes(depth)
+    filled = fill_depth_holes(depth)  # first, as pegg-predict reads files: one input, one plane
+    plane = fit_plane(filled, camera, seed=seed)  # the whole frame: the table extends beyond
     centre = (box[0] + (box[2] - 1) / 2, box[1] + (box[3] - 1) / 2)
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
     stride = max(input_size - 2 * min_distance, input_size // 4)

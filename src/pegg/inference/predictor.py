@@ -271,9 +271,7 @@ class GraspPredictor:
         Without: the centred crop (:meth:`prepare`), after a :class:`ScaleWarning` (once).
         """
         if intrinsics is not None:
-            return self.predict_metric(
-                rgb, depth, intrinsics, k, roi, workspace_mask, depth_input
-            )
+            return self.predict_metric(rgb, depth, intrinsics, k, roi, workspace_mask, depth_input)
         if roi is not None or workspace_mask is not None:
             raise InputError("roi= and workspace_mask= need intrinsics= (metric-scale prediction)")
         if not self._warned:

@@ -96,16 +96,16 @@ class Tiling:
     starts: tuple[tuple[int, int], ...]
 
     @classmethod
-    def plan(
-        cls, box: tuple[int, int, int, int], factor: float, size: int, stride: int
-    ) -> Tiling:
+    def plan(cls, box: tuple[int, int, int, int], factor: float, size: int, stride: int) -> Tiling:
         """Tiles of side ``size`` every ``stride`` pixels over the region ``box`` ``(top,
         left, height, width)`` (frame pixels) resampled by ``factor``; a canvas smaller than
         a tile grows to one tile (filled from the frame around the box)."""
         top, left, height, width = box
         canvas = (max(math.ceil(height * factor), size), max(math.ceil(width * factor), size))
         rows, cols = (tile_starts(n, size, stride) for n in canvas)
-        return cls(top, left, float(factor), canvas, size, tuple((r, c) for r in rows for c in cols))
+        return cls(
+            top, left, float(factor), canvas, size, tuple((r, c) for r in rows for c in cols)
+        )
 
     def tiles(self, canvas: np.ndarray) -> np.ndarray:
         """The tiles ``(N, size, size, ...)`` of a resampled image (:func:`resample`)."""
