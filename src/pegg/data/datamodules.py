@@ -614,10 +614,14 @@ class SyntheticDataModule(L.LightningDataModule):
     def test_dataset(self) -> GraspDataset | None:
         return self._module.test_dataset if self._module else None
 
-    def training_scale(self) -> TrainingScale:
+    def training_scale(self) -> TrainingScale | None:
         """Metres per input pixel of this set (:func:`pegg.scale.synthetic_scale`), from the
-        generated ``camera.json`` and the camera heights and tilt of the generation."""
+        generated ``camera.json`` and the camera heights and tilt of the generation (``None``
+        for a set without ``camera.json``: not written by ``pegg-synth``)."""
         path = self.root / CAMERA_FILE
+        if not path.is_file():
+            log.warning("%s: no %s, so the training scale is not recorded", self.root, CAMERA_FILE)
+            return None
         try:
             camera = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError) as error:
