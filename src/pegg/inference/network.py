@@ -19,6 +19,7 @@ from pegg.inference.errors import InputError
 from pegg.models import ModelInputError, get_model_class
 from pegg.models import check_input_size as check_input_size_of
 from pegg.models.registry import available_models
+from pegg.scale import TrainingScale
 
 __all__ = ["Network", "check_input_size", "load_network", "model_name_of"]
 
@@ -30,7 +31,8 @@ class Network:
     ``model``: registry name; ``options``: its ``build_model`` options (without
     ``in_channels``); ``modality``: ``d``, ``rgb`` or ``rgbd``; ``input_size``: side (pixels) of
     the square input it runs at; ``source``: where it came from (a checkpoint path or a
-    description).
+    description); ``scale``: the metres per input pixel it was trained at (:mod:`pegg.scale`;
+    ``None`` when its checkpoint does not record one).
     """
 
     net: nn.Module
@@ -39,6 +41,7 @@ class Network:
     input_size: int
     options: dict[str, Any] = field(default_factory=dict)
     source: str = "in-memory module"
+    scale: TrainingScale | None = None
 
     @property
     def in_channels(self) -> int:
@@ -96,12 +99,14 @@ def load_network(
     overrides the size; ``modality`` must agree). A bare network takes ``modality`` (default:
     the one with its number of input channels) and needs ``input_size``.
     """
+    scale = None
     if isinstance(source, (str, Path)):
-        net, model, options, trained, size = _from_module(_load_checkpoint(source))
-        origin = str(source)
+        module = _load_checkpoint(source)
+        net, model, options, trained, size = _from_module(module)
+        origin, scale = str(source), module.training_scale
     elif isinstance(source, nn.Module) and hasattr(source, "hparams") and hasattr(source, "net"):
         net, model, options, trained, size = _from_module(source)
-        origin = "in-memory GraspModule"
+        origin, scale = "in-memory GraspModule", getattr(source, "training_scale", None)
     elif isinstance(source, nn.Module):
         net, model, options, origin = source, model_name_of(source), {}, "in-memory module"
         channels = int(getattr(source, "in_channels", 0))
@@ -131,4 +136,4 @@ def load_network(
             f"{origin}: the network has {channels} input channels but modality {trained!r} "
             f"has {channels_for(trained)}"
         )
-    return Network(net.eval(), model, trained, size, options, origin)
+    return Network(net.eval(), model, trained, size, options, origin, scale)
