@@ -12,3 +12,6 @@ defaults:
 
 task_name: prepare
 seed: 42
+# verify=true: hash every source file to decide whether an existing prepared folder still matches
+# (slower than the size and modification-time check, and certain; data.prepared_verify in training)
+verify: false

@@ -3,6 +3,7 @@ preparations never read (pegg.data.prepared and the data modules' ``prepared`` o
 
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
@@ -386,7 +387,9 @@ def test_the_manifest_records_settings_sources_and_versions(cornell_root):
     first = [entry[0] for entry in manifest["sources"] if entry[3] == 0]
     assert first == ["01/pcd0100cpos.txt", "01/pcd0100r.png", "01/pcd0100d.tiff", "01/pcd0100.txt"]
     stat = (cornell_root / "01" / "pcd0100r.png").stat()
-    assert ["01/pcd0100r.png", stat.st_size, stat.st_mtime_ns, 0] in manifest["sources"]
+    digest = hashlib.blake2b((cornell_root / "01" / "pcd0100r.png").read_bytes(), digest_size=16)
+    entry = ["01/pcd0100r.png", stat.st_size, stat.st_mtime_ns, 0, digest.hexdigest()]
+    assert entry in manifest["sources"]
 
 
 # --- pegg-prepare ---------------------------------------------------------------------------------

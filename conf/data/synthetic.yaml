@@ -25,3 +25,6 @@ batches_per_epoch: null
 # true = build it in prepare_data when missing or stale, false = always the raw files
 prepared: auto
 prepared_dir: null   # null: ROOT/.pegg-prepared (~/.cache/pegg/prepared if ROOT is read-only)
+# also compare each source file's content hash with the one kept in the manifest (reads every
+# file at setup: slower, but catches an edit that kept a file's size and modification time)
+prepared_verify: false

@@ -9,10 +9,11 @@ traceback.
 
 from __future__ import annotations
 
+import difflib
 import functools
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import NoReturn, TypeVar
 
 __all__ = [
@@ -23,6 +24,7 @@ __all__ = [
     "DataError",
     "TrainingDiverged",
     "UserError",
+    "closest_names",
     "full_tracebacks",
     "one_line_errors",
     "report_and_exit",
@@ -87,6 +89,13 @@ class TrainingDiverged(UserError, RuntimeError):
 
     kind = "training diverged"
     exit_status = EXIT_DIVERGED
+
+
+def closest_names(word: str, choices: Iterable[str], prefix: str = "") -> str:
+    """``"; closest: a, b"`` naming the (at most three) ``choices`` most like ``word``
+    (:func:`difflib.get_close_matches`, each with ``prefix``), or ``""`` when none is close."""
+    names = difflib.get_close_matches(word, [str(c) for c in choices], n=3, cutoff=0.6)
+    return f"; closest: {', '.join(prefix + n for n in names)}" if names else ""
 
 
 def user_error_in(error: BaseException) -> UserError | None:

@@ -5,19 +5,31 @@ from __future__ import annotations
 
 import os
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from hydra import compose, initialize_config_dir
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException, MissingConfigException
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from pegg.errors import UserError, full_tracebacks, one_line_errors, report_and_exit
+from pegg.errors import (
+    ConfigError,
+    UserError,
+    closest_names,
+    full_tracebacks,
+    one_line_errors,
+    report_and_exit,
+)
 from pegg.training.results import check_run_folder, first_process
 
 __all__ = [
     "CONFIG_DIR",
     "FreshRunFolder",
+    "check_command_line",
     "config_dir",
     "report_user_errors",
     "take_debug_flag",
@@ -45,6 +57,117 @@ def take_debug_flag(argv: list[str] = sys.argv) -> None:
     if "--debug" in argv:
         argv.remove("--debug")
         os.environ["HYDRA_FULL_ERROR"] = "1"
+
+
+#: Hydra's options besides ``-m`` / ``--multirun``: a command line with one is left to Hydra.
+_MULTIRUN = ("-m", "--multirun")
+
+
+def check_command_line(
+    config_name: str,
+    check_values: Callable[[DictConfig], None] | None = None,
+    argv: list[str] | None = None,
+) -> None:
+    """Compose ``config_name`` with the overrides of ``argv`` as Hydra will, before it runs:
+    a missing config folder, an unknown key or group option, an override Hydra cannot parse, a
+    run folder that is a file or a value ``check_values`` refuses ends the command with one
+    ``pegg: configuration error`` line naming the closest valid names, exit status 2.
+
+    A sweep's swept values are left to each job's own checks; a command line with other Hydra
+    options (``--cfg``, ``-cn`` ...) is left to Hydra. ``argv``: ``sys.argv`` if ``None``."""
+    args = (sys.argv if argv is None else argv)[1:]
+    if any(a.startswith("-") and a not in _MULTIRUN for a in args):
+        return
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            _check_command_line(config_name, check_values, args)
+    except UserError as error:
+        if full_tracebacks():
+            raise
+        report_and_exit(error)
+
+
+def _check_command_line(
+    config_name: str, check_values: Callable[[DictConfig], None] | None, args: list[str]
+) -> None:
+    folder = Path(CONFIG_DIR)
+    if not (folder / f"{config_name}.yaml").is_file():
+        given = os.environ.get("PEGG_CONFIG_DIR")
+        key = f"PEGG_CONFIG_DIR: {given!r}" if given is not None else f"config folder {folder}"
+        raise ConfigError(
+            f"{key}, expected a folder holding {config_name}.yaml and the config groups "
+            "(unset PEGG_CONFIG_DIR to use the shipped configs)"
+        )
+    multirun = any(a in _MULTIRUN for a in args)
+    overrides = [a for a in args if a not in _MULTIRUN]
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+    except HydraException as error:
+        raise ConfigError(f"{' '.join(overrides)}: {_first_line(error)}") from None
+    if multirun:
+        overrides = [o.input_line for o in parsed if not o.is_sweep_override()]
+    cfg = _compose(config_name, overrides)
+    run = "sweep" if multirun else "run"
+    folder_value = OmegaConf.select(cfg, f"hydra.{run}.dir", throw_on_resolution_failure=False)
+    if folder_value is not None and Path(str(folder_value)).exists():
+        if not Path(str(folder_value)).is_dir():
+            raise ConfigError(
+                f"hydra.{run}.dir: {str(folder_value)!r} is a file, expected a folder (a new "
+                "one, or the run's own folder to resume it)"
+            )
+    if check_values is not None:
+        check_values(cfg)
+
+
+def _first_line(error: BaseException) -> str:
+    return str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+
+
+def _compose(config_name: str, overrides: list[str]) -> DictConfig:
+    """The config Hydra composes, its ``hydra`` node kept; Hydra's errors as a ConfigError."""
+    try:
+        with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+            return compose(config_name, overrides=overrides, return_hydra_config=True)
+    except MissingConfigException as error:
+        group, _, option = str(error.missing_cfg_file or "").rpartition("/")
+        given = next((o for o in overrides if o.lstrip("+~").split("=")[0] == group), option)
+        options = sorted(error.options or [])
+        if not group or not options:
+            raise ConfigError(_first_line(error)) from None
+        raise ConfigError(
+            f"{given}: no {group} config {option!r}, expected one of {', '.join(options)}"
+            f"{closest_names(option, options)}"
+        ) from None
+    except HydraException as error:
+        message = _first_line(error)
+        unknown = _unknown_key(config_name, overrides, message)
+        raise ConfigError(unknown or message) from None
+
+
+def _unknown_key(config_name: str, overrides: list[str], message: str) -> str | None:
+    """For Hydra's ``Could not override 'a.b'``: the line naming the keys closest to ``b``
+    under ``a`` (in the config composed with the command line's group choices only)."""
+    prefix = "Could not override '"
+    if not message.startswith(prefix):
+        return None
+    key = message[len(prefix) :].partition("'")[0]
+    rest = [o for o in overrides if "." not in o.split("=")[0]]
+    given = next((o for o in overrides if o.split("=")[0] == key), key)
+    parent, _, leaf = key.rpartition(".")
+    try:
+        with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+            cfg = compose(config_name, overrides=rest)
+        node = OmegaConf.select(cfg, parent) if parent else cfg
+    except HydraException:
+        return None
+    if not isinstance(node, DictConfig):
+        return f"{given}: {parent or 'the config'} has no key {leaf!r}"
+    return (
+        f"{given}: no key {leaf!r} in {parent or 'the config'}"
+        f"{closest_names(leaf, [str(k) for k in node.keys()], f'{parent}.' if parent else '')} "
+        f"(+{key}=... adds a new key)"
+    )
 
 
 def report_user_errors(task: Callable[[Any], Any]) -> Callable[[Any], Any]:

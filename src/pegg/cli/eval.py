@@ -13,7 +13,8 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from pegg.cli.common import CONFIG_DIR, report_user_errors, take_debug_flag
+from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
+from pegg.training.config_checks import check_eval_values
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="eval")
@@ -52,6 +53,7 @@ def run(cfg: DictConfig) -> float:
 def main() -> None:
     """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
     take_debug_flag()
+    check_command_line("eval", check_eval_values)
     run()
 
 

@@ -8,7 +8,8 @@ Examples::
     pegg-prepare data=synthetic modality=d                             # generated first if missing
 
 A prepared folder that already matches the raw files is kept; one that does not is rebuilt, and
-the log says what differed.
+the log says what differed. ``verify=true`` compares every source file's content hash too, not
+only its size and modification time (slower: it reads every file).
 """
 
 from __future__ import annotations
@@ -20,17 +21,19 @@ from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
-from pegg.cli.common import CONFIG_DIR
+from pegg.cli.common import CONFIG_DIR, check_command_line, take_debug_flag
 from pegg.data.datamodules import SyntheticDataModule
 from pegg.errors import UserError, one_line_errors
+from pegg.training.config_checks import check_prepare_values
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="prepare")
 @one_line_errors
-def main(cfg: DictConfig) -> Path:
+def run(cfg: DictConfig) -> Path:
     """Build (or keep) the prepared form of ``cfg.data``; prints and returns its folder."""
     try:
-        datamodule = instantiate(cfg.data, prepared=True, _convert_="all")
+        verify = bool(cfg.get("verify")) or bool(cfg.data.get("prepared_verify"))
+        datamodule = instantiate(cfg.data, prepared=True, prepared_verify=verify, _convert_="all")
     except InstantiationException as error:
         if isinstance(error.__cause__, UserError):  # a bad data folder: its one line
             raise error.__cause__ from None
@@ -40,6 +43,13 @@ def main(cfg: DictConfig) -> Path:
     location = module.prepared_location
     print(f"pegg-prepare: {location}")
     return location
+
+
+def main() -> None:
+    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
+    take_debug_flag()
+    check_command_line("prepare", check_prepare_values)
+    run()
 
 
 if __name__ == "__main__":

@@ -12,7 +12,8 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
-from pegg.cli.common import CONFIG_DIR, report_user_errors, take_debug_flag
+from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
+from pegg.training.config_checks import check_train_values
 from pegg.training.run import train
 
 
@@ -26,6 +27,7 @@ def run(cfg: DictConfig) -> float:
 def main() -> None:
     """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
     take_debug_flag()
+    check_command_line("train", check_train_values)
     run()
 
 

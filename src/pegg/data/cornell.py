@@ -426,7 +426,12 @@ def read_derived_depth(
     missing or stale. A derived file holding a non-finite value is derived again; one made
     elsewhere (no record of its point cloud) is refused with :class:`~pegg.errors.DataError`."""
     path = derive_depth(pcd_path, shape, root, depth_cache)
-    depth = read_depth(path)
+    try:
+        depth = read_depth(path)
+    except DataError as error:
+        if not Path(pcd_path).exists():
+            raise
+        raise DataError(f"{error} (delete it to derive it again from {pcd_path})") from None
     if np.isfinite(depth).all():
         return depth, path
     if derived_source(path) is not None and Path(pcd_path).exists():

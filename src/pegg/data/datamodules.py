@@ -85,7 +85,8 @@ class GraspDataModule(L.LightningDataModule):
     or does not match (the difference is logged), and refuses in :meth:`setup` one that does
     not match; ``auto`` reads it when one matches and the raw files otherwise (saying why when a
     folder exists); ``false`` reads the raw files. ``prepared_dir`` holds the prepared folders
-    (default: see :func:`~pegg.data.prepared.prepared_location`)."""
+    (default: see :func:`~pegg.data.prepared.prepared_location`); ``prepared_verify`` also
+    compares each source file's content hash, not only its size and modification time."""
 
     #: Jacquard's ``limit`` and Cornell's ``depth_cache`` (set by those modules).
     limit: int | None = None
@@ -104,6 +105,7 @@ class GraspDataModule(L.LightningDataModule):
         batches_per_epoch: int | None,
         prepared: bool | str = "auto",
         prepared_dir: str | Path | None = None,
+        prepared_verify: bool = False,
     ) -> None:
         super().__init__()
         self.root = Path(root).expanduser()
@@ -121,6 +123,7 @@ class GraspDataModule(L.LightningDataModule):
         self.batches_per_epoch = _positive_int("batches_per_epoch", batches_per_epoch, True)
         self.prepared = check_prepared_mode(prepared)
         self.prepared_dir = prepared_dir
+        self.prepared_verify = bool(prepared_verify)
         self.train_dataset: GraspDataset | None = None
         self.val_dataset: GraspDataset | None = None
         self.test_dataset: GraspDataset | None = None
@@ -145,7 +148,9 @@ class GraspDataModule(L.LightningDataModule):
     def prepared_differences(self) -> list[str]:
         """What differs between the prepared folder and the raw dataset (empty: it matches)."""
         settings = self._prepared_settings()
-        return check_prepared(self.prepared_location, settings, self.root, self.limit)
+        return check_prepared(
+            self.prepared_location, settings, self.root, self.limit, self.prepared_verify
+        )
 
     def build_prepared(self, progress: bool = True) -> Path:
         """Prepare the dataset (in ``num_workers`` processes) unless a matching prepared folder
@@ -279,8 +284,9 @@ class CornellDataModule(GraspDataModule):
         val_as_test: validate on the held-out split (the lineage); if false, the validation set
             is cut from the training part by the same rule.
         batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
-        prepared, prepared_dir: read a prepared dataset (``true``, ``false`` or ``auto``; see
-            :class:`GraspDataModule`) and where the prepared folders are.
+        prepared, prepared_dir, prepared_verify: read a prepared dataset (``true``, ``false``
+            or ``auto``; see :class:`GraspDataModule`), where the prepared folders are and
+            whether matching it hashes every source file.
     """
 
     def __init__(
@@ -300,6 +306,7 @@ class CornellDataModule(GraspDataModule):
         batches_per_epoch: int | None = None,
         prepared: bool | str = "auto",
         prepared_dir: str | Path | None = None,
+        prepared_verify: bool = False,
     ) -> None:
         super().__init__(
             root,
@@ -313,6 +320,7 @@ class CornellDataModule(GraspDataModule):
             batches_per_epoch,
             prepared,
             prepared_dir,
+            prepared_verify,
         )
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; expected one of: {', '.join(SPLITS)}")
@@ -370,8 +378,9 @@ class JacquardDataModule(GraspDataModule):
         augment: rotate and zoom training samples.
         limit: use only the first ``limit`` sorted samples (quick runs).
         batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
-        prepared, prepared_dir: read a prepared dataset (``true``, ``false`` or ``auto``; see
-            :class:`GraspDataModule`) and where the prepared folders are; a prepared folder of
+        prepared, prepared_dir, prepared_verify: read a prepared dataset (``true``, ``false``
+            or ``auto``; see :class:`GraspDataModule`), where the prepared folders are and
+            whether matching it hashes every source file; a prepared folder of
             all samples serves any ``limit``.
     """
 
@@ -390,6 +399,7 @@ class JacquardDataModule(GraspDataModule):
         batches_per_epoch: int | None = None,
         prepared: bool | str = "auto",
         prepared_dir: str | Path | None = None,
+        prepared_verify: bool = False,
     ) -> None:
         super().__init__(
             root,
@@ -403,6 +413,7 @@ class JacquardDataModule(GraspDataModule):
             batches_per_epoch,
             prepared,
             prepared_dir,
+            prepared_verify,
         )
         self.depth = check_depth_kind(depth)
         self.limit = _positive_int("limit", limit, allow_none=True)

@@ -28,8 +28,10 @@ import torch
 from torch.utils.data import Dataset, Sampler, default_collate, get_worker_info
 
 from pegg.data.augment import Augmentation, sample_rng
+from pegg.data.files import imread_quietly
 from pegg.data.normalise import channels_for, check_modality, make_input, needs_depth, needs_rgb
 from pegg.encoding import grasp_targets
+from pegg.errors import DataError
 
 __all__ = [
     "EpochSampler",
@@ -67,34 +69,47 @@ class View:
 
 
 def png_size(path: Path) -> tuple[int, int]:
-    """``(height, width)`` of a PNG image from its header, without decoding it."""
+    """``(height, width)`` of a PNG image from its header, without decoding it; an unreadable or
+    non-PNG file raises :class:`~pegg.errors.DataError` naming it."""
     try:
         with open(path, "rb") as f:
             head = f.read(24)
     except OSError as error:
-        raise OSError(f"cannot read image {path}: {error.strerror or error}") from error
+        raise DataError(f"{path}: cannot read the image ({error.strerror or error})") from None
     if len(head) < 24 or head[:8] != _PNG_SIGNATURE or head[12:16] != b"IHDR":
-        raise ValueError(f"cannot read image {path}: not a PNG file (bad or truncated header)")
+        raise DataError(f"{path}: not a PNG file (bad or truncated header, {len(head)} bytes)")
     return int.from_bytes(head[20:24], "big"), int.from_bytes(head[16:20], "big")
 
 
+def _decode(path: Path, flags: int, what: str) -> np.ndarray:
+    """:func:`~pegg.data.files.imread_quietly`; a missing, empty, truncated or foreign file
+    raises :class:`~pegg.errors.DataError` naming it and saying what was expected."""
+    image = imread_quietly(path, flags)
+    if image is not None:
+        return image
+    path = Path(path)
+    if not path.exists():
+        state = "the file is missing"
+    elif path.stat().st_size == 0:
+        state = "the file is empty (0 bytes)"
+    else:
+        state = f"the file is corrupt, truncated or not an image ({path.stat().st_size} bytes)"
+    raise DataError(f"{path}: {state}; expected {what}")
+
+
 def read_rgb(path: Path) -> np.ndarray:
-    """Colour image ``(H, W, 3)`` uint8 in RGB order; an unreadable file raises ``ValueError``."""
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if image is None:
-        state = "is missing" if not Path(path).exists() else "is corrupt or not an image"
-        raise ValueError(f"cannot read image {path}: the file {state}")
+    """Colour image ``(H, W, 3)`` uint8 in RGB order; an unreadable file raises
+    :class:`~pegg.errors.DataError` naming it."""
+    image = _decode(path, cv2.IMREAD_COLOR, "a colour image (PNG)")
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
 def read_depth(path: Path) -> np.ndarray:
-    """Single-channel depth image ``(H, W)`` as float32 (a float TIFF: metres)."""
-    depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if depth is None:
-        state = "is missing" if not Path(path).exists() else "is corrupt or not an image"
-        raise ValueError(f"cannot read depth image {path}: the file {state}")
+    """Single-channel depth image ``(H, W)`` as float32 (a float TIFF: metres); an unreadable
+    file raises :class:`~pegg.errors.DataError` naming it."""
+    depth = _decode(path, cv2.IMREAD_UNCHANGED, "a one-channel depth image (float TIFF, metres)")
     if depth.ndim != 2:
-        raise ValueError(f"depth image {path} has shape {depth.shape}; expected one channel (H, W)")
+        raise DataError(f"{path}: depth image of shape {depth.shape}; expected one channel (H, W)")
     return depth.astype(np.float32, copy=False)
 
 

@@ -8,9 +8,12 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+import cv2
+import numpy as np
+
 from pegg.errors import DataError
 
-__all__ = ["new_file_mode", "read_text", "write_atomically"]
+__all__ = ["imread_quietly", "new_file_mode", "read_text", "write_atomically"]
 
 
 def read_text(path: Path | str) -> str:
@@ -26,6 +29,17 @@ def read_text(path: Path | str) -> str:
             f"{path} line {line}: byte {raw[err.start]:#04x} is not UTF-8 text; "
             "expected a text file"
         ) from None
+
+
+def imread_quietly(path: Path | str, flags: int) -> np.ndarray | None:
+    """``cv2.imread(path, flags)`` without the log lines OpenCV's decoders print on a damaged
+    file (libtiff's ``TIFFReadDirectory`` ...): ``None`` for a missing or undecodable file."""
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+        return cv2.imread(str(path), flags)
+    finally:
+        cv2.utils.logging.setLogLevel(level)
 
 
 def new_file_mode() -> int:

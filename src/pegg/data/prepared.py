@@ -10,7 +10,7 @@ A prepared dataset is a folder (see :func:`prepared_location`) holding
   sample ``i`` owning ``rects[offsets[i]:offsets[i + 1]]`` (row, col) px, kept as they are;
 - ``manifest.json``: the settings (dataset, input size, modality and channels, depth kind, crop
   policy), the pegg version, the label files in sample order and every source file read, with
-  its size and modification time.
+  its size, modification time and content hash (:func:`content_hash`).
 
 Augmentation and target drawing stay at load time, in the code the raw loader runs, so a prepared
 dataset yields the same items as the raw one for the same seed. The folder is written under a
@@ -61,6 +61,7 @@ __all__ = [
     "PreparedSettings",
     "check_prepared",
     "check_prepared_mode",
+    "content_hash",
     "describe_differences",
     "prepare_dataset",
     "prepared_location",
@@ -70,7 +71,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 """Layout version of the prepared folder; a folder of another version is rebuilt."""
 
 MANIFEST = "manifest.json"
@@ -186,6 +187,21 @@ def _stat(path: Path) -> tuple[int, int]:
     return info.st_size, info.st_mtime_ns
 
 
+def content_hash(path: Path | str) -> str:
+    """A fast hash of the bytes of ``path`` (BLAKE2b, 128 bits, hex; about 1 GB/s a core)."""
+    digest = hashlib.blake2b(digest_size=16)
+    with open(path, "rb") as f:
+        while block := f.read(1 << 20):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _record(path: Path, root: Path) -> list[Any]:
+    """``[path relative to root, size, mtime_ns, content hash]`` of a source file."""
+    size, mtime = _stat(path)
+    return [_relative(path, root), size, mtime, content_hash(path)]
+
+
 def _sample_files(dataset: GraspDataset, sample: GraspSample) -> list[Path]:
     """The files the raw loader reads for ``sample`` (label first)."""
     files = [sample.label_path]
@@ -215,13 +231,14 @@ def _start_worker(dataset: GraspDataset, x_path: Path, root: Path) -> None:
 
 def _prepare_chunk(start: int, stop: int) -> tuple[int, list[np.ndarray], list[list[Any]]]:
     """Write the inputs of samples ``start .. stop - 1`` into ``x.npy``; return their rectangles
-    and, per sample, its source files ``[path, size, mtime_ns]`` as they were before reading."""
+    and, per sample, its source files ``[path, size, mtime_ns, hash]`` as they were before
+    reading."""
     dataset: GraspDataset = _WORKER["dataset"]
     inputs = np.load(_WORKER["x_path"], mmap_mode="r+")
     rects, sources = [], []
     for index in range(start, stop):
         sample = dataset.samples[index]
-        files = [[_relative(p, _WORKER["root"]), *_stat(p)] for p in _sample_files(dataset, sample)]
+        files = [_record(p, _WORKER["root"]) for p in _sample_files(dataset, sample)]
         x, view_rects = dataset._input(index)
         if x.shape != inputs.shape[1:] or x.dtype != inputs.dtype:
             raise ValueError(
@@ -300,7 +317,7 @@ def prepare_dataset(
     location = Path(location).expanduser()
     root = Path(root).expanduser().resolve()
     labels = source_labels(settings, root, limit)
-    label_files = {_relative(p, root): [_relative(p, root), *_stat(p)] for p in labels}
+    label_files = {_relative(p, root): _record(p, root) for p in labels}
     dataset = raw_dataset(settings, root, limit, depth_cache)
     n = len(dataset)
     if n == 0:
@@ -392,10 +409,10 @@ def _manifest(
     position = {name: i for i, name in enumerate(label_names)}
     kept = [position[_relative(s.label_path, root)] for s in dataset.samples]
     # the labels of skipped samples count too: a change may give them a rectangle
-    files = {name: [*entry, position[name]] for name, entry in label_files.items()}
+    files = {name: [*entry[:3], position[name], entry[3]] for name, entry in label_files.items()}
     for label, sample_files in zip(kept, sources, strict=True):
-        for path, size, mtime in sample_files:
-            files.setdefault(path, [path, size, mtime, label])
+        for path, size, mtime, digest in sample_files:
+            files.setdefault(path, [path, size, mtime, label, digest])
     n = len(dataset)
     return {
         "format": "pegg prepared dataset",
@@ -444,6 +461,7 @@ def check_prepared(
     settings: PreparedSettings,
     root: Path | str,
     limit: int | None = None,
+    verify: bool = False,
 ) -> list[str]:
     """What differs between the prepared folder ``location`` and the raw dataset under ``root``
     with ``settings`` (one line per difference; empty: it matches).
@@ -451,8 +469,9 @@ def check_prepared(
     Compared: the folder's completeness, its format and pegg versions, every setting, the
     dataset root, the list of label files (with Jacquard's ``limit``, a folder holding more
     samples after the first ``limit`` serves too) and the size and modification time of every
-    source file the samples in use were made from. Nothing but the manifest's presence is looked
-    at when there is none.
+    source file the samples in use were made from; with ``verify``, also each file's content
+    hash (reads every file: catches an edit that kept the size and modification time). Nothing
+    but the manifest's presence is looked at when there is none.
     """
     location = Path(location).expanduser()
     root = Path(root).expanduser().resolve()
@@ -492,7 +511,7 @@ def check_prepared(
         if not new and not gone:
             differences.append("the samples are in another order")
         return differences
-    differences += _check_sources(manifest["sources"], root, len(current))
+    differences += _check_sources(manifest["sources"], root, len(current), verify)
     return differences
 
 
@@ -510,9 +529,11 @@ def _check_arrays(location: Path, manifest: dict[str, Any]) -> list[str]:
     return problems
 
 
-def _check_sources(sources: list[list[Any]], root: Path, labels_in_use: int) -> list[str]:
+def _check_sources(
+    sources: list[list[Any]], root: Path, labels_in_use: int, verify: bool = False
+) -> list[str]:
     problems = []
-    for path, size, mtime, label in sources:
+    for path, size, mtime, label, digest in sources:
         if label >= labels_in_use:
             continue
         try:
@@ -525,6 +546,10 @@ def _check_sources(sources: list[list[Any]], root: Path, labels_in_use: int) -> 
         elif now_mtime != mtime:
             problems.append(
                 f"source file {path} changed (modified {_time(mtime)} -> {_time(now_mtime)})"
+            )
+        elif verify and content_hash(root / path) != digest:
+            problems.append(
+                f"source file {path} changed (its content, at the same size and modification time)"
             )
     return problems
 

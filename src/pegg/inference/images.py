@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from pegg.data.cornell import inpaint_holes
+from pegg.data.files import imread_quietly
 from pegg.data.normalise import needs_depth, needs_rgb
 from pegg.inference.errors import InputError
 
@@ -53,7 +54,7 @@ class ImagePair:
 
 def read_colour(path: Path) -> np.ndarray:
     """A colour image ``(H, W, 3)`` uint8 RGB (8- or 16-bit files; grey images are repeated)."""
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    image = imread_quietly(path, cv2.IMREAD_UNCHANGED)
     if image is None:
         state = "is missing" if not path.exists() else "is corrupt or not an image"
         raise InputError(f"{path}: cannot read the colour image (the file {state})")
@@ -75,7 +76,7 @@ def _read_depth_raw(path: Path) -> np.ndarray:
         except (OSError, ValueError) as error:
             raise InputError(f"{path}: cannot read the depth array ({error})") from error
     else:
-        depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        depth = imread_quietly(path, cv2.IMREAD_UNCHANGED)
         if depth is None:
             state = "is missing" if not path.exists() else "is corrupt or not an image"
             raise InputError(f"{path}: cannot read the depth image (the file {state})")
@@ -113,10 +114,12 @@ def read_depth_metres(path: Path, depth_scale: float | None = None) -> np.ndarra
         raise InputError(f"{path}: depth of type {raw.dtype}; expected float metres or integers")
     depth = raw.astype(np.float32) * np.float32(depth_scale or 1.0)
     valid = depth[np.isfinite(depth) & (depth > 0)]
-    if depth_scale is None and valid.size and float(np.median(valid)) > MAX_METRES:
+    if valid.size and float(np.median(valid)) > MAX_METRES:
+        median = float(np.median(valid))
+        given = "" if depth_scale is None else f" with --depth-scale {depth_scale:g}"
         raise InputError(
-            f"{path}: median depth {float(np.median(valid)):.4g} is not plausible in metres; "
-            "give --depth-scale (metres per unit, 0.001 for millimetres)"
+            f"{path}: median depth {median:.4g}{given} is not plausible in metres (more than "
+            f"{MAX_METRES:g}); give --depth-scale in metres per unit (0.001 for millimetres)"
         )
     return fill_depth_holes(depth, path)
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 import collections
 import hashlib
 import io
+import math
 import pickle
 import re
 import zipfile
@@ -219,6 +220,11 @@ def _read_zip(data: bytes) -> tuple[Any, Callable[[str], bytes]]:
     names = set(archive.namelist())
     if f"{prefix}byteorder" in names and archive.read(f"{prefix}byteorder") != b"little":
         raise pickle.UnpicklingError("storages written big-endian; only little-endian is read")
+    for info in archive.infolist():  # a compressed entry may claim more than the file holds
+        if info.file_size > len(data):
+            raise pickle.UnpicklingError(
+                f"entry {info.filename} declares {info.file_size} bytes; the file holds {len(data)}"
+            )
     obj = _unpickle(io.BytesIO(archive.read(pickles[0])))
     return obj, lambda key: archive.read(f"{prefix}data/{key}")
 
@@ -247,6 +253,8 @@ def _read_legacy(data: bytes) -> tuple[Any, Callable[[str], bytes]]:
         if key not in element_sizes or count < 0:
             raise pickle.UnpicklingError(f"storage {key} of {count} elements is not referenced")
         nbytes = count * element_sizes[key]
+        if nbytes > len(data) - stream.tell():
+            raise EOFError(f"storage {key}: {nbytes} bytes declared, more than the file holds")
         storages[key] = stream.read(nbytes)
         if len(storages[key]) != nbytes:
             raise EOFError(f"storage {key}: {len(storages[key])} of {nbytes} bytes (truncated)")
@@ -277,6 +285,44 @@ def _tensor_refs(obj: Any) -> list[_TensorRef]:
         elif isinstance(item, (list, tuple, set)):
             stack.extend(item)
     return found
+
+
+#: The most dimensions, and the longest name, a tensor of a released network may have.
+_MAX_DIMS, _MAX_NAME = 8, 256
+
+
+def _check_refs(refs: Mapping[str, _TensorRef], file_size: int) -> None:
+    """Refuse, before any tensor is built, names that are not plain dotted identifiers, shapes
+    with more than ``_MAX_DIMS`` dimensions or negative sides or strides, a tensor with more
+    elements than its storage declares (a stride-0 expansion) or reaching past it, and storages
+    declaring more bytes than the whole file holds (``file_size``)."""
+    declared: dict[str, int] = {}
+    for name, ref in refs.items():
+        if not (0 < len(name) <= _MAX_NAME and name.replace(".", "_").replace("_", "a").isalnum()):
+            raise pickle.UnpicklingError(f"a tensor named {name[:_MAX_NAME]!r}")
+        size, stride, storage = ref.size, ref.stride, ref.storage
+        if len(size) > _MAX_DIMS or len(stride) != len(size):
+            raise pickle.UnpicklingError(f"{name}: shape {size[:_MAX_DIMS]} with strides")
+        if min((*size, *stride, ref.offset, storage.base, storage.numel), default=0) < 0:
+            raise pickle.UnpicklingError(f"{name}: negative size, stride or offset")
+        numel = math.prod(size)
+        if numel > storage.numel:
+            raise pickle.UnpicklingError(
+                f"{name}: shape {size} ({numel} elements) from a storage of {storage.numel}"
+            )
+        reach = sum((n - 1) * st for n, st in zip(size, stride, strict=True))
+        last = storage.base + ref.offset + reach
+        if numel and last >= storage.numel:
+            raise pickle.UnpicklingError(
+                f"{name}: shape {size} reaches past its storage {storage.key} "
+                f"({storage.numel} elements)"
+            )
+        element = torch.empty(0, dtype=storage.dtype).element_size()
+        declared[storage.key] = max(declared.get(storage.key, 0), storage.numel * element)
+    if sum(declared.values()) > file_size:
+        raise pickle.UnpicklingError(
+            f"its storages declare {sum(declared.values())} bytes; the file holds {file_size}"
+        )
 
 
 def _materialise(ref: _TensorRef, storage_bytes: Callable[[str], bytes]) -> torch.Tensor:
@@ -374,6 +420,7 @@ def read_torch_tensors(path: str | Path, data: bytes | None = None) -> TorchFile
             raise pickle.UnpicklingError(
                 f"it holds a {type(obj).__name__}, neither a state dict nor a network"
             )
+        _check_refs(refs, len(data))
         tensors = {name: _materialise(ref, storage_bytes) for name, ref in refs.items()}
     except _RefusedGlobal as refused:
         known = ", ".join(f"{m}.{c}" for m, names in ALLOWED_CLASSES.items() for c in names[:1])

@@ -11,6 +11,7 @@ from pegg.data.normalise import MODALITIES, channels_for
 from pegg.data.normalise import check_modality as check_known_modality
 from pegg.errors import ConfigError
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
+from pegg.training.config_checks import check_train_values
 
 
 def check_modality(modality: Any, key: str = "data.modality") -> str:
@@ -95,6 +96,7 @@ def check_checkpoint_matches(hparams: dict, modality: str | None) -> None:
 
 def validate_train_config(cfg: DictConfig) -> None:
     """All checks of a training config; raises :class:`ConfigError` on the first problem."""
+    check_train_values(cfg)
     modality = check_modality(cfg.data.modality)
     check_in_channels(cfg.model.get("in_channels"), modality)
     name = str(cfg.model.name)
