@@ -20,6 +20,7 @@ from pegg.models.registry import (
     check_in_channels,
     check_input_size,
 )
+from pegg.training.config_checks import check_train_values
 
 
 def config_modality(modality: Any, key: str = "data.modality") -> str:
@@ -81,6 +82,7 @@ def check_checkpoint_matches(hparams: dict, modality: str | None) -> None:
 
 def validate_train_config(cfg: DictConfig) -> None:
     """All checks of a training config; raises :class:`ConfigError` on the first problem."""
+    check_train_values(cfg)
     modality = config_modality(cfg.data.modality)
     config_in_channels(cfg.model.get("in_channels"), modality)
     config_input_size(cfg.data.input_size, str(cfg.model.name))
