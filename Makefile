@@ -12,7 +12,7 @@ DEMO_SCENES ?= 300
 export WANDB_MODE ?= offline
 export WANDB_SILENT ?= true
 
-.PHONY: install data data-sim demo test test-all lint bench clean
+.PHONY: install data data-sim demo test test-all lint bench bench-gpu clean
 
 install: $(STAMP)
 
@@ -70,6 +70,13 @@ bench: install
 	$(PY) bench/bench_loaders.py
 	$(PY) bench/bench_synthetic.py
 	$(PY) bench/bench_inference.py --repeats 3
+
+# On a machine with a CUDA GPU: training rates, loader against the step, inference latency and a
+# short paper-recipe run, in one run of about 5 minutes (bench/bench_gpu.py; --device cpu --quick
+# checks the same code on a CPU).
+bench-gpu: install
+	mkdir -p logs
+	$(PY) bench/bench_gpu.py --out logs/bench_gpu.json
 
 clean:
 	rm -rf $(VENV) logs outputs multirun .pytest_cache
