@@ -37,7 +37,7 @@ def test_a_configuration_error_is_one_line_and_the_traceback_only_with_debug(tmp
     assert status == 2
     assert lines == [
         f"pegg: configuration error: data.root='{tmp_path}/none' does not exist or is not a "
-        "folder; point data.root at your copy of the dataset (see README.md, 'Datasets', for "
+        "folder; point data.root at your copy of the dataset (see docs/datasets.md, 'The datasets', for "
         "the expected layout)"
     ]
     status, lines = run_cli([*args, f"hydra.run.dir={tmp_path}/b", "--debug"], tmp_path)

@@ -276,7 +276,7 @@ def test_missing_root_names_the_path_the_layout_and_the_readme_section(tmp_path)
     assert str(error.value) == (
         f"Cornell dataset root {tmp_path / 'nowhere'} does not exist or is not a folder; expected "
         f"{tmp_path / 'nowhere'}/NN/pcdXXXXr.png, pcdXXXX.txt and pcdXXXXcpos.txt (NN two digits; "
-        "see README.md, 'Datasets')"
+        "see docs/datasets.md, 'The datasets')"
     )
 
 

@@ -422,10 +422,11 @@ def test_nan_jacquard_grasps_are_dropped_with_a_warning_naming_the_file_and_coun
     ]
 
 
-def test_every_readme_section_a_message_points_to_exists():
-    headings = set(re.findall(r"^#+ (.+)$", (REPO / "README.md").read_text(), re.MULTILINE))
+def test_every_docs_section_a_message_points_to_exists():
     cited = set()
     for path in (REPO / "src" / "pegg").rglob("*.py"):
-        cited |= set(re.findall(r"README\.md, '([^']+)'", path.read_text()))
-    assert "Datasets" in cited
-    assert cited <= headings, f"sections cited but missing in README.md: {cited - headings}"
+        cited |= set(re.findall(r"(docs/[\w.]+\.md|README\.md), '([^']+)'", path.read_text()))
+    assert ("docs/datasets.md", "The datasets") in cited
+    for page, section in cited:
+        headings = re.findall(r"^#+ (.+)$", (REPO / page).read_text(), re.MULTILINE)
+        assert section in headings, f"{page} has no section {section!r}"

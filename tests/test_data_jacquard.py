@@ -111,7 +111,7 @@ def test_missing_root_names_the_path_the_layout_and_the_readme_section(tmp_path)
     assert str(error.value) == (
         f"Jacquard dataset root {tmp_path / 'nowhere'} does not exist or is not a folder; "
         f"expected {tmp_path / 'nowhere'}/<part>/<object>/<n>_<object>_{{RGB.png, "
-        "perfect_depth.tiff, stereo_depth.tiff, grasps.txt} (see README.md, 'Datasets')"
+        "perfect_depth.tiff, stereo_depth.tiff, grasps.txt} (see docs/datasets.md, 'The datasets')"
     )
 
 

@@ -149,11 +149,11 @@ def test_figures_agree_with_the_sweeps_published_tables():
             assert baselines[model]["480"] == figure, name
 
 
-def test_readme_lists_every_experiment_with_its_command_and_figure():
-    readme = (REPO / "README.md").read_text()
+def test_the_sweeps_page_lists_every_experiment_with_its_command_and_figure():
+    page = (REPO / "docs" / "sweeps.md").read_text()
     for name, figure in ROWS.items():
-        row = re.search(rf"^\| `paper/{name}` \|.*$", readme, re.MULTILINE)
-        assert row, f"README has no row for paper/{name}"
+        row = re.search(rf"^\| `paper/{name}` \|.*$", page, re.MULTILINE)
+        assert row, f"docs/sweeps.md has no row for paper/{name}"
         assert f"experiment=paper/{name}" in row[0] and f"| {figure:.1f} |" in row[0], row[0]
 
 

@@ -469,7 +469,7 @@ class CornellSample(GraspSample):
 def _missing_root(root: Path, problem: str) -> DataError:
     return DataError(
         f"Cornell dataset root {root} {problem}; expected {root}/NN/pcdXXXXr.png, pcdXXXX.txt and "
-        "pcdXXXXcpos.txt (NN two digits; see README.md, 'Datasets')"
+        "pcdXXXXcpos.txt (NN two digits; see docs/datasets.md, 'The datasets')"
     )
 
 

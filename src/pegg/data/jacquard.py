@@ -146,7 +146,7 @@ def _missing_root(root: Path, problem: str) -> DataError:
     return DataError(
         f"Jacquard dataset root {root} {problem}; expected {root}/<part>/<object>/"
         "<n>_<object>_{RGB.png, perfect_depth.tiff, stereo_depth.tiff, grasps.txt} "
-        "(see README.md, 'Datasets')"
+        "(see docs/datasets.md, 'The datasets')"
     )
 
 

@@ -65,7 +65,7 @@ def check_data_root(data_cfg: DictConfig) -> None:
     if not root.is_dir():
         raise ConfigError(
             f"data.root={str(root)!r} does not exist or is not a folder; point data.root at your "
-            "copy of the dataset (see README.md, 'Datasets', for the expected layout)"
+            "copy of the dataset (see docs/datasets.md, 'The datasets', for the expected layout)"
         )
 
 
