@@ -19,6 +19,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
         (
             "pegg",
             "pegg.errors",
+            "pegg.atomic",
             "pegg.geometry",
             "pegg.iou",
             "pegg.camera",

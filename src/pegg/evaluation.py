@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import heapq
-import json
 import logging
 import math
 from collections.abc import Callable
@@ -22,6 +21,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, open_dict
 from tqdm import tqdm
 
+from pegg import atomic
 from pegg.data.dataset import GraspDataset
 from pegg.data.jacquard import format_jacquard_grasps, labelled_image_side
 from pegg.detection import detect_grasps
@@ -303,7 +303,7 @@ def evaluate(
         fields.append("label_lifted")
         for row, lift in zip(rows, label_lifted, strict=True):
             row["label_lifted"] = lift
-    with open(out / "results.csv", "w", newline="") as f:
+    with atomic.replacing(out / "results.csv", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
         writer.writerows(rows)
@@ -358,7 +358,7 @@ def evaluate(
         "pictures": str(pictures) if pictures else None,
     }
     if submission is not None:
-        (out / JACQUARD_OUTPUT).write_text("".join(f"{line}\n" for line in submission))
+        atomic.write_text(out / JACQUARD_OUTPUT, "".join(f"{line}\n" for line in submission))
         summary["jacquard_output"] = str(out / JACQUARD_OUTPUT)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    atomic.write_json(out / "summary.json", summary, indent=2)
     return summary

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ from omegaconf import DictConfig
 
 from pegg.errors import UserError, full_tracebacks, one_line_errors, report_and_exit
 from pegg.training.results import check_run_folder, first_process
+from pegg.training.run_lock import claimed_run_folder
 
 __all__ = [
     "CONFIG_DIR",
@@ -61,24 +63,32 @@ def report_user_errors(task: Callable[[Any], Any]) -> Callable[[Any], Any]:
 
 
 class FreshRunFolder(Callback):
-    """Hydra callback: refuse, before Hydra writes anything, a run into ``hydra.run.dir`` (or a
-    multirun into ``hydra.sweep.dir``) that already holds a run's records, with one line and
-    exit status 2. Resuming in place (``ckpt_path`` inside that folder) is allowed; evaluation
-    sets ``resume_key: null`` (its ``ckpt_path`` is what it scores, not a run it continues)."""
+    """Hydra callback: claim ``hydra.run.dir`` (or a multirun's ``hydra.sweep.dir``) with the
+    run lock (:mod:`pegg.training.run_lock`) for the run's life, refusing, before Hydra writes
+    anything, a folder that a running run holds or that already holds a run's records, with one
+    line and exit status 2. Resuming in place (``ckpt_path`` inside that folder) is allowed;
+    evaluation sets ``resume_key: null`` (its ``ckpt_path`` is what it scores, not a run it
+    continues)."""
 
     def __init__(self, resume_key: str | None = "ckpt_path") -> None:
         self.resume_key = resume_key
+        self._claims = ExitStack()
 
     def _check(self, config: DictConfig, key: str) -> None:
         if not first_process():
             return
-        try:
+        folder = Path(str(config.hydra[key].dir))
+
+        def check() -> None:
             check_run_folder(
-                Path(str(config.hydra[key].dir)),
+                folder,
                 config.get(self.resume_key) if self.resume_key else None,
                 f"hydra.{key}.dir",
                 resumable=key == "run" and self.resume_key is not None,
             )
+
+        try:
+            self._claims.enter_context(claimed_run_folder(folder, check, f"hydra.{key}.dir"))
         except UserError as error:
             if full_tracebacks():
                 raise
@@ -89,3 +99,9 @@ class FreshRunFolder(Callback):
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         self._check(config, "sweep")
+
+    def on_run_end(self, config: DictConfig, **kwargs: Any) -> None:
+        self._claims.close()
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        self._claims.close()

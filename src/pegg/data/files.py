@@ -3,14 +3,13 @@ derived files written atomically with the mode a normal new file gets."""
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+from pegg import atomic
 from pegg.errors import DataError
 
-__all__ = ["new_file_mode", "read_text", "write_atomically"]
+__all__ = ["read_text", "write_atomically"]
 
 
 def read_text(path: Path | str) -> str:
@@ -28,24 +27,9 @@ def read_text(path: Path | str) -> str:
         ) from None
 
 
-def new_file_mode() -> int:
-    """The permission bits a newly created file gets here: ``0o666`` less the umask."""
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
-
-
 def write_atomically(path: Path, write: Callable[[str], None]) -> None:
     """Create ``path`` through ``write(temporary_path)`` in its folder, then rename it into
-    place, so readers never see a partial file; the file gets :func:`new_file_mode`, like one
-    created directly (a temporary file's own mode is 600)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(handle)
-    try:
-        write(temp)
-        os.chmod(temp, new_file_mode())
-        os.replace(temp, path)
-    except BaseException:
-        Path(temp).unlink(missing_ok=True)
-        raise
+    place (:func:`pegg.atomic.staged_file`), so readers never see a partial file; the file gets
+    the mode a new file gets under the umask."""
+    with atomic.staged_file(path) as temp:
+        write(str(temp))

@@ -40,6 +40,7 @@ import cv2
 import numpy as np
 from tqdm.auto import tqdm
 
+from pegg import atomic
 from pegg.data.cornell import (
     CornellDataset,
     CornellSample,
@@ -235,14 +236,6 @@ def _prepare_chunk(start: int, stop: int) -> tuple[int, list[np.ndarray], list[l
     return start, rects, sources
 
 
-def _fsync(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -320,12 +313,9 @@ def prepare_dataset(
         _write_rects(temp, rects)
         manifest = _manifest(dataset, settings, root, label_files, rects, sources)
         for path in temp.iterdir():
-            _fsync(path)
-        with open(temp / MANIFEST, "w") as f:
-            json.dump(manifest, f, separators=(",", ":"))
-            f.flush()
-            os.fsync(f.fileno())
-        _fsync(temp)
+            atomic.fsync_file(path)
+        atomic.write_text(temp / MANIFEST, json.dumps(manifest, separators=(",", ":")))
+        atomic.fsync_folder(temp)
         _swap_in(temp, location)
     except BaseException:
         shutil.rmtree(temp, ignore_errors=True)
@@ -422,7 +412,7 @@ def _swap_in(temp: Path, location: Path) -> None:
         old = _scratch(location, "old")
         os.replace(location, old)
     os.replace(temp, location)
-    _fsync(location.parent)
+    atomic.fsync_folder(location.parent)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
 

@@ -1,5 +1,6 @@
 """Output folders that appear whole: files are written into a staging folder beside the output
-and moved into it only when all of them are done."""
+and moved into it only when all of them are done and synced to the disk (:mod:`pegg.atomic`'s
+guarantees, for a folder of files)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
+from pegg import atomic
 from pegg.inference.errors import InputError
 
 __all__ = ["check_free", "staged_folder"]
@@ -44,14 +46,26 @@ def staged_folder(out: Path, names: Sequence[str], force: bool = False) -> Itera
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
+        os.chmod(staging, atomic.folder_mode())  # a new ``out`` gets the umask's mode, not 700
         yield staging
         missing = [n for n in names if not (staging / n).exists()]
         if missing:
             raise RuntimeError(f"staged output lacks {', '.join(missing)}")
+        for path in staging.rglob("*"):
+            if path.is_file():
+                atomic.fsync_file(path)
+        atomic.fsync_folder(staging)
         if out.exists():
             for name in names:
                 os.replace(staging / name, out / name)
+            atomic.fsync_folder(out)
         else:
             os.rename(staging, out)
+        atomic.fsync_folder(out.parent)
+    except OSError as error:
+        if not atomic.is_disk_full(error):
+            raise
+        written = sum(p.stat().st_size for p in staging.rglob("*") if p.is_file())
+        raise atomic.disk_full_error(out.parent, out.name, written, at_least=True) from None
     finally:
         shutil.rmtree(staging, ignore_errors=True)

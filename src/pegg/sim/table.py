@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pegg import atomic
+
 __all__ = [
     "NOISE",
     "PAPER",
@@ -201,7 +203,7 @@ def write_report(out: Path, settings: str = "") -> tuple[Path, Path]:
         + table_markdown(cells)
     )
     md = out / "results.md"
-    md.write_text(text)
+    atomic.write_text(md, text)
     return md, write_chart(cells, out / "results.png")
 
 
@@ -256,7 +258,7 @@ def run_cell(
         )
     path = cell_path(out, network, noise, scenario)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
+    with atomic.replacing(path, newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)

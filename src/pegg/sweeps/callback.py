@@ -10,6 +10,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from pegg import atomic
 from pegg.sweeps.chart import write_chart
 from pegg.sweeps.collect import (
     FALLBACK_METRICS,
@@ -48,7 +49,7 @@ def write_results(
     markdown = results_table(records, rows, columns, published, title, metric, mean_std)
     paths = {kind: Path(sweep_dir) / name for kind, name in OUTPUT_FILES.items()}
     write_csv(paths["csv"], records)
-    paths["md"].write_text(markdown)
+    atomic.write_text(paths["md"], markdown)
     write_chart(paths["png"], records, rows, columns, as_published(published), title, metric)
     return paths
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from pegg import atomic
 from pegg.training.results import RESULT_FILE, read_result
 
 __all__ = [
@@ -160,7 +161,7 @@ def write_csv(path: Path, records: Sequence[Record]) -> None:
     ``status``, ``metric`` (the name used), ``value`` (a fraction in [0, 1]) and ``error``."""
     keys = list(dict.fromkeys([key for r in records for key in r["overrides"]]))
     fields = ["job", *keys, "input_size_used", "status", "metric", "value", "error"]
-    with path.open("w", newline="") as file:
+    with atomic.replacing(path, newline="") as file:
         writer = csv.DictWriter(file, fieldnames=fields)
         writer.writeheader()
         for r in records:

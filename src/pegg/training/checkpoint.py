@@ -8,20 +8,28 @@ names a checkpoint shipped with pegg (:mod:`pegg.models.shipped`).
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import lightning.pytorch as pl
 import torch
+from lightning.pytorch.plugins.io import TorchCheckpointIO
 
+from pegg import atomic
 from pegg.errors import CheckpointError
 from pegg.training.checks import check_checkpoint
 from pegg.training.module import GraspModule
 
-__all__ = ["check_resumable", "load_module", "read_checkpoint", "save_checkpoint"]
+__all__ = [
+    "AtomicCheckpointIO",
+    "check_resumable",
+    "load_module",
+    "read_checkpoint",
+    "save_checkpoint",
+    "write_torch",
+]
 
 #: The hyperparameters every ``GraspModule`` checkpoint holds (what evaluation reads first).
 REQUIRED_HPARAMS = ("model", "modality", "input_size")
@@ -131,8 +139,8 @@ def save_checkpoint(
     top-level entries, plain data only) that :func:`load_module` reads like a trained one; it
     holds no training state, so a run cannot resume from it (:func:`check_resumable`).
 
-    Written atomically: a temporary file beside ``path``, then renamed, so an error leaves no
-    file behind. Raises ``FileExistsError`` for an existing ``path`` unless ``overwrite``.
+    Written atomically (:func:`write_torch`), with the umask's mode. Raises
+    ``FileExistsError`` for an existing ``path`` unless ``overwrite``.
     """
     path = Path(path)
     if path.exists() and (path.is_dir() or not overwrite):
@@ -143,13 +151,30 @@ def save_checkpoint(
         "hyper_parameters": dict(module.hparams),
         **(extra or {}),
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(checkpoint, f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_torch(checkpoint, path)
+
+
+def write_torch(obj: Any, path: str | Path) -> Path:
+    """``torch.save(obj)`` into ``path`` atomically (:mod:`pegg.atomic`): serialised in memory
+    first, so a full disk reports the checkpoint's exact size and the old file stays whole."""
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    return atomic.write_bytes(path, buffer.getbuffer())
+
+
+class AtomicCheckpointIO(TorchCheckpointIO):
+    """Lightning's checkpoint writer (``Trainer(plugins=[...])``) saving through
+    :func:`write_torch`: ``last.ckpt`` and ``best.ckpt`` are replaced whole, via a temporary file
+    in their own folder. (Lightning's own writes into ``$TMPDIR`` and moves the file over the old
+    one, a copy when ``$TMPDIR`` is another filesystem, so a kill or a full disk in the copy
+    destroyed the previous checkpoint.)"""
+
+    def save_checkpoint(
+        self, checkpoint: dict[str, Any], path: Any, storage_options: Any = None
+    ) -> None:
+        if storage_options is not None:
+            raise TypeError(
+                "AtomicCheckpointIO.save_checkpoint takes no storage_options, got "
+                f"{storage_options!r}"
+            )
+        write_torch(checkpoint, path)

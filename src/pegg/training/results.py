@@ -19,6 +19,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
+from pegg import atomic
 from pegg.errors import ConfigError
 
 __all__ = [
@@ -52,11 +53,9 @@ def output_dir(cfg: DictConfig) -> Path:
 
 
 def write_result(folder: str | Path, payload: dict[str, Any]) -> Path:
-    """Write ``payload`` as ``folder/result.json`` (values JSON cannot hold become strings)."""
-    path = Path(folder) / RESULT_FILE
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(payload, indent=2, default=str))
-    return path
+    """Write ``payload`` as ``folder/result.json`` (values JSON cannot hold become strings),
+    atomically (:mod:`pegg.atomic`)."""
+    return atomic.write_json(Path(folder) / RESULT_FILE, payload, indent=2, default=str)
 
 
 def read_result(folder: str | Path) -> Any:

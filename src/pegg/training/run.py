@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import logging
 import traceback
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import Any, cast
 
@@ -16,9 +17,10 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
 from omegaconf import DictConfig, OmegaConf
 
+from pegg import atomic
 from pegg.errors import TrainingDiverged
 from pegg.training import results
-from pegg.training.checkpoint import check_resumable
+from pegg.training.checkpoint import AtomicCheckpointIO, check_resumable
 from pegg.training.checks import validate_train_config
 from pegg.training.results import (
     RESULT_FILE,
@@ -27,6 +29,7 @@ from pegg.training.results import (
     first_process,
     output_dir,
 )
+from pegg.training.run_lock import claimed_run_folder
 
 log = logging.getLogger(__name__)
 
@@ -70,9 +73,23 @@ def fit(cfg: DictConfig) -> dict[str, Any]:
     next ``fit`` in the same process (a multirun, a test) starts a run of its own.
     """
     try:
-        return _fit(cfg)
+        with _claimed_output_dir(cfg):
+            return _fit(cfg)
     finally:
         _finish_wandb()
+
+
+def _claimed_output_dir(cfg: DictConfig) -> AbstractContextManager[Any]:
+    """The run lock on the output folder (:mod:`pegg.training.run_lock`; the first process
+    only), refusing a folder that holds another run's records (resuming in place aside)."""
+    if not first_process():
+        return nullcontext()
+    out = output_dir(cfg)
+    return claimed_run_folder(
+        out,
+        lambda: check_run_folder(out, cfg.get("ckpt_path"), "paths.output_dir", ignore=(".hydra",)),
+        "paths.output_dir",
+    )
 
 
 def _keep_csv_history(loggers: list[Any]) -> None:
@@ -111,13 +128,11 @@ def _checkpoint_paths(trainer: L.Trainer) -> dict[str, str | None]:
 
 def _fit(cfg: DictConfig) -> dict[str, Any]:
     out = output_dir(cfg)
-    if first_process():
-        check_run_folder(out, cfg.get("ckpt_path"), "paths.output_dir", ignore=(".hydra",))
     validate_train_config(cfg)
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     if first_process():
         out.mkdir(parents=True, exist_ok=True)
-        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+        atomic.write_text(out / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
 
     # plain containers (not ListConfig) so checkpoints load with torch.load(weights_only=True)
     datamodule = instantiate(cfg.data, _convert_="all")
@@ -126,7 +141,9 @@ def _fit(cfg: DictConfig) -> dict[str, Any]:
         check_resumable(cfg.ckpt_path, module)
     callbacks = instantiate_group(cfg.get("callbacks"))
     loggers = instantiate_group(cfg.get("logger"))
-    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+    trainer: L.Trainer = instantiate(
+        cfg.trainer, callbacks=callbacks, logger=loggers or False, plugins=[AtomicCheckpointIO()]
+    )
     if cfg.get("ckpt_path") and first_process():
         _keep_csv_history(trainer.loggers)
     hparams = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
@@ -169,14 +186,15 @@ def train(cfg: DictConfig) -> float:
             return float("nan")
         raise
     except Exception as error:
-        _record(
-            cfg,
-            {
-                "status": "failed",
-                "error": f"{type(error).__name__}: {error}",
-                "traceback": traceback.format_exc(),
-            },
-        )
+        failure = {
+            "status": "failed",
+            "error": f"{type(error).__name__}: {error}",
+            "traceback": traceback.format_exc(),
+        }
+        try:
+            _record(cfg, failure)
+        except atomic.DiskFull as unrecorded:  # the run's own error is the one to report
+            log.error("the failure could not be recorded: %s", unrecorded)
         if _is_multirun():
             log.error("run failed, recorded in %s: %s", output_dir(cfg) / RESULT_FILE, error)
             return float("nan")

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from pegg import atomic
 from pegg.data.synthetic.writers import (
     CAMERA_FILE,
     FORMATS,
@@ -404,9 +405,7 @@ def generate_dataset(
         negatives += negative_count
         bar.update()
     bar.close()
-    (root / CAMERA_FILE).write_text(
-        json.dumps(camera_record(fmt, camera, gripper), indent=2) + "\n"
-    )
+    atomic.write_json(root / CAMERA_FILE, camera_record(fmt, camera, gripper), indent=2)
     manifest["complete"] = True
     write_manifest(root, manifest)
     return GenerationReport(

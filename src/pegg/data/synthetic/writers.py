@@ -17,7 +17,6 @@ generator writes and the files derived from them by the project's loaders, such 
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from pathlib import Path
@@ -25,6 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from pegg import atomic
 from pegg.data.manifest import CAMERA_FILE, MANIFEST
 from pegg.data.manifest import read_manifest as read_manifest  # re-exported for the generator
 from pegg.geometry import Grasps
@@ -240,7 +240,7 @@ def camera_record(fmt: str, camera: RenderCamera, gripper: Gripper) -> dict:
 
 
 def write_manifest(root: Path, manifest: dict) -> None:
-    (Path(root) / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    atomic.write_json(Path(root) / MANIFEST, manifest, indent=2)
 
 
 def layout_files(root: Path, fmt: str) -> list[str]:
