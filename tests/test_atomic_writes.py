@@ -125,6 +125,21 @@ def test_a_full_disk_keeps_the_previous_checkpoint_whole(tmp_path):
         )
 
 
+def test_a_full_disk_while_streaming_a_file_or_staging_a_folder_keeps_the_old_outputs(tmp_path):
+    with small_filesystem(tmp_path / "small", 64) as small:
+        atomic.write_text(small / "results.csv", "old\n")
+        with pytest.raises(atomic.DiskFull, match=r"which needs at least [\d,]+ bytes") as caught:
+            with atomic.replacing(small / "results.csv") as f:
+                for _ in range(1000):
+                    f.write("x" * 1000)
+        assert caught.value.report().startswith(f"pegg: disk full: {small}: ")
+        assert (small / "results.csv").read_text() == "old\n"
+        with pytest.raises(atomic.DiskFull, match=r"no space left to write predictions, "):
+            with staged_folder(small / "predictions", ["grasps.csv"]) as staging:
+                (staging / "grasps.csv").write_bytes(bytes(1_000_000))
+        assert sorted(p.name for p in small.iterdir()) == ["results.csv"]
+
+
 def test_a_training_whose_disk_fills_after_epoch_0_keeps_its_checkpoint_and_says_one_line(
     small_jacquard_root, tmp_path
 ):

@@ -80,12 +80,16 @@ def disk_full_error(folder: str | Path, name: str, needed: int, at_least: bool =
     """The :class:`DiskFull` for ``name`` of ``needed`` bytes (``at_least``: what was written
     before the disk filled) that did not fit into ``folder``."""
     try:
-        free = f", {shutil.disk_usage(folder).free:,} free"
+        free: int | None = shutil.disk_usage(folder).free
     except OSError:
-        free = ""
-    amount = f"{'at least ' if at_least else ''}{needed:,} bytes ({needed / 1e6:.3g} MB)"
+        free = None
+    if needed or not at_least:
+        amount = f"{'at least ' if at_least else ''}{needed:,} bytes ({needed / 1e6:.3g} MB)"
+        need = f"needs {amount}" + (f", {free:,} bytes free" if free is not None else "")
+    else:  # the disk filled before the first byte
+        need = f"needs more than the {free:,} bytes free" if free is not None else "needs space"
     return DiskFull(
-        f"{folder}: no space left to write {name}, which needs {amount}{free}; any previous "
+        f"{folder}: no space left to write {name}, which {need}; any previous "
         "copy is kept: free space there (or raise the quota) or write elsewhere"
     )
 
