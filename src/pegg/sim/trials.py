@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pegg import atomic
 from pegg.camera import PinholeCamera
 from pegg.control.grasper import ClosedLoopGrasper
 from pegg.sim.attempt import AttemptResult, run_attempt
@@ -126,7 +127,7 @@ def write_trials(results: list[TrialResult], path: Path) -> Path:
     """``results`` as a CSV at ``path``, one :meth:`TrialResult.row` per trial (folders made)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     rows = [r.row() for r in results]
-    with open(path, "w", newline="") as f:
+    with atomic.replacing(path, newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from pegg import atomic
 from pegg.data.synthetic.writers import (
     CAMERA_FILE,
     FORMATS,
@@ -504,7 +505,7 @@ def generate_dataset(
         record["sensor_depth"] = "the stereo depth files hold each scene's sensor model's depth"
         record["style"] = style.to_json()
         record["scenes"] = sorted(records, key=lambda r: r["index"])
-    (root / CAMERA_FILE).write_text(json.dumps(record, indent=2) + "\n")
+    atomic.write_json(root / CAMERA_FILE, record, indent=2)
     manifest["complete"] = True
     write_manifest(root, manifest)
     return GenerationReport(

@@ -17,13 +17,13 @@ generator writes and the files derived from them by the project's loaders, such 
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from pegg import atomic
 from pegg.data.jacquard import format_jacquard_grasps
 from pegg.data.manifest import CAMERA_FILE, SYNTH_MANIFEST
 from pegg.data.manifest import read_manifest as read_manifest  # re-exported for the generator
@@ -236,7 +236,7 @@ def camera_record(fmt: str, camera: RenderCamera, gripper: Gripper) -> dict:
 
 
 def write_manifest(root: Path, manifest: dict) -> None:
-    (Path(root) / SYNTH_MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
+    atomic.write_json(Path(root) / SYNTH_MANIFEST, manifest, indent=2)
 
 
 def layout_files(root: Path, fmt: str) -> list[str]:

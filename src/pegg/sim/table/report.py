@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pegg import atomic
 from pegg.sim.graspers import ORACLE_SOURCE
 from pegg.sim.table.cells import NOISE, ORACLE, Cell, read_cells
 from pegg.sim.trials import SCENARIOS
@@ -138,5 +139,5 @@ def write_report(out: Path, settings: str = "") -> tuple[Path, Path]:
         + table_markdown(cells)
     )
     md = out / "results.md"
-    md.write_text(text)
+    atomic.write_text(md, text)
     return md, write_chart(cells, out / "results.png")
