@@ -11,10 +11,14 @@ over ``--repeats`` (after two warm-up frames) are reported, and ``x`` columns ar
 time of the same model and size divided by the run's. ``other/net`` is the time of the three
 stages besides the network as a share of the network's.
 
-Agreement (``--ckpt`` and ``--images``): the PEGG-Net checkpoint's best grasp on each held-out
-frame (a Jacquard-layout folder, e.g. ``pegg-synth --format jacquard --seed 1``) is the same as
-eager fp32's when both find none, or the centres are within 2 network-input pixels and the
-angles within 5 degrees. Models without ``--ckpt`` run with random weights (timing only).
+Agreement (whenever ``--images`` is given; PEGG-Net's weights from ``--ckpt``): the best grasp
+of each run on each held-out frame (a Jacquard-layout folder, e.g. ``pegg-synth --format
+jacquard --seed 7``, read with the depth the network was trained on unless ``--depth`` says
+otherwise) is the same as eager fp32's when both find none, or the centres are within 2
+network-input pixels and the angles within 5 degrees. It is printed twice, side by side: with
+the protocol's peak rule (``agree``) and with the stable tie rule ``tie_tolerance=TIE``
+(``agree tie``: of peaks within ``TIE`` of the best, the top-left one; both the run and the
+reference use it). Models without ``--ckpt`` run with random weights (timing only).
 """
 
 from __future__ import annotations
@@ -31,13 +35,16 @@ import numpy as np
 import torch
 
 from pegg.data.dataset import read_depth, read_rgb
+from pegg.detection import detect_grasps
 from pegg.geometry import angle_difference
 from pegg.inference import PREDICTION_STAGES, GraspPredictor, InputError
+from pegg.inference.network import DEPTHS, choose_depth
 from pegg.models import available_models, build_model
 
 RUNS = ("torch:fp32", "torch:bf16", "onnxruntime:fp32", "openvino:fp32", "openvino:bf16")
 BASELINE = "torch:fp32"
 CENTRE_PX, ANGLE_DEG = 2.0, 5.0
+TIE = 0.005  # tie tolerance (quality) of the stable tie rule's agreement column
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -52,7 +59,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--device", default="cpu", help="cpu or cuda (torch, onnxruntime)")
     parser.add_argument("--ckpt", type=Path, help="a trained PEGG-Net GraspModule checkpoint")
     parser.add_argument("--images", type=Path, help="held-out Jacquard-layout scenes")
-    parser.add_argument("--agreement-images", type=int, default=60, help="at most this many")
+    parser.add_argument("--agreement-images", type=int, default=200, help="at most this many")
+    parser.add_argument(
+        "--depth",
+        choices=("auto", *DEPTHS),
+        default="auto",
+        help="depth image of the held-out frames (auto: the one --ckpt was trained on)",
+    )
     parser.add_argument("--out", type=Path, help="also write the results as JSON")
     args = parser.parse_args(argv)
     if BASELINE not in args.runs:
@@ -60,13 +73,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def held_out_frames(folder: Path | None, limit: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``(rgb, depth)`` of the scenes under ``folder`` (sorted; perfect depth, metres)."""
+def held_out_frames(
+    folder: Path | None, limit: int, depth: str = "perfect"
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(rgb, depth)`` of the scenes under ``folder`` (sorted; ``depth``'s image, metres)."""
     if folder is None:
         return []
     frames = []
     for rgb_path in sorted(folder.rglob("*_RGB.png"))[:limit]:
-        depth_path = rgb_path.with_name(rgb_path.name.replace("_RGB.png", "_perfect_depth.tiff"))
+        depth_path = rgb_path.with_name(rgb_path.name.replace("_RGB.png", f"_{depth}_depth.tiff"))
         frames.append((read_rgb(rgb_path), read_depth(depth_path)))
     if not frames:
         raise SystemExit(f"--images {folder}: no *_RGB.png scenes found")
@@ -132,18 +147,31 @@ def same_grasp(a, b) -> bool:
     return gap <= CENTRE_PX and turn <= ANGLE_DEG
 
 
-def agreement(predictors: dict, frames) -> dict[str, float]:
-    """Share of ``frames`` on which each run's best grasp is eager fp32's."""
-    reference = [predictors[BASELINE].predict(*f).input_grasps for f in frames]
+def best_grasps(predictor: GraspPredictor, frames, ties: tuple[float, ...]) -> list[list]:
+    """Per tie tolerance, the best grasp of each frame (one network run per frame)."""
+    out: list[list] = [[] for _ in ties]
+    for frame in frames:
+        p = predictor.predict(*frame)
+        maps = (p.quality[None], p.angle[None], p.opening[None])
+        for found, tie in zip(out, ties, strict=True):
+            found.append(detect_grasps(*maps, tie_tolerance=tie)[0])
+    return out
+
+
+def agreement(predictors: dict, frames) -> dict[str, tuple[float, float]]:
+    """Share of ``frames`` on which each run's best grasp is eager fp32's: with the protocol's
+    peak rule and with the tie rule (:data:`TIE`)."""
+    ties = (0.0, TIE)
+    reference = best_grasps(predictors[BASELINE], frames, ties)
     shares = {}
     for run, predictor in predictors.items():
-        agree = [
-            same_grasp(predictor.predict(*f).input_grasps, r)
-            for f, r in zip(frames, reference, strict=True)
-        ]
-        shares[run] = sum(agree) / len(agree)
-    found = sum(len(r.centers) > 0 for r in reference)
-    print(f"    eager fp32 finds a grasp on {found} of {len(frames)} held-out frames")
+        found = reference if run == BASELINE else best_grasps(predictor, frames, ties)
+        shares[run] = tuple(  # type: ignore[assignment]
+            sum(map(same_grasp, got, want)) / len(frames)
+            for got, want in zip(found, reference, strict=True)
+        )
+    count = sum(len(r.centers) > 0 for r in reference[0])
+    print(f"    eager fp32 finds a grasp on {count} of {len(frames)} held-out frames")
     return shares
 
 
@@ -151,16 +179,16 @@ def print_table(model: str, size: int, stats: dict, shares: dict) -> None:
     base = stats[BASELINE]
     print(
         f"  {'run':<17}{'input':>7}{'network':>9}{'x':>6}{'post':>7}{'detect':>7}"
-        f"{'total':>9}{'x':>6}{'other/net':>10}{'agree':>8}   (ms)"
+        f"{'total':>9}{'x':>6}{'other/net':>10}{'agree':>8}{'agree tie':>10}   (ms)"
     )
     for run, s in stats.items():
         other = s["input"] + s["postprocess"] + s["detect"]
-        agree = f"{100 * shares[run]:.1f}%" if run in shares else "-"
+        plain, tied = (f"{100 * a:.1f}%" for a in shares[run]) if run in shares else ("-", "-")
         print(
             f"  {run:<17}{1e3 * s['input']:>7.2f}{1e3 * s['network']:>9.2f}"
             f"{base['network'] / s['network']:>6.1f}{1e3 * s['postprocess']:>7.2f}"
             f"{1e3 * s['detect']:>7.2f}{1e3 * s['total']:>9.2f}{base['total'] / s['total']:>6.1f}"
-            f"{100 * other / s['network']:>9.1f}%{agree:>8}"
+            f"{100 * other / s['network']:>9.1f}%{plain:>8}{tied:>10}"
         )
 
 
@@ -168,7 +196,13 @@ def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(args.threads)
-    frames = held_out_frames(args.images, args.agreement_images)
+    depth = choose_depth(args.depth, args.ckpt)
+    frames = held_out_frames(args.images, args.agreement_images, depth)
+    if frames:
+        print(
+            f"held-out frames: {len(frames)} from {args.images}, {depth} depth "
+            f"(--depth {args.depth})"
+        )
     timing_frame = frames[0] if frames else random_frame()
     print(
         f"GraspPredictor, RGB-D frame {timing_frame[1].shape[1]}x{timing_frame[1].shape[0]}, "
@@ -197,7 +231,8 @@ def main(argv: list[str] | None = None) -> None:
                         **{f"{k}_ms": 1e3 * v for k, v in s.items()},
                         "network_speedup": stats[BASELINE]["network"] / s["network"],
                         "total_speedup": stats[BASELINE]["total"] / s["total"],
-                        "agreement": shares.get(run),
+                        "agreement": shares.get(run, (None, None))[0],
+                        "agreement_tie_rule": shares.get(run, (None, None))[1],
                     }
                 )
     if args.out:

@@ -20,6 +20,8 @@ jacquard_output: false
 data:
   modality: null
   input_size: null
+  # null: the depth the checkpoint was trained on (its run's data.depth); perfect or stereo
+  depth: null
   augment: false
 
 # where the network runs: auto (cuda when available), cpu or cuda

@@ -126,12 +126,18 @@ def _batch_peaks(
 
 
 def _image_peaks(
-    q: np.ndarray, threshold: float, k: int, min_distance: int, p_norm: float
+    q: np.ndarray,
+    threshold: float,
+    k: int,
+    min_distance: int,
+    p_norm: float,
+    tie_tolerance: float = 0.0,
 ) -> np.ndarray:
     """Peaks ``(n, 2)`` int64 (row, col), best first, of one float32 map ``(H, W)`` (CPU maps):
     the rule of :func:`_peak_mask`, :func:`_sorted_candidates` and :func:`_spaced_peaks`, with
     OpenCV's window maximum (border replicated, which ignores samples outside the image) and
-    the spacing loop over this image's candidates only."""
+    the spacing loop over this image's candidates only. ``tie_tolerance``: see
+    :func:`detect_grasps`."""
     q = np.ascontiguousarray(q)
     if min_distance == 0:
         rows, cols = np.nonzero(q > threshold)
@@ -153,6 +159,10 @@ def _image_peaks(
         if not len(live):
             break
         best = int(live[0])
+        if tie_tolerance > 0:  # the first in row-major order of the near-equal best ones
+            values = q[pos[live, 0], pos[live, 1]]
+            tied = live[values >= values[0] - tie_tolerance]
+            best = int(tied[np.lexsort((pos[tied, 1], pos[tied, 0]))[0]])
         accepted.append(best)
         gap = np.abs(posf - posf[best])
         dist = gap.max(1) if math.isinf(p_norm) else (gap**p_norm).sum(1) ** (1 / p_norm)
@@ -169,6 +179,7 @@ def detect_grasps(
     min_distance: int = 20,
     threshold: float | None = 0.2,
     p_norm: float = math.inf,
+    tie_tolerance: float = 0.0,
 ) -> list[Grasps]:
     """The best ``k`` grasps of each image from post-processed maps ``(B, H, W)``.
 
@@ -177,6 +188,12 @@ def detect_grasps(
     ``(2 * min_distance + 1)``-square window, above ``threshold`` (``None``: the image minimum),
     at least ``min_distance`` pixels from the border, none in a constant image; highest first
     (ties in row-major order), skipping those closer than ``min_distance`` to a better one.
+
+    ``tie_tolerance`` > 0 (quality units) is the stable tie rule: each next grasp is, of the
+    remaining peaks within ``tie_tolerance`` of the best remaining one, the first in row-major
+    order (the top-left one), so that two near-equal peaks whose order a small change of the
+    maps (bf16 rounding) would swap are picked the same way. ``0`` (default) is
+    ``peak_local_max``'s rule, the protocol's.
 
     Each image gives a :class:`pegg.geometry.Grasps` of torch tensors (possibly empty: a
     failure): centre = peak (row, col), angle = ``angle[peak]`` (rad), opening ``length =
@@ -192,15 +209,17 @@ def detect_grasps(
         thr = q.flatten(1).amin(1)
     else:
         thr = torch.full((q.shape[0],), float(threshold), dtype=q.dtype, device=q.device)
-    if q.device.type == "cpu":
+    if q.device.type == "cpu" or tie_tolerance > 0:
         found = [
-            torch.from_numpy(_image_peaks(image, limit, k, int(min_distance), p_norm))
-            for image, limit in zip(q.detach().numpy(), thr.tolist(), strict=True)
+            torch.from_numpy(
+                _image_peaks(image, limit, k, int(min_distance), p_norm, float(tie_tolerance))
+            ).to(q.device)
+            for image, limit in zip(q.detach().cpu().numpy(), thr.tolist(), strict=True)
         ]
         counts = [len(p) for p in found]
         image = torch.repeat_interleave(
             torch.arange(q.shape[0]), torch.tensor(counts, dtype=torch.long)
-        )
+        ).to(q.device)
         peaks = torch.cat(found) if found else torch.zeros(0, 2, dtype=torch.long)
     else:
         image, peaks, counts = _batch_peaks(q, thr, k, int(min_distance), p_norm)

@@ -33,6 +33,8 @@ __all__ = [
     "gaussian_kernel1d",
     "grasp_targets",
     "postprocess",
+    "postprocess_region",
+    "smoothing_radius",
 ]
 
 MAP_NAMES = ("quality", "cos", "sin", "opening")
@@ -201,6 +203,15 @@ def gaussian_blur(x: torch.Tensor, sigma: float, truncate: float = 4.0) -> torch
     return padded
 
 
+_SIGMAS = (2.0, 2.0, 1.0)
+"""Gaussian sigma (pixels) of :func:`postprocess`'s quality, angle and opening maps."""
+
+
+def smoothing_radius() -> int:
+    """Radius (pixels) of :func:`postprocess`'s widest Gaussian (scipy's truncation rule)."""
+    return max(int(4.0 * sigma + 0.5) for sigma in _SIGMAS)
+
+
 def postprocess(
     quality: torch.Tensor, cos: torch.Tensor, sin: torch.Tensor, opening: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -212,8 +223,40 @@ def postprocess(
     """
     maps = check_maps(**dict(zip(MAP_NAMES, (quality, cos, sin, opening), strict=True)))
     angle = torch.atan2(maps["sin"], maps["cos"]) / 2
+    sq, sa, so = _SIGMAS
     return (
-        gaussian_blur(maps["quality"], 2.0),
-        gaussian_blur(angle, 2.0),
-        gaussian_blur(maps["opening"] * OPENING_SCALE, 1.0),
+        gaussian_blur(maps["quality"], sq),
+        gaussian_blur(angle, sa),
+        gaussian_blur(maps["opening"] * OPENING_SCALE, so),
     )
+
+
+def postprocess_region(
+    quality: torch.Tensor,
+    cos: torch.Tensor,
+    sin: torch.Tensor,
+    opening: torch.Tensor,
+    rows: tuple[int, int],
+    cols: tuple[int, int],
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """:func:`postprocess` of the region ``rows = (top, bottom)``, ``cols = (left, right)``
+    (pixels, end excluded, inside the maps) of raw maps: ``postprocess(...)`` cut to the region,
+    computed on the region grown by :func:`smoothing_radius` only (the closed loop's tracker
+    window). The values equal the full-frame ones up to float32 rounding of the filter."""
+    maps = check_maps(**dict(zip(MAP_NAMES, (quality, cos, sin, opening), strict=True)))
+    height, width = maps["quality"].shape[1:]
+    (top, bottom), (left, right) = rows, cols
+    if not (0 <= top < bottom <= height and 0 <= left < right <= width):
+        raise ValueError(
+            f"postprocess_region: region {rows} x {cols} outside maps {height}x{width}"
+        )
+    r = smoothing_radius()
+    r0, r1, c0, c1 = (
+        max(top - r, 0),
+        min(bottom + r, height),
+        max(left - r, 0),
+        min(right + r, width),
+    )
+    grown = postprocess(*(maps[name][:, r0:r1, c0:c1] for name in MAP_NAMES))
+    inner = (slice(None), slice(top - r0, bottom - r0), slice(left - c0, right - c0))
+    return tuple(m[inner].contiguous() for m in grown)  # type: ignore[return-value]

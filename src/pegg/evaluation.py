@@ -28,6 +28,7 @@ from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps, rectangles_to_grasps
 from pegg.inference import GraspPredictor, InputError
+from pegg.inference.network import training_depth
 from pegg.training.checkpoint import load_module
 from pegg.training.checks import (
     ConfigError,
@@ -64,12 +65,38 @@ CSV_FIELDS = [
 
 
 def _fill_from_checkpoint(cfg: DictConfig, hparams: Any) -> None:
-    """``data.modality`` / ``data.input_size`` left unset take the checkpoint's values."""
+    """``data.modality`` / ``data.input_size`` left unset take the checkpoint's values, and
+    ``data.depth`` left unset the depth it was trained on (:func:`_fill_depth`)."""
     with open_dict(cfg):
         if cfg.data.get("modality") is None:
             cfg.data.modality = hparams.modality
         if cfg.data.get("input_size") is None:
             cfg.data.input_size = hparams.input_size
+        _fill_depth(cfg)
+
+
+def _takes_depth(data: DictConfig) -> bool:
+    """Whether the data module of ``data`` has a ``depth`` choice (Jacquard-layout data)."""
+    if data.get("format", "jacquard") != "jacquard":
+        return False
+    target = str(data.get("_target_", ""))
+    return not target.endswith("CornellDataModule")
+
+
+def _fill_depth(cfg: DictConfig) -> None:
+    """``data.depth: null`` (``conf/eval.yaml``) becomes the checkpoint's training depth
+    (:func:`pegg.inference.network.training_depth`) where the data has a depth choice, and is
+    dropped where it has none (Cornell)."""
+    if "depth" not in cfg.data or cfg.data.depth is not None:
+        return
+    if not _takes_depth(cfg.data):
+        del cfg.data["depth"]
+        return
+    cfg.data.depth = training_depth(cfg.ckpt_path)
+    print(
+        f"eval: data.depth={cfg.data.depth} (the checkpoint's training depth; set data.depth= "
+        "to override)"
+    )
 
 
 def _device(name: str) -> torch.device:

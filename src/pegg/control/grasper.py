@@ -8,8 +8,11 @@ One :meth:`ClosedLoopGrasper.step`:
 2. ``network``: the raw maps ``(quality, cos, sin, opening)`` from a
    :class:`pegg.inference.GraspPredictor` (eager torch, ONNX Runtime or OpenVINO; fp32 or bf16)
    or from a simulated network;
-3. ``postprocess``: :func:`pegg.encoding.postprocess`, then :class:`GraspTracker` picks the
-   grasp, mapped back to camera pixels with :mod:`pegg.geometry`;
+3. ``postprocess``: :func:`pegg.encoding.postprocess` (only in the tracker's window, grown
+   by the peak spacing, once a grasp is tracked and the tracker has a ``window``:
+   :func:`pegg.encoding.postprocess_region`), then ``track``: :class:`GraspTracker` picks the
+   grasp (in the whole frame when the window has none), mapped back to camera pixels with
+   :mod:`pegg.geometry`;
 4. ``control``: the grasp goes into the world (:func:`image_grasp_to_world`), the pre-grasp pose
    ``approach_m`` before it along the approach axis is the PBVS target, and
    :class:`PBVSController` gives the world-frame velocity ``(v, omega)``. Once the end
@@ -50,7 +53,7 @@ from pegg.control.transforms import (
     yaw_of,
 )
 from pegg.data.normalise import check_modality
-from pegg.encoding import postprocess
+from pegg.encoding import postprocess, postprocess_region
 from pegg.geometry import Grasps
 from pegg.inference import GraspPredictor, InputCrop, prepare_input
 
@@ -63,7 +66,7 @@ __all__ = [
     "Predictor",
 ]
 
-STAGES = ("input", "network", "postprocess", "control")
+STAGES = ("input", "network", "postprocess", "track", "control")
 """The timed stages of one :meth:`ClosedLoopGrasper.step` (see the module docstring)."""
 
 
@@ -268,10 +271,17 @@ class ClosedLoopGrasper:
         else:
             maps = self.predictor(x, observation, crop)
         t2 = time.perf_counter()
-        quality, angle, opening = postprocess(*maps)
-        track = self.tracker.update(
-            quality[0], angle[0], opening[0], reference=self._reference(T_world_camera, crop)
-        )
+        reference = self._reference(T_world_camera, crop)
+        region = self.tracker.region(tuple(maps[0].shape[-2:]), reference)
+        if region is not None:
+            quality, angle, opening = postprocess_region(*maps, *region)
+            t_post = time.perf_counter()
+            origin = (region[0][0], region[1][0])
+            track = self.tracker.update(quality[0], angle[0], opening[0], reference, origin)
+        if region is None or track.lost:
+            quality, angle, opening = postprocess(*maps)
+            t_post = time.perf_counter()
+            track = self.tracker.update(quality[0], angle[0], opening[0], reference)
         grasp = None if track.lost or track.grasp is None else crop.grasps_to_camera(track.grasp)
         t3 = time.perf_counter()
         if grasp is not None:
@@ -292,5 +302,6 @@ class ClosedLoopGrasper:
             near = np.linalg.norm(pregrasp[:3, 3] - np.asarray(T_world_ee)[:3, 3])
             self.committed |= bool(self.commit_m > 0 and near <= self.commit_m)
         t4 = time.perf_counter()
-        timings = dict(zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True))
+        spans = (t1 - t0, t2 - t1, t_post - t2, t3 - t_post, t4 - t3)
+        timings = dict(zip(STAGES, spans, strict=True))
         return Command(velocity, self.target, pregrasp, done, grasp is None, grasp, timings)

@@ -64,15 +64,51 @@ class GraspTracker:
             between neighbouring grasps (two faces of a cube) whenever their heights trade
             places, and the approach never settles.
         threshold: absolute quality threshold of a peak.
+        window: after the first grasp, look for peaks only within ``window`` pixels (rows and
+            columns) of the reference (:meth:`region`), ``None``: the whole frame. Peaks inside
+            the window are the full frame's (same positions and values); the grasp is the one
+            nearest the reference among the window's ``k`` best.
     """
 
-    def __init__(self, k: int = 5, min_distance: int = 8, threshold: float = 0.2) -> None:
+    def __init__(
+        self,
+        k: int = 5,
+        min_distance: int = 8,
+        threshold: float = 0.2,
+        window: int | None = None,
+    ) -> None:
         if k < 1:
             raise ValueError(f"GraspTracker: k must be >= 1; got {k}")
+        if window is not None and window < 1:
+            raise ValueError(f"GraspTracker: window must be >= 1 pixel or None; got {window}")
         self.k = int(k)
         self.min_distance = int(min_distance)
         self.threshold = float(threshold)
+        self.window = None if window is None else int(window)
         self.previous: Grasps | None = None
+
+    def region(
+        self, shape: tuple[int, int], reference: tuple[float, float] | None = None
+    ) -> tuple[tuple[int, int], tuple[int, int]] | None:
+        """The rows ``(top, bottom)`` and columns ``(left, right)`` (end excluded) of maps of
+        ``shape`` to post-process this frame: the window around ``reference`` (default: the
+        previous grasp) grown by ``min_distance``, so that every peak test inside the window
+        sees its whole neighbourhood; ``None`` for the whole frame (no window, or no grasp
+        yet)."""
+        if self.window is None or self.previous is None:
+            return None
+        if reference is None:
+            reference = tuple(float(v) for v in self.previous.centers[0])  # type: ignore[assignment]
+        assert reference is not None
+        reach = self.window + self.min_distance
+        box = []
+        for centre, size in zip(reference, shape, strict=True):
+            low = max(int(round(centre)) - reach, 0)
+            high = min(int(round(centre)) + reach + 1, int(size))
+            if high - low <= 2 * self.min_distance:
+                return None  # the window left the frame
+            box.append((low, high))
+        return box[0], box[1]
 
     def reset(self) -> None:
         """Forget the tracked grasp: the next frame takes the best grasp again."""
@@ -84,12 +120,14 @@ class GraspTracker:
         angle: torch.Tensor,
         opening: torch.Tensor,
         reference: tuple[float, float] | None = None,
+        origin: tuple[int, int] = (0, 0),
     ) -> TrackResult:
         """Track on one frame's maps ``(H, W)`` (quality, angle rad, opening px).
 
         ``reference`` ``(row, col)`` replaces the previous grasp's centre as the point to stay
         near (e.g. the previous world target projected into the current image of a moving
-        camera); it is ignored before the first grasp.
+        camera); it is ignored before the first grasp. ``origin``: the frame pixel of the maps'
+        first pixel when they are :meth:`region`'s cut (its ``(top, left)``).
         """
         candidates = detect_grasps(
             _as_map(quality),
@@ -99,6 +137,15 @@ class GraspTracker:
             min_distance=self.min_distance,
             threshold=self.threshold,
         )[0]
+        if any(origin):
+            shift = torch.as_tensor(origin, dtype=candidates.centers.dtype)
+            candidates = Grasps(
+                candidates.centers + shift,
+                candidates.angles,
+                candidates.openings,
+                candidates.jaws,
+                candidates.quality,
+            )
         if len(candidates) == 0:
             return TrackResult(self.previous, True, candidates, -1)
         index = 0

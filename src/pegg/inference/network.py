@@ -19,7 +19,15 @@ from pegg.inference.errors import InputError
 from pegg.models import get_model_class
 from pegg.models.registry import available_models
 
-__all__ = ["Network", "check_input_size", "load_network", "model_name_of"]
+__all__ = [
+    "DEPTHS",
+    "Network",
+    "check_input_size",
+    "choose_depth",
+    "load_network",
+    "model_name_of",
+    "training_depth",
+]
 
 
 @dataclass
@@ -136,3 +144,68 @@ def load_network(
             f"has {channels_for(trained)}"
         )
     return Network(net.eval(), model, trained, size, options, origin)
+
+
+DEPTHS = ("perfect", "stereo")
+"""The depth images a network can be trained on (``data.depth``): rendered or stereo-like."""
+_DEFAULT_DEPTH = "perfect"
+
+
+def _depth_in(config: Any) -> str | None:
+    """``data.depth`` of a training config (a mapping), if it names one of :data:`DEPTHS`."""
+    data = config.get("data") if isinstance(config, dict) else None
+    depth = data.get("depth") if isinstance(data, dict) else None
+    return depth if depth in DEPTHS else None
+
+
+def _run_config(path: Path) -> dict | None:
+    """The Hydra config of the training run that wrote checkpoint ``path``
+    (``<run>/checkpoints/<name>.ckpt`` beside ``<run>/.hydra/config.yaml``), if there is one."""
+    config = path.parent.parent / ".hydra" / "config.yaml"
+    if not config.is_file():
+        return None
+    import yaml
+
+    try:
+        loaded = yaml.safe_load(config.read_text())
+    except (OSError, yaml.YAMLError):
+        return None
+    return loaded if isinstance(loaded, dict) else None
+
+
+def training_depth(source: str | Path | None) -> str:
+    """The depth (``perfect`` or ``stereo``) the network of ``source`` was trained on: its
+    training config's ``data.depth``.
+
+    ``source``: ``pretrained:<name>`` (the shipped card's config), a checkpoint file (the
+    ``.hydra/config.yaml`` of the run folder it was written in), or an export (the checkpoint it
+    was exported from). ``perfect`` (the data configs' default) when the config cannot be found
+    or ``source`` is ``None`` (e.g. the simulated oracle).
+    """
+    if source is None:
+        return _DEFAULT_DEPTH
+    text = str(source)
+    from pegg.models.shipped import PREFIX, pretrained_card
+
+    if text.startswith(PREFIX):
+        return _depth_in(pretrained_card(text[len(PREFIX) :]).get("config")) or _DEFAULT_DEPTH
+    path = Path(text).expanduser()
+    if path.suffix in (".onnx", ".xml") or path.is_dir():
+        from pegg.inference.export import read_metadata  # export imports this module
+
+        try:
+            origin = read_metadata(path).get("source")
+        except InputError:
+            return _DEFAULT_DEPTH
+        return training_depth(origin) if origin and origin != text else _DEFAULT_DEPTH
+    return _depth_in(_run_config(path)) or _DEFAULT_DEPTH
+
+
+def choose_depth(choice: str, source: str | Path | None) -> str:
+    """The depth to run a network with: ``choice`` (``perfect`` / ``stereo``), or for ``auto``
+    the one it was trained on (:func:`training_depth`)."""
+    if choice == "auto":
+        return training_depth(source)
+    if choice not in DEPTHS:
+        raise InputError(f"depth {choice!r}: expected auto, {' or '.join(DEPTHS)}")
+    return choice

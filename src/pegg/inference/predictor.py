@@ -123,8 +123,8 @@ class GraspPredictor:
             torch backend uses the process's ``torch.set_num_threads``).
         modality, input_size: override or supply the network's (see ``load_network``); an
             export runs at the input size it was exported for.
-        k, min_distance, threshold: ``detect_grasps`` options (defaults of
-            ``docs/protocol.md``: 1, 20, 0.2).
+        k, min_distance, threshold, tie_tolerance: ``detect_grasps`` options (defaults of
+            ``docs/protocol.md``: 1, 20, 0.2, and 0: no tie rule).
     """
 
     def __init__(
@@ -139,8 +139,14 @@ class GraspPredictor:
         k: int = 1,
         min_distance: int = 20,
         threshold: float | None = 0.2,
+        tie_tolerance: float = 0.0,
     ) -> None:
-        self.detection = {"k": int(k), "min_distance": int(min_distance), "threshold": threshold}
+        self.detection = {
+            "k": int(k),
+            "min_distance": int(min_distance),
+            "threshold": threshold,
+            "tie_tolerance": float(tie_tolerance),
+        }
         if isinstance(source, (str, Path)) and is_exported(source):
             path = find_exported(source)
             meta = read_metadata(path)

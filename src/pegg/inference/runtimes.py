@@ -227,8 +227,13 @@ class OnnxRuntime(Runtime):
 
 class OpenVINORuntime(Runtime):
     """An OpenVINO model (IR ``.xml``, ``.onnx`` file or ``openvino.Model``) compiled for the
-    CPU with inference precision ``f32`` (fp32) or ``bf16``, latency-oriented; ``threads`` =
-    inference threads (``None``: OpenVINO's default)."""
+    CPU with inference precision ``f32`` (fp32) or ``bf16``, for latency (``PERFORMANCE_HINT``
+    ``LATENCY``, one stream); ``threads`` = inference threads (``None``: OpenVINO's default).
+
+    A batch of one (the closed loop's frames) runs a copy of the model compiled for the static
+    shape ``(1, C, S, S)`` through one infer request whose input tensor is reused; other batch
+    sizes compile the model with its free batch dimension on first use.
+    """
 
     backend = "openvino"
 
@@ -244,22 +249,43 @@ class OpenVINORuntime(Runtime):
         if torch.device(device).type != "cpu":
             raise InputError(f"openvino backend: device {device!r}; this backend runs on the CPU")
         self.device = "cpu"
-        core = ov.Core()
+        self.core = ov.Core()
         if isinstance(model, (str, Path)):
-            model = core.read_model(str(model))
-        config: dict[str, Any] = {
+            model = self.core.read_model(str(model))
+        self.config: dict[str, Any] = {
             "INFERENCE_PRECISION_HINT": _OV_PRECISION[self.precision],
             "PERFORMANCE_HINT": "LATENCY",
+            "NUM_STREAMS": 1,
         }
         if threads:
-            config["INFERENCE_NUM_THREADS"] = int(threads)
-        self.compiled = core.compile_model(model, "CPU", config)
-        self.request = self.compiled.create_infer_request()
+            self.config["INFERENCE_NUM_THREADS"] = int(threads)
         shape = model.inputs[0].get_partial_shape()
         self.input_shape = tuple(int(d.get_length()) for d in list(shape)[1:])  # type: ignore[assignment]
+        self.model = model
+        single = model.clone()
+        single.reshape({0: [1, *self.input_shape]})
+        self.compiled = self.core.compile_model(single, "CPU", self.config)
+        self.request = self.compiled.create_infer_request()
+        self.input = self.request.get_input_tensor(0).data
         self.names = [o.get_any_name() for o in self.compiled.outputs]
+        self.batched: Any = None
+
+    def _batched_request(self) -> Any:
+        if self.batched is None:
+            self.batched = self.core.compile_model(self.model, "CPU", self.config)
+        return self.batched.create_infer_request()
 
     def __call__(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
-        results = self.request.infer({0: self._checked(x)})
-        by_name = {o.get_any_name(): v for o, v in results.items()}
+        x = self._checked(x)
+        if x.shape[0] == 1:
+            np.copyto(self.input, x)
+            self.request.infer()
+            request = self.request
+        else:
+            request = self._batched_request()
+            request.infer({0: x})
+        by_name = {
+            o.get_any_name(): request.get_output_tensor(i).data
+            for i, o in enumerate(request.model_outputs)
+        }
         return _maps([np.array(by_name[name]) for name in MAP_NAMES])

@@ -29,6 +29,7 @@ from pegg.control.grasper import ClosedLoopGrasper
 from pegg.errors import one_line_errors
 from pegg.inference import BACKENDS, PRECISIONS, GraspPredictor
 from pegg.inference.export import is_exported
+from pegg.inference.network import DEPTHS, choose_depth
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.sim.config import MIN_CAMERA_SIZE, SimConfig
 from pegg.sim.oracle import OraclePredictor
@@ -57,7 +58,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--size", type=int, default=160, help="camera image side (pixels)")
     parser.add_argument("--objects", type=int, default=5, help="objects in a clutter scene")
     parser.add_argument("--object-set", choices=OBJECT_SETS, default="everyday")
-    parser.add_argument("--stereo", action="store_true", help="stereo-like depth noise and holes")
+    parser.add_argument(
+        "--depth",
+        choices=("auto", *DEPTHS),
+        default="auto",
+        help="camera depth: perfect, stereo (stereo-like noise and holes) or auto (default: the "
+        "depth the network was trained on; perfect for the oracle)",
+    )
+    parser.add_argument("--stereo", dest="depth", action="store_const", const="stereo")
     parser.add_argument(
         "--backend",
         choices=BACKENDS,
@@ -187,8 +195,9 @@ def main(argv: list[str] | None = None) -> int:
         camera_size=args.size,
         object_set=args.object_set,
         clutter_objects=args.objects,
-        stereo=args.stereo,
+        stereo=choose_depth(args.depth, args.ckpt) == "stereo",
     )
+    print(f"depth: {'stereo' if config.stereo else 'perfect'} (--depth {args.depth})")
     # the network loads before any trial: a bad file or backend is one line, not a traceback
     make_grasper, source = make_grasper_factory(args, config)
     out = args.out or fresh_run_folder(Path("logs/sim") / args.scenario)
