@@ -172,6 +172,7 @@ def predict_metric(
     threshold: float | None = 0.2,
     depth_input: str = "depth",
     seed: int = 0,
+    tie_tolerance: float = 0.0,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -217,7 +218,9 @@ def predict_metric(
     t2 = time.perf_counter()
     raw = maps(x)
     t3 = time.perf_counter()
-    per_tile = predict_grasps(raw, k=k, min_distance=min_distance, threshold=threshold)
+    per_tile = predict_grasps(
+        raw, k=k, min_distance=min_distance, threshold=threshold, tie_tolerance=tie_tolerance
+    )
     found = _concat([tiling.grasps_to_frame(_numpy(g), i) for i, g in enumerate(per_tile)])
     rows, cols = found.centers[:, 0], found.centers[:, 1]
     r, c = np.rint(rows).astype(int), np.rint(cols).astype(int)
