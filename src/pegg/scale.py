@@ -32,7 +32,7 @@ here is the data's, without it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -112,7 +112,8 @@ class TrainingScale:
                 f"source; got {data!r}"
             )
         try:
-            return cls(*(float(data[k]) for k in fields), str(data.get("source", "")))
+            m_per_px, low, high = (float(data[k]) for k in fields)
+            return cls(m_per_px, low, high, str(data.get("source", "")))
         except (TypeError, ValueError) as error:
             raise ScaleError(f"{where}: {error}") from None
 
@@ -135,7 +136,7 @@ def synthetic_scale(
     camera: Mapping[str, Any],
     fmt: str,
     input_size: int,
-    heights_m: tuple[float, float] | None = None,
+    heights_m: Sequence[float] | None = None,
     tilt_deg: float = 0.0,
 ) -> TrainingScale:
     """The scale of a synthetic set (module docstring) from its ``camera.json`` contents

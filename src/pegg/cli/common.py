@@ -106,7 +106,10 @@ def _check_command_line(
     except HydraException as error:
         raise ConfigError(f"{' '.join(overrides)}: {_first_line(error)}") from None
     if multirun:
-        overrides = [o.input_line for o in parsed if not o.is_sweep_override()]
+        # The parser sets every override's input_line; the stubs allow None.
+        overrides = [
+            o.input_line for o in parsed if not o.is_sweep_override() and o.input_line is not None
+        ]
     cfg = _compose(config_name, overrides)
     run = "sweep" if multirun else "run"
     folder_value = OmegaConf.select(cfg, f"hydra.{run}.dir", throw_on_resolution_failure=False)

@@ -282,7 +282,7 @@ def inpaint_holes(depth: np.ndarray) -> np.ndarray:
     scale = float(np.abs(padded).max())
     if scale == 0:
         raise ValueError("depth image has no valid (non-zero) pixel to inpaint from")
-    filled = cv2.inpaint(padded / scale, mask, 1, cv2.INPAINT_NS)
+    filled = cv2.inpaint((padded / scale).astype(np.float32), mask, 1, cv2.INPAINT_NS)
     return (filled[1:-1, 1:-1] * scale).astype(np.float32)
 
 
@@ -570,7 +570,7 @@ def prepare_cornell_depth(
     return len(todo)
 
 
-class CornellDataset(GraspDataset):
+class CornellDataset(GraspDataset[CornellSample]):
     """Cornell samples cropped to ``input_size`` around their rectangles (see the module doc).
 
     Args:

@@ -256,6 +256,7 @@ class GraspDataModule(L.LightningDataModule):
             return f"{head}: not set up yet"
         if isinstance(self.train_dataset, PreparedDataset):
             head += f" read from {self.train_dataset.location}"
+        assert self.val_dataset is not None and self.test_dataset is not None, "set up together"
         return (
             f"{head}: {self.num_samples} samples, train {len(self.train_dataset)}, "
             f"val {len(self.val_dataset)}, test {len(self.test_dataset)}"

@@ -20,7 +20,7 @@ import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import cv2
 import numpy as np
@@ -183,8 +183,13 @@ def check_fits(input_size: int, side: int, images: str, advice: str = "") -> Non
         )
 
 
-class GraspDataset(Dataset):
-    """Base of the grasp datasets (see the module docstring for the items).
+SampleT = TypeVar("SampleT", bound=GraspSample)
+"""The sample record of a dataset format (:class:`GraspSample` or a subclass)."""
+
+
+class GraspDataset(Dataset, Generic[SampleT]):
+    """Base of the grasp datasets (see the module docstring for the items), over sample records
+    of type ``SampleT``.
 
     Args:
         samples: the sample records; samples without a rectangle are skipped with one warning.
@@ -196,7 +201,7 @@ class GraspDataset(Dataset):
 
     def __init__(
         self,
-        samples: Sequence[GraspSample],
+        samples: Sequence[SampleT],
         input_size: int,
         modality: str,
         augment: bool = False,
@@ -211,7 +216,7 @@ class GraspDataset(Dataset):
         self.seed = int(seed)
         self.samples = self._drop_empty(list(samples))
 
-    def _drop_empty(self, samples: list[GraspSample]) -> list[GraspSample]:
+    def _drop_empty(self, samples: list[SampleT]) -> list[SampleT]:
         kept = [s for s in samples if len(s.rects)]
         empty = [s for s in samples if not len(s.rects)]
         if empty:
@@ -301,14 +306,18 @@ class GraspDataset(Dataset):
     def load_rgb(self, index: int) -> np.ndarray:
         """Colour view ``(S, S, 3)`` uint8 RGB of sample ``index`` (cropped or resized,
         unaugmented), for pictures."""
-        return self.view(self._position(index), depth=False, rgb=True).rgb
+        image = self.view(self._position(index), depth=False, rgb=True).rgb
+        assert image is not None, "view() returns the images it is asked for"
+        return image
 
     def load_depth(self, index: int) -> np.ndarray:
         """Depth view ``(S, S)`` float32 metres of sample ``index`` (cropped or resized,
         unaugmented), for pictures."""
-        return self.view(self._position(index), depth=True, rgb=False).depth
+        image = self.view(self._position(index), depth=True, rgb=False).depth
+        assert image is not None, "view() returns the images it is asked for"
+        return image
 
-    def subset(self, indices: Sequence[int], augment: bool | None = None) -> GraspDataset:
+    def subset(self, indices: Sequence[int], augment: bool | None = None) -> GraspDataset[SampleT]:
         """A dataset of the samples at ``indices`` (renumbered ``0 ..``), optionally changing
         ``augment``; the files are not read again."""
         subset = copy.copy(self)

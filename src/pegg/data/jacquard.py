@@ -96,7 +96,7 @@ def read_jacquard_grasps(path: Path | str, scale: float = 1.0) -> np.ndarray:
             "%s: dropped %d of %d grasps with a non-finite value",
             path,
             (~finite).sum(),
-            len(finite),
+            len(grasps),
         )
     grasps = grasps[finite]
     x, y, theta, opening, jaw = grasps.T
@@ -239,7 +239,7 @@ def labelled_image_side(label: Path | str, depth: str = "perfect") -> int:
     return image_side(sample, rgb=sample.rgb_path.is_file())
 
 
-class JacquardDataset(GraspDataset):
+class JacquardDataset(GraspDataset[JacquardSample]):
     """Jacquard samples resized to ``input_size`` (see the module docstring).
 
     Args:

@@ -205,6 +205,7 @@ def _sample_files(dataset: GraspDataset, sample: GraspSample) -> list[Path]:
         if use_rgb:
             files.append(sample.rgb_path)
         if use_depth:
+            assert isinstance(dataset, CornellDataset), "Cornell samples come from CornellDataset"
             files.append(depth_path(sample.pcd_path, dataset.root, dataset.depth_cache))
             if sample.pcd_path.exists():
                 files.append(sample.pcd_path)
@@ -566,7 +567,7 @@ class PreparedSample(GraspSample):
     row: int
 
 
-class PreparedDataset(GraspDataset):
+class PreparedDataset(GraspDataset[PreparedSample]):
     """The samples of a prepared folder (see the module docstring), augmented and encoded at load
     time like the raw dataset they were made from.
 

@@ -338,9 +338,9 @@ class TabletopWorld:
         names = [o.name for o in self.objects]
         if style is None:
             return RenderedScene(frame.rgb, frame.depth, labels, names)
-        shiny = np.isin(frame.body_ids, shiny_bodies)
+        shiny_mask = np.isin(frame.body_ids, shiny_bodies)
         rgb = style.jitter_colours(rng, frame.rgb)
-        return RenderedScene(rgb, frame.depth, labels, names, shiny)
+        return RenderedScene(rgb, frame.depth, labels, names, shiny_mask)
 
     # --- the running scene -----------------------------------------------------------------------
 

@@ -79,6 +79,7 @@ class SceneStyle:
             return camera
         fov = float(rng.uniform(*self.fov_y_deg))
         pinhole = camera.pinhole
+        assert camera.height_m is not None, "draw_camera needs a top-down camera (height_m)"
         return RenderCamera.from_fov(pinhole.width, pinhole.height, fov, camera.height_m)
 
     def draw_table(self, rng: np.random.Generator, background: str) -> str:
@@ -102,7 +103,8 @@ class SceneStyle:
         gamma = math.exp(rng.uniform(-0.3, 0.3) * s)
         image = (rgb.astype(np.float32) / 255.0) ** gamma * gain * channels.astype(np.float32)
         image = image * 255.0 + rng.normal(0.0, 3.0 * s, rgb.shape).astype(np.float32)
-        image = cv2.GaussianBlur(image, (0, 0), 0.5) if rng.random() < 0.5 * s else image
+        if rng.random() < 0.5 * s:
+            image = np.asarray(cv2.GaussianBlur(image, (0, 0), 0.5))
         return np.clip(np.round(image), 0, 255).astype(np.uint8)
 
     def to_json(self) -> dict:

@@ -23,8 +23,9 @@ def random_colour(
     rng: np.random.Generator, saturation: tuple[float, float] = (0.2, 1.0)
 ) -> np.ndarray:
     """A random RGB colour ``(3,)`` in ``[0, 255]`` (float), drawn in HSV space."""
-    hsv = np.uint8(
-        [[[rng.uniform(0, 180), rng.uniform(*saturation) * 255, rng.uniform(0.25, 1.0) * 255]]]
+    hsv = np.array(
+        [[[rng.uniform(0, 180), rng.uniform(*saturation) * 255, rng.uniform(0.25, 1.0) * 255]]],
+        dtype=np.uint8,
     )
     return cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)[0, 0].astype(np.float64)
 
@@ -101,7 +102,9 @@ def plain_texture(rng: np.random.Generator, size: int, light: bool = False) -> n
     ``light``: a pale one (saturation under 0.15, value 0.8-1), like Cornell's white table."""
     if light:
         hsv = [[[rng.uniform(0, 180), rng.uniform(0.0, 0.15) * 255, rng.uniform(0.8, 1.0) * 255]]]
-        base = cv2.cvtColor(np.uint8(hsv), cv2.COLOR_HSV2RGB)[0, 0].astype(np.float64)
+        base = cv2.cvtColor(np.array(hsv, dtype=np.uint8), cv2.COLOR_HSV2RGB)[0, 0].astype(
+            np.float64
+        )
     else:
         base = random_colour(rng, saturation=(0.0, 0.5))
     shade = 0.92 + 0.08 * _value_noise(rng, size, octaves=1)
@@ -187,7 +190,7 @@ def _saturated(rng: np.random.Generator, size: int) -> np.ndarray:
 def _dark(rng: np.random.Generator, size: int) -> np.ndarray:
     """A dark table (value 0.03-0.2: black, navy, dark wood) with faint noise."""
     hsv = [[[rng.uniform(0, 180), rng.uniform(0.0, 0.6) * 255, rng.uniform(0.03, 0.2) * 255]]]
-    base = cv2.cvtColor(np.uint8(hsv), cv2.COLOR_HSV2RGB)[0, 0].astype(np.float64)
+    base = cv2.cvtColor(np.array(hsv, dtype=np.uint8), cv2.COLOR_HSV2RGB)[0, 0].astype(np.float64)
     shade = 0.8 + 0.4 * _value_noise(rng, size, octaves=3)
     return np.clip(base * shade[..., None], 0, 255).astype(np.uint8)
 
@@ -203,7 +206,9 @@ def _wood(rng: np.random.Generator, size: int) -> np.ndarray:
     grain = (0.5 + 0.5 * np.sin(2 * math.pi * phase / rings)) ** rng.uniform(1.0, 4.0)
     hue = rng.uniform(8, 20)  # OpenCV hue (0-180): orange-brown
     light = cv2.cvtColor(
-        np.uint8([[[hue, rng.uniform(0.35, 0.6) * 255, rng.uniform(0.55, 0.9) * 255]]]),
+        np.array(
+            [[[hue, rng.uniform(0.35, 0.6) * 255, rng.uniform(0.55, 0.9) * 255]]], dtype=np.uint8
+        ),
         cv2.COLOR_HSV2RGB,
     )[0, 0].astype(np.float64)
     return _blend(grain, light, light * rng.uniform(0.45, 0.75))
@@ -213,9 +218,9 @@ def _foam(rng: np.random.Generator, size: int) -> np.ndarray:
     """Packing foam: a grey, black, blue or pink base with fine cell speckle."""
     base = [(70, 70, 75), (25, 25, 28), (60, 90, 160), (230, 170, 190)][int(rng.integers(4))]
     cells = rng.normal(0.0, rng.uniform(0.06, 0.15), (size, size)).astype(np.float32)
-    cells = cv2.GaussianBlur(cells, (0, 0), rng.uniform(0.6, 1.5))
+    cells = np.asarray(cv2.GaussianBlur(cells, (0, 0), rng.uniform(0.6, 1.5)))
     shade = 1.0 + cells + 0.1 * (_value_noise(rng, size, octaves=2) - 0.5)
-    return np.clip(np.float64(base) * shade[..., None], 0, 255).astype(np.uint8)
+    return np.clip(np.array(base, dtype=np.float64) * shade[..., None], 0, 255).astype(np.uint8)
 
 
 def _metal(rng: np.random.Generator, size: int) -> np.ndarray:

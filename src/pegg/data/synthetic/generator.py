@@ -127,7 +127,7 @@ _REALISTIC = {
 
 def _held_out(**changes: Any) -> dict:
     """The ``realistic`` preset with ``views`` / ``style`` fields or other settings replaced."""
-    preset = dict(_REALISTIC)
+    preset: dict[str, Any] = dict(_REALISTIC)
     for key in ("views", "style"):
         fields = {k: changes.pop(k) for k in list(changes) if hasattr(preset[key], k)}
         preset[key] = replace(preset[key], **fields)
@@ -207,6 +207,7 @@ class LabelledScene:
         camera's height (metres), metres per pixel at the table (height / fx), the vertical
         field of view and the tilt (degrees)."""
         fx, height = self.camera.pinhole.fx, self.camera.height_m
+        assert height is not None, "a scene's camera is posed top-down (height_m)"
         return {
             "sensor": self.sensor,
             "fx": fx,
@@ -277,7 +278,11 @@ def make_scene(
             stereo = sense(sensor, scene.depth, view.pinhole.fx, rng, scene.rgb, scene.shiny)
         fx = view.pinhole.fx
         # a tilted table is no longer at one depth: its nearest point bounds the free-table test
-        table_depth = view.height_m if tilt is None else float(scene.depth[scene.labels == 0].min())
+        if tilt is None:
+            assert view.height_m is not None, "an untilted camera is posed top-down (height_m)"
+            table_depth = view.height_m
+        else:
+            table_depth = float(scene.depth[scene.labels == 0].min())
         labels = sample_grasps(scene.depth, scene.labels, table_depth, fx, rng, gripper, sampling)
         if len(labels.positives) > 0:
             return LabelledScene(scene, stereo, labels, attempt + 1, view, tilt, sensor)
@@ -378,8 +383,10 @@ def generation_arguments(**arguments: Any) -> dict:
     one a configuration asks for."""
     bound = inspect.signature(generate_dataset).bind_partial(**arguments)
     bound.apply_defaults()
-    record = {
-        "format" if name == "fmt" else name: asdict(value) if is_dataclass(value) else value
+    record: dict[str, Any] = {
+        "format" if name == "fmt" else name: asdict(value)
+        if is_dataclass(value) and not isinstance(value, type)
+        else value
         for name, value in bound.arguments.items()
         if name not in UNRECORDED
     }
