@@ -15,7 +15,7 @@ repos:
         language: system
         types: [python]
       - id: mypy
-        name: mypy (the modules in pyproject.toml [tool.mypy])
+        name: mypy (src/, pyproject.toml [tool.mypy])
         entry: .venv/bin/mypy
         language: system
         types: [python]

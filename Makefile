@@ -56,7 +56,7 @@ test-all: install
 	$(PY) -m pytest -q -m "not runtimes"
 	$(PY) -m pytest -q -m runtimes
 
-# ruff (lint + format) everywhere; mypy on the public modules listed in pyproject.toml [tool.mypy].
+# ruff (lint + format) everywhere; mypy over all of src/ (pyproject.toml [tool.mypy]).
 # The same hooks run before each commit after `$(VENV)/bin/pre-commit install`.
 lint: install
 	$(VENV)/bin/ruff check src tests bench setup.py train.py eval.py

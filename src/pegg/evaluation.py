@@ -174,10 +174,11 @@ def jacquard_submission_lines(dataset: GraspDataset, index: int, grasps: Any) ->
     Jacquard's angle sign."""
     sample = dataset.samples[index]
     scale = labelled_image_side(sample.label_path) / dataset.input_size
-    fields = [getattr(grasps, f).cpu().numpy() for f in ("centers", "angles", "openings", "jaws")]
-    return [
-        line for grasp in format_jacquard_grasps(*fields, scale) for line in (sample.name, grasp)
-    ]
+    centers, angles, openings, jaws = (
+        getattr(grasps, f).cpu().numpy() for f in ("centers", "angles", "openings", "jaws")
+    )
+    lines = format_jacquard_grasps(centers, angles, openings, jaws, scale)
+    return [line for grasp in lines for line in (sample.name, grasp)]
 
 
 PhysicsCheck = Callable[[Path, Grasps], bool]
@@ -218,7 +219,7 @@ def _checked_module(cfg: DictConfig) -> tuple[Path, Any, str]:
     _fill_from_checkpoint(cfg, hp)
     modality = config_modality(cfg.data.modality)
     check_checkpoint_matches(hp, modality)
-    config_input_size(cfg.data.input_size, hp.model["name"])
+    config_input_size(cfg.data.input_size, hp["model"]["name"])
     check_data_root(cfg.data)
     if cfg.get("jacquard_output"):
         check_jacquard_output(cfg.data)

@@ -92,14 +92,15 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as error:
         print(f"pegg: error: cannot write --out {args.out}: {error}", file=sys.stderr)
         return EXIT_USER_ERROR
-    hp, source = module.hparams, module.imported_from
-    options = ", ".join(f"{k} {v}" for k, v in hp.model.items() if k != "name")
+    hp, source, scale = module.hparams, module.imported_from, module.training_scale
+    assert scale is not None, "import_weights records a scale"
+    options = ", ".join(f"{k} {v}" for k, v in hp["model"].items() if k != "name")
     print(
         f"{PROG}: wrote {out}\n"
-        f"  network: {source['network']} ({hp.model['name']}: {options})\n"
-        f"  modality {hp.modality}, input {hp.input_size} px ({source['input_size_from']})\n"
+        f"  network: {source['network']} ({hp['model']['name']}: {options})\n"
+        f"  modality {hp['modality']}, input {hp['input_size']} px ({source['input_size_from']})\n"
         f"  from {source['source']} ({source['format']}; sha256 {source['sha256'][:16]}...)\n"
-        f"  scale {module.training_scale.describe()}\n"
+        f"  scale {scale.describe()}\n"
         f"evaluate: python eval.py ckpt_path={out} data=<cornell|jacquard> data.root=<dataset>"
     )
     return 0

@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from pegg.camera import PinholeCamera, robust_depth
 from pegg.geometry import Grasps, wrap_angle
@@ -74,7 +75,7 @@ def rotation_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def make_pose(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+def make_pose(rotation: npt.ArrayLike, translation: npt.ArrayLike) -> np.ndarray:
     """``4x4`` pose from a ``3x3`` rotation and a ``(3,)`` translation (metres)."""
     pose = np.eye(4)
     pose[:3, :3] = np.asarray(rotation, dtype=np.float64)
@@ -148,7 +149,7 @@ def matrix_to_quaternion(rotation: np.ndarray) -> np.ndarray:
     return quat if quat[3] >= 0 else -quat
 
 
-def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
+def quaternion_to_matrix(quaternion: npt.ArrayLike) -> np.ndarray:
     """Rotation matrix of a quaternion ``(x, y, z, w)`` (normalised first)."""
     x, y, z, w = np.asarray(quaternion, dtype=np.float64) / np.linalg.norm(quaternion)
     return np.array(

@@ -130,7 +130,12 @@ def read_pair(
     """``(rgb, depth)`` of a pair (module docstring); sizes must agree."""
     rgb = read_colour(pair.rgb) if pair.rgb is not None else None
     depth = read_depth_metres(pair.depth, depth_scale) if pair.depth is not None else None
-    if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
+    if (
+        pair.rgb is not None
+        and rgb is not None
+        and depth is not None
+        and rgb.shape[:2] != depth.shape[:2]
+    ):
         raise InputError(
             f"{pair.depth}: depth is {depth.shape[1]}x{depth.shape[0]} but {pair.rgb.name} is "
             f"{rgb.shape[1]}x{rgb.shape[0]}; they must be registered images of one camera"

@@ -163,7 +163,7 @@ def predict_metric(
     input_size: int,
     scale: TrainingScale,
     rgb: np.ndarray | None,
-    depth: np.ndarray,
+    depth: np.ndarray | None,
     camera: PinholeCamera,
     roi: tuple[int, int, int, int] | None = None,
     workspace_mask: np.ndarray | None = None,
@@ -203,7 +203,9 @@ def predict_metric(
         if needs_depth(modality)
         else None
     )
-    c_tiles = tiling.tiles(resample(rgb, tiling)) if needs_rgb(modality) else None
+    c_tiles = (
+        tiling.tiles(resample(rgb, tiling)) if rgb is not None and needs_rgb(modality) else None
+    )
     x = np.stack(
         [
             make_input(
@@ -219,6 +221,7 @@ def predict_metric(
     t3 = time.perf_counter()
     per_tile = predict_grasps(raw, k=k, min_distance=min_distance, threshold=threshold)
     found = _concat([tiling.grasps_to_frame(_numpy(g), i) for i, g in enumerate(per_tile)])
+    assert found.quality is not None, "predict_grasps scores every grasp"
     rows, cols = found.centers[:, 0], found.centers[:, 1]
     r, c = np.rint(rows).astype(int), np.rint(cols).astype(int)
     inside = (r >= 0) & (r < depth.shape[0]) & (c >= 0) & (c < depth.shape[1])

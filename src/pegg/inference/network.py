@@ -50,7 +50,7 @@ class Network:
     @property
     def input_multiple(self) -> int:
         """Input sides must be multiples of this (the model's ``input_multiple``)."""
-        return int(get_model_class(self.model).input_multiple)
+        return int(getattr(get_model_class(self.model), "input_multiple", 1))
 
 
 def model_name_of(net: nn.Module) -> str:
@@ -111,9 +111,10 @@ def load_network(
         net, model, options, origin = source, model_name_of(source), {}, "in-memory module"
         channels = int(getattr(source, "in_channels", 0))
         by_channels = [m for m, c in MODALITIES.items() if c == channels]
-        trained = modality or (by_channels[0] if by_channels else None)
-        if trained is None:
+        guess = modality or (by_channels[0] if by_channels else None)
+        if guess is None:
             raise InputError(f"{type(source).__name__}: give modality= (d, rgb or rgbd)")
+        trained = guess
         if input_size is None:
             raise InputError(
                 f"{type(source).__name__}: give input_size= (pixels) for a bare network"

@@ -27,7 +27,7 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 import torch
@@ -168,7 +168,11 @@ class GraspPredictor:
         scale: TrainingScale | float | None = None,
     ) -> None:
         self._warned = False
-        self.detection = {"k": int(k), "min_distance": int(min_distance), "threshold": threshold}
+        self.detection: dict[str, Any] = {
+            "k": int(k),
+            "min_distance": int(min_distance),
+            "threshold": threshold,
+        }
         if isinstance(source, (str, Path)) and is_exported(source):
             path = find_exported(source)
             meta = read_metadata(path)
@@ -254,6 +258,31 @@ class GraspPredictor:
         """Raw network maps ``(B, 1, S, S)`` float32 (CPU) of inputs ``x`` ``(B, C, S, S)``."""
         return self.runtime(x)
 
+    @overload
+    def predict(
+        self,
+        rgb: np.ndarray | None = None,
+        depth: np.ndarray | None = None,
+        k: int | None = None,
+        intrinsics: None = None,
+        roi: None = None,
+        workspace_mask: None = None,
+        depth_input: str = "depth",
+    ) -> Prediction: ...
+
+    @overload
+    def predict(
+        self,
+        rgb: np.ndarray | None = None,
+        depth: np.ndarray | None = None,
+        k: int | None = None,
+        *,
+        intrinsics: PinholeCamera,
+        roi: tuple[int, int, int, int] | None = None,
+        workspace_mask: np.ndarray | None = None,
+        depth_input: str = "depth",
+    ) -> MetricPrediction: ...
+
     def predict(
         self,
         rgb: np.ndarray | None = None,
@@ -297,7 +326,7 @@ class GraspPredictor:
     def predict_metric(
         self,
         rgb: np.ndarray | None,
-        depth: np.ndarray,
+        depth: np.ndarray | None,
         intrinsics: PinholeCamera,
         k: int | None = None,
         roi: tuple[int, int, int, int] | None = None,

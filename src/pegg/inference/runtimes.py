@@ -22,7 +22,7 @@ import logging
 import warnings
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -120,7 +120,8 @@ class TorchRuntime(Runtime):
         self.device = str(torch.device(device))
         self.net = net.to(self.device).eval()
         if self.precision == "bf16":
-            self.net = self.net.to(memory_format=torch.channels_last)
+            # torch's stubs for Module.to omit the memory_format keyword it takes
+            self.net = self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
 
     def __call__(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
         x = torch.as_tensor(x, dtype=torch.float32).to(self.device)
@@ -134,7 +135,8 @@ class TorchRuntime(Runtime):
 
 
 def _example(net: nn.Module, input_size: int) -> torch.Tensor:
-    channels = int(net.in_channels)
+    # Module.__getattr__'s stub types every attribute Tensor | Module; the models set an int
+    channels = int(cast(int, net.in_channels))
     return torch.zeros(2, channels, input_size, input_size)
 
 
@@ -162,6 +164,7 @@ def onnx_model(net: nn.Module, input_size: int) -> Any:
             )
     finally:
         exporter_log.setLevel(level)
+    assert program is not None, "the dynamo exporter returns its ONNXProgram"
     return program.model_proto
 
 

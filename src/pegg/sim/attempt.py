@@ -122,6 +122,7 @@ def run_attempt(
         return result(False, "no grasp", [])
     if not command.done:
         return result(False, "timeout", [])
+    assert command.pregrasp is not None, "the grasper sets a pregrasp pose with its target"
     lifted, side = execute_grasp(world, command.target, command.pregrasp[:3, :3], record)
     return result(bool(lifted), "lifted" if lifted else "missed", [o.name for o in lifted], side)
 

@@ -58,7 +58,7 @@ class GraspWorld:
         eye = RenderCamera.from_fov(size, size, config.fov_y_deg, config.start_height_m)
         self.finger_length_m = 0.05
         self.camera = EyeInHandCamera(eye, make_pose(np.eye(3), [0, 0, -self.finger_length_m]))
-        self.gripper: FloatingGripper | None = None
+        self._gripper: FloatingGripper | None = None
         self.time_s = 0.0
         self.dt = 1.0 / 240.0
 
@@ -101,10 +101,17 @@ class GraspWorld:
         :meth:`build`, or by the caller, e.g. a synthetic dataset's scene) and restart the
         clock."""
         self.dt = self.world.time_step_s
-        self.gripper = FloatingGripper(
+        self._gripper = FloatingGripper(
             self.world.client, self.start_pose(), finger_length_m=self.finger_length_m
         )
         self.time_s = 0.0
+
+    @property
+    def gripper(self) -> FloatingGripper:
+        """The floating gripper (after :meth:`build` or :meth:`add_gripper`)."""
+        if self._gripper is None:
+            raise RuntimeError("SimWorld: no gripper yet; call build() or add_gripper() first")
+        return self._gripper
 
     def step(self, callback: Callable[[float], None] | None = None) -> None:
         """One physics step (``callback(time_s)`` first, e.g. to move an object)."""

@@ -9,6 +9,7 @@ import lightning as L
 import numpy as np
 from lightning.pytorch.loggers import WandbLogger
 from lightning.pytorch.utilities import rank_zero_info
+from torch import nn
 
 from pegg.detection import detect_grasps
 from pegg.models.summary import model_summary
@@ -23,8 +24,10 @@ class NetworkSummary(L.Callback):
     def on_fit_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         hp = pl_module.hparams
         scale = getattr(pl_module, "training_scale", None)
-        text = model_summary(pl_module.net, hp.model["in_channels"], hp.input_size, scale)
-        rank_zero_info(f"{hp.model['name']} ({hp.modality}, {hp.input_size} px)\n{text}")
+        net = pl_module.net
+        assert isinstance(net, nn.Module), "the grasp module holds its network as net"
+        text = model_summary(net, hp["model"]["in_channels"], hp["input_size"], scale)
+        rank_zero_info(f"{hp['model']['name']} ({hp['modality']}, {hp['input_size']} px)\n{text}")
 
 
 class LearningRateLogger(L.Callback):
@@ -71,11 +74,11 @@ class GraspImageLogger(L.Callback):
             return
         b, self._batch = self._batch, None
         hp = pl_module.hparams
-        grasps = detect_grasps(b["quality"], b["angle"], b["opening_px"], **hp.detection)
+        grasps = detect_grasps(b["quality"], b["angle"], b["opening_px"], **hp["detection"])
         figures = [
             prediction_figure(
                 b["x"][i],
-                hp.modality,
+                hp["modality"],
                 b["quality"][i],
                 b["angle"][i],
                 b["opening_px"][i],

@@ -7,6 +7,7 @@ turn a refusal into a :class:`~pegg.errors.ConfigError` naming the config key.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -69,7 +70,7 @@ def check_data_root(data_cfg: DictConfig) -> None:
         )
 
 
-def check_checkpoint_matches(hparams: dict, modality: str | None) -> None:
+def check_checkpoint_matches(hparams: Mapping[str, Any], modality: str | None) -> None:
     """Refuse data of another modality than the checkpoint's network was trained on."""
     trained = hparams.get("modality")
     if modality is not None and trained is not None and modality != trained:

@@ -61,6 +61,9 @@ class GraspModule(L.LightningModule):
         metric: ``RectangleMetric`` options (``iou_threshold``, ``angle_threshold``, ``iou``).
     """
 
+    #: Where an imported network came from (set by :func:`pegg.training.import_weights`).
+    imported_from: dict[str, Any]
+
     def __init__(
         self,
         model: Mapping[str, Any],
@@ -104,7 +107,8 @@ class GraspModule(L.LightningModule):
         self.net = build_model(**model)
         self.criterion = build_loss(**loss)
         if channels_last:
-            self.net = self.net.to(memory_format=torch.channels_last)
+            # torch's stubs for Module.to omit the memory_format keyword it takes
+            self.net = self.net.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         self.val_metric = self.make_metric()
         self.test_metric = self.make_metric()
         #: Metres per input pixel of the training data (:mod:`pegg.scale`): taken from the
@@ -115,7 +119,7 @@ class GraspModule(L.LightningModule):
     def setup(self, stage: str) -> None:
         """When fitting, record the datamodule's training scale (if it states one)."""
         datamodule = getattr(self._trainer, "datamodule", None) if self._trainer else None
-        if stage == "fit" and hasattr(datamodule, "training_scale"):
+        if stage == "fit" and datamodule is not None and hasattr(datamodule, "training_scale"):
             self.training_scale = datamodule.training_scale()
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
@@ -128,11 +132,11 @@ class GraspModule(L.LightningModule):
 
     def make_metric(self, **overrides: Any) -> RectangleMetric:
         """A fresh ``RectangleMetric`` with this module's metric and peak-detection settings."""
-        detection = {k: v for k, v in self.hparams.detection.items() if k != "k"}
-        return RectangleMetric(**{**detection, **self.hparams.metric, **overrides})
+        detection = {k: v for k, v in self.hparams["detection"].items() if k != "k"}
+        return RectangleMetric(**{**detection, **self.hparams["metric"], **overrides})
 
     def forward(self, x: torch.Tensor):
-        if self.hparams.channels_last:
+        if self.hparams["channels_last"]:
             x = x.contiguous(memory_format=torch.channels_last)
         return self.net(x)
 
@@ -162,7 +166,7 @@ class GraspModule(L.LightningModule):
         loaders = trainer.train_dataloader if stage == "train" else trainer.val_dataloaders
         loader = loaders[0] if isinstance(loaders, list | tuple) else loaders
         dataset = getattr(loader, "dataset", None)
-        if not hasattr(dataset, "sample_name"):
+        if dataset is None or not hasattr(dataset, "sample_name"):
             return ", ".join(map(str, positions))
         return ", ".join(f"{i} ({dataset.sample_name(i)})" for i in positions)
 
@@ -222,20 +226,21 @@ class GraspModule(L.LightningModule):
     def predict_step(self, batch: Mapping[str, Any], batch_idx: int) -> list:
         """Detected grasps (one ``pegg.geometry.Grasps`` per image, best first)."""
         x = batch["x"] if isinstance(batch, Mapping) else batch
-        return predict_grasps(self(x), **self.hparams.detection)
+        return predict_grasps(self(x), **self.hparams["detection"])
 
     def configure_optimizers(self):
         optimizer = torch.optim.Adam(
-            self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
+            self.parameters(), lr=self.hparams["lr"], weight_decay=self.hparams["weight_decay"]
         )
-        gamma = self.hparams.lr_gamma
-        if self.hparams.lr_milestones:
+        gamma = self.hparams["lr_gamma"]
+        scheduler: torch.optim.lr_scheduler.LRScheduler
+        if self.hparams["lr_milestones"]:
             scheduler = torch.optim.lr_scheduler.MultiStepLR(
-                optimizer, milestones=self.hparams.lr_milestones, gamma=gamma
+                optimizer, milestones=self.hparams["lr_milestones"], gamma=gamma
             )
-        elif self.hparams.lr_step:
+        elif self.hparams["lr_step"]:
             scheduler = torch.optim.lr_scheduler.StepLR(
-                optimizer, step_size=self.hparams.lr_step, gamma=gamma
+                optimizer, step_size=self.hparams["lr_step"], gamma=gamma
             )
         else:
             return optimizer

@@ -18,8 +18,7 @@ def input_image(x: torch.Tensor, modality: str) -> np.ndarray:
     x = x.detach().float().cpu()
     if modality == "d":
         return x[0].numpy()
-    rgb = x[1:4] if modality == "rgbd" else x[0:3]
-    rgb = rgb.permute(1, 2, 0).numpy()
+    rgb = (x[1:4] if modality == "rgbd" else x[0:3]).permute(1, 2, 0).numpy()
     low, high = float(rgb.min()), float(rgb.max())
     scaled = (rgb - low) / (high - low) if high > low else np.zeros_like(rgb)
     return (scaled * 255).round().astype(np.uint8)
