@@ -272,9 +272,13 @@ class ClosedLoopGrasper:
             maps = self.predictor(x, observation, crop)
         t2 = time.perf_counter()
         reference = self._reference(T_world_camera, crop)
-        region = self.tracker.region(tuple(maps[0].shape[-2:]), reference)
+        height, width = maps[0].shape[-2:]
+        region = self.tracker.region((int(height), int(width)), reference)
         if region is not None:
-            quality, angle, opening_px = postprocess_region(*maps, *region)
+            q_raw, cos_raw, sin_raw, opening_raw = maps
+            quality, angle, opening_px = postprocess_region(
+                q_raw, cos_raw, sin_raw, opening_raw, *region
+            )
             t_post = time.perf_counter()
             origin = (region[0][0], region[1][0])
             track = self.tracker.update(quality[0], angle[0], opening_px[0], reference, origin)
