@@ -25,9 +25,12 @@ from tqdm import tqdm
 
 from pegg.data.dataset import GraspDataset
 from pegg.data.jacquard import format_jacquard_grasps, labelled_image_side
-from pegg.detection import Detection
+from pegg.data.scenes import mask_path, read_set_camera, scene_truth
+from pegg.detection import Detection, detect_grasps
+from pegg.errors import DataError
 from pegg.geometry import Grasps, rectangles_to_grasps
 from pegg.inference import GraspPredictor, InputError
+from pegg.plausibility import grasp_slots, plausibility_scores, plausible_grasps
 from pegg.training.checkpoint import check_checkpoint, load_module
 from pegg.training.checks import (
     ConfigError,
@@ -148,14 +151,19 @@ def _rows(
     return rows
 
 
+def _jacquard_layout(data: DictConfig) -> bool:
+    """Whether ``data`` is Jacquard data (or synthetic data in its layout)."""
+    target = str(data.get("_target_", ""))
+    return target.endswith("JacquardDataModule") or (
+        target.endswith("SyntheticDataModule") and data.get("format") == "jacquard"
+    )
+
+
 def check_jacquard_output(data: DictConfig) -> None:
     """``jacquard_output=true`` needs Jacquard data (or synthetic data in its layout) seen
     without augmentation; raises ``ConfigError`` otherwise."""
     target = str(data.get("_target_", ""))
-    jacquard = target.endswith("JacquardDataModule") or (
-        target.endswith("SyntheticDataModule") and data.get("format") == "jacquard"
-    )
-    if not jacquard:
+    if not _jacquard_layout(data):
         raise ConfigError(
             "jacquard_output=true writes Jacquard's simulated-grasp-trial file: it needs "
             f"data=jacquard (or data=synthetic with data.format=jacquard), got {target}"
@@ -184,6 +192,70 @@ PhysicsCheck = Callable[[Path, Grasps], bool]
 """``check(label_path, grasp)``: whether ``grasp`` (one grasp, network-input pixels) on the image
 of label file ``label_path`` lifts an object when executed (``pegg.sim.physics.PhysicsChecker``).
 The image is named by its file, not by its position in the split being scored."""
+
+
+PLAUSIBLE_TOP = 5
+"""How many of each image's best grasps the plausibility score judges (:mod:`pegg.plausibility`)."""
+
+
+@dataclass
+class _Plausibility:
+    """The plausibility score's inputs and per-image results (images with object masks)."""
+
+    camera: dict[str, Any]
+    input_size: int
+    #: per image, whether each of its best PLAUSIBLE_TOP slots holds a plausible grasp
+    plausible: list[np.ndarray] = field(default_factory=list)
+
+    def judge(self, dataset: GraspDataset, indices: list[int], found: Detection, metric: Any):
+        """Score the best :data:`PLAUSIBLE_TOP` grasps of a batch (detected once, on the
+        batch's post-processed maps, with the metric's peak settings)."""
+        top = detect_grasps(
+            found.quality,
+            found.angle,
+            found.opening_px,
+            k=PLAUSIBLE_TOP,
+            min_distance=metric.min_distance,
+            threshold=metric.threshold,
+        )
+        truths = []
+        for index in indices:
+            label = dataset.samples[index].label_path
+            truth = scene_truth(label, self.camera, self.input_size)
+            if truth is None:
+                raise DataError(f"{label}: no object mask {mask_path(label).name} or perfect depth")
+            truths.append(truth)
+        plausible = plausible_grasps(
+            *grasp_slots(top, PLAUSIBLE_TOP),
+            np.stack([t.mask for t in truths]),
+            np.stack([t.depth for t in truths]),
+            np.array([t.fx for t in truths]),
+        )
+        self.plausible += list(plausible)
+
+    def summary(self) -> dict[str, float]:
+        """``top1_plausible`` and ``top5_plausible_share`` of the images judged so far."""
+        return plausibility_scores(np.stack(self.plausible), PLAUSIBLE_TOP)
+
+
+def _plausibility(cfg: DictConfig, dataset: GraspDataset) -> _Plausibility | None:
+    """The plausibility score of a set in the Jacquard layout with object masks and a
+    ``camera.json`` seen without augmentation (``None`` otherwise, with the reason logged)."""
+    why = None
+    camera = read_set_camera(Path(str(cfg.data.root)).expanduser())
+    if not _jacquard_layout(cfg.data):
+        why = "not the Jacquard layout (no object masks)"
+    elif cfg.data.get("augment"):
+        why = "data.augment=true (the masks would not match the images)"
+    elif camera is None:
+        why = "the set has no camera.json (no focal length for openings in metres)"
+    elif not dataset.samples or not mask_path(dataset.samples[0].label_path).is_file():
+        why = "the set has no object masks"
+    if why is not None:
+        log.info("no plausibility score: %s", why)
+        return None
+    assert camera is not None
+    return _Plausibility(camera, int(cfg.data.input_size))
 
 
 @dataclass
@@ -300,21 +372,31 @@ def _score(
     check: PhysicsCheck | None,
     check_labels: bool,
     split: str,
+    plausibility: _Plausibility | None = None,
 ) -> None:
     """Run the predictor over ``loader``: each batch's grasps are detected once
-    (``metric.detect``), scored by ``metric`` and recorded in ``images``."""
+    (``metric.detect``), scored by ``metric`` and recorded in ``images``; with
+    ``plausibility``, the batch's best five grasps are detected once more and judged."""
     with torch.inference_mode():
         for batch in tqdm(loader, desc=f"evaluating {split}", unit="batch"):
             found = metric.detect([m.to(device) for m in predictor.maps(batch["x"])])
             rects = [r.to(device) for r in batch["rects"]]
             metric.update(found.quality, found.angle, found.opening_px, rects, found.grasps)
             _keep_batch(images, batch, found, loader.dataset, check, check_labels)
+            if plausibility is not None:
+                plausibility.judge(loader.dataset, batch["index"].tolist(), found, metric)
 
 
 def _write_results(
-    path: Path, rows: list[dict[str, Any]], images: _Images, check: Any, check_labels: bool
+    path: Path,
+    rows: list[dict[str, Any]],
+    images: _Images,
+    check: Any,
+    check_labels: bool,
+    plausibility: _Plausibility | None = None,
 ) -> None:
-    """``results.csv``: :data:`CSV_FIELDS`, then ``lifted`` / ``label_lifted`` when checked."""
+    """``results.csv``: :data:`CSV_FIELDS`, then ``lifted`` / ``label_lifted`` when checked,
+    then ``top1_plausible`` / ``top5_plausible_share`` for sets with object masks."""
     fields = list(CSV_FIELDS)
     if check is not None:
         fields.append("lifted")
@@ -324,6 +406,11 @@ def _write_results(
         fields.append("label_lifted")
         for row, lift in zip(rows, images.label_lifted, strict=True):
             row["label_lifted"] = lift
+    if plausibility is not None:
+        fields += ["top1_plausible", f"top{PLAUSIBLE_TOP}_plausible_share"]
+        for row, slots in zip(rows, plausibility.plausible, strict=True):
+            row["top1_plausible"] = bool(slots[0])
+            row[f"top{PLAUSIBLE_TOP}_plausible_share"] = float(slots.mean())
     with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
@@ -383,11 +470,14 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
 
     images = _Images(int(cfg.num_pictures), submission=[] if cfg.get("jacquard_output") else None)
-    _score(loader, predictor, metric, images, device, check, check_labels, str(cfg.split))
+    plausibility = _plausibility(cfg, loader.dataset)
+    _score(
+        loader, predictor, metric, images, device, check, check_labels, str(cfg.split), plausibility
+    )
 
     accuracy = float(metric.compute()) if images.indices else math.nan
     rows = _rows(images.indices, images.names, images.num_gt, images.top, metric.results())
-    _write_results(out / "results.csv", rows, images, check, check_labels)
+    _write_results(out / "results.csv", rows, images, check, check_labels, plausibility)
     pictures = _write_pictures(out / "pictures.png", images.best, rows, modality)
     summary = {
         "checkpoint": str(ckpt),
@@ -413,6 +503,7 @@ def evaluate(
                 "label_lift_rate": _rate(images.label_lifted),
             }
         ),
+        **({} if plausibility is None or not plausibility.plausible else plausibility.summary()),
         "results_csv": str(out / "results.csv"),
         "pictures": str(pictures) if pictures else None,
     }

@@ -16,9 +16,18 @@ plausible grasps among the top 5; a missing grasp (fewer detected) counts as imp
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
-__all__ = ["MAX_OPENING_M", "MIN_OPENING_M", "plausible_grasps", "plausibility_scores"]
+__all__ = [
+    "MAX_OPENING_M",
+    "MIN_OPENING_M",
+    "grasp_slots",
+    "plausible_grasps",
+    "plausibility_scores",
+]
 
 MIN_OPENING_M = 0.005
 """The narrowest plausible opening, metres."""
@@ -36,6 +45,30 @@ def _on_object(masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndar
     hit = np.zeros(r.shape, dtype=bool)
     hit[inside] = masks[frame[inside], r[inside], c[inside]] != 0
     return hit
+
+
+def grasp_slots(
+    grasps: Sequence[Any], k: int = 5
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The first ``k`` grasps of each frame's :class:`~pegg.geometry.Grasps` (numpy or torch,
+    best first) as the padded arrays :func:`plausible_grasps` takes: centres ``(B, k, 2)``,
+    angles and openings ``(B, k)`` and ``valid`` ``(B, k)`` (False where a frame has fewer)."""
+    b = len(grasps)
+    centers, angles, openings = np.zeros((b, k, 2)), np.zeros((b, k)), np.zeros((b, k))
+    valid = np.zeros((b, k), dtype=bool)
+    for i, found in enumerate(grasps):
+        n = min(len(found), k)
+        fields = [
+            np.asarray(_numpy(getattr(found, f))[:n], dtype=np.float64)
+            for f in ("centers", "angles", "openings")
+        ]
+        centers[i, :n], angles[i, :n], openings[i, :n] = fields
+        valid[i, :n] = True
+    return centers, angles, openings, valid
+
+
+def _numpy(values: Any) -> np.ndarray:
+    return values.detach().cpu().numpy() if hasattr(values, "detach") else np.asarray(values)
 
 
 def plausible_grasps(

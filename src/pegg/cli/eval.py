@@ -4,8 +4,10 @@ Example::
 
     python eval.py ckpt_path=logs/train/runs/.../checkpoints/best.ckpt data=cornell data.root=...
 
-Prints the accuracy; writes ``results.csv`` (one row per image), ``summary.json`` and
-``pictures.png`` (the most confident images with their grasps and maps) to the run folder.
+Prints the accuracy (and, on sets with object masks and a ``camera.json``, the plausibility
+score: top-1 plausible rate and plausible share of the top 5); writes ``results.csv`` (one row
+per image), ``summary.json`` and ``pictures.png`` (the most confident images with their grasps
+and maps) to the run folder.
 """
 
 from __future__ import annotations
@@ -38,6 +40,11 @@ def run(cfg: DictConfig) -> float:
         lifted += (
             f"; labelled grasps: {summary['label_lift_rate'] * 100:.1f} % lifted "
             f"({summary['label_lifted']}/{summary['images']}, one per image)"
+        )
+    if "top1_plausible" in summary:
+        lifted += (
+            f"\nplausible (object masks): best grasp {summary['top1_plausible'] * 100:.1f} %, "
+            f"{summary['top5_plausible_share'] * 100:.1f} % of the top-5 slots"
         )
     print(
         f"accuracy {summary['accuracy'] * 100:.1f} % ({summary['correct']}/{summary['images']} "
