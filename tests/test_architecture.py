@@ -42,7 +42,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
     ("models", ("pegg.models", "pegg.losses")),
     ("metric", ("pegg.metrics",)),
     ("training", ("pegg.training", "pegg.sweeps", "pegg.conf")),
-    ("inference", ("pegg.inference", "pegg.evaluation")),
+    ("inference", ("pegg.inference", "pegg.evaluation", "pegg.transfer")),
     ("control", ("pegg.control",)),
     ("sim", ("pegg.sim",)),
     ("cli", ("pegg.cli",)),

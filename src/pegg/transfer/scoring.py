@@ -1,0 +1,157 @@
+"""Scoring one frame: a network's grasps through both paths, the oracle's, and their scores.
+
+A network runs exactly as on a user's real frame: :meth:`GraspPredictor.predict` on the
+colour image and the sensor's depth (holes and all), once with the scene's intrinsics
+(``metric``: plane fit, resampling to the network's training scale, tiles) and once without
+(``crop``: the largest centred square resized to the input). The ``oracle`` is the antipodal
+labeller (:func:`pegg.labeller.sample_grasps`) given the object mask (its connected components
+as objects) and the same sensor depth, with the table depth from the fitted plane.
+
+Scores of a frame's best-first grasps (frame pixels): whether the best is plausible, the
+plausible share of the top :data:`TOP` (:mod:`pegg.plausibility`, judged on the true depth
+and mask) and whether the best passes the rectangle metric against the labels
+(:func:`pegg.metrics.score_grasps`).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from pegg.data.scenes import SceneFrame
+from pegg.geometry import Grasps
+from pegg.inference import GraspPredictor
+from pegg.inference.images import fill_depth_holes
+from pegg.inference.plane import fit_plane
+from pegg.inference.predictor import ScaleWarning
+from pegg.labeller import sample_grasps
+from pegg.metrics import score_grasps
+from pegg.models.shipped import PREFIX, available_pretrained
+from pegg.plausibility import grasp_slots, plausible_grasps
+
+__all__ = [
+    "ORACLE",
+    "ORACLE_PATH",
+    "PATHS",
+    "TOP",
+    "FrameScore",
+    "NetworkEntry",
+    "benchmark_networks",
+    "oracle_grasps",
+    "predict_grasps",
+    "score_frame",
+]
+
+TOP = 5
+"""How many of a frame's best grasps the plausible share judges."""
+PATHS = ("metric", "crop")
+"""The two ways a frame reaches a network: at its training scale (intrinsics) or centre-cropped."""
+ORACLE = "oracle"
+"""The row of the antipodal labeller given the masks."""
+ORACLE_PATH = "masks"
+"""The oracle's path: what it is given beyond the frame."""
+
+
+@dataclass(frozen=True)
+class NetworkEntry:
+    """A scored network: its row ``name`` and ``source`` (``pretrained:<name>`` or a path)."""
+
+    name: str
+    source: str
+
+
+def benchmark_networks(
+    ckpts: list[str] | None = None, shipped: list[str] | None = None
+) -> list[NetworkEntry]:
+    """Every shipped network (``shipped``: a subset of their names), then each of ``ckpts``."""
+    names = available_pretrained() if shipped is None else list(shipped)
+    entries = [NetworkEntry(name, f"{PREFIX}{name}") for name in names]
+    for ckpt in ckpts or []:
+        entries.append(NetworkEntry(Path(ckpt).stem if not ckpt.startswith(PREFIX) else ckpt, ckpt))
+    return entries
+
+
+def _numpy(grasps: Grasps) -> Grasps:
+    return Grasps(
+        *(
+            v.detach().cpu().numpy() if isinstance(v, torch.Tensor) else v
+            for v in (grasps.centers, grasps.angles, grasps.openings, grasps.jaws, grasps.quality)
+        )
+    )
+
+
+def predict_grasps(
+    predictor: GraspPredictor, frame: SceneFrame, path: str, k: int = TOP
+) -> tuple[Grasps | None, float]:
+    """The best ``k`` grasps (frame pixels, numpy) of ``frame`` through ``path`` and the
+    seconds it took; ``None`` for ``metric`` when the network records no training scale."""
+    start = time.perf_counter()
+    if path == "metric":
+        if predictor.scale is None:
+            return None, 0.0
+        found = predictor.predict(frame.rgb, frame.depth, k=k, intrinsics=frame.camera).grasps
+    elif path == "crop":
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ScaleWarning)
+            found = predictor.predict(frame.rgb, frame.depth, k=k).grasps
+    else:
+        raise ValueError(f"path {path!r}: expected one of {', '.join(PATHS)}")
+    return _numpy(found), time.perf_counter() - start
+
+
+def oracle_grasps(frame: SceneFrame, seed: int, k: int = TOP) -> tuple[Grasps, float]:
+    """The labeller's first ``k`` grasps of ``frame`` (module docstring) and the seconds taken;
+    ``seed`` seeds its candidates."""
+    start = time.perf_counter()
+    depth = fill_depth_holes(frame.depth)
+    _, objects = cv2.connectedComponents(frame.truth.mask.astype(np.uint8), connectivity=8)
+    plane = fit_plane(depth, frame.camera, seed=seed)
+    h, w = depth.shape
+    corners = np.array([0, 0, h - 1, h - 1]), np.array([0, w - 1, 0, w - 1])
+    table_depth = float(np.min(plane.depth_at(frame.camera, *corners)))
+    rng = np.random.default_rng(seed)
+    labels = sample_grasps(depth, objects, table_depth, frame.camera.fx, rng)
+    best = labels.positives
+    found = Grasps(
+        *(np.asarray(getattr(best, f))[:k] for f in ("centers", "angles", "openings", "jaws"))
+    )
+    return found, time.perf_counter() - start
+
+
+@dataclass(frozen=True)
+class FrameScore:
+    """One frame's scores: grasps found (at most :data:`TOP`), whether the best is plausible,
+    the plausible share of the top :data:`TOP`, and whether the best passes the rectangle
+    metric (``None``: the frame has no labels)."""
+
+    grasps: int
+    top1_plausible: bool
+    top5_plausible_share: float
+    correct: bool | None
+
+
+def score_frame(frame: SceneFrame, grasps: Grasps) -> FrameScore:
+    """The :class:`FrameScore` of best-first ``grasps`` (frame pixels) on ``frame``."""
+    truth = frame.truth
+    plausible = plausible_grasps(
+        *grasp_slots([grasps], TOP), truth.mask[None], truth.depth[None], truth.fx
+    )[0]
+    correct = None
+    if len(frame.rects):
+        n = min(len(grasps), 1)
+        best = Grasps(
+            *(
+                torch.as_tensor(np.asarray(getattr(grasps, f), dtype=np.float64)[:n])
+                for f in ("centers", "angles", "openings", "jaws")
+            )
+        )
+        best = Grasps(best.centers.reshape(-1, 2), best.angles, best.openings, best.jaws)
+        rects = torch.as_tensor(frame.rects, dtype=torch.float64)
+        correct = bool(score_grasps([best], [rects]).correct[0])
+    return FrameScore(min(len(grasps), TOP), bool(plausible[0]), float(plausible.mean()), correct)
