@@ -88,13 +88,15 @@ def test_a_folder_holding_another_set_is_refused(tmp_path):
 
 @pytest.fixture(scope="module")
 def benchmark(tmp_path_factory):
-    """Two runs of the command into one ``--out``: every set, then ``realistic`` alone."""
+    """Two runs of the command into one ``--out``: every set, then ``realistic`` alone with the
+    same network given again as a checkpoint."""
     base = tmp_path_factory.mktemp("transfer")
     common = ["--scenes", str(SCENES), "--networks", NETWORK, "--quiet", "--workers", "1"]
     common += ["--data-dir", str(base / "data"), "--out", str(base / "runs")]
     assert main(common) == 0
     first = sorted((base / "runs").iterdir())
-    assert main([*common, "--sets", "realistic", "--no-oracle"]) == 0
+    again = ["--sets", "realistic", "--no-oracle", "--ckpt", f"pretrained:{NETWORK}"]
+    assert main([*common, *again]) == 0
     return base, first[0], sorted((base / "runs").iterdir())
 
 
@@ -160,4 +162,10 @@ def test_a_second_run_writes_a_fresh_folder_and_reuses_the_sets(benchmark):
     second = json.loads((runs[1] / "run.json").read_text())
     assert second["sets"]["realistic"]["generated"] is False
     assert json.loads((first / "run.json").read_text())["sets"]["realistic"]["generated"]
-    assert {r["set"] for r in _read(runs[1] / "summary.csv")} == {"realistic"}
+    rows = _read(runs[1] / "summary.csv")
+    assert {(r["set"], r["network"]) for r in rows} == {
+        ("realistic", NETWORK),
+        ("realistic", f"pretrained:{NETWORK}"),
+    }
+    same = {r["network"]: r["top1_plausible"] for r in rows if r["path"] == "metric"}
+    assert same[NETWORK] == same[f"pretrained:{NETWORK}"]  # a checkpoint row scores alike

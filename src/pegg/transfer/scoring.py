@@ -18,7 +18,6 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -69,12 +68,11 @@ class NetworkEntry:
 def benchmark_networks(
     ckpts: list[str] | None = None, shipped: list[str] | None = None
 ) -> list[NetworkEntry]:
-    """Every shipped network (``shipped``: a subset of their names), then each of ``ckpts``."""
+    """Every shipped network (``shipped``: a subset of their names), then each of ``ckpts``
+    (its row named by the path as given, so two ``best.ckpt`` stay apart)."""
     names = available_pretrained() if shipped is None else list(shipped)
     entries = [NetworkEntry(name, f"{PREFIX}{name}") for name in names]
-    for ckpt in ckpts or []:
-        entries.append(NetworkEntry(Path(ckpt).stem if not ckpt.startswith(PREFIX) else ckpt, ckpt))
-    return entries
+    return entries + [NetworkEntry(str(ckpt), str(ckpt)) for ckpt in ckpts or []]
 
 
 def _numpy(grasps: Grasps) -> Grasps:
