@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -91,7 +92,8 @@ def benchmark(tmp_path_factory):
     """Two runs of the command into one ``--out``: every set, then ``realistic`` alone with the
     same network given again as a checkpoint."""
     base = tmp_path_factory.mktemp("transfer")
-    common = ["--scenes", str(SCENES), "--networks", NETWORK, "--quiet", "--workers", "1"]
+    common = ["--scenes", str(SCENES), "--size", "192", "--networks", NETWORK, "--quiet"]
+    common += ["--workers", "1"]
     common += ["--data-dir", str(base / "data"), "--out", str(base / "runs")]
     assert main(common) == 0
     first = sorted((base / "runs").iterdir())
@@ -122,37 +124,50 @@ def test_the_table_has_every_set_network_and_path_with_rates_in_0_1(benchmark):
     assert len(_read(run / "results.csv")) == len(SETS) * SCENES * 3
 
 
-def test_a_row_matches_a_direct_computation(benchmark):
-    base, run, _ = benchmark
-    root = next((base / "data").glob("transfer_sensor_*"))
+def _direct_scores(predictor: GraspPredictor, root) -> dict[str, tuple[bool, float]]:
+    """Per scene of a set: the best grasp plausible and the top-5 plausible share, computed from
+    the files and the predictor alone (not through pegg.transfer)."""
     camera = json.loads((root / "camera.json").read_text())
-    predictor = GraspPredictor(f"pretrained:{NETWORK}")
-    top1, shares = [], []
+    scores = {}
     for label, scene in zip(jacquard_label_files(root), camera["scenes"], strict=True):
         prefix = str(label)[: -len("_grasps.txt")]
         rgb = cv2.cvtColor(cv2.imread(f"{prefix}_RGB.png"), cv2.COLOR_BGR2RGB)
         depth = cv2.imread(f"{prefix}_stereo_depth.tiff", cv2.IMREAD_UNCHANGED)
         truth = cv2.imread(f"{prefix}_perfect_depth.tiff", cv2.IMREAD_UNCHANGED)
         mask = cv2.imread(f"{prefix}_mask.png", cv2.IMREAD_GRAYSCALE) > 0
-        side = camera["width"]
-        intrinsics = PinholeCamera(side, side, scene["fx"], scene["fx"], camera["cx"], camera["cy"])
+        side, fx = camera["width"], scene["fx"]
+        intrinsics = PinholeCamera(side, side, fx, fx, camera["cx"], camera["cy"])
         found = predictor.predict(rgb, depth, k=5, intrinsics=intrinsics).grasps
         n = len(found)
         centers, angles, openings = np.zeros((1, 5, 2)), np.zeros((1, 5)), np.zeros((1, 5))
         centers[0, :n], angles[0, :n], openings[0, :n] = found.centers, found.angles, found.openings
         valid = np.arange(5)[None] < n
-        plausible = plausible_grasps(
-            centers, angles, openings, valid, mask[None], truth[None], scene["fx"]
-        )[0]
-        top1.append(float(plausible[0]))
-        shares.append(plausible.mean())
-    row = next(
-        r
-        for r in _read(run / "summary.csv")
-        if (r["set"], r["network"], r["path"]) == ("transfer_sensor", NETWORK, "metric")
-    )
-    assert float(row["top1_plausible"]) == pytest.approx(np.mean(top1))
-    assert float(row["top5_plausible_share"]) == pytest.approx(np.mean(shares))
+        plausible = plausible_grasps(centers, angles, openings, valid, mask[None], truth[None], fx)
+        scores[Path(prefix).name] = (bool(plausible[0, 0]), float(plausible[0].mean()))
+    return scores
+
+
+def test_the_rows_match_a_direct_computation(benchmark):
+    base, run, _ = benchmark
+    predictor = GraspPredictor(f"pretrained:{NETWORK}")
+    recorded = [r for r in _read(run / "results.csv") if r["path"] == "metric"]
+    shares = []
+    for name in SETS:
+        direct = _direct_scores(predictor, next((base / "data").glob(f"{name}_*")))
+        rows = {r["scene"]: r for r in recorded if r["set"] == name}
+        assert rows.keys() == direct.keys()
+        for scene, (top1, share) in direct.items():
+            assert rows[scene]["top1_plausible"] == str(top1)
+            assert float(rows[scene]["top5_plausible_share"]) == pytest.approx(share)
+            shares.append(share)
+        summary = next(
+            r
+            for r in _read(run / "summary.csv")
+            if (r["set"], r["network"], r["path"]) == (name, NETWORK, "metric")
+        )
+        mean = np.mean([direct[s][1] for s in direct])
+        assert float(summary["top5_plausible_share"]) == pytest.approx(mean)
+    assert max(shares) > 0  # the comparison is not between zeros only
 
 
 def test_a_second_run_writes_a_fresh_folder_and_reuses_the_sets(benchmark):
