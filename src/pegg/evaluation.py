@@ -207,7 +207,9 @@ class _Plausibility:
     #: per image, whether each of its best PLAUSIBLE_TOP slots holds a plausible grasp
     plausible: list[np.ndarray] = field(default_factory=list)
 
-    def judge(self, dataset: GraspDataset, indices: list[int], found: Detection, metric: Any):
+    def judge(
+        self, dataset: GraspDataset, indices: list[int], found: Detection, metric: Any
+    ) -> None:
         """Score the best :data:`PLAUSIBLE_TOP` grasps of a batch (detected once, on the
         batch's post-processed maps, with the metric's peak settings)."""
         top = detect_grasps(
