@@ -109,17 +109,17 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"pegg-transfer: {len(args.sets)} sets x {args.scenes} scenes ({missing} to generate), "
         f"{len(networks)} networks x 2 paths{' + oracle' if oracle else ''}: "
-        f"estimate ~{estimate / 60:.0f} min on 2 cores",
+        f"estimate ~{estimate / 60:.1f} min on 2 cores",
         flush=True,
     )
     start = time.perf_counter()
-    out = fresh_run_folder(args.out)
     sets = [
         ensure_set(
             n, args.data_dir, args.scenes, args.seed, args.size, args.workers, not args.quiet
         )
         for n in args.sets
     ]
+    out = fresh_run_folder(args.out)
     records = run_benchmark(sets, networks, oracle, args.device, progress=not args.quiet)
     summaries = summarise(records)
     command = shlex.join(["pegg-transfer", *(sys.argv[1:] if argv is None else argv)])
