@@ -184,3 +184,18 @@ def test_a_second_run_writes_a_fresh_folder_and_reuses_the_sets(benchmark):
     }
     same = {r["network"]: r["top1_plausible"] for r in rows if r["path"] == "metric"}
     assert same[NETWORK] == same[f"pretrained:{NETWORK}"]  # a checkpoint row scores alike
+
+
+def test_a_refused_set_is_one_line_and_claims_no_run_folder(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)  # the one-line report, as users see it
+    root = set_folder(tmp_path / "data", set_arguments("realistic", 1, 20), "realistic")
+    root.mkdir(parents=True)
+    (root / "notes.txt").write_text("someone else's")
+    argv = ["--scenes", "1", "--sets", "realistic", "--networks", NETWORK, "--quiet"]
+    with pytest.raises(SystemExit) as stopped:
+        main([*argv, "--data-dir", str(tmp_path / "data"), "--out", str(tmp_path / "runs")])
+    assert stopped.value.code == 2
+    assert (
+        capsys.readouterr().err.strip().endswith("holds no pegg-synth set; give another --data-dir")
+    )
+    assert not (tmp_path / "runs").exists()
