@@ -195,7 +195,8 @@ def test_a_refused_set_is_one_line_and_claims_no_run_folder(tmp_path, capsys, mo
     with pytest.raises(SystemExit) as stopped:
         main([*argv, "--data-dir", str(tmp_path / "data"), "--out", str(tmp_path / "runs")])
     assert stopped.value.code == 2
-    assert (
-        capsys.readouterr().err.strip().endswith("holds no pegg-synth set; give another --data-dir")
+    assert capsys.readouterr().err == (
+        f"pegg: transfer benchmark: {root} exists and holds no pegg-synth set; give another "
+        "--data-dir\n"
     )
     assert not (tmp_path / "runs").exists()
