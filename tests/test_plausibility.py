@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pegg.plausibility import plausibility_scores, plausible_grasps
+from pegg.plausibility import grasp_slots, plausibility_scores, plausible_grasps
 
 FX = 500.0
 DEPTH_M = 0.5  # 1 px = 1 mm at the centre's depth: an opening of 40 px is 40 mm
@@ -86,3 +86,24 @@ def test_missing_grasps_count_as_implausible_in_both_rates():
 def test_scores_refuse_an_empty_set():
     with pytest.raises(ValueError, match="expected \\(frames, grasps\\)"):
         plausibility_scores(np.zeros((0, 5), dtype=bool))
+
+
+def test_grasp_slots_pad_each_frame_to_k_and_mark_the_missing():
+    import torch
+
+    from pegg.geometry import Grasps
+
+    two = Grasps(
+        torch.tensor([[50.0, 40.0], [5.0, 5.0]]),
+        torch.zeros(2),
+        torch.full((2,), 40.0),
+        torch.full((2,), 20.0),
+    )
+    none = Grasps(np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros(0))
+    centers, angles, openings, valid = grasp_slots([two, none], k=3)
+    assert centers.shape == (2, 3, 2) and valid.tolist() == [[True, True, False], [False] * 3]
+    assert centers[0, :2].tolist() == [[50.0, 40.0], [5.0, 5.0]] and openings[0, 0] == 40.0
+    mask, depth = scene()
+    masks, depths = np.concatenate([mask, mask]), np.concatenate([depth, depth])
+    plausible = plausible_grasps(centers, angles, openings, valid, masks, depths, FX)
+    assert plausible.tolist() == [[True, False, False], [False] * 3]

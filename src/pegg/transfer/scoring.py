@@ -141,15 +141,14 @@ def score_frame(frame: SceneFrame, grasps: Grasps) -> FrameScore:
         *grasp_slots([grasps], TOP), truth.mask[None], truth.depth[None], truth.fx
     )[0]
     correct = None
-    if len(frame.rects):
-        n = min(len(grasps), 1)
+    if len(frame.rects):  # the protocol's rectangle metric scores the best grasp only
+
+        def first(name: str) -> torch.Tensor:
+            return torch.as_tensor(np.asarray(getattr(grasps, name), dtype=np.float64)[:1])
+
         best = Grasps(
-            *(
-                torch.as_tensor(np.asarray(getattr(grasps, f), dtype=np.float64)[:n])
-                for f in ("centers", "angles", "openings", "jaws")
-            )
+            first("centers").reshape(-1, 2), first("angles"), first("openings"), first("jaws")
         )
-        best = Grasps(best.centers.reshape(-1, 2), best.angles, best.openings, best.jaws)
         rects = torch.as_tensor(frame.rects, dtype=torch.float64)
         correct = bool(score_grasps([best], [rects]).correct[0])
     return FrameScore(min(len(grasps), TOP), bool(plausible[0]), float(plausible.mean()), correct)
