@@ -83,7 +83,8 @@ def test_json_holds_the_library_grasps_for_each_depth_format(model, tmp_path, de
         "size": 96,
     }
     picture = cv2.imread(str(tmp_path / "out" / "a.png"))
-    assert picture.shape == (H, W, 3) and not np.array_equal(picture[..., ::-1], rgb)
+    assert picture.shape[0] == H and picture.shape[1] > W  # the legend to the right
+    assert not np.array_equal(picture[:, :W, ::-1], rgb)
 
 
 def test_intrinsics_add_camera_frame_positions_and_metres(model, tmp_path):
@@ -92,7 +93,7 @@ def test_intrinsics_add_camera_frame_positions_and_metres(model, tmp_path):
     cv2.imwrite(str(tmp_path / "a_depth.tiff"), depth)
     (tmp_path / "camera.json").write_text(json.dumps(K))
     argv = [tmp_path / "a.png", "--intrinsics", tmp_path / "camera.json", "--out", tmp_path / "o"]
-    assert run(model, *argv) == 0
+    assert run(model, *argv, "--scale", 0.005) == 0
     filled = fill_depth_holes(depth)
     for g in json.loads((tmp_path / "o" / "a.json").read_text())["grasps"]:
         r, c = round(g["row"]), round(g["col"])
@@ -199,6 +200,7 @@ def test_outputs_are_not_replaced_without_force(model, tmp_path, capsys, one_lin
     cv2.imwrite(str(tmp_path / "a_depth.tiff"), depth)
     assert run(model, tmp_path / "a.png", "--out", tmp_path / "o") == 0
     before = (tmp_path / "o" / "a.json").read_text()
+    capsys.readouterr()  # the first run's warning
     with pytest.raises(SystemExit) as code:
         run(model, tmp_path / "a.png", "--top-k", 1, "--out", tmp_path / "o")
     assert "a.json, a.png, grasps.csv already exist(s)" in one_line_error(capsys, code)

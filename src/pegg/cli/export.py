@@ -58,9 +58,16 @@ def main(argv: list[str] | None = None) -> int:
         force=args.force,
     )
     meta = result.metadata
+    bf16 = meta.get("max_abs_error_bf16")
+    checked = (
+        f"bf16 run's max. difference from eager fp32 {bf16:.1e}; fp32 graph's "
+        f"{meta['max_abs_error_fp32']:.1e}"
+        if bf16 is not None
+        else f"max. difference from eager fp32 {meta['max_abs_error_fp32']:.1e}"
+    )
     print(
         f"{meta['model']} ({meta['modality']}, {meta['input_size']} px, {meta['precision']}) -> "
-        f"{result.path} (max. difference from eager fp32 {meta['max_abs_error_fp32']:.1e})"
+        f"{result.path} ({checked})"
     )
     return 0
 

@@ -3,17 +3,21 @@
 Examples::
 
     pegg-predict best.ckpt scene.png --out predictions            # scene.png + scene_depth.tiff
-    pegg-predict exports/ov images/ --depth-scale 0.001 --intrinsics camera.json --top-k 5 \\
-        --max-opening 8cm --out predictions
+    pegg-predict pretrained:sim_pegg_rgbd color.png --depth depth.png --depth-scale 0.001 \\
+        --intrinsics intrinsics.json --top-k 5 --max-opening 8cm --out predictions
 
 Each ``INPUT`` is a colour image, a depth file or a folder of them; pairs are matched by name
-(``NAME.png`` / ``.jpg`` with ``NAME_depth.tiff`` / ``.tif`` / ``.npy`` / ``.png``; see
-:mod:`pegg.inference.images` for the units). Writes into ``--out``: ``NAME.json`` (the grasps,
-best first, and how they were found), ``NAME.png`` (the image with its grasps) per frame and
-``grasps.csv`` (every grasp of every frame). With ``--intrinsics`` (a JSON with ``fx``, ``fy``,
-``cx``, ``cy`` in pixels of these images, e.g. the synthetic data's ``camera.json``) grasps also
-get their camera-frame position and their opening and jaw size in metres. The work is
-:func:`pegg.inference.predictions.predict_files`.
+(``NAME.png`` / ``.jpg`` with ``NAME_depth.tiff`` / ``.tif`` / ``.npy`` / ``.png``, and a
+RealSense-style ``color.png`` with ``depth.png``; see :mod:`pegg.inference.images` for the
+units), or given with one ``--depth FILE`` per colour image. With ``--intrinsics`` (a JSON with
+``fx``, ``fy``, ``cx``, ``cy`` in pixels of these images and optionally ``width``, ``height``,
+e.g. the synthetic data's ``camera.json``) the frame is resampled to the network's training
+scale and searched in tiles (``--roi x,y,w,h``, ``--workspace-mask FILE`` limit the search),
+and grasps get their camera-frame position and opening in metres; without, the largest centred
+square is used and a warning says what is lost. Writes into ``--out``: ``NAME.json`` (the
+grasps, best first, and how they were found), ``NAME.png`` (the grasps with their ranks, the
+tiles and region, a legend) per frame and ``grasps.csv`` (every grasp of every frame). The work
+is :func:`pegg.inference.predictions.predict_files`.
 """
 
 from __future__ import annotations
@@ -36,6 +40,20 @@ def max_opening(text: str) -> MaxOpening:
         raise argparse.ArgumentTypeError(str(error)) from error
 
 
+def roi(text: str) -> tuple[int, int, int, int]:
+    """``--roi x,y,w,h``: four integers (pixels: column, row, width, height)."""
+    parts = text.split(",")
+    try:
+        values = tuple(int(v) for v in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 4:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected x,y,w,h in pixels, e.g. 100,50,640,480"
+        )
+    return values[0], values[1], values[2], values[3]
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pegg-predict",
@@ -50,7 +68,34 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="metres per depth unit (0.001 for millimetre PNGs); float TIFF/NPY are metres",
     )
-    parser.add_argument("--intrinsics", type=Path, help="camera intrinsics JSON (fx, fy, cx, cy)")
+    parser.add_argument(
+        "--depth",
+        type=Path,
+        action="append",
+        default=[],
+        help="the depth file of a colour input, whatever its name (once per colour input)",
+    )
+    parser.add_argument(
+        "--intrinsics",
+        type=Path,
+        help="camera intrinsics JSON (fx, fy, cx, cy [, width, height] in pixels): grasps at the "
+        "network's training scale, in metres",
+    )
+    parser.add_argument(
+        "--roi", type=roi, default=None, help="search only x,y,w,h (pixels; needs --intrinsics)"
+    )
+    parser.add_argument(
+        "--workspace-mask",
+        type=Path,
+        default=None,
+        help="an image of the frame's size: search only its nonzero pixels (needs --intrinsics)",
+    )
+    parser.add_argument(
+        "--scale",
+        type=float,
+        default=None,
+        help="metres per network-input pixel the network was trained at (default: its record)",
+    )
     parser.add_argument("--top-k", type=int, default=5, help="grasps per image (default 5)")
     parser.add_argument(
         "--max-opening",
@@ -82,8 +127,13 @@ def main(argv: list[str] | None = None) -> int:
     """Bad input ends with one line naming the file or flag, ``pegg: <kind>: ...``, status 2."""
     settings = vars(build_parser().parse_args(argv))
     quiet = settings.pop("quiet")
-    out, frames, grasps = predict_files(PredictionRequest(**settings), progress=not quiet)
-    print(f"{frames} image(s), {grasps} grasp(s) -> {out} (NAME.json, NAME.png, grasps.csv)")
+    summary = predict_files(PredictionRequest(**settings), progress=not quiet)
+    for note in summary.notes:
+        print(f"pegg: {note}", file=sys.stderr)
+    print(
+        f"{summary.frames} image(s), {summary.grasps} grasp(s) -> {summary.out} (NAME.json, "
+        "NAME.png, grasps.csv)"
+    )
     return 0
 
 

@@ -88,8 +88,12 @@ def _first_line(doc: str | None) -> str:
     return " ".join((doc or "").strip().split("\n\n")[0].split())
 
 
-def make_metadata(network: Network, fmt: str, precision: str, max_error: float) -> dict[str, Any]:
-    """The metadata of an export of ``network`` (see the module docstring)."""
+def make_metadata(
+    network: Network, fmt: str, precision: str, max_error: float, bf16_error: float | None = None
+) -> dict[str, Any]:
+    """The metadata of an export of ``network`` (see the module docstring): ``max_error``
+    the fp32 graph's largest difference from eager fp32, ``bf16_error`` the bf16 run's (for
+    a bf16 export)."""
     source = Path(network.source)
     return {
         "format": FORMAT_NAME,
@@ -122,6 +126,7 @@ def make_metadata(network: Network, fmt: str, precision: str, max_error: float) 
         "export_format": fmt,
         "precision": precision,
         "max_abs_error_fp32": max_error,
+        "max_abs_error_bf16": bf16_error,
         "pegg_version": pegg_version(),
         "source": network.source,
         "source_sha256": sha256_of(source) if source.is_file() else None,
@@ -134,16 +139,22 @@ def _file_names(fmt: str) -> list[str]:
     return [STEM + suffix for suffix in (*EXPORT_FORMATS[fmt], ".json")]
 
 
-def _check_export(reference: nn.Module, runtime: Any, input_size: int, channels: int) -> float:
+def _check_export(
+    reference: nn.Module,
+    runtime: Any,
+    input_size: int,
+    channels: int,
+    atol: float | None = _CHECK_ATOL,
+) -> float:
     """Largest absolute difference of the exported graph's maps from eager fp32 on a random
-    input; raises ``RuntimeError`` above the tolerance."""
+    input; raises ``RuntimeError`` above the tolerance ``atol`` (``None``: only measure)."""
     x = torch.from_numpy(
         np.random.default_rng(0).uniform(-1, 1, (1, channels, input_size, input_size))
     ).float()
     want = TorchRuntime(reference)(x)
     got = runtime(x)
     error = max(float((g - w).abs().max()) for g, w in zip(got, want, strict=True))
-    if not error <= _CHECK_ATOL:
+    if atol is not None and not error <= atol:
         raise RuntimeError(
             f"export check failed: the exported graph differs from eager PyTorch by {error:.3g} "
             f"(tolerance {_CHECK_ATOL})"
@@ -184,7 +195,11 @@ def export_network(
             ov = require("openvino", "OpenVINO export")
             model = openvino_model(folded, size)
             error = _check_export(network.net, OpenVINORuntime(model, "fp32"), size, channels)
-            meta = make_metadata(network, fmt, precision, error)
+            bf16 = None
+            if precision == "bf16":  # what the export will run as: measured, not bounded
+                in_bf16 = OpenVINORuntime(model, "bf16")
+                bf16 = _check_export(network.net, in_bf16, size, channels, atol=None)
+            meta = make_metadata(network, fmt, precision, error, bf16)
             model.set_rt_info(json.dumps(meta), [METADATA_KEY])
             ov.save_model(model, str(staging / names[0]), compress_to_fp16=False)
         (staging / names[-1]).write_text(json.dumps(meta, indent=2) + "\n")

@@ -1,8 +1,15 @@
-"""Output folders that appear whole: files are written into a staging folder beside the output
-and moved into it only when all of them are done."""
+"""Output folders that appear whole: files are written into a staging folder on the output's
+own filesystem and moved into it only when all of them are done.
+
+The staging folder lies inside the output folder when it exists (it may be a mount point)
+and otherwise beside it, in the folder it will be created in, after following symbolic links:
+a move never crosses filesystems (``EXDEV``). A read-only or unwritable destination is one
+:class:`~pegg.inference.errors.InputError` line.
+"""
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import tempfile
@@ -13,6 +20,14 @@ from pathlib import Path
 from pegg.inference.errors import InputError
 
 __all__ = ["check_free", "staged_folder"]
+
+_UNWRITABLE = {
+    errno.EROFS: "is on a read-only file system",
+    errno.EACCES: "is not writable (permission denied)",
+    errno.EPERM: "is not writable (operation not permitted)",
+    errno.ENOSPC: "has no space left",
+    errno.EDQUOT: "is over its disk quota",
+}
 
 
 def check_free(out: Path, names: Sequence[str], force: bool, flag: str = "--out") -> None:
@@ -31,27 +46,48 @@ def check_free(out: Path, names: Sequence[str], force: bool, flag: str = "--out"
         )
 
 
+def _unwritable(flag: str, out: Path, error: OSError) -> InputError:
+    why = _UNWRITABLE.get(error.errno or 0, f"cannot be written ({error.strerror or error})")
+    return InputError(f"{flag} {out}: {why}; choose another folder")
+
+
 @contextmanager
-def staged_folder(out: Path, names: Sequence[str], force: bool = False) -> Iterator[Path]:
+def staged_folder(
+    out: Path, names: Sequence[str], force: bool = False, flag: str = "--out"
+) -> Iterator[Path]:
     """A staging folder for the files ``names`` of output folder ``out``.
 
     Checks ``out`` first (:func:`check_free`); when the ``with`` block ends without an error,
     the staged files move into ``out`` (created if needed; a new ``out`` appears in one
-    rename). On an error nothing in ``out`` changes and the staging folder is removed.
+    rename). On an error nothing in ``out`` changes and the staging folder is removed. An
+    ``out`` that cannot be written is an :class:`InputError` naming ``flag``.
     """
-    out = Path(out).expanduser()
-    check_free(out, names, force)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    shown = Path(out).expanduser()
+    check_free(shown, names, force, flag)
+    out = shown.resolve()  # a symbolic link: stage where its target lies
+    fresh = not out.exists()
     try:
-        yield staging
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent if fresh else out))
+    except OSError as error:
+        raise _unwritable(flag, shown, error) from error
+    try:
+        try:
+            yield staging
+        except OSError as error:
+            if error.errno not in _UNWRITABLE:
+                raise
+            raise _unwritable(flag, shown, error) from error
         missing = [n for n in names if not (staging / n).exists()]
         if missing:
             raise RuntimeError(f"staged output lacks {', '.join(missing)}")
-        if out.exists():
-            for name in names:
-                os.replace(staging / name, out / name)
-        else:
-            os.rename(staging, out)
+        try:
+            if fresh:
+                os.rename(staging, out)
+            else:
+                for name in names:
+                    os.replace(staging / name, out / name)
+        except OSError as error:
+            raise _unwritable(flag, shown, error) from error
     finally:
         shutil.rmtree(staging, ignore_errors=True)

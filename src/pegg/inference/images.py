@@ -6,9 +6,11 @@ depth holes.
   unit, e.g. ``0.001`` for millimetres) or an NPY array (float: metres; integers: as PNG).
   ``depth_scale`` multiplies any depth. Holes (zero, negative, NaN, inf) are filled with the
   inpainting the Cornell loader uses (``pegg.data.cornell.inpaint_holes``).
-- Pairs in a folder are matched by name: ``NAME.png`` (or ``.jpg``, ``.jpeg``) with
-  ``NAME_depth.tiff`` (or ``.tif``, ``.npy``, ``.png``); a depth-only network needs only the
-  depth files, a colour-only one only the colour files.
+- Pairs in a folder are matched by name: ``NAME.png`` (or ``.jpg``, ``.jpeg``, or
+  ``NAME_color`` / ``_colour`` / ``_rgb`` with those suffixes) with ``NAME_depth.tiff`` (or
+  ``.tif``, ``.npy``, ``.png``); a RealSense-style dump ``color.png`` + ``depth.png`` is the
+  frame named after its folder. :func:`explicit_pair` pairs a colour image with any depth file.
+  A depth-only network needs only the depth files, a colour-only one only the colour files.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ __all__ = [
     "DEPTH_SUFFIXES",
     "DEPTH_TAG",
     "ImagePair",
+    "explicit_pair",
     "fill_depth_holes",
     "find_pairs",
     "read_colour",
@@ -39,6 +42,10 @@ __all__ = [
 COLOUR_SUFFIXES = (".png", ".jpg", ".jpeg")
 DEPTH_SUFFIXES = (".tiff", ".tif", ".npy", ".png")
 DEPTH_TAG = "_depth"
+DEPTH_TAGS = ("depth",)
+"""Names of depth files: ``depth.*`` or ``NAME_depth.*`` (any case)."""
+COLOUR_TAGS = ("color", "colour", "rgb")
+"""Tags a colour image's name may carry: ``color.png``, ``NAME_rgb.png`` (any case)."""
 MAX_METRES = 20.0  # a float depth whose median is larger is not in metres
 
 
@@ -138,44 +145,91 @@ def read_pair(
     return rgb, depth
 
 
-def _partner(folder: Path, stem: str, suffixes: tuple[str, ...]) -> Path | None:
-    found = [folder / (stem + s) for s in suffixes if (folder / (stem + s)).is_file()]
+def _untagged(stem: str, tags: tuple[str, ...]) -> str | None:
+    """``stem`` without a trailing tag (``depth`` -> ``""``, ``a_Depth`` -> ``a``); ``None``
+    if it carries none of ``tags``."""
+    low = stem.lower()
+    for tag in tags:
+        if low == tag:
+            return ""
+        if low.endswith("_" + tag):
+            return stem[: -len(tag) - 1]
+    return None
+
+
+def _partner(folder: Path, stems: list[str], suffixes: tuple[str, ...]) -> Path | None:
+    """The one file of ``folder`` named a stem of ``stems`` with a suffix of ``suffixes``
+    (any case)."""
+    names = {(t + s).lower() for t in stems for s in suffixes}
+    found = sorted(p for p in folder.iterdir() if p.name.lower() in names and p.is_file())
     if len(found) > 1:
         raise InputError(f"{folder}: {', '.join(p.name for p in found)} are all candidates")
     return found[0] if found else None
 
 
 def _is_depth_name(path: Path) -> bool:
-    return path.stem.endswith(DEPTH_TAG) and path.suffix.lower() in DEPTH_SUFFIXES
+    return path.suffix.lower() in DEPTH_SUFFIXES and _untagged(path.stem, DEPTH_TAGS) is not None
+
+
+def _tagged(base: str, tag: str) -> str:
+    return f"{base}_{tag}" if base else tag
+
+
+def _frame_name(path: Path, base: str) -> str:
+    """A frame's name: its files' common stem, or their folder's name for ``color.png``."""
+    return base or path.resolve().parent.name or "frame"
+
+
+def explicit_pair(rgb: Path, depth: Path, modality: str) -> ImagePair:
+    """The frame of colour image ``rgb`` and depth file ``depth`` (``--depth``), whatever
+    their names; named after the colour image (without a colour tag)."""
+    for path, kind in ((rgb, "colour image"), (depth, "depth file")):
+        if not path.is_file():
+            raise InputError(f"{path}: no such {kind}")
+    if rgb.suffix.lower() not in COLOUR_SUFFIXES:
+        raise InputError(f"{rgb}: not a colour image ({', '.join(COLOUR_SUFFIXES)})")
+    if depth.suffix.lower() not in DEPTH_SUFFIXES:
+        raise InputError(f"--depth {depth}: not a depth file ({', '.join(DEPTH_SUFFIXES)})")
+    base = _untagged(rgb.stem, COLOUR_TAGS)
+    name = _frame_name(rgb, rgb.stem if base is None else base)
+    return ImagePair(
+        name, rgb if needs_rgb(modality) else None, depth if needs_depth(modality) else None
+    )
 
 
 def _pair_of(path: Path, modality: str) -> ImagePair:
     """The pair a colour or depth file belongs to."""
     if _is_depth_name(path):
-        name = path.stem[: -len(DEPTH_TAG)]
-        rgb = _partner(path.parent, name, COLOUR_SUFFIXES) if needs_rgb(modality) else None
+        base = _untagged(path.stem, DEPTH_TAGS) or ""
+        stems = [_tagged(base, t) for t in COLOUR_TAGS] + ([base] if base else [])
+        rgb = _partner(path.parent, stems, COLOUR_SUFFIXES) if needs_rgb(modality) else None
         depth: Path | None = path
+        wanted = f"{_tagged(base, 'color')}.png or {base or 'color'}.jpg"
     elif path.suffix.lower() in COLOUR_SUFFIXES:
-        name, rgb = path.stem, path
+        untagged = _untagged(path.stem, COLOUR_TAGS)
+        base, rgb = path.stem if untagged is None else untagged, path
         depth = (
-            _partner(path.parent, name + DEPTH_TAG, DEPTH_SUFFIXES)
+            _partner(path.parent, [_tagged(base, "depth")], DEPTH_SUFFIXES)
             if needs_depth(modality)
             else None
         )
+        wanted = f"{_tagged(base, 'depth')}.tiff/.npy/.png"
     else:
         raise InputError(
             f"{path}: not a colour image ({', '.join(COLOUR_SUFFIXES)}) or a NAME{DEPTH_TAG} "
             f"depth file ({', '.join(DEPTH_SUFFIXES)})"
         )
     if needs_rgb(modality) and rgb is None:
-        raise InputError(f"{path}: no colour image {name}.png/.jpg beside it (modality {modality})")
+        raise InputError(f"{path}: no colour image {wanted} beside it (modality {modality})")
     if needs_depth(modality) and depth is None:
         raise InputError(
-            f"{path}: no depth file {name}{DEPTH_TAG}.tiff/.npy/.png beside it "
-            f"(modality {modality})"
+            f"{path}: no depth file {wanted} beside it (modality {modality}); or name it "
+            "with --depth"
         )
     return ImagePair(
-        name, rgb if needs_rgb(modality) else None, depth if needs_depth(modality) else None
+        _frame_name(path, base),
+        rgb if needs_rgb(modality) else None,
+        depth if needs_depth(modality) else None,
     )
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from pegg.camera import PinholeCamera, robust_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
-from pegg.detection import predict_grasps
+from pegg.detection import detect_outputs
 from pegg.geometry import Grasps
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import fill_depth_holes
@@ -53,8 +53,10 @@ __all__ = [
 
 DEPTH_INPUTS = ("depth", "height")
 """What the depth channel holds: the z-depth (as in training) or the height above the plane."""
-METRIC_STAGES = ("plane", "input", "network", "detect")
-"""The timed stages of :func:`predict_metric`."""
+METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
+"""The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
+network's scale, cutting and normalising the tiles, the network on the batch, decoding and
+merging the grasps."""
 
 
 def check_frame(rgb: np.ndarray | None, depth: np.ndarray | None) -> None:
@@ -95,7 +97,10 @@ class MetricPrediction:
     forward); ``depth_m``, ``openings_m``, ``jaws_m`` ``(N,)`` metres; ``plane``: the fitted
     working plane; ``tiling``: how the frame became the tiles; ``frame_m_per_px``: metres per
     frame pixel at the plane under the region's centre; ``scale``: the network's;
-    ``timings``: seconds per stage (:data:`METRIC_STAGES`).
+    ``timings``: seconds per stage (:data:`METRIC_STAGES`); ``quality``: the tiles'
+    post-processed quality maps ``(T, S, S)``; ``counts``: the tiles' grasps
+    (``tile_grasps``), those centred outside the region (``outside_region``) and those closer
+    than the suppression distance to a better one (``duplicates``).
     """
 
     grasps: Grasps
@@ -108,6 +113,8 @@ class MetricPrediction:
     frame_m_per_px: float
     scale: TrainingScale
     timings: dict[str, float] = field(default_factory=dict)
+    quality: np.ndarray | None = None
+    counts: dict[str, int] = field(default_factory=dict)
 
     def records(self) -> list[dict[str, Any]]:
         """One dict per grasp: rank, frame pixels, degrees and metres (``pegg-predict``'s)."""
@@ -198,12 +205,15 @@ def predict_metric(
     stride = max(input_size - 2 * min_distance, input_size // 4)
     tiling = Tiling.plan(box, frame_m_per_px / scale.m_per_px, input_size, stride)
     t1 = time.perf_counter()
-    d_tiles = (
-        tiling.tiles(resample(_network_depth(filled, camera, plane, depth_input), tiling, True))
+    d_canvas = (
+        resample(_network_depth(filled, camera, plane, depth_input), tiling, True)
         if needs_depth(modality)
         else None
     )
-    c_tiles = tiling.tiles(resample(rgb, tiling)) if needs_rgb(modality) else None
+    c_canvas = resample(rgb, tiling) if needs_rgb(modality) and rgb is not None else None
+    t2 = time.perf_counter()
+    d_tiles = None if d_canvas is None else tiling.tiles(d_canvas)
+    c_tiles = None if c_canvas is None else tiling.tiles(c_canvas)
     x = np.stack(
         [
             make_input(
@@ -214,10 +224,11 @@ def predict_metric(
             for i in range(len(tiling.starts))
         ]
     )
-    t2 = time.perf_counter()
-    raw = maps(x)
     t3 = time.perf_counter()
-    per_tile = predict_grasps(raw, k=k, min_distance=min_distance, threshold=threshold)
+    raw = maps(x)
+    t4 = time.perf_counter()
+    detection = detect_outputs(raw, k=k, min_distance=min_distance, threshold=threshold)
+    per_tile = detection.grasps
     found = _concat([tiling.grasps_to_frame(_numpy(g), i) for i, g in enumerate(per_tile)])
     rows, cols = found.centers[:, 0], found.centers[:, 1]
     r, c = np.rint(rows).astype(int), np.rint(cols).astype(int)
@@ -226,10 +237,11 @@ def predict_metric(
     keep = np.flatnonzero(inside)
     z = np.array([robust_depth(filled, rows[i], cols[i]) for i in keep], dtype=np.float64)
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
-    order = keep[suppress(centres, found.quality[keep], min_distance * scale.m_per_px)][:k]
+    distinct = keep[suppress(centres, found.quality[keep], min_distance * scale.m_per_px)]
+    order = distinct[:k]
     index = np.searchsorted(keep, order)
     grasps = Grasps(*(getattr(found, f)[order] for f in found.__dataclass_fields__))
-    t4 = time.perf_counter()
+    t5 = time.perf_counter()
     z = z[index]
     return MetricPrediction(
         grasps,
@@ -241,5 +253,11 @@ def predict_metric(
         tiling,
         frame_m_per_px,
         scale,
-        dict(zip(METRIC_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True)),
+        dict(zip(METRIC_STAGES, np.diff([t0, t1, t2, t3, t4, t5]).tolist(), strict=True)),
+        detection.quality.detach().cpu().numpy(),
+        {
+            "tile_grasps": len(found),
+            "outside_region": len(found) - len(keep),
+            "duplicates": len(keep) - len(distinct),
+        },
     )

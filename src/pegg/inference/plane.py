@@ -3,12 +3,16 @@
 :func:`fit_plane` back-projects the valid depth pixels with the camera's intrinsics
 (:meth:`pegg.camera.PinholeCamera.back_project`), finds the plane with the most inliers by
 RANSAC (seeded: the same frame gives the same plane) and refines it by least squares (the
-smallest principal axis of the inliers, twice: refit, re-select inliers, refit). Camera frame,
-metres (``docs/protocol.md``): ``x`` right, ``y`` down, ``z`` forward.
+smallest principal axis of the inliers, twice: refit, re-select inliers, refit). The points are
+the pixels of a regular grid (every ``s``-th row and column, ``s`` chosen for at most
+``max_points`` pixels); the hypotheses are scored on a random subset of ``score_points`` of
+them and the refinement uses all. Camera frame, metres (``docs/protocol.md``): ``x`` right,
+``y`` down, ``z`` forward.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,32 +63,36 @@ def fit_plane(
     mask: np.ndarray | None = None,
     threshold_m: float = 0.005,
     iterations: int = 200,
-    max_points: int = 20000,
+    max_points: int = 10000,
     seed: int = 0,
+    score_points: int = 2000,
 ) -> Plane:
     """The dominant plane of ``depth`` ``(H, W)`` (z-depth, metres; holes are zero, negative
     or non-finite and are skipped) seen by ``camera``, over the pixels of ``mask`` (all by
     default).
 
-    RANSAC over ``iterations`` triples of at most ``max_points`` points drawn with ``seed``;
-    a point is an inlier within ``threshold_m`` metres of the plane. A plane nearer than
+    RANSAC over ``iterations`` triples drawn with ``seed`` from the grid's valid pixels (at most
+    ``max_points``; module docstring), each scored on ``score_points`` of them; a point is an
+    inlier within ``threshold_m`` metres of the plane. A plane nearer than
     :data:`MIN_PLANE_M` or farther than :data:`MAX_PLANE_M` is a :class:`PlaneDistanceError`
     (a depth in other units than metres).
     """
-    depth = np.asarray(depth, dtype=np.float64)
-    valid = np.isfinite(depth) & (depth > 0)
+    depth = np.asarray(depth)
+    step = max(1, math.ceil(math.sqrt(depth.shape[0] * depth.shape[1] / max_points)))
+    grid = depth[::step, ::step].astype(np.float64)
+    valid = np.isfinite(grid) & (grid > 0)
     if mask is not None:
-        valid &= np.asarray(mask, dtype=bool)
+        valid &= np.asarray(mask, dtype=bool)[::step, ::step]
     rows, cols = np.nonzero(valid)
     if len(rows) < 3:
         raise InputError("depth: fewer than 3 valid pixels to fit the working plane to")
     rng = np.random.default_rng(seed)
-    if len(rows) > max_points:
-        keep = rng.choice(len(rows), max_points, replace=False)
-        rows, cols = rows[keep], cols[keep]
-    points = camera.back_project(rows, cols, depth[rows, cols])
-    triples = rng.integers(0, len(points), size=(iterations, 3))
-    a, b, c = (points[triples[:, i]] for i in range(3))
+    points = camera.back_project(rows * step, cols * step, grid[rows, cols])
+    scored = points
+    if len(points) > score_points:
+        scored = points[rng.choice(len(points), score_points, replace=False)]
+    triples = rng.integers(0, len(scored), size=(iterations, 3))
+    a, b, c = (scored[triples[:, i]] for i in range(3))
     normals = np.cross(b - a, c - a)
     norms = np.linalg.norm(normals, axis=1)
     good = norms > 1e-12
@@ -92,7 +100,7 @@ def fit_plane(
         raise InputError("depth: its points are collinear; no working plane can be fitted")
     normals = normals[good] / norms[good, None]
     offsets = np.einsum("ij,ij->i", normals, a[good])
-    counts = (np.abs(points @ normals.T - offsets) < threshold_m).sum(axis=0)
+    counts = (np.abs(scored @ normals.T - offsets) < threshold_m).sum(axis=0)
     best = int(np.argmax(counts))
     inliers = np.abs(points @ normals[best] - offsets[best]) < threshold_m
     for _ in range(2):

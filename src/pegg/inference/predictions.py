@@ -1,22 +1,30 @@
 """Grasps on a user's own RGB-D files, written to a folder (what ``pegg-predict`` runs).
 
 Each frame gets ``NAME.json`` (its grasps, best first, and how they were found) and ``NAME.png``
-(the image with its grasps); ``grasps.csv`` holds every grasp of every frame
-(:data:`~pegg.inference.grasp_records.CSV_FIELDS`). Every input is read and checked before
-anything is written, and the files appear together (:func:`~pegg.inference.files.staged_folder`).
+(:func:`~pegg.inference.pictures.prediction_picture`: the grasps with their ranks, tiles,
+region and a legend); ``grasps.csv`` holds every grasp of every frame
+(:data:`~pegg.inference.grasp_records.CSV_FIELDS`). With intrinsics the frames go through the
+metric-scale tiled path (:mod:`pegg.inference.metric`; a ``roi`` or workspace mask limits it),
+without them through the centred crop, with a note of what is lost. Every input is read and
+checked before anything is written, and the files appear together
+(:func:`~pegg.inference.files.staged_folder`).
 """
 
 from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Sequence
-from dataclasses import dataclass
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import cv2
+import numpy as np
 from tqdm import tqdm
 
+from pegg.data.files import imread_quietly
 from pegg.inference.errors import InputError
 from pegg.inference.files import staged_folder
 from pegg.inference.frames import Frame, Intrinsics, read_frame, read_intrinsics
@@ -25,13 +33,17 @@ from pegg.inference.grasp_records import (
     MaxOpening,
     grasp_rows,
     keep_fitting,
-    rows_grasps,
 )
-from pegg.inference.images import ImagePair, find_pairs
-from pegg.inference.predictor import GraspPredictor, Prediction
-from pegg.viz import draw_grasps, save_png
+from pegg.inference.images import ImagePair, explicit_pair, find_pairs
+from pegg.inference.metric import MetricPrediction, check_intrinsics
+from pegg.inference.pictures import prediction_picture
+from pegg.inference.plane import fit_plane
+from pegg.inference.predictor import NO_SCALE, GraspPredictor, Prediction, ScaleWarning
+from pegg.inference.shortfall import border_share, peak_census, shortfall_line
+from pegg.inference.tiling import check_region
+from pegg.viz import save_png
 
-__all__ = ["DETECT_MANY", "PredictionRequest", "frame_record", "predict_files"]
+__all__ = ["DETECT_MANY", "PredictionRequest", "PredictionSummary", "frame_record", "predict_files"]
 
 DETECT_MANY = 100  # peaks considered before max_opening keeps the top_k that fit
 UNITS = (
@@ -43,16 +55,24 @@ UNITS = (
 @dataclass(frozen=True)
 class PredictionRequest:
     """What to predict and how: the network ``model`` (a checkpoint or an export) run by
-    ``backend`` in ``precision`` on ``device``; colour/depth files or folders ``inputs``;
+    ``backend`` in ``precision`` on ``device``; colour/depth files or folders ``inputs``
+    (``depth``: the depth file of each colour input, in order, instead of pairing by name);
     output folder ``out`` (``force``: replace its files); ``depth_scale`` (metres per depth
-    unit); ``intrinsics`` (JSON path); ``top_k`` grasps per frame within ``max_opening``;
-    peaks of quality at least ``threshold``, ``min_distance`` input pixels apart."""
+    unit); ``intrinsics`` (JSON path: the metric-scale path), ``roi`` ``(x, y, w, h)`` and
+    ``workspace_mask`` (an image, nonzero = search) limiting it, ``scale`` (metres per input
+    pixel, overriding the model's record); ``top_k`` grasps per frame within
+    ``max_opening``; peaks of quality above ``threshold``, ``min_distance`` input pixels
+    apart."""
 
     model: str | Path
     inputs: Sequence[Path]
     out: Path
+    depth: Sequence[Path] = ()
     depth_scale: float | None = None
     intrinsics: Path | None = None
+    roi: tuple[int, int, int, int] | None = None
+    workspace_mask: Path | None = None
+    scale: float | None = None
     top_k: int = 5
     max_opening: MaxOpening | None = None
     threshold: float = 0.2
@@ -64,14 +84,39 @@ class PredictionRequest:
     force: bool = False
 
     def check(self) -> None:
-        """Refuse (``InputError``) settings that contradict each other."""
+        """Refuse (``InputError``) settings that cannot be or contradict each other."""
         if self.top_k < 1:
             raise InputError(f"--top-k {self.top_k}: expected at least 1")
+        if self.min_distance < 0:
+            raise InputError(
+                f"--min-distance {self.min_distance}: expected input pixels >= 0 (default 20)"
+            )
+        if self.scale is not None and not self.scale > 0:
+            raise InputError(f"--scale {self.scale:g}: expected metres per input pixel > 0")
         if self.max_opening is not None and self.max_opening.metric and self.intrinsics is None:
             raise InputError(
                 f"--max-opening {self.max_opening.describe()}: a length in metres needs "
                 "--intrinsics (or give it in px)"
             )
+        for flag, value in (("--roi", self.roi), ("--workspace-mask", self.workspace_mask)):
+            if value is not None and self.intrinsics is None:
+                raise InputError(f"{flag}: needs --intrinsics (the metric-scale tiled path)")
+        if self.depth and len(self.depth) != len(self.inputs):
+            raise InputError(
+                f"--depth given {len(self.depth)} time(s) for {len(self.inputs)} colour "
+                "input(s); give one --depth per colour image, in order"
+            )
+
+
+@dataclass
+class PredictionSummary:
+    """What :func:`predict_files` did: the folder, the frames and grasps written and the notes
+    for the user (one line each: the missing scale, why a frame gave fewer grasps)."""
+
+    out: Path
+    frames: int
+    grasps: int
+    notes: list[str] = field(default_factory=list)
 
 
 def _predictor(request: PredictionRequest) -> GraspPredictor:
@@ -84,11 +129,18 @@ def _predictor(request: PredictionRequest) -> GraspPredictor:
         k=DETECT_MANY if request.max_opening is not None else request.top_k,
         min_distance=request.min_distance,
         threshold=request.threshold,
+        scale=request.scale,
     )
 
 
 def _frame_pairs(request: PredictionRequest, modality: str) -> list[ImagePair]:
-    pairs = find_pairs(list(request.inputs), modality)
+    if request.depth:
+        pairs = [
+            explicit_pair(c, d, modality)
+            for c, d in zip(request.inputs, request.depth, strict=True)
+        ]
+    else:
+        pairs = find_pairs(list(request.inputs), modality)
     names = [p.name for p in pairs]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
@@ -96,16 +148,48 @@ def _frame_pairs(request: PredictionRequest, modality: str) -> list[ImagePair]:
     return pairs
 
 
+def read_workspace_mask(path: Path) -> np.ndarray:
+    """A workspace mask image (any single-channel or colour image): nonzero pixels are searched."""
+    image = imread_quietly(path, cv2.IMREAD_UNCHANGED)
+    if image is None:
+        state = "is missing" if not path.exists() else "is corrupt or not an image"
+        raise InputError(f"--workspace-mask {path}: cannot read the mask (the file {state})")
+    return (image.reshape(*image.shape[:2], -1) != 0).any(axis=2)
+
+
+@dataclass(frozen=True)
+class _Search:
+    """The frames' shared settings, read once: intrinsics, region, the network's scale."""
+
+    intrinsics: Intrinsics | None
+    roi: tuple[int, int, int, int] | None
+    mask: np.ndarray | None
+
+
+def _check_frame(frame: Frame, search: _Search) -> None:
+    """Refuse a frame the metric path cannot take before anything is written."""
+    if frame.camera is None or frame.depth is None:
+        return
+    name = frame.pair.depth or frame.pair.name
+    try:
+        check_intrinsics(frame.camera, frame.depth.shape)
+        check_region(frame.depth.shape, search.roi, search.mask)
+        fit_plane(frame.depth, frame.camera)
+    except InputError as error:
+        raise type(error)(f"{name}: {error}") from error
+
+
 def frame_record(
     frame: Frame,
     predictor: GraspPredictor,
-    result: Prediction,
+    result: Prediction | MetricPrediction,
     request: PredictionRequest,
     rows: list[dict[str, Any]],
 ) -> dict[str, Any]:
-    """The JSON of one frame: its files, the network, the crop, the settings and the grasps."""
-    pair, crop = frame.pair, result.crop
-    return {
+    """The JSON of one frame: its files, the network, how the input was made (the crop, or
+    the plane, scale and tiles), the settings and the grasps."""
+    pair = frame.pair
+    record: dict[str, Any] = {
         "image": pair.name,
         "rgb": str(pair.rgb) if pair.rgb else None,
         "depth": str(pair.depth) if pair.depth else None,
@@ -116,8 +200,30 @@ def frame_record(
             "input_size": predictor.input_size,
             "backend": predictor.backend,
             "precision": predictor.precision,
+            "scale": None if predictor.scale is None else predictor.scale.to_json(),
         },
-        "crop": {"top": crop.top, "left": crop.left, "side": crop.side, "size": crop.size},
+    }
+    if isinstance(result, MetricPrediction):
+        tiling, plane = result.tiling, result.plane
+        record["metric"] = {
+            "plane": {
+                "normal": [float(v) for v in plane.normal],
+                "distance_m": plane.distance_m,
+                "inliers": plane.inliers,
+            },
+            "frame_m_per_px": result.frame_m_per_px,
+            "input_m_per_px": result.scale.m_per_px,
+            "factor": tiling.factor,
+            "tiles": [[round(float(v), 2) for v in box] for box in tiling.frame_boxes()],
+            "roi": None if request.roi is None else list(request.roi),
+            "workspace_mask": None
+            if request.workspace_mask is None
+            else str(request.workspace_mask),
+        }
+    else:
+        crop = result.crop
+        record["crop"] = {"top": crop.top, "left": crop.left, "side": crop.side, "size": crop.size}
+    return record | {
         "depth_scale": request.depth_scale,
         "intrinsics": None if frame.camera is None else frame.camera.to_json(),
         "max_opening": None if request.max_opening is None else request.max_opening.describe(),
@@ -126,18 +232,89 @@ def frame_record(
     }
 
 
+def _shortfall(
+    frame: Frame,
+    predictor: GraspPredictor,
+    result: Prediction | MetricPrediction,
+    request: PredictionRequest,
+    found: int,
+    kept: int,
+) -> str | None:
+    if kept >= request.top_k:
+        return None
+    metric = isinstance(result, MetricPrediction)
+    if isinstance(result, MetricPrediction):
+        assert result.quality is not None
+        census = peak_census(result.quality, request.min_distance, request.threshold)
+        census |= {k: v for k, v in result.counts.items() if k != "tile_grasps"}
+    else:
+        quality = result.quality.detach().cpu().numpy()
+        census = peak_census(quality, request.min_distance, request.threshold)
+    census["too_wide"] = found - kept if request.max_opening is not None else 0
+    size, md = predictor.input_size, request.min_distance
+    border = f"--min-distance {md} px: no peak within {md} px of an edge, "
+    border += f"{100 * border_share(size, md):.0f} % of the {size} px input's side"
+    if metric:
+        border += "; tiles overlap, so a peak there may be found by its neighbour"
+    duplicates = "closer than --min-distance at the network's scale"
+    if predictor.scale is not None:
+        duplicates = f"within {1000 * md * predictor.scale.m_per_px:.0f} mm"
+    settings = {
+        "threshold": f"{request.threshold:g}",
+        "min_distance": border,
+        "max_opening": "" if request.max_opening is None else request.max_opening.describe(),
+        "duplicates": duplicates,
+    }
+    return shortfall_line(frame.pair.name, kept, request.top_k, census, settings)
+
+
+def _predict_frame(
+    frame: Frame, predictor: GraspPredictor, request: PredictionRequest, search: _Search
+) -> Prediction | MetricPrediction:
+    if frame.camera is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ScaleWarning)  # said once by predict_files
+            return predictor.predict(frame.rgb, frame.depth)
+    assert frame.depth is not None
+    return predictor.predict(
+        frame.rgb, frame.depth, intrinsics=frame.camera, roi=search.roi, workspace_mask=search.mask
+    )
+
+
 def _write_frame(
-    staging: Path, frame: Frame, predictor: GraspPredictor, request: PredictionRequest
+    staging: Path,
+    frame: Frame,
+    predictor: GraspPredictor,
+    request: PredictionRequest,
+    search: _Search,
+    note: Callable[[str], None],
 ) -> list[dict[str, Any]]:
     """Predict ``frame``, write its JSON and picture into ``staging``; its kept records."""
-    result = predictor.predict(frame.rgb, frame.depth)
-    rows = keep_fitting(
-        grasp_rows(result.grasps, frame.depth, frame.camera), request.max_opening, request.top_k
-    )
+    result = _predict_frame(frame, predictor, request, search)
+    if isinstance(result, MetricPrediction):
+        found = result.records()
+        tiles, legend = (
+            result.tiling.frame_boxes(),
+            [
+                f"{len(result.tiling.starts)} tiles of {predictor.input_size} px",
+                f"{1000 * result.scale.m_per_px:.2f} mm/input px "
+                f"(frame {1000 * result.frame_m_per_px:.2f})",
+                f"table {result.plane.distance_m:.3f} m away",
+            ],
+        )
+    else:
+        found = grasp_rows(result.grasps, frame.depth, frame.camera)
+        tiles, legend = None, ["centred crop: no metric scale"]
+    rows = keep_fitting(found, request.max_opening, request.top_k)
+    short = _shortfall(frame, predictor, result, request, len(found), len(rows))
+    if short:
+        note(f"note: {short}")
     record = frame_record(frame, predictor, result, request, rows)
     (staging / f"{frame.pair.name}.json").write_text(json.dumps(record, indent=2) + "\n")
     background = frame.rgb if frame.rgb is not None else frame.depth
-    save_png(draw_grasps(background, rows_grasps(rows)), staging / f"{frame.pair.name}.png")
+    assert background is not None
+    picture = prediction_picture(background, rows, tiles, search.roi, search.mask, legend)
+    save_png(picture, staging / f"{frame.pair.name}.png")
     return rows
 
 
@@ -148,26 +325,41 @@ def _write_csv(path: Path, table: list[dict[str, Any]]) -> None:
         writer.writerows(table)
 
 
-def predict_files(request: PredictionRequest, progress: bool = True) -> tuple[Path, int, int]:
-    """Predict every frame of ``request`` into its output folder (module docstring); returns
-    the folder, the frames and the grasps written. Bad input is an ``InputError`` (or another
-    ``pegg.errors.UserError``) before anything is written."""
+def _search(request: PredictionRequest) -> _Search:
+    intrinsics = read_intrinsics(request.intrinsics) if request.intrinsics else None
+    mask = read_workspace_mask(request.workspace_mask) if request.workspace_mask else None
+    return _Search(intrinsics, request.roi, mask)
+
+
+def predict_files(request: PredictionRequest, progress: bool = True) -> PredictionSummary:
+    """Predict every frame of ``request`` into its output folder (module docstring). Bad
+    input is an ``InputError`` (or another ``pegg.errors.UserError``) before anything is
+    written."""
     request.check()
     predictor = _predictor(request)
-    intrinsics: Intrinsics | None = None
-    if request.intrinsics:
-        intrinsics = read_intrinsics(request.intrinsics)
+    search = _search(request)
+    if search.intrinsics is not None and predictor.scale is None:
+        raise InputError(
+            f"{predictor.source}: records no training scale (metres per input pixel), which "
+            "--intrinsics needs; give --scale M_PER_PX"
+        )
     pairs = _frame_pairs(request, predictor.modality)
+    if search.intrinsics is not None and not all(p.depth for p in pairs):
+        raise InputError("--intrinsics: metric-scale prediction needs each frame's depth")
     for pair in pairs:  # read and check every input before writing anything
-        read_frame(pair, request.depth_scale, intrinsics)
+        _check_frame(read_frame(pair, request.depth_scale, search.intrinsics), search)
+    summary = PredictionSummary(request.out, len(pairs), 0)
+    if search.intrinsics is None:
+        summary.notes.append("warning: " + NO_SCALE.replace("intrinsics=", "--intrinsics"))
     outputs = [f"{p.name}{suffix}" for p in pairs for suffix in (".json", ".png")]
     table: list[dict[str, Any]] = []
     with staged_folder(request.out, [*outputs, "grasps.csv"], request.force) as staging:
         for pair in tqdm(pairs, desc="predicting", unit="image", disable=not progress):
-            frame = read_frame(pair, request.depth_scale, intrinsics)
-            rows = _write_frame(staging, frame, predictor, request)
+            frame = read_frame(pair, request.depth_scale, search.intrinsics)
+            rows = _write_frame(staging, frame, predictor, request, search, summary.notes.append)
             table += [
                 {"image": pair.name, **{k: r.get(k, "") for k in CSV_FIELDS[1:]}} for r in rows
             ]
         _write_csv(staging / "grasps.csv", table)
-    return request.out, len(pairs), len(table)
+    summary.grasps = len(table)
+    return summary

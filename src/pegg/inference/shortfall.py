@@ -1,0 +1,84 @@
+"""Why a frame gave fewer grasps than asked: which filter removed how many candidates.
+
+A candidate is a peak of the post-processed quality map (a pixel equal to the maximum of its
+``(2 min_distance + 1)``-square window, :func:`pegg.detection.detect_grasps`). Detection keeps
+those above ``threshold`` and at least ``min_distance`` pixels from the input's border (at 128
+px the default 20 px keep the centre 88 px: 31 % of each side's length is trimmed); the
+metric path then drops grasps centred outside the region and duplicates of overlapping
+tiles; ``--max-opening`` drops grasps the gripper cannot take. :func:`peak_census` counts the
+first two on the maps themselves (by detecting again on the maps padded by ``min_distance``
+pixels of their minimum, so the border keeps no peak out), :func:`shortfall_line` says it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from pegg.detection import detect_grasps
+
+__all__ = ["border_share", "peak_census", "shortfall_line"]
+
+
+def border_share(input_size: int, min_distance: int) -> float:
+    """The share of each side of an ``input_size`` input that no peak may lie in (both ends)."""
+    return min(2 * min_distance / input_size, 1.0)
+
+
+def _count(quality: torch.Tensor, min_distance: int, threshold: float | None) -> int:
+    zeros = torch.zeros_like(quality)
+    many = int(quality.shape[-1] * quality.shape[-2])
+    found = detect_grasps(
+        quality, zeros, zeros, k=many, min_distance=min_distance, threshold=threshold
+    )
+    return sum(len(g) for g in found)
+
+
+def peak_census(quality: np.ndarray, min_distance: int, threshold: float | None) -> dict[str, int]:
+    """Candidate counts of quality maps ``(B, S, S)`` (or ``(S, S)``): ``peaks`` (all window
+    maxima), ``below_threshold`` (off the border, not above ``threshold``), ``border`` (above
+    it but within ``min_distance`` of the border) and ``detected``."""
+    q = torch.as_tensor(np.asarray(quality, dtype=np.float32)).reshape(-1, *np.shape(quality)[-2:])
+    floor = float(q.min()) - 1.0
+    padded = F.pad(q, (min_distance,) * 4, value=floor)
+    peaks = _count(padded, min_distance, floor)
+    above = _count(padded, min_distance, threshold)
+    detected = _count(q, min_distance, threshold)
+    return {
+        "peaks": peaks,
+        "below_threshold": peaks - above,
+        "border": above - detected,
+        "detected": detected,
+    }
+
+
+def shortfall_line(
+    name: str,
+    kept: int,
+    top_k: int,
+    census: dict[str, int],
+    settings: dict[str, str],
+) -> str | None:
+    """One line saying why frame ``name`` kept ``kept`` < ``top_k`` grasps (``None`` when it
+    kept them all). ``census``: :func:`peak_census` plus, where they apply, the counts
+    ``outside_region``, ``duplicates`` and ``too_wide``; ``settings``: how each filter was
+    set, as shown to the user (``threshold``, ``min_distance``, ``max_opening``,
+    ``duplicates``)."""
+    if kept >= top_k:
+        return None
+    parts = [
+        (census.get("below_threshold", 0), f"at or below --threshold {settings['threshold']}"),
+        (census.get("border", 0), f"within the border band ({settings['min_distance']})"),
+        (census.get("outside_region", 0), "centred outside the roi / workspace mask"),
+        (
+            census.get("duplicates", 0),
+            f"duplicates of overlapping tiles ({settings['duplicates']})",
+        ),
+        (census.get("too_wide", 0), f"wider than --max-opening {settings['max_opening']}"),
+    ]
+    removed = "; ".join(f"{n} {why}" for n, why in parts if n > 0) or "no filter removed any"
+    return (
+        f"{name}: {kept} of --top-k {top_k} grasp(s): the quality maps had "
+        f"{census.get('peaks', 0)} peak(s); {removed}"
+    )
