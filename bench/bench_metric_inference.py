@@ -103,9 +103,7 @@ def main(argv: list[str] | None = None) -> None:
     for (path, run), measured in times.items():
         stages = METRIC_STAGES if path == "tiled" else PREDICTION_STAGES
         median = float(np.median(measured["total"]))
-        per_stage = {
-            s: 1000 * float(np.median([t[s] for t in measured["stages"]])) for s in stages
-        }
+        per_stage = {s: 1000 * float(np.median([t[s] for t in measured["stages"]])) for s in stages}
         row = {
             "path": path,
             "run": run,

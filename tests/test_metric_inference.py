@@ -18,7 +18,8 @@ from pegg.inference.errors import (
     PlaneDistanceError,
     RegionError,
 )
-from pegg.inference.images import read_depth_metres
+from pegg.inference.frames import read_frame
+from pegg.inference.images import ImagePair, read_depth_metres
 from pegg.inference.metric import predict_metric
 from pegg.inference.plane import fit_plane
 from pegg.inference.predictor import ScaleWarning
@@ -155,15 +156,18 @@ def test_the_api_fills_depth_holes_as_pegg_predict_does(predictor, tmp_path):
     depth[10:20, 5:30] = 0.0
     depth[40, 60] = np.nan
     cv2.imwrite(str(tmp_path / "d_depth.tiff"), depth)
-    loaded = read_depth_metres(tmp_path / "d_depth.tiff")  # pegg-predict's loading path
+    loaded = read_depth_metres(tmp_path / "d_depth.tiff")  # filled on loading
+    as_read = read_frame(ImagePair("d", None, tmp_path / "d_depth.tiff")).depth  # pegg-predict's
+    assert as_read is not None and (as_read == 0).sum() == 250
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScaleWarning)
         api, cli = predictor.predict(rgb, depth), predictor.predict(rgb, loaded)
     np.testing.assert_array_equal(api.grasps.centers, cli.grasps.centers)
     np.testing.assert_array_equal(api.grasps.quality, cli.grasps.quality)
     metric = predictor.predict(rgb, depth, intrinsics=CAMERA)
-    again = predictor.predict(rgb, loaded, intrinsics=CAMERA)
+    again = predictor.predict(rgb, as_read, intrinsics=CAMERA)
     np.testing.assert_array_equal(metric.grasps.centers, again.grasps.centers)
+    np.testing.assert_array_equal(metric.grasps.quality, again.grasps.quality)
 
 
 def test_without_intrinsics_a_warning_says_what_is_lost_once():

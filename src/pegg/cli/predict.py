@@ -28,6 +28,7 @@ from pathlib import Path
 
 from pegg.errors import one_line_errors
 from pegg.inference.grasp_records import MaxOpening, parse_max_opening
+from pegg.inference.metric import DEPTH_INPUTS
 from pegg.inference.predictions import PredictionRequest, predict_files
 from pegg.inference.runtimes import BACKENDS, PRECISIONS
 
@@ -89,6 +90,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=Path,
         default=None,
         help="an image of the frame's size: search only its nonzero pixels (needs --intrinsics)",
+    )
+    parser.add_argument(
+        "--depth-input",
+        choices=DEPTH_INPUTS,
+        default="depth",
+        help="the network's depth channel: z-depth (as trained) or height above the fitted "
+        "plane (needs --intrinsics)",
     )
     parser.add_argument(
         "--scale",

@@ -34,9 +34,9 @@ class Intrinsics:
 
 @dataclass(frozen=True)
 class Frame:
-    """One frame read: ``rgb`` ``(H, W, 3)`` uint8, ``depth`` ``(H, W)`` float32 metres with
-    holes filled (either ``None`` when the network does not use it) and its ``camera``
-    (``None`` without intrinsics)."""
+    """One frame read: ``rgb`` ``(H, W, 3)`` uint8, ``depth`` ``(H, W)`` float32 metres, its
+    holes (zero, NaN) kept for the predictor to fill, as the Python API's (either ``None``
+    when the network does not use it) and its ``camera`` (``None`` without intrinsics)."""
 
     pair: ImagePair
     rgb: np.ndarray | None
@@ -82,7 +82,7 @@ def read_frame(
 ) -> Frame:
     """The frame of ``pair`` (``depth_scale``: metres per depth unit, see
     :func:`~pegg.inference.images.read_depth_metres`), with its camera given ``intrinsics``."""
-    rgb, depth = read_pair(pair, depth_scale)
+    rgb, depth = read_pair(pair, depth_scale, fill=False)
     if intrinsics is None:
         return Frame(pair, rgb, depth, None)
     image = depth if depth is not None else rgb

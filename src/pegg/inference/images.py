@@ -105,9 +105,12 @@ def fill_depth_holes(depth: np.ndarray, path: Path | str = "depth") -> np.ndarra
     return inpaint_holes(np.where(valid, depth, 0.0).astype(np.float32))
 
 
-def read_depth_metres(path: Path, depth_scale: float | None = None) -> np.ndarray:
+def read_depth_metres(
+    path: Path, depth_scale: float | None = None, fill: bool = True
+) -> np.ndarray:
     """Depth ``(H, W)`` float32 metres of a TIFF, PNG or NPY file, holes filled (module
-    docstring); integer files need ``depth_scale`` (metres per unit)."""
+    docstring; ``fill=False``: holes kept, for a predictor that fills them itself); integer
+    files need ``depth_scale`` (metres per unit)."""
     raw = _read_depth_raw(path)
     if depth_scale is not None and not depth_scale > 0:
         raise InputError(f"--depth-scale {depth_scale}: expected metres per unit > 0")
@@ -128,18 +131,22 @@ def read_depth_metres(path: Path, depth_scale: float | None = None) -> np.ndarra
             f"{path}: median depth {median:.4g}{given} is not plausible in metres (more than "
             f"{MAX_METRES:g}); give --depth-scale in metres per unit (0.001 for millimetres)"
         )
-    return fill_depth_holes(depth, path)
+    if not valid.size:
+        raise InputError(f"{path}: the depth image has no valid (positive) pixel")
+    return fill_depth_holes(depth, path) if fill else depth
 
 
 def read_pair(
-    pair: ImagePair, depth_scale: float | None = None
+    pair: ImagePair, depth_scale: float | None = None, fill: bool = True
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """``(rgb, depth)`` of a pair (module docstring); sizes must agree."""
+    """``(rgb, depth)`` of a pair (module docstring; ``fill``: see :func:`read_depth_metres`);
+    sizes must agree."""
     rgb = read_colour(pair.rgb) if pair.rgb is not None else None
-    depth = read_depth_metres(pair.depth, depth_scale) if pair.depth is not None else None
+    depth = read_depth_metres(pair.depth, depth_scale, fill) if pair.depth is not None else None
     if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
+        colour = pair.rgb.name if pair.rgb is not None else "the colour image"
         raise InputError(
-            f"{pair.depth}: depth is {depth.shape[1]}x{depth.shape[0]} but {pair.rgb.name} is "
+            f"{pair.depth}: depth is {depth.shape[1]}x{depth.shape[0]} but {colour} is "
             f"{rgb.shape[1]}x{rgb.shape[0]}; they must be registered images of one camera"
         )
     return rgb, depth

@@ -2,10 +2,12 @@
 
 Given the frame's intrinsics, :func:`predict_metric`
 
-1. fits the working plane to the whole frame's depth (:func:`pegg.inference.plane.fit_plane`);
+1. fits the working plane to the whole frame's depth, skipping its holes
+   (:func:`pegg.inference.plane.fit_plane`);
 2. resamples the region (the frame, a ``roi`` or a workspace mask's box) so that one pixel
    covers the network's training metres per pixel (:class:`pegg.scale.TrainingScale`) at the
    plane's z-depth under the region's centre (:mod:`pegg.inference.tiling`);
+   (depth holes are filled on the resampled canvas: :func:`_depth_canvas`);
 3. covers it with overlapping tiles of the network's input (every point of the region lies
    ``min_distance`` pixels inside some tile, where peaks are allowed), normalised each as a
    training crop (``pegg.data.normalise.make_input``) and run as one batch;
@@ -148,6 +150,28 @@ def _network_depth(depth: np.ndarray, camera: PinholeCamera, plane: Plane, kind:
     return (camera.back_project(rows, cols, depth) @ plane.normal).astype(np.float32)
 
 
+def _depth_canvas(
+    depth: np.ndarray,
+    valid: np.ndarray,
+    camera: PinholeCamera,
+    plane: Plane,
+    tiling: Tiling,
+    kind: str,
+) -> np.ndarray:
+    """The depth channel on the tiling's canvas, holes filled there: the valid pixels are
+    resampled with their weights (a canvas pixel mostly of holes is a hole) and the canvas's
+    holes inpainted (:func:`~pegg.inference.images.fill_depth_holes`), at the network's
+    scale instead of the frame's (the same for the Python API and ``pegg-predict``)."""
+    if valid.all():
+        canvas = resample(depth, tiling, True)
+    else:
+        summed = resample(np.where(valid, depth, 0.0).astype(np.float32), tiling, True)
+        weight = resample(valid.astype(np.float32), tiling, True)
+        canvas = np.where(weight > 0.5, summed / np.maximum(weight, 1e-6), 0.0)
+        canvas = fill_depth_holes(canvas.astype(np.float32))
+    return _network_depth(canvas, tiling.camera(camera), plane, kind)
+
+
 def _concat(found: list[Grasps]) -> Grasps:
     return Grasps(
         np.concatenate([g.centers for g in found]).reshape(-1, 2),
@@ -198,15 +222,17 @@ def predict_metric(
     check_intrinsics(camera, depth.shape)
     region, box = check_region(depth.shape, roi, workspace_mask)
     t0 = time.perf_counter()
-    filled = fill_depth_holes(depth)  # first, as pegg-predict reads files: one input, one plane
-    plane = fit_plane(filled, camera, seed=seed)  # the whole frame: the table extends beyond
+    valid = np.isfinite(depth) & (depth > 0)
+    if not valid.any():
+        raise InputError("depth: the depth image has no valid (positive) pixel")
+    plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
     centre = (box[0] + (box[2] - 1) / 2, box[1] + (box[3] - 1) / 2)
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
     stride = max(input_size - 2 * min_distance, input_size // 4)
     tiling = Tiling.plan(box, frame_m_per_px / scale.m_per_px, input_size, stride)
     t1 = time.perf_counter()
     d_canvas = (
-        resample(_network_depth(filled, camera, plane, depth_input), tiling, True)
+        _depth_canvas(depth, valid, camera, plane, tiling, depth_input)
         if needs_depth(modality)
         else None
     )
@@ -235,7 +261,9 @@ def predict_metric(
     inside = (r >= 0) & (r < depth.shape[0]) & (c >= 0) & (c < depth.shape[1])
     inside[inside] = region[r[inside], c[inside]]
     keep = np.flatnonzero(inside)
-    z = np.array([robust_depth(filled, rows[i], cols[i]) for i in keep], dtype=np.float64)
+    z = np.array([robust_depth(depth, rows[i], cols[i]) for i in keep], dtype=np.float64)
+    holes = ~np.isfinite(z)  # a centre in a hole: the depth of the plane there
+    z[holes] = plane.depth_at(camera, rows[keep][holes], cols[keep][holes])
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
     distinct = keep[suppress(centres, found.quality[keep], min_distance * scale.m_per_px)]
     order = distinct[:k]

@@ -21,38 +21,38 @@ __all__ = ["prediction_picture"]
 TILE_COLOUR = (80, 170, 255)
 REGION_COLOUR = (0, 230, 120)
 TEXT_COLOUR = (255, 255, 255)
-LABEL_COLOUR = (255, 40, 40)
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
 def _text(image: np.ndarray, text: str, xy: tuple[int, int], scale: float, colour) -> None:
     """``text`` at ``xy`` (x, y) with a dark outline so it reads on any background."""
     thick = max(1, round(scale * 2))
-    cv2.putText(image, text, xy, _FONT, scale, (0, 0, 0), thick + 2, cv2.LINE_AA)
+    cv2.putText(image, text, xy, _FONT, scale, (0, 0, 0), thick + 3, cv2.LINE_AA)
     cv2.putText(image, text, xy, _FONT, scale, colour, thick, cv2.LINE_AA)
 
 
 def _legend(
     rows: list[dict[str, Any]], height: int, scale: float, notes: Sequence[str]
 ) -> np.ndarray:
-    line = int(32 * scale) + 4
-    width = int(330 * scale) + 20
-    panel = np.full((height, width, 3), 30, dtype=np.uint8)
+    """A dark panel ``height`` pixels high listing the grasps and ``notes``, as wide as its text."""
     metric = bool(rows) and "opening_m" in rows[0]
-    header = "rank quality opening " + ("mm" if metric else "px")
-    lines = [header] + [
-        f"{r['rank']:>3}  {r['quality']:.2f}   "
+    lines = ["rank  quality  opening " + ("(mm)" if metric else "(px)")] + [
+        f"{r['rank']:>3}    {r['quality']:.2f}     "
         + (f"{1000 * r['opening_m']:.0f}" if metric else f"{r['opening_px']:.0f}")
         for r in rows
     ]
     if not rows:
         lines.append("no grasp")
     lines += ["", *notes]
+    size = scale * 0.8
+    (_, text_h), _ = cv2.getTextSize("Ag", _FONT, size, 1)
+    width = max(cv2.getTextSize(t, _FONT, size, 2)[0][0] for t in lines) + 20
+    panel = np.full((height, width, 3), 30, dtype=np.uint8)
     for i, text in enumerate(lines):
-        y = (i + 1) * line
+        y = 8 + (i + 1) * int(text_h * 1.8)
         if y > height - 4:
             break
-        _text(panel, text, (8, y), scale * 0.8, TEXT_COLOUR)
+        cv2.putText(panel, text, (10, y), _FONT, size, TEXT_COLOUR, 1, cv2.LINE_AA)
     return panel
 
 
@@ -89,7 +89,7 @@ def prediction_picture(
         )
         cv2.drawContours(image, contours, -1, REGION_COLOUR, 2)
     for r in rows:
-        offset = int(10 * scale) + 4
+        offset = int(8 * scale) + 3
         xy = (int(round(r["col"])) + offset, int(round(r["row"])) - offset)
-        _text(image, str(r["rank"]), xy, scale, LABEL_COLOUR)
+        _text(image, str(r["rank"]), xy, scale * 1.1, TEXT_COLOUR)
     return np.concatenate([image, _legend(rows, height, scale, notes)], axis=1)

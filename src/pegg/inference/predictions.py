@@ -60,7 +60,8 @@ class PredictionRequest:
     output folder ``out`` (``force``: replace its files); ``depth_scale`` (metres per depth
     unit); ``intrinsics`` (JSON path: the metric-scale path), ``roi`` ``(x, y, w, h)`` and
     ``workspace_mask`` (an image, nonzero = search) limiting it, ``scale`` (metres per input
-    pixel, overriding the model's record); ``top_k`` grasps per frame within
+    pixel, overriding the model's record), ``depth_input`` (``depth`` or ``height`` above
+    the plane, :mod:`pegg.inference.metric`); ``top_k`` grasps per frame within
     ``max_opening``; peaks of quality above ``threshold``, ``min_distance`` input pixels
     apart."""
 
@@ -73,6 +74,7 @@ class PredictionRequest:
     roi: tuple[int, int, int, int] | None = None
     workspace_mask: Path | None = None
     scale: float | None = None
+    depth_input: str = "depth"
     top_k: int = 5
     max_opening: MaxOpening | None = None
     threshold: float = 0.2
@@ -98,7 +100,12 @@ class PredictionRequest:
                 f"--max-opening {self.max_opening.describe()}: a length in metres needs "
                 "--intrinsics (or give it in px)"
             )
-        for flag, value in (("--roi", self.roi), ("--workspace-mask", self.workspace_mask)):
+        metric_only = (
+            ("--roi", self.roi),
+            ("--workspace-mask", self.workspace_mask),
+            ("--depth-input height", self.depth_input if self.depth_input != "depth" else None),
+        )
+        for flag, value in metric_only:
             if value is not None and self.intrinsics is None:
                 raise InputError(f"{flag}: needs --intrinsics (the metric-scale tiled path)")
         if self.depth and len(self.depth) != len(self.inputs):
@@ -277,7 +284,12 @@ def _predict_frame(
             return predictor.predict(frame.rgb, frame.depth)
     assert frame.depth is not None
     return predictor.predict(
-        frame.rgb, frame.depth, intrinsics=frame.camera, roi=search.roi, workspace_mask=search.mask
+        frame.rgb,
+        frame.depth,
+        intrinsics=frame.camera,
+        roi=search.roi,
+        workspace_mask=search.mask,
+        depth_input=request.depth_input,
     )
 
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pegg.camera import PinholeCamera
 from pegg.geometry import Grasps
 from pegg.inference.errors import RegionError
 
@@ -105,6 +106,19 @@ class Tiling:
         rows, cols = (tile_starts(n, size, stride) for n in canvas)
         return cls(
             top, left, float(factor), canvas, size, tuple((r, c) for r in rows for c in cols)
+        )
+
+    def camera(self, frame_camera: PinholeCamera) -> PinholeCamera:
+        """The intrinsics of the canvas: the frame's camera scaled by ``factor`` about the
+        box corner (a canvas pixel has the ray of the frame point it samples)."""
+        f = self.factor
+        return PinholeCamera(
+            width=self.canvas[1],
+            height=self.canvas[0],
+            fx=frame_camera.fx * f,
+            fy=frame_camera.fy * f,
+            cx=(frame_camera.cx - self.left) * f,
+            cy=(frame_camera.cy - self.top) * f,
         )
 
     def tiles(self, canvas: np.ndarray) -> np.ndarray:

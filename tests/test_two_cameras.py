@@ -1,0 +1,64 @@
+"""Issue 19's two-camera case: one rendered scene seen from 0.4 m and 0.8 m with two focal
+lengths gives the same grasps in metres through ``pegg-predict --intrinsics`` with the shipped
+``pretrained:sim_pegg_rgbd`` network (top-down cameras: camera-frame grasps compared in the
+world frame, each of the far camera's grasps matched to the nearest of the near camera's)."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+from two_cameras import CAMERAS, match, render_two_cameras, world_grasps
+
+from pegg.cli.predict import main
+
+TOP_K = 3
+
+
+@pytest.fixture(scope="module")
+def grasps(tmp_path_factory):
+    root = tmp_path_factory.mktemp("two_cameras")
+    folders = render_two_cameras(root, seed=0)
+    found = {}
+    for name, folder in folders.items():
+        out = root / f"out_{name}"
+        argv = [
+            "pretrained:sim_pegg_rgbd",
+            str(folder / "color.png"),
+            "--depth",
+            str(folder / "depth.png"),
+            "--depth-scale",
+            "0.001",
+            "--intrinsics",
+            str(folder / "intrinsics.json"),
+            "--top-k",
+            str(TOP_K),
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+        assert main(argv) == 0
+        with open(out / "grasps.csv") as f:
+            found[name] = world_grasps(list(csv.DictReader(f)), name)
+    return found
+
+
+def test_both_cameras_find_grasps_on_the_same_objects(grasps):
+    far, near = grasps["far"], grasps["near"]
+    assert len(far) == len(near) == TOP_K
+    assert set(CAMERAS) == {"near", "far"}
+    centres, openings = match(far, near)
+    # measured (seed 0): centres 3.7, 12.4, 9.2 mm apart; openings 7.5, 11.4, 8.7 mm apart
+    assert centres.max() < 0.015 and openings.max() < 0.015
+    assert np.all(np.abs(far[:, :2]).max(axis=1) < 0.2)  # on the objects, not at the edges
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 19's goal is not met yet: seed 0 gives centres 3.7-12.4 mm and openings "
+    "7.5-11.4 mm apart (docs/scale.md, 'Two cameras')",
+)
+def test_two_cameras_agree_within_5_mm(grasps):
+    centres, openings = match(grasps["far"], grasps["near"])
+    assert centres.max() < 0.005 and openings.max() < 0.005
