@@ -50,7 +50,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def rendered_frame(seed: int = 0):
-    """``(rgb, depth, camera)``: a 1280x720 tabletop scene, active-stereo depth (metres, holes 0)."""
+    """``(rgb, depth, camera)``: a 1280x720 tabletop scene, active-stereo depth (metres;
+    holes 0)."""
     camera = RenderCamera.from_fov(WIDTH, HEIGHT, FOV_Y_DEG, CAMERA_M)
     rng = np.random.default_rng(seed)
     with TabletopWorld() as world:
@@ -93,7 +94,7 @@ def main(argv: list[str] | None = None) -> None:
             if repeat >= 2:  # two warm-up frames
                 times[(path, run)]["total"].append(total)
                 times[(path, run)]["stages"].append(result.timings)
-    tiled = predictors[args.runs[0]].predict(rgb, depth, intrinsics=camera)
+    tiled = predictors[args.runs[0]].predict_metric(rgb, depth, camera)
     print(
         f"tiled path: {len(tiled.tiling.starts)} tiles of {tiled.tiling.size} px, factor "
         f"{tiled.tiling.factor:.3f} (frame {1000 * tiled.frame_m_per_px:.2f} mm/px, network "

@@ -60,14 +60,15 @@ def test_a_depth_in_millimetres_puts_the_plane_hundreds_of_metres_away():
         fit_plane(depth, CAMERA)
 
 
-@pytest.mark.parametrize("factor", [0.45, 1.7])
+@pytest.mark.parametrize("factor", [0.2, 0.45, 1.7])  # 0.2, 0.45: halved twice, once
 def test_resampling_and_tile_to_frame_are_exact_inverses(factor):
     tiling = Tiling.plan((10, 20, 40, 50), factor, SIZE, 12)
     rows, cols = np.indices((CAMERA.height, CAMERA.width)).astype(np.float32)
     got_rows, got_cols = resample(rows, tiling, True), resample(cols, tiling, True)
     v, u = np.indices(tiling.canvas)
     want_rows, want_cols = tiling.to_frame(v, u)
-    inner = (want_rows > 3) & (want_rows < 60) & (want_cols > 3) & (want_cols < 76)
+    m = max(3, 2 / factor)  # away from the replicated borders the low-pass reaches
+    inner = (want_rows > m) & (want_rows < 63 - m) & (want_cols > m) & (want_cols < 79 - m)
     np.testing.assert_allclose(got_rows[inner], want_rows[inner], atol=1e-3)
     np.testing.assert_allclose(got_cols[inner], want_cols[inner], atol=1e-3)
     # tiles cover the canvas, the last ones flush with its end

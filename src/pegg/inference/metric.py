@@ -31,6 +31,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import cv2
 import numpy as np
 
 from pegg.camera import PinholeCamera, robust_depth
@@ -165,8 +166,9 @@ def _depth_canvas(
     if valid.all():
         canvas = resample(depth, tiling, True)
     else:
-        summed = resample(np.where(valid, depth, 0.0).astype(np.float32), tiling, True)
-        weight = resample(valid.astype(np.float32), tiling, True)
+        valid_f = valid.astype(np.float32)
+        weighted = cv2.merge([np.where(valid, depth, 0.0).astype(np.float32), valid_f])
+        summed, weight = cv2.split(resample(weighted, tiling, True))
         canvas = np.where(weight > 0.5, summed / np.maximum(weight, 1e-6), 0.0)
         canvas = fill_depth_holes(canvas.astype(np.float32))
     return _network_depth(canvas, tiling.camera(camera), plane, kind)
@@ -265,6 +267,7 @@ def predict_metric(
     holes = ~np.isfinite(z)  # a centre in a hole: the depth of the plane there
     z[holes] = plane.depth_at(camera, rows[keep][holes], cols[keep][holes])
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
+    assert found.quality is not None
     distinct = keep[suppress(centres, found.quality[keep], min_distance * scale.m_per_px)]
     order = distinct[:k]
     index = np.searchsorted(keep, order)

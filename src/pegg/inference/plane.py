@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from pegg.camera import PinholeCamera
 from pegg.inference.errors import InputError, PlaneDistanceError
@@ -43,7 +44,7 @@ class Plane:
         camera (points on the plane: 0; on an object: > 0)."""
         return self.distance_m - np.asarray(points, dtype=np.float64) @ self.normal
 
-    def depth_at(self, camera: PinholeCamera, row: np.ndarray, col: np.ndarray) -> np.ndarray:
+    def depth_at(self, camera: PinholeCamera, row: npt.ArrayLike, col: npt.ArrayLike) -> np.ndarray:
         """The plane's z-depth (metres) along the rays of pixels ``(row, col)``."""
         rays = camera.back_project(row, col, 1.0)
         return self.distance_m / (rays @ self.normal)

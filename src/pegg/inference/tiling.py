@@ -52,11 +52,14 @@ def check_region(
                 f"workspace mask of shape {mask.shape}: expected the frame's ({height}, {width})"
             )
         region &= mask.astype(bool)
-    rows, cols = np.nonzero(region)
+    if workspace_mask is None:  # a rectangle: its own box
+        x, y, w, h = (0, 0, width, height) if roi is None else (int(v) for v in roi)
+        return region, (y, x, h, w)
+    rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
     if not len(rows):
         raise RegionError("the region to search is empty (roi and workspace mask share no pixel)")
-    top, left = int(rows.min()), int(cols.min())
-    return region, (top, left, int(rows.max()) - top + 1, int(cols.max()) - left + 1)
+    top, left = int(rows[0]), int(cols[0])
+    return region, (top, left, int(rows[-1]) - top + 1, int(cols[-1]) - left + 1)
 
 
 def tile_starts(length: int, size: int, stride: int) -> list[int]:
@@ -69,14 +72,27 @@ def tile_starts(length: int, size: int, stride: int) -> list[int]:
 
 def resample(image: np.ndarray, tiling: Tiling, depth: bool = False) -> np.ndarray:
     """``image`` ``(H, W[, C])`` on the tiling's canvas: ``canvas(v, u) = image(top + v / f,
-    left + u / f)``, bilinear, borders replicated; a downsampling (``f < 1``) first blurs with
-    a Gaussian of ``sqrt(1 / f^2 - 1) / 2`` pixels so that it does not alias."""
+    left + u / f)``, bilinear, borders replicated (``depth``: as float32).
+
+    A downsampling (``f < 1``) is low-passed first so that it does not alias, to a Gaussian of
+    ``sqrt(1 / f^2 - 1) / 2`` frame pixels in all: by halving the image with
+    ``cv2.pyrDown`` (a Gaussian of variance 1 pixel^2 of its input, pixel ``j`` centred on
+    input pixel ``2 j``) while ``f`` times the level's pixel size is at most 0.5, then by a
+    Gaussian of the variance still missing.
+    """
     f = tiling.factor
     src = np.ascontiguousarray(image, dtype=np.float32 if depth else image.dtype)
-    if f < 1:
-        sigma = math.sqrt(1 / f**2 - 1) / 2
+    step, variance = 1, 0.0  # frame pixels per pixel of src, and the low-pass's frame px^2
+    while f * step <= 0.5 and min(src.shape[:2]) > 2:
+        src = cv2.pyrDown(src, borderType=cv2.BORDER_REPLICATE)
+        variance += step**2
+        step *= 2
+    missing = max((1 / f**2 - 1) / 4 - variance, 0.0) if f < 1 else 0.0
+    if missing > 1e-4 * step**2:
+        sigma = math.sqrt(missing) / step
         src = cv2.GaussianBlur(src, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
-    matrix = np.array([[f, 0, -f * tiling.left], [0, f, -f * tiling.top]], dtype=np.float64)
+    g = f * step
+    matrix = np.array([[g, 0, -f * tiling.left], [0, g, -f * tiling.top]], dtype=np.float64)
     height, width = tiling.canvas
     return cv2.warpAffine(
         src, matrix, (width, height), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
