@@ -235,6 +235,18 @@ def test_openvino_bf16_export_records_its_precision(checkpoint, tmp_path):
     assert (predictor.backend, predictor.precision) == ("openvino", "bf16")
 
 
+def test_a_bf16_export_reports_the_bf16_difference_not_the_fp32_one(checkpoint, tmp_path):
+    meta = export_model(checkpoint[0], tmp_path / "o", "openvino", "bf16").metadata
+    fp32, bf16 = meta["max_abs_error_fp32"], meta["max_abs_error_bf16"]
+    assert fp32 < 1e-3 < bf16 < 0.2  # bf16 keeps 8 bits of mantissa: O(1e-2) on O(1) maps
+    x = random_input(batch=1)
+    want = runtimes.TorchRuntime(checkpoint[1].net)(x)
+    running = max_error(GraspPredictor(tmp_path / "o").maps(x), want)  # another random input
+    assert bf16 / 3 < running < 3 * bf16
+    fp32_only = export_model(checkpoint[0], tmp_path / "f", "openvino", "fp32").metadata
+    assert fp32_only["max_abs_error_bf16"] is None
+
+
 def test_checkpoint_that_does_not_load_is_one_line_naming_it(tmp_path, capsys, monkeypatch):
     monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)  # one line, not the traceback
     bad = tmp_path / "broken.ckpt"
@@ -255,7 +267,10 @@ def test_pegg_export_command_writes_the_files(checkpoint, tmp_path, capsys):
     argv = [str(checkpoint[0]), "--format", "openvino", "--precision", "bf16", "--out", str(out)]
     assert export_main(argv) == 0
     assert sorted(p.name for p in out.iterdir()) == ["model.bin", "model.json", "model.xml"]
-    assert "pegg (rgbd, 32 px, bf16) ->" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "pegg (rgbd, 32 px, bf16) ->" in printed
+    bf16 = json.loads((out / "model.json").read_text())["max_abs_error_bf16"]
+    assert f"bf16 run's max. difference from eager fp32 {bf16:.1e}" in printed
 
 
 def test_a_backend_that_is_not_installed_says_which_extra_to_install(monkeypatch, checkpoint):
