@@ -253,3 +253,22 @@ def test_a_read_only_out_is_one_line_for_predict_and_export(
         assert code.value.code == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "is on a read-only file system" in err, err
+
+
+def test_the_census_counts_each_filter_on_a_hand_made_quality_map():
+    from pegg.inference.shortfall import border_share, peak_census, shortfall_line
+
+    q = np.zeros((1, 128, 128), np.float32)
+    q[0, 64, 64] = 0.9  # kept
+    q[0, 10, 64] = 0.8  # within 20 px of the border
+    q[0, 64, 100] = 0.1  # below the threshold
+    census = peak_census(q, min_distance=20, threshold=0.2)
+    assert census == {"peaks": 3, "below_threshold": 1, "border": 1, "detected": 1}
+    assert border_share(128, 20) == pytest.approx(0.3125)  # 31 % of each side
+    settings = {"threshold": "0.2", "min_distance": "20 px", "max_opening": "", "duplicates": ""}
+    line = shortfall_line("a", 1, 5, census, settings)
+    assert line == (
+        "a: 1 of --top-k 5 grasp(s): the quality maps had 3 peak(s); 1 at or below --threshold "
+        "0.2; 1 within the border band (20 px)"
+    )
+    assert shortfall_line("a", 5, 5, census, settings) is None
