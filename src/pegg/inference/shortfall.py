@@ -37,8 +37,9 @@ def _count(quality: torch.Tensor, min_distance: int, threshold: float | None) ->
 
 def peak_census(quality: np.ndarray, min_distance: int, threshold: float | None) -> dict[str, int]:
     """Candidate counts of quality maps ``(B, S, S)`` (or ``(S, S)``): ``peaks`` (all window
-    maxima above the maps' minimum), ``below_threshold`` (off the border, not above ``threshold``), ``border`` (above
-    it but within ``min_distance`` of the border) and ``detected``."""
+    maxima above the maps' minimum), ``below_threshold`` (off the border, not above
+    ``threshold``), ``border`` (above it but within ``min_distance`` of the border) and
+    ``detected``."""
     q = torch.as_tensor(np.asarray(quality, dtype=np.float32)).reshape(-1, *np.shape(quality)[-2:])
     lowest = float(q.min())  # a flat floor (quality 0 off the objects) holds no peak
     padded = F.pad(q, (min_distance,) * 4, value=lowest - 1.0)
