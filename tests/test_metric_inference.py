@@ -208,3 +208,12 @@ def test_bad_inputs_are_one_clear_error_each(predictor, change, error, message):
     with pytest.raises(error, match=message) as raised:
         predictor.predict(rgb, depth, intrinsics=camera, roi=change.get("roi"), workspace_mask=mask)
     assert isinstance(raised.value, ValueError) and "\n" not in str(raised.value)
+
+
+def test_suppression_keeps_the_best_and_whatever_only_a_dropped_grasp_was_near():
+    from pegg.inference.tiling import suppress
+
+    centres = np.array([[0.06, 0, 0.5], [0.0, 0, 0.5], [0.03, 0, 0.5], [0.2, 0, 0.5]])
+    quality = np.array([0.7, 0.9, 0.8, 0.1])
+    np.testing.assert_array_equal(suppress(centres, quality, 0.04), [1, 0, 3])
+    np.testing.assert_array_equal(suppress(centres, quality, 0.01), [1, 2, 0, 3])

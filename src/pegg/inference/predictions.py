@@ -166,7 +166,7 @@ def read_workspace_mask(path: Path) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Search:
-    """The frames' shared settings, read once: intrinsics, region, the network's scale."""
+    """The frames' shared settings, read once: the intrinsics and the region to search."""
 
     intrinsics: Intrinsics | None
     roi: tuple[int, int, int, int] | None

@@ -170,8 +170,12 @@ def suppress(centres_m: np.ndarray, quality: np.ndarray, min_separation_m: float
     """Indices of the grasps kept, best first: greedily by ``quality``, each kept grasp drops
     the later ones whose centre ``(N, 3)`` (metres) lies within ``min_separation_m``."""
     order = np.argsort(-np.asarray(quality, dtype=np.float64), kind="stable")
+    points = np.asarray(centres_m, dtype=np.float64).reshape(-1, 3)[order]
+    near = np.linalg.norm(points[:, None] - points[None], axis=2) < min_separation_m
+    alive = np.ones(len(order), dtype=bool)
     kept: list[int] = []
-    for i in order:
-        if all(np.linalg.norm(centres_m[i] - centres_m[j]) >= min_separation_m for j in kept):
-            kept.append(int(i))
+    for i in range(len(order)):
+        if alive[i]:
+            kept.append(int(order[i]))
+            alive &= ~near[i]
     return np.asarray(kept, dtype=np.int64)
