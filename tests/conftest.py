@@ -1,6 +1,7 @@
 """Test-wide settings: offline dashboards, few threads, a headless matplotlib."""
 
 import os
+import subprocess
 
 os.environ.setdefault("WANDB_MODE", "offline")
 os.environ.setdefault("WANDB_SILENT", "true")
@@ -24,3 +25,19 @@ def small_jacquard_root(tmp_path_factory):
     root = tmp_path_factory.mktemp("jacquard")
     make_jacquard(root, count=10, size=96)
     return root
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """A real tmpfs mounted at ``tmp_path/mnt`` (another filesystem than ``tmp_path``)."""
+    mount = tmp_path / "mnt"
+    mount.mkdir()
+    done = subprocess.run(  # we are root in the test machines
+        ["mount", "-t", "tmpfs", "-o", "size=16m", "tmpfs", str(mount)],
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip() or done.returncode}")
+    yield mount
+    subprocess.run(["umount", "-l", str(mount)], check=False)

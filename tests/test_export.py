@@ -305,3 +305,16 @@ def test_an_exported_model_refuses_inputs_of_another_size(exports):
         predictor.maps(random_input(size=40, batch=1))
     with pytest.raises(InputError, match="exported for 32 px inputs, not 64"):
         GraspPredictor(exports["openvino"].path, input_size=64)
+
+
+def test_export_to_another_filesystem_or_a_link_to_one_is_written(
+    checkpoint,
+    tmp_path,
+    tmpfs,
+):
+    export_model(checkpoint[0], tmpfs, "onnx")  # the mount point itself
+    assert (tmpfs / "model.onnx").is_file() and (tmpfs / "model.json").is_file()
+    (tmp_path / "link").symlink_to(tmpfs / "target")
+    assert export_main([str(checkpoint[0]), "--out", str(tmp_path / "link")]) == 0
+    assert (tmpfs / "target" / "model.onnx").is_file()
+    assert not list(tmpfs.rglob(".*")) and not list(tmp_path.glob(".*"))

@@ -207,22 +207,6 @@ def test_bad_input_is_one_line_and_nothing_is_written(
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
 
 
-@pytest.fixture
-def tmpfs(tmp_path):
-    """A real tmpfs mounted at ``tmp_path/mnt`` (another filesystem than ``tmp_path``)."""
-    mount = tmp_path / "mnt"
-    mount.mkdir()
-    done = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", "size=16m", "tmpfs", str(mount)],
-        capture_output=True,
-        text=True,
-    )
-    if done.returncode != 0:
-        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.strip() or done.returncode}")
-    yield mount
-    subprocess.run(["umount", "-l", str(mount)], check=False)
-
-
 def test_out_on_another_filesystem_or_a_link_to_one_is_written(model, tmp_path, tmpfs):
     assert os.stat(tmpfs).st_dev != os.stat(tmp_path).st_dev
     dump = write_dump(tmp_path / "d")
