@@ -18,7 +18,8 @@ from pegg.inference.errors import (
     PlaneDistanceError,
     RegionError,
 )
-from pegg.inference.images import read_depth_metres
+from pegg.inference.frames import read_frame
+from pegg.inference.images import ImagePair, read_depth_metres
 from pegg.inference.metric import predict_metric
 from pegg.inference.plane import fit_plane
 from pegg.inference.predictor import ScaleWarning
@@ -59,14 +60,15 @@ def test_a_depth_in_millimetres_puts_the_plane_hundreds_of_metres_away():
         fit_plane(depth, CAMERA)
 
 
-@pytest.mark.parametrize("factor", [0.45, 1.7])
+@pytest.mark.parametrize("factor", [0.2, 0.45, 1.7])  # 0.2, 0.45: halved twice, once
 def test_resampling_and_tile_to_frame_are_exact_inverses(factor):
     tiling = Tiling.plan((10, 20, 40, 50), factor, SIZE, 12)
     rows, cols = np.indices((CAMERA.height, CAMERA.width)).astype(np.float32)
     got_rows, got_cols = resample(rows, tiling, True), resample(cols, tiling, True)
     v, u = np.indices(tiling.canvas)
     want_rows, want_cols = tiling.to_frame(v, u)
-    inner = (want_rows > 3) & (want_rows < 60) & (want_cols > 3) & (want_cols < 76)
+    m = max(3, 2 / factor)  # away from the replicated borders the low-pass reaches
+    inner = (want_rows > m) & (want_rows < 63 - m) & (want_cols > m) & (want_cols < 79 - m)
     np.testing.assert_allclose(got_rows[inner], want_rows[inner], atol=1e-3)
     np.testing.assert_allclose(got_cols[inner], want_cols[inner], atol=1e-3)
     # tiles cover the canvas, the last ones flush with its end
@@ -155,15 +157,18 @@ def test_the_api_fills_depth_holes_as_pegg_predict_does(predictor, tmp_path):
     depth[10:20, 5:30] = 0.0
     depth[40, 60] = np.nan
     cv2.imwrite(str(tmp_path / "d_depth.tiff"), depth)
-    loaded = read_depth_metres(tmp_path / "d_depth.tiff")  # pegg-predict's loading path
+    loaded = read_depth_metres(tmp_path / "d_depth.tiff")  # filled on loading
+    as_read = read_frame(ImagePair("d", None, tmp_path / "d_depth.tiff")).depth  # pegg-predict's
+    assert as_read is not None and (as_read == 0).sum() == 250
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScaleWarning)
         api, cli = predictor.predict(rgb, depth), predictor.predict(rgb, loaded)
     np.testing.assert_array_equal(api.grasps.centers, cli.grasps.centers)
     np.testing.assert_array_equal(api.grasps.quality, cli.grasps.quality)
     metric = predictor.predict(rgb, depth, intrinsics=CAMERA)
-    again = predictor.predict(rgb, loaded, intrinsics=CAMERA)
+    again = predictor.predict(rgb, as_read, intrinsics=CAMERA)
     np.testing.assert_array_equal(metric.grasps.centers, again.grasps.centers)
+    np.testing.assert_array_equal(metric.grasps.quality, again.grasps.quality)
 
 
 def test_without_intrinsics_a_warning_says_what_is_lost_once():
@@ -203,3 +208,12 @@ def test_bad_inputs_are_one_clear_error_each(predictor, change, error, message):
     with pytest.raises(error, match=message) as raised:
         predictor.predict(rgb, depth, intrinsics=camera, roi=change.get("roi"), workspace_mask=mask)
     assert isinstance(raised.value, ValueError) and "\n" not in str(raised.value)
+
+
+def test_suppression_keeps_the_best_and_whatever_only_a_dropped_grasp_was_near():
+    from pegg.inference.tiling import suppress
+
+    centres = np.array([[0.06, 0, 0.5], [0.0, 0, 0.5], [0.03, 0, 0.5], [0.2, 0, 0.5]])
+    quality = np.array([0.7, 0.9, 0.8, 0.1])
+    np.testing.assert_array_equal(suppress(centres, quality, 0.04), [1, 0, 3])
+    np.testing.assert_array_equal(suppress(centres, quality, 0.01), [1, 2, 0, 3])

@@ -1,9 +1,16 @@
-"""Output folders that appear whole: files are written into a staging folder beside the output
-and moved into it only when all of them are done and synced to the disk (:mod:`pegg.atomic`'s
-guarantees, for a folder of files)."""
+"""Output folders that appear whole: files are written into a staging folder on the output's
+own filesystem and moved into it only when all of them are done and synced to the disk
+(:mod:`pegg.atomic`'s guarantees, for a folder of files).
+
+The staging folder lies inside the output folder when it exists (it may be a mount point)
+and otherwise beside it, in the folder it will be created in, after following symbolic links:
+a move never crosses filesystems (``EXDEV``). A read-only or unwritable destination is one
+:class:`~pegg.inference.errors.InputError` line; a full disk is :mod:`pegg.atomic`'s one line.
+"""
 
 from __future__ import annotations
 
+import errno
 import os
 import shutil
 import tempfile
@@ -15,6 +22,14 @@ from pegg import atomic
 from pegg.inference.errors import InputError
 
 __all__ = ["check_free", "staged_folder"]
+
+_UNWRITABLE = {
+    errno.EROFS: "is on a read-only file system",
+    errno.EACCES: "is not writable (permission denied)",
+    errno.EPERM: "is not writable (operation not permitted)",
+    errno.ENOSPC: "has no space left",
+    errno.EDQUOT: "is over its disk quota",
+}
 
 
 def check_free(out: Path, names: Sequence[str], force: bool, flag: str = "--out") -> None:
@@ -33,39 +48,64 @@ def check_free(out: Path, names: Sequence[str], force: bool, flag: str = "--out"
         )
 
 
+def _unwritable(flag: str, out: Path, error: OSError) -> InputError:
+    why = _UNWRITABLE.get(error.errno or 0, f"cannot be written ({error.strerror or error})")
+    return InputError(f"{flag} {out}: {why}; choose another folder")
+
+
+def _disk_full(staging: Path, out: Path, error: OSError) -> Exception:
+    written = sum(p.stat().st_size for p in staging.rglob("*") if p.is_file())
+    return atomic.disk_full_error(out.parent, out.name, written, at_least=True)
+
+
 @contextmanager
-def staged_folder(out: Path, names: Sequence[str], force: bool = False) -> Iterator[Path]:
+def staged_folder(
+    out: Path, names: Sequence[str], force: bool = False, flag: str = "--out"
+) -> Iterator[Path]:
     """A staging folder for the files ``names`` of output folder ``out``.
 
     Checks ``out`` first (:func:`check_free`); when the ``with`` block ends without an error,
     the staged files move into ``out`` (created if needed; a new ``out`` appears in one
-    rename). On an error nothing in ``out`` changes and the staging folder is removed.
+    rename). On an error nothing in ``out`` changes and the staging folder is removed. An
+    ``out`` that cannot be written is an :class:`InputError` naming ``flag``.
     """
-    out = Path(out).expanduser()
-    check_free(out, names, force)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    shown = Path(out).expanduser()
+    check_free(shown, names, force, flag)
+    out = shown.resolve()  # a symbolic link: stage where its target lies
+    fresh = not out.exists()
     try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent if fresh else out))
         os.chmod(staging, atomic.folder_mode())  # a new ``out`` gets the umask's mode, not 700
-        yield staging
+    except OSError as error:
+        raise _unwritable(flag, shown, error) from error
+    try:
+        try:
+            yield staging
+        except OSError as error:
+            if atomic.is_disk_full(error):
+                raise _disk_full(staging, out, error) from None
+            if error.errno not in _UNWRITABLE:
+                raise
+            raise _unwritable(flag, shown, error) from error
         missing = [n for n in names if not (staging / n).exists()]
         if missing:
             raise RuntimeError(f"staged output lacks {', '.join(missing)}")
-        for path in staging.rglob("*"):
-            if path.is_file():
-                atomic.fsync_file(path)
-        atomic.fsync_folder(staging)
-        if out.exists():
-            for name in names:
-                os.replace(staging / name, out / name)
-            atomic.fsync_folder(out)
-        else:
-            os.rename(staging, out)
-        atomic.fsync_folder(out.parent)
-    except OSError as error:
-        if not atomic.is_disk_full(error):
-            raise
-        written = sum(p.stat().st_size for p in staging.rglob("*") if p.is_file())
-        raise atomic.disk_full_error(out.parent, out.name, written, at_least=True) from None
+        try:
+            for path in staging.rglob("*"):
+                if path.is_file():
+                    atomic.fsync_file(path)
+            atomic.fsync_folder(staging)
+            if fresh:
+                os.rename(staging, out)
+            else:
+                for name in names:
+                    os.replace(staging / name, out / name)
+                atomic.fsync_folder(out)
+            atomic.fsync_folder(out.parent)
+        except OSError as error:
+            if atomic.is_disk_full(error):
+                raise _disk_full(staging, out, error) from None
+            raise _unwritable(flag, shown, error) from error
     finally:
         shutil.rmtree(staging, ignore_errors=True)

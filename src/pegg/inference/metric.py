@@ -2,10 +2,12 @@
 
 Given the frame's intrinsics, :func:`predict_metric`
 
-1. fits the working plane to the whole frame's depth (:func:`pegg.inference.plane.fit_plane`);
+1. fits the working plane to the whole frame's depth, skipping its holes
+   (:func:`pegg.inference.plane.fit_plane`);
 2. resamples the region (the frame, a ``roi`` or a workspace mask's box) so that one pixel
    covers the network's training metres per pixel (:class:`pegg.scale.TrainingScale`) at the
    plane's z-depth under the region's centre (:mod:`pegg.inference.tiling`);
+   (depth holes are filled on the resampled canvas: :func:`_depth_canvas`);
 3. covers it with overlapping tiles of the network's input (every point of the region lies
    ``min_distance`` pixels inside some tile, where peaks are allowed), normalised each as a
    training crop (``pegg.data.normalise.make_input``) and run as one batch;
@@ -29,11 +31,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import cv2
 import numpy as np
 
 from pegg.camera import PinholeCamera, robust_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
-from pegg.detection import predict_grasps
+from pegg.detection import detect_outputs
 from pegg.geometry import Grasps
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import fill_depth_holes
@@ -53,8 +56,10 @@ __all__ = [
 
 DEPTH_INPUTS = ("depth", "height")
 """What the depth channel holds: the z-depth (as in training) or the height above the plane."""
-METRIC_STAGES = ("plane", "input", "network", "detect")
-"""The timed stages of :func:`predict_metric`."""
+METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
+"""The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
+network's scale, cutting and normalising the tiles, the network on the batch, decoding and
+merging the grasps."""
 
 
 def check_frame(rgb: np.ndarray | None, depth: np.ndarray | None) -> None:
@@ -95,7 +100,10 @@ class MetricPrediction:
     forward); ``depth_m``, ``openings_m``, ``jaws_m`` ``(N,)`` metres; ``plane``: the fitted
     working plane; ``tiling``: how the frame became the tiles; ``frame_m_per_px``: metres per
     frame pixel at the plane under the region's centre; ``scale``: the network's;
-    ``timings``: seconds per stage (:data:`METRIC_STAGES`).
+    ``timings``: seconds per stage (:data:`METRIC_STAGES`); ``quality``: the tiles'
+    post-processed quality maps ``(T, S, S)``; ``counts``: the tiles' grasps
+    (``tile_grasps``), those centred outside the region (``outside_region``) and those closer
+    than the suppression distance to a better one (``duplicates``).
     """
 
     grasps: Grasps
@@ -108,6 +116,8 @@ class MetricPrediction:
     frame_m_per_px: float
     scale: TrainingScale
     timings: dict[str, float] = field(default_factory=dict)
+    quality: np.ndarray | None = None
+    counts: dict[str, int] = field(default_factory=dict)
 
     def records(self) -> list[dict[str, Any]]:
         """One dict per grasp: rank, frame pixels, degrees and metres (``pegg-predict``'s)."""
@@ -139,6 +149,29 @@ def _network_depth(depth: np.ndarray, camera: PinholeCamera, plane: Plane, kind:
         return depth
     rows, cols = np.indices(depth.shape)
     return (camera.back_project(rows, cols, depth) @ plane.normal).astype(np.float32)
+
+
+def _depth_canvas(
+    depth: np.ndarray,
+    valid: np.ndarray,
+    camera: PinholeCamera,
+    plane: Plane,
+    tiling: Tiling,
+    kind: str,
+) -> np.ndarray:
+    """The depth channel on the tiling's canvas, holes filled there: the valid pixels are
+    resampled with their weights (a canvas pixel mostly of holes is a hole) and the canvas's
+    holes inpainted (:func:`~pegg.inference.images.fill_depth_holes`), at the network's
+    scale instead of the frame's (the same for the Python API and ``pegg-predict``)."""
+    if valid.all():
+        canvas = resample(depth, tiling, True)
+    else:
+        valid_f = valid.astype(np.float32)
+        weighted = cv2.merge([np.where(valid, depth, 0.0).astype(np.float32), valid_f])
+        summed, weight = cv2.split(resample(weighted, tiling, True))
+        canvas = np.where(weight > 0.5, summed / np.maximum(weight, 1e-6), 0.0)
+        canvas = fill_depth_holes(canvas.astype(np.float32))
+    return _network_depth(canvas, tiling.camera(camera), plane, kind)
 
 
 def _concat(found: list[Grasps]) -> Grasps:
@@ -192,21 +225,24 @@ def predict_metric(
     check_intrinsics(camera, depth.shape)
     region, box = check_region(depth.shape, roi, workspace_mask)
     t0 = time.perf_counter()
-    filled = fill_depth_holes(depth)  # first, as pegg-predict reads files: one input, one plane
-    plane = fit_plane(filled, camera, seed=seed)  # the whole frame: the table extends beyond
+    valid = np.isfinite(depth) & (depth > 0)
+    if not valid.any():
+        raise InputError("depth: the depth image has no valid (positive) pixel")
+    plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
     centre = (box[0] + (box[2] - 1) / 2, box[1] + (box[3] - 1) / 2)
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
     stride = max(input_size - 2 * min_distance, input_size // 4)
     tiling = Tiling.plan(box, frame_m_per_px / scale.m_per_px, input_size, stride)
     t1 = time.perf_counter()
-    d_tiles = (
-        tiling.tiles(resample(_network_depth(filled, camera, plane, depth_input), tiling, True))
+    d_canvas = (
+        _depth_canvas(depth, valid, camera, plane, tiling, depth_input)
         if needs_depth(modality)
         else None
     )
-    c_tiles = (
-        tiling.tiles(resample(rgb, tiling)) if rgb is not None and needs_rgb(modality) else None
-    )
+    c_canvas = resample(rgb, tiling) if needs_rgb(modality) and rgb is not None else None
+    t2 = time.perf_counter()
+    d_tiles = None if d_canvas is None else tiling.tiles(d_canvas)
+    c_tiles = None if c_canvas is None else tiling.tiles(c_canvas)
     x = np.stack(
         [
             make_input(
@@ -217,12 +253,13 @@ def predict_metric(
             for i in range(len(tiling.starts))
         ]
     )
-    t2 = time.perf_counter()
-    raw = maps(x)
     t3 = time.perf_counter()
-    per_tile = predict_grasps(
+    raw = maps(x)
+    t4 = time.perf_counter()
+    detection = detect_outputs(
         raw, k=k, min_distance=min_distance, threshold=threshold, tie_tolerance=tie_tolerance
     )
+    per_tile = detection.grasps
     found = _concat([tiling.grasps_to_frame(_numpy(g), i) for i, g in enumerate(per_tile)])
     assert found.quality is not None, "predict_grasps scores every grasp"
     rows, cols = found.centers[:, 0], found.centers[:, 1]
@@ -230,12 +267,16 @@ def predict_metric(
     inside = (r >= 0) & (r < depth.shape[0]) & (c >= 0) & (c < depth.shape[1])
     inside[inside] = region[r[inside], c[inside]]
     keep = np.flatnonzero(inside)
-    z = np.array([robust_depth(filled, rows[i], cols[i]) for i in keep], dtype=np.float64)
+    z = np.array([robust_depth(depth, rows[i], cols[i]) for i in keep], dtype=np.float64)
+    holes = ~np.isfinite(z)  # a centre in a hole: the depth of the plane there
+    z[holes] = plane.depth_at(camera, rows[keep][holes], cols[keep][holes])
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
-    order = keep[suppress(centres, found.quality[keep], min_distance * scale.m_per_px)][:k]
+    assert found.quality is not None
+    distinct = keep[suppress(centres, found.quality[keep], min_distance * scale.m_per_px)]
+    order = distinct[:k]
     index = np.searchsorted(keep, order)
     grasps = Grasps(*(getattr(found, f)[order] for f in found.__dataclass_fields__))
-    t4 = time.perf_counter()
+    t5 = time.perf_counter()
     z = z[index]
     return MetricPrediction(
         grasps,
@@ -247,5 +288,11 @@ def predict_metric(
         tiling,
         frame_m_per_px,
         scale,
-        dict(zip(METRIC_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True)),
+        dict(zip(METRIC_STAGES, np.diff([t0, t1, t2, t3, t4, t5]).tolist(), strict=True)),
+        detection.quality.detach().cpu().numpy(),
+        {
+            "tile_grasps": len(found),
+            "outside_region": len(found) - len(keep),
+            "duplicates": len(keep) - len(distinct),
+        },
     )
