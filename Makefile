@@ -12,7 +12,7 @@ DEMO_SCENES ?= 300
 export WANDB_MODE ?= offline
 export WANDB_SILENT ?= true
 
-.PHONY: install data data-sim demo test test-all lint bench bench-gpu clean
+.PHONY: install data data-sim data-real demo test test-all lint bench bench-gpu clean
 
 install: $(STAMP)
 
@@ -33,6 +33,12 @@ data-sim: install
 	test -f $(DATA_DIR)/synthetic_sim_256/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_sim_256 \
 		--scenes 2400 --size 256 --seed 0 --objects 1-4 --background cluttered --object-set mixed \
 		--camera-heights 0.25-0.55 --tilt 10 --workers 2
+
+# The realistic training set of the real_* networks (conf/data/synthetic_real.yaml; about 6 min
+# on 2 cores): the realistic preset's sensors, tables, bins and objects (docs/synthetic.md).
+data-real: install
+	test -f $(DATA_DIR)/synthetic_real_256/camera.json || $(VENV)/bin/pegg-synth --preset realistic \
+		--out $(DATA_DIR)/synthetic_real_256 --scenes 1500 --size 256 --seed 0 --workers 2
 
 # Train PEGG-Net briefly on the synthetic data, evaluate the best checkpoint, write pictures; then
 # score the shipped PEGG-Net (pretrained:sim_pegg_rgbd) on the same held-out scenes, reading the

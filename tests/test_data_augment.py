@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from datasets_fixtures import box
 
-from pegg.data.augment import Augmentation, rotate90, sample_rng, zoom
+from pegg.data.augment import Augmentation, check_zoom_range, rotate90, sample_rng, zoom
 from pegg.geometry import polygon_mask, rectangles_to_grasps
 
 SIZE = 64
@@ -87,3 +87,20 @@ def test_per_sample_generator_is_reproducible_and_epoch_dependent():
 def test_non_square_images_are_refused():
     with pytest.raises(ValueError, match="square image; got 32x64"):
         rotate90(np.zeros((32, 64)), box((10, 10), 4, 2), 1)
+
+
+def test_a_fraction_above_one_zooms_out_about_the_centre():
+    rect = box((31.5, 31.5), 24, 12)
+    zoomed, moved = zoom(_painted(rect)[None], rect, 1.25)
+    _, _, length, jaw = rectangles_to_grasps(moved)
+    assert np.allclose([length[0], jaw[0]], [24 / 1.25, 12 / 1.25])
+    assert _iou(zoomed[0] > 0.5, _painted(moved) > 0) > 0.85
+    assert zoomed[0].sum() == pytest.approx(_painted(rect).sum() / 1.25**2, rel=0.1)
+
+
+def test_zoom_ranges_are_checked():
+    assert check_zoom_range(None) is None
+    assert check_zoom_range([0.5, 1.4]) == (0.5, 1.4)
+    for bad in ([1.2, 0.8], [0.0, 1.0], [0.5, 3.0], [1.0], "wide"):
+        with pytest.raises(ValueError, match=r"zoom=.*expected \[min, max\] crop fractions"):
+            check_zoom_range(bad)

@@ -11,7 +11,7 @@ import torch
 from datasets_fixtures import make_cornell, make_jacquard
 
 from pegg.data.datamodules import CornellDataModule, JacquardDataModule, SyntheticDataModule
-from pegg.errors import DataError
+from pegg.errors import ConfigError, DataError
 
 
 @pytest.fixture
@@ -235,3 +235,20 @@ def test_synthetic_arguments_are_checked_before_generation(tmp_path, fake_genera
     with pytest.raises(ValueError, match="unknown synthetic format 'coco'"):
         SyntheticDataModule(tmp_path, format="coco")
     assert fake_generator == []
+
+
+def test_a_preset_generates_exactly_what_pegg_synth_generates_with_it(tmp_path, monkeypatch):
+    from pegg.cli import synth
+    from pegg.data.synthetic import generation_arguments
+
+    calls = []
+    report = types.SimpleNamespace(summary=str)
+    monkeypatch.setattr(synth, "generate_dataset", lambda **kw: calls.append(kw) or report)
+    synth.main(["--preset", "realistic", "--out", str(tmp_path), "--scenes", "30", "--size", "256"])
+    dm = SyntheticDataModule(tmp_path, preset="realistic", scenes=30, size=256, input_size=128)
+    assert generation_arguments(**dm.generation_arguments()) == generation_arguments(**calls[0])
+    assert (dm.objects, dm.camera_heights, dm.tilt) == ((1, 5), (0.35, 0.8), 15.0)
+    with pytest.raises(ConfigError, match=r"data.preset='nope' is not a pegg-synth preset"):
+        SyntheticDataModule(tmp_path, preset="nope")
+    with pytest.raises(ConfigError, match=r"generates the jacquard layout; set data.format"):
+        SyntheticDataModule(tmp_path, format="cornell", preset="realistic")

@@ -64,6 +64,19 @@ def test_synthetic_scale_from_its_camera_heights_tilt_and_resize():
     assert fixed.m_per_px == fixed.min_m_per_px == pytest.approx(0.5 / 351.676)
 
 
+def test_a_styled_sets_scale_comes_from_its_scene_records():
+    # fields of view differ per scene: the recorded metres per pixel, not the format camera's fx
+    records = [(0.001, 0.0), (0.002, 60.0), (0.003, 0.0)]  # (metres per pixel, tilt degrees)
+    camera = {"fx": 300.0, "width": 256, "height": 256, "camera_height_m": 0.5}
+    camera["scenes"] = [{"metres_per_pixel": m, "tilt_deg": t} for m, t in records]
+    scale = synthetic_scale(camera, "jacquard", 128)
+    # x2 for the 256 -> 128 resize; the tilted scene's table is 1 / cos(60 deg) = 2x farther
+    assert (scale.min_m_per_px, scale.m_per_px, scale.max_m_per_px) == pytest.approx(
+        (0.002, 0.006, 0.008)
+    )
+    assert "per-scene" in scale.source
+
+
 def test_datamodules_state_their_training_scale(tmp_path):
     (tmp_path / "camera.json").write_text(json.dumps(CAMERA_256))
     module = SyntheticDataModule(

@@ -24,8 +24,16 @@ import yaml
 
 from pegg.models.shipped import PRETRAINED_DIR
 from pegg.provenance import sha256_of
+from pegg.scale import SCALE_KEY
 
-KEPT = ("pytorch-lightning_version", "hparams_name", "hyper_parameters", "epoch", "global_step")
+KEPT = (
+    "pytorch-lightning_version",
+    "hparams_name",
+    "hyper_parameters",
+    "epoch",
+    "global_step",
+    SCALE_KEY,
+)
 
 
 def strip_checkpoint(source: Path, target: Path) -> dict:
@@ -64,9 +72,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval", type=Path, help="eval.py's summary.json of the shipped file")
     parser.add_argument("--eval-command", default=None)
     parser.add_argument("--note", default=None, help="anything a user should know")
+    parser.add_argument(
+        "--sensors",
+        default=None,
+        metavar="NAME[,NAME...]",
+        help="the depth sensor models (pegg.world.sensor) the network was trained on and expects",
+    )
+    parser.add_argument(
+        "--checkpoint",
+        default="best.ckpt",
+        help="which file of the run's checkpoints/ to ship (default best.ckpt; last.ckpt for a "
+        "run stopped early)",
+    )
     args = parser.parse_args(argv)
 
-    source = args.run / "checkpoints" / "best.ckpt"
+    source = args.run / "checkpoints" / args.checkpoint
     target = PRETRAINED_DIR / f"{args.name}.ckpt"
     if args.eval is None or not target.exists():
         stripped = strip_checkpoint(source, target)
@@ -90,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
         "model": hp["model"]["name"],
         "modality": hp["modality"],
         "input_size": hp["input_size"],
+        **({SCALE_KEY: stripped[SCALE_KEY]} if SCALE_KEY in stripped else {}),
+        **({"sensors": args.sensors.split(",")} if args.sensors else {}),
         "train_command": args.train_command,
         "data_command": args.data_command,
         "held_out": accuracy,

@@ -20,6 +20,9 @@ seed: ${seed}
 # The scenes' seed (`make data`'s), apart from the run's seed: runs with any seed share the set.
 scene_seed: 0
 augment: true
+# the zoom augmentation's crop fractions [min, max] (docs/protocol.md section 4); above 1 zooms
+# out (objects smaller: more metres per pixel); null: rotation only
+zoom: [0.5, 1.0]
 batches_per_epoch: null
 # prepared dataset (pegg-prepare, README "Prepared datasets"): auto = read one when it matches,
 # true = build it in prepare_data when missing or stale, false = always the raw files

@@ -180,10 +180,11 @@ def zoom_rectangles(rects: ArrayT, crop_fraction: float, center: ArrayLike) -> A
     """Rectangles after cropping the centred fraction ``crop_fraction`` of an image around
     ``center`` (row, col) and resizing the crop back to the full size: ``p -> c + (p - c) / f``.
 
-    Lengths and jaw sizes grow by ``1 / crop_fraction``.
+    Lengths and jaw sizes grow by ``1 / crop_fraction`` (a fraction above 1 zooms out: they
+    shrink).
     """
-    if not 0 < crop_fraction <= 1:
-        raise ValueError(f"crop_fraction must be in (0, 1]; got {crop_fraction}")
+    if not 0 < crop_fraction:
+        raise ValueError(f"crop_fraction must be > 0; got {crop_fraction}")
     rects = _check_rects(rects)
     center = _like(center, rects)
     return center + (rects - center) / crop_fraction

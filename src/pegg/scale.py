@@ -6,7 +6,9 @@ training data, nominal and range, so that inference can resample any camera's fr
 (:mod:`pegg.inference.tiling`). It is derived from the training data:
 
 - **synthetic sets** (:func:`synthetic_scale`): from their ``camera.json`` (``fx`` pixels, the
-  camera's height above the table) and the generation's camera heights and tilt; a pixel of the
+  camera's height above the table) and the generation's camera heights and tilt (styled sets,
+  whose field of view varies per scene: from each scene's recorded metres per pixel and tilt,
+  the median nominal and the scenes' range); a pixel of the
   image at z-depth ``z`` covers ``z / fx`` metres, times ``image side / input_size`` for the
   Jacquard layout (the whole image is resized to the input) and times 1 for the Cornell layout
   (native crops, no resize). The range spans the lowest camera to the highest one tilted the
@@ -143,19 +145,43 @@ def synthetic_scale(
     the whole square image resized to ``input_size``; ``cornell``: native crops), and the
     generation's per-scene camera ``heights_m`` (min, max; ``None``: the camera's own) and
     largest ``tilt_deg``."""
+    factor = (
+        min(int(camera["width"]), int(camera["height"])) / input_size if fmt == "jacquard" else 1
+    )
+    if camera.get("scenes"):
+        return _from_scene_records(camera, fmt, input_size, factor)
     fx = float(camera["fx"])
     own = float(camera["camera_height_m"])
     lo, hi = heights_m if heights_m is not None else (own, own)
     far = hi / math.cos(math.radians(tilt_deg))
-    factor = (
-        min(int(camera["width"]), int(camera["height"])) / input_size if fmt == "jacquard" else 1
-    )
     views = f"camera {lo:g}-{hi:g} m" + (f", tilt <= {tilt_deg:g} deg" if tilt_deg else "")
     source = (
         f"synthetic {fmt} set: camera.json fx {fx:.1f} px, {views}, "
         f"{camera['width']}x{camera['height']} px -> {input_size} px input"
     )
     return _from_distances((lo, far), fx, factor, source)
+
+
+def _from_scene_records(
+    camera: Mapping[str, Any], fmt: str, input_size: int, factor: float
+) -> TrainingScale:
+    """The scale of a styled set from its per-scene records (``camera.json`` ``scenes``: each
+    scene's ``metres_per_pixel`` at the table and ``tilt_deg``; fields of view differ per
+    scene, so the format camera's ``fx`` does not hold): the range spans the scenes, the
+    nominal value is their median."""
+    values = sorted(
+        float(r["metres_per_pixel"])
+        / math.cos(math.radians(float(r.get("tilt_deg", 0.0))))
+        * factor
+        for r in camera["scenes"]
+    )
+    middle = len(values) // 2
+    median = values[middle] if len(values) % 2 else (values[middle - 1] + values[middle]) / 2
+    source = (
+        f"synthetic {fmt} set: camera.json per-scene metres per pixel of {len(values)} scenes "
+        f"(median), {camera['width']}x{camera['height']} px -> {input_size} px input"
+    )
+    return TrainingScale(median, values[0], values[-1], source)
 
 
 def cornell_scale() -> TrainingScale:

@@ -20,7 +20,12 @@ import numpy as np
 
 from pegg.geometry import rotate_rectangles, zoom_rectangles
 
-__all__ = ["Augmentation", "rotate90", "sample_rng", "zoom"]
+__all__ = ["ZOOM_RANGE", "Augmentation", "check_zoom_range", "rotate90", "sample_rng", "zoom"]
+
+ZOOM_RANGE = (0.5, 1.0)
+"""The published zoom: crop fractions ``U(0.5, 1.0)`` (``docs/protocol.md`` section 4)."""
+MAX_ZOOM_OUT = 2.0
+"""Largest crop fraction :func:`check_zoom_range` allows (objects shown at half their size)."""
 
 
 def sample_rng(seed: int, index: int, *stream: int) -> np.random.Generator:
@@ -82,8 +87,9 @@ def zoom(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Crop the centred ``fraction`` of a square image ``(..., S, S)`` and resize it back to
     ``S`` (bilinear); rectangles move as ``p -> c + (p - c) / fraction`` (sizes grow by
-    ``1 / fraction``). The image is written into ``out`` when given; without it a fraction of 1
-    returns ``image`` itself."""
+    ``1 / fraction``). A fraction above 1 zooms out: the image shrinks about its centre and the
+    border is filled by repeating its edge pixels. The image is written into ``out`` when given;
+    without it a fraction of 1 returns ``image`` itself."""
     center = _center(image)
     rects = zoom_rectangles(rects, fraction, center)
     if fraction == 1.0:
@@ -109,13 +115,31 @@ def zoom(
     return zoomed, rects
 
 
+def check_zoom_range(zoom_range: object) -> tuple[float, float] | None:
+    """``zoom_range`` as ``(min, max)`` crop fractions with ``0 < min <= max <= 2``, or ``None``
+    (no zoom); a ``ValueError`` saying what was expected otherwise."""
+    if zoom_range is None:
+        return None
+    try:
+        lo, hi = (float(f) for f in zoom_range)  # type: ignore[attr-defined]
+    except (TypeError, ValueError):
+        lo = hi = float("nan")
+    if not 0.0 < lo <= hi <= MAX_ZOOM_OUT:
+        raise ValueError(
+            f"zoom={zoom_range!r}: expected [min, max] crop fractions with 0 < min <= max <= "
+            f"{MAX_ZOOM_OUT:g} (the published [0.5, 1.0]; above 1 zooms out), or null for none"
+        )
+    return (lo, hi)
+
+
 @dataclass(frozen=True)
 class Augmentation:
     """The published augmentation: rotation by ``k * 90`` degrees, ``k ~ U{0..3}`` (if
-    ``rotate``), then a zoom with crop fraction ``f ~ U(zoom_range)`` (``None``: no zoom)."""
+    ``rotate``), then a zoom with crop fraction ``f ~ U(zoom_range)`` (``None``: no zoom; above
+    1 zooms out, so the network sees its data at up to ``f`` times the metres per pixel)."""
 
     rotate: bool = True
-    zoom_range: tuple[float, float] | None = (0.5, 1.0)
+    zoom_range: tuple[float, float] | None = ZOOM_RANGE
 
     def __call__(
         self,

@@ -22,6 +22,7 @@ import lightning as L
 import torch
 from torch.utils.data import DataLoader
 
+from pegg.data.augment import ZOOM_RANGE, Augmentation, check_zoom_range
 from pegg.data.cornell import (
     CornellDataset,
     find_cornell_samples,
@@ -104,6 +105,7 @@ class GraspDataModule(L.LightningDataModule):
         prepared: bool | str = "auto",
         prepared_dir: str | Path | None = None,
         prepared_verify: bool = False,
+        zoom: Sequence[float] | None = ZOOM_RANGE,
     ) -> None:
         super().__init__()
         self.root = Path(root).expanduser()
@@ -122,6 +124,7 @@ class GraspDataModule(L.LightningDataModule):
         self.prepared = check_prepared_mode(prepared)
         self.prepared_dir = prepared_dir
         self.prepared_verify = bool(prepared_verify)
+        self.zoom = check_zoom_range(zoom)
         self.train_dataset: GraspDataset | None = None
         self.val_dataset: GraspDataset | None = None
         self.test_dataset: GraspDataset | None = None
@@ -209,7 +212,8 @@ class GraspDataModule(L.LightningDataModule):
         full = self._dataset()
         self.num_samples = len(full)
         train, val, test = self._split(len(full))
-        self.train_dataset = full.subset(train, augment=self.augment)
+        augmentation = Augmentation(zoom_range=self.zoom)
+        self.train_dataset = full.subset(train, augment=self.augment, augmentation=augmentation)
         self.test_dataset = full.subset(test, augment=False)
         self.val_dataset = self.test_dataset if val == test else full.subset(val, augment=False)
 
@@ -277,6 +281,8 @@ class CornellDataModule(GraspDataModule):
         batch_size, num_workers: dataloader settings.
         seed: seed of the image-wise shuffle, the epoch order and the augmentation.
         augment: rotate and zoom training samples.
+        zoom: the zoom's crop fractions ``[min, max]`` (default the published ``[0.5, 1.0]``;
+            above 1 zooms out: scale augmentation) or ``None`` (rotation only).
         depth_cache: base folder for derived depth images (default beside the point clouds, or
             ``~/.cache/pegg/cornell`` when the dataset folder is read-only).
         val_as_test: validate on the held-out split (the lineage); if false, the validation set
@@ -305,6 +311,7 @@ class CornellDataModule(GraspDataModule):
         prepared: bool | str = "auto",
         prepared_dir: str | Path | None = None,
         prepared_verify: bool = False,
+        zoom: Sequence[float] | None = ZOOM_RANGE,
     ) -> None:
         super().__init__(
             root,
@@ -319,6 +326,7 @@ class CornellDataModule(GraspDataModule):
             prepared,
             prepared_dir,
             prepared_verify,
+            zoom,
         )
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; expected one of: {', '.join(SPLITS)}")
@@ -379,6 +387,8 @@ class JacquardDataModule(GraspDataModule):
         batch_size, num_workers: dataloader settings.
         seed: seed of the epoch order and the augmentation.
         augment: rotate and zoom training samples.
+        zoom: the zoom's crop fractions ``[min, max]`` (default the published ``[0.5, 1.0]``;
+            above 1 zooms out: scale augmentation) or ``None`` (rotation only).
         limit: use only the first ``limit`` sorted samples (quick runs).
         batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
         prepared, prepared_dir, prepared_verify: read a prepared dataset (``true``, ``false``
@@ -403,6 +413,7 @@ class JacquardDataModule(GraspDataModule):
         prepared: bool | str = "auto",
         prepared_dir: str | Path | None = None,
         prepared_verify: bool = False,
+        zoom: Sequence[float] | None = ZOOM_RANGE,
     ) -> None:
         super().__init__(
             root,
@@ -417,6 +428,7 @@ class JacquardDataModule(GraspDataModule):
             prepared,
             prepared_dir,
             prepared_verify,
+            zoom,
         )
         self.depth = check_depth_kind(depth)
         self.limit = _positive_int("limit", limit, allow_none=True)
@@ -444,6 +456,10 @@ class JacquardDataModule(GraspDataModule):
         return f"{self.depth} depth, last {1 - self.train_fraction:.0%} held out{limit}"
 
 
+PRESET_EXTRAS = ("object_set", "style", "sampling", "gripper")
+"""The settings of a ``pegg-synth`` preset that :class:`SyntheticDataModule` takes as they are."""
+
+
 class SyntheticDataModule(L.LightningDataModule):
     """A synthetic dataset generated on first use, then loaded like the real one.
 
@@ -455,6 +471,11 @@ class SyntheticDataModule(L.LightningDataModule):
     seeds share one dataset).
     ``camera_heights`` (metres, ``[min, max]``) and ``tilt`` (degrees) draw each scene's camera
     pose (``pegg.data.synthetic.Views``); ``workers`` processes generate the scenes.
+    ``preset`` (a name of ``pegg.data.synthetic.PRESETS``, e.g. ``realistic``) generates what
+    ``pegg-synth --preset NAME`` with the same ``--scenes --seed --size`` generates: its style,
+    object set and labelling, and its ``objects``, ``background``, ``camera_heights`` and ``tilt``
+    wherever those are left ``None`` (without a preset ``None`` means 1-3 objects, a
+    ``cluttered`` background, the format's camera height and no tilt).
 
     A dataset already at ``root`` is reused only when its manifest records the generation
     arguments this module passes (:meth:`generation_arguments`, compared whole through
@@ -470,12 +491,13 @@ class SyntheticDataModule(L.LightningDataModule):
         scenes: int = 240,
         seed: int = 0,
         size: int = 320,
-        objects: Sequence[int] = (1, 3),
-        background: str = "cluttered",
+        objects: Sequence[int] | None = None,
+        background: str | None = None,
         camera_heights: Sequence[float] | None = None,
-        tilt: float = 0.0,
+        tilt: float | None = None,
         workers: int = 1,
         scene_seed: int | None = None,
+        preset: str | None = None,
         **kwargs: Any,
     ) -> None:
         super().__init__()
@@ -498,10 +520,19 @@ class SyntheticDataModule(L.LightningDataModule):
         self.seed = int(seed)
         self.scene_seed = self.seed if scene_seed is None else int(scene_seed)
         self.size = _positive_int("size", size)
-        self.objects = tuple(int(n) for n in objects)
-        self.background = background
+        self.preset = preset
+        settings = self._preset_settings(preset, format)
+        views = settings.pop("views", None)
+        self.objects = tuple(int(n) for n in (objects or settings.pop("objects", (1, 3))))
+        self.background = background or settings.pop("background", "cluttered")
+        if camera_heights is None and views is not None:
+            camera_heights = views.heights_m
+        if tilt is None:
+            tilt = views.max_tilt_deg if views is not None else 0.0
         self.camera_heights = None if camera_heights is None else tuple(map(float, camera_heights))
         self.tilt = float(tilt)
+        # the preset's other generation settings (style, object set, labelling), passed as is
+        self._preset_extra = {k: settings[k] for k in PRESET_EXTRAS if k in settings}
         self.workers = _positive_int("workers", workers)
         self.modality = check_modality(kwargs.get("modality", "rgbd"))
         input_size = _positive_int("input_size", kwargs.get("input_size", 224))
@@ -521,6 +552,26 @@ class SyntheticDataModule(L.LightningDataModule):
     def in_channels(self) -> int:
         """Network input channels of the modality (d 1, rgb 3, rgbd 4)."""
         return channels_for(self.modality)
+
+    @staticmethod
+    def _preset_settings(preset: str | None, fmt: str) -> dict[str, Any]:
+        """A copy of the generation settings of ``preset`` (empty for ``None``), checked to
+        be of layout ``fmt``."""
+        if preset is None:
+            return {}
+        presets = importlib.import_module("pegg.data.synthetic").PRESETS
+        if preset not in presets:
+            raise ConfigError(
+                f"data.preset={preset!r} is not a pegg-synth preset; expected one of: "
+                f"{', '.join(sorted(presets))}"
+            )
+        settings = dict(presets[preset])
+        if settings.pop("fmt") != fmt:
+            raise ConfigError(
+                f"data.preset={preset!r} generates the {presets[preset]['fmt']} layout; set "
+                f"data.format={presets[preset]['fmt']}"
+            )
+        return settings
 
     @property
     def module(self) -> GraspDataModule:
@@ -545,6 +596,7 @@ class SyntheticDataModule(L.LightningDataModule):
             "background": self.background,
             "views": views,
             "workers": self.workers,
+            **self._preset_extra,
         }
 
     def check_cached(self) -> str:

@@ -308,11 +308,18 @@ class GraspDataset(Dataset):
         unaugmented), for pictures."""
         return self.view(self._position(index), depth=True, rgb=False).depth
 
-    def subset(self, indices: Sequence[int], augment: bool | None = None) -> GraspDataset:
+    def subset(
+        self,
+        indices: Sequence[int],
+        augment: bool | None = None,
+        augmentation: Augmentation | None = None,
+    ) -> GraspDataset:
         """A dataset of the samples at ``indices`` (renumbered ``0 ..``), optionally changing
-        ``augment``; the files are not read again."""
+        ``augment`` and the ``augmentation`` it applies; the files are not read again."""
         subset = copy.copy(self)
         subset.samples = [self.samples[self._position(i)] for i in indices]
         if augment is not None:
             subset.augment = bool(augment)
+        if augmentation is not None:
+            subset.augmentation = augmentation
         return subset

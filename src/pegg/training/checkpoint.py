@@ -26,6 +26,7 @@ __all__ = [
     "check_checkpoint",
     "check_resumable",
     "checkpoint_scale",
+    "init_weights",
     "load_module",
     "read_checkpoint",
     "save_checkpoint",
@@ -153,6 +154,14 @@ def check_resumable(path: str | Path, module: GraspModule, key: str = "ckpt_path
             "checkpoints/last.ckpt"
         )
     _load_weights(module, state, key, path)
+
+
+def init_weights(module: GraspModule, source: str | Path, key: str = "module.init_from") -> None:
+    """Start ``module`` from the weights of the checkpoint ``source`` (a file or
+    ``pretrained:<name>``): weights only (fine-tuning), no optimiser state, epoch, schedule or
+    training scale; a :class:`~pegg.errors.CheckpointError` naming ``key`` when they do not fit
+    the configured network."""
+    _load_weights(module, read_checkpoint(source, key), key, source)
 
 
 def save_checkpoint(

@@ -80,6 +80,13 @@ def check_checkpoint_matches(hparams: dict, modality: str | None) -> None:
         )
 
 
+def init_from(cfg: DictConfig) -> str | None:
+    """The checkpoint ``module.init_from`` starts the network from (``None``: random)."""
+    module = cfg.get("module")
+    source = module.get("init_from") if module is not None else None
+    return None if source is None else str(source)
+
+
 def validate_train_config(cfg: DictConfig) -> None:
     """All checks of a training config; raises :class:`ConfigError` on the first problem."""
     check_train_values(cfg)
@@ -87,7 +94,8 @@ def validate_train_config(cfg: DictConfig) -> None:
     config_in_channels(cfg.model.get("in_channels"), modality)
     config_input_size(cfg.data.input_size, str(cfg.model.name))
     check_data_root(cfg.data)
-    if cfg.get("ckpt_path"):
-        from pegg.training.checkpoint import read_checkpoint  # lazily: it loads Lightning
+    for key, source in (("ckpt_path", cfg.get("ckpt_path")), ("module.init_from", init_from(cfg))):
+        if source:
+            from pegg.training.checkpoint import read_checkpoint  # lazily: it loads Lightning
 
-        check_checkpoint_matches(read_checkpoint(cfg.ckpt_path)["hyper_parameters"], modality)
+            check_checkpoint_matches(read_checkpoint(source, key)["hyper_parameters"], modality)

@@ -18,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pegg.errors import TrainingDiverged
 from pegg.training import results
-from pegg.training.checkpoint import check_resumable
+from pegg.training.checkpoint import check_resumable, init_weights
 from pegg.training.checks import validate_train_config
 from pegg.training.results import (
     RESULT_FILE,
@@ -121,7 +121,12 @@ def _fit(cfg: DictConfig) -> dict[str, Any]:
 
     # plain containers (not ListConfig) so checkpoints load with torch.load(weights_only=True)
     datamodule = instantiate(cfg.data, _convert_="all")
-    module = instantiate(cfg.module, _convert_="all")
+    module_cfg = cast(dict[str, Any], OmegaConf.to_container(cfg.module, resolve=True))
+    init_from = module_cfg.pop("init_from", None)
+    module = instantiate(module_cfg, _convert_="all")
+    if init_from and not cfg.get("ckpt_path"):  # a resumed run has its own weights
+        init_weights(module, init_from)
+        log.info("initialised the network from %s (weights only)", init_from)
     if cfg.get("ckpt_path"):
         check_resumable(cfg.ckpt_path, module)
     callbacks = instantiate_group(cfg.get("callbacks"))

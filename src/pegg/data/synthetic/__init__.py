@@ -3,6 +3,7 @@ with antipodal grasps (:mod:`pegg.labeller`), written in the Jacquard or Cornell
 (``pegg-synth``; see ``docs/synthetic.md``)."""
 
 from pegg.data.synthetic.generator import (
+    PRESETS,
     GenerationReport,
     Views,
     dataset_exists,
@@ -11,6 +12,7 @@ from pegg.data.synthetic.generator import (
 )
 
 __all__ = [
+    "PRESETS",
     "GenerationReport",
     "Views",
     "dataset_exists",
