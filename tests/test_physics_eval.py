@@ -11,7 +11,7 @@ import torch
 from training_fixtures import compose_cfg
 
 from pegg.data.jacquard import JacquardDataset
-from pegg.data.synthetic import Views, generate_dataset
+from pegg.data.synthetic import PRESETS, Views, generate_dataset
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
 from pegg.sim.physics import PhysicsChecker
@@ -39,6 +39,16 @@ def _sim_like(root, scenes: int, seed: int):
 def fresh_root(tmp_path_factory):
     """Scenes the shipped networks never saw: the training set's settings, another seed."""
     return _sim_like(tmp_path_factory.mktemp("fresh"), scenes=20, seed=12345)
+
+
+@pytest.fixture(scope="module")
+def real_fresh_root(tmp_path_factory):
+    """Realistic scenes the real_* networks never saw: ``make data-real``'s settings (the
+    ``realistic`` preset at 256 px), another seed."""
+    settings = {**PRESETS["realistic"], "size": SIM_SIZE}
+    root = tmp_path_factory.mktemp("real_fresh")
+    generate_dataset(out=root, scenes=20, seed=12345, progress=False, **settings)
+    return root
 
 
 def _label_grasp(checker: PhysicsChecker, index: int) -> Grasps:
@@ -69,13 +79,20 @@ def test_a_folder_without_a_generator_manifest_is_refused(tmp_path):
 
 # Measured on these 20 scenes (the held-out 240 of the training set in brackets, from the
 # sidecars): PEGG-Net RGB-D 90 % (92.5 %), PEGG-Net D 60 % (60.0 %), GG-CNN2 90 % (85.4 %),
-# GR-ConvNet 85 % (91.2 %). Each bound is 20 points (4 scenes) below: it tells a working network
-# from a broken, stale or untrained one, not one scene from another.
+# GR-ConvNet 85 % (91.2 %). The real_* networks on 20 fresh realistic scenes (real_fresh_root;
+# the 150 held-out realistic scenes in brackets): PEGG-Net RGB-D 65 % (64.7 %), PEGG-Net D 55 %
+# (42.7 %), GG-CNN2 80 % (66.0 %), GR-ConvNet 70 % (72.0 %). Each bound is 20 points
+# (4 scenes) below: it tells a working network from a broken, stale or untrained one, not one
+# scene from another.
 SHIPPED_BOUNDS = {
     "sim_pegg_rgbd": 0.70,
     "sim_pegg_d": 0.40,
     "sim_ggcnn2_rgbd": 0.70,
     "sim_grconvnet_rgbd": 0.65,
+    "real_pegg_rgbd": 0.45,
+    "real_pegg_d": 0.35,
+    "real_ggcnn2_rgbd": 0.60,
+    "real_grconvnet_rgbd": 0.50,
 }
 
 
@@ -86,10 +103,12 @@ def test_every_shipped_network_has_an_accuracy_bound():
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED_BOUNDS))
-def test_shipped_networks_score_well_on_fresh_scenes(fresh_root, name):
+def test_shipped_networks_score_well_on_fresh_scenes(request, name):
+    """sim_* on fresh approach-view scenes, real_* on fresh realistic ones (sensor depth)."""
+    root = request.getfixturevalue("real_fresh_root" if name.startswith("real_") else "fresh_root")
     module = load_module(f"pretrained:{name}").eval()
     hp = module.hparams
-    dataset = JacquardDataset(fresh_root, hp.input_size, hp.modality, depth="stereo")
+    dataset = JacquardDataset(root, hp.input_size, hp.modality, depth="stereo")
     metric = module.make_metric()
     with torch.inference_mode():
         for start in range(0, len(dataset), 10):

@@ -20,7 +20,9 @@ from pegg.models.shipped import (
 from pegg.provenance import sha256_of
 from pegg.training.checkpoint import check_checkpoint
 
-SHIPPED = ("sim_pegg_rgbd", "sim_pegg_d", "sim_ggcnn2_rgbd", "sim_grconvnet_rgbd")
+SIM = ("sim_pegg_rgbd", "sim_pegg_d", "sim_ggcnn2_rgbd", "sim_grconvnet_rgbd")
+REAL = ("real_pegg_rgbd", "real_pegg_d", "real_ggcnn2_rgbd", "real_grconvnet_rgbd")
+SHIPPED = SIM + REAL
 """Networks the repository must ship (more may be present)."""
 
 
@@ -84,6 +86,21 @@ def test_the_repository_ships_each_network_with_its_card(name):
     assert path.parent == PRETRAINED_DIR
     for field in ("train_command", "data_command", "config", "held_out", "git_commit"):
         assert card[field], field
-    assert card["train_command"].startswith("python train.py experiment=sim/")
-    assert card["held_out"]["images"] >= 200
+    family = name.split("_")[0]  # sim or real: the recipe folder
+    assert card["train_command"].startswith(f"python train.py experiment={family}/")
+    assert card["held_out"]["images"] >= (200 if family == "sim" else 150)
     assert path.stat().st_size < 10e6
+
+
+def test_every_shipped_network_states_its_scale_and_the_real_ones_their_sensors():
+    from pegg.scale import SCALE_KEY, TrainingScale
+    from pegg.world.sensor import SENSORS
+
+    for name in available_pretrained():
+        card = pretrained_card(name)
+        scale = TrainingScale.from_json(card[SCALE_KEY], name)
+        assert 0.0005 < scale.m_per_px < 0.01, name  # metres per input pixel: 0.5-10 mm
+        if name.startswith("real_"):
+            assert card["sensors"] and set(card["sensors"]) <= set(SENSORS), name
+            assert card["config"]["module"]["init_from"] == f"pretrained:sim{name[4:]}"
+            assert card["config"]["data"]["zoom"][1] > 1.0  # scale augmentation: zooms out
