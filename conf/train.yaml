@@ -40,9 +40,8 @@ module:
   lr_gamma: 0.5
   # epochs (from 0) after which lr is multiplied by lr_gamma, e.g. [24, 39]; not with lr_step
   lr_milestones: null
-  # start from another checkpoint's weights only (fine-tuning; not its optimiser, epoch or
-  # scale): a checkpoint file or pretrained:NAME of the same model and modality; null: random
-  init_from: null
+  # fine-tuning: +module.init_from=pretrained:NAME (or a checkpoint file) starts from that
+  # network's weights only (docs/configuration.md, "Fine-tuning"); train.py reads and removes it
   modality: ${data.modality}
   input_size: ${data.input_size}
   channels_last: ${channels_last}

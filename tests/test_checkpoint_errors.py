@@ -125,7 +125,7 @@ def test_train_eval_and_the_simulator_report_a_corrupt_checkpoint_in_one_line(
 
 def test_init_from_starts_a_fresh_run_from_a_checkpoints_weights(trained, jacquard_root, tmp_path):
     run = tiny(jacquard_root, tmp_path / "run", "model=ggcnn", "test=false", "module.lr=1e-12")
-    result = fit(compose_cfg("train", [*run, f"module.init_from={trained}"]))
+    result = fit(compose_cfg("train", [*run, f"+module.init_from={trained}"]))
     start = torch.load(trained, weights_only=True)["state_dict"]
     end = torch.load(result["last_checkpoint"], weights_only=True)
     assert (end["epoch"], end["global_step"]) == (0, 2)  # trained afresh, not resumed
@@ -133,4 +133,4 @@ def test_init_from_starts_a_fresh_run_from_a_checkpoints_weights(trained, jacqua
     assert all(torch.allclose(end["state_dict"][k], start[k], atol=1e-6) for k in weights)
     other = tiny(jacquard_root, tmp_path / "other", "model=ggcnn", "modality=d")
     with pytest.raises(ConfigError, match=r"data.modality='d' but the checkpoint .* 'rgbd'"):
-        fit(compose_cfg("train", [*other, f"module.init_from={trained}"]))
+        fit(compose_cfg("train", [*other, f"+module.init_from={trained}"]))
