@@ -114,7 +114,8 @@ class TrainingScale:
                 f"source; got {data!r}"
             )
         try:
-            return cls(*(float(data[k]) for k in fields), str(data.get("source", "")))
+            nominal, low, high = (float(data[k]) for k in fields)
+            return cls(nominal, low, high, str(data.get("source", "")))
         except (TypeError, ValueError) as error:
             raise ScaleError(f"{where}: {error}") from None
 

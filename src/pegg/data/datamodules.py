@@ -15,7 +15,7 @@ import json
 import logging
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import cv2
 import lightning as L
@@ -256,7 +256,7 @@ class GraspDataModule(L.LightningDataModule):
             f"{type(self).__name__}({self.root}, {self._split_text()}, input {self.input_size} px "
             f"{self.modality} ({self.in_channels} channels), batch {self.batch_size})"
         )
-        if self.train_dataset is None:
+        if self.train_dataset is None or self.val_dataset is None or self.test_dataset is None:
             return f"{head}: not set up yet"
         if isinstance(self.train_dataset, PreparedDataset):
             head += f" read from {self.train_dataset.location}"
@@ -529,7 +529,11 @@ class SyntheticDataModule(L.LightningDataModule):
             camera_heights = views.heights_m
         if tilt is None:
             tilt = views.max_tilt_deg if views is not None else 0.0
-        self.camera_heights = None if camera_heights is None else tuple(map(float, camera_heights))
+        # (min, max) metres; another length is refused by Views when generating
+        self.camera_heights = cast(
+            "tuple[float, float] | None",
+            None if camera_heights is None else tuple(map(float, camera_heights)),
+        )
         self.tilt = float(tilt)
         # the preset's other generation settings (style, object set, labelling), passed as is
         self._preset_extra = {k: settings[k] for k in PRESET_EXTRAS if k in settings}

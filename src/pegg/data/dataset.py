@@ -301,12 +301,16 @@ class GraspDataset(Dataset):
     def load_rgb(self, index: int) -> np.ndarray:
         """Colour view ``(S, S, 3)`` uint8 RGB of sample ``index`` (cropped or resized,
         unaugmented), for pictures."""
-        return self.view(self._position(index), depth=False, rgb=True).rgb
+        rgb = self.view(self._position(index), depth=False, rgb=True).rgb
+        assert rgb is not None  # asked for
+        return rgb
 
     def load_depth(self, index: int) -> np.ndarray:
         """Depth view ``(S, S)`` float32 metres of sample ``index`` (cropped or resized,
         unaugmented), for pictures."""
-        return self.view(self._position(index), depth=True, rgb=False).depth
+        depth = self.view(self._position(index), depth=True, rgb=False).depth
+        assert depth is not None  # asked for
+        return depth
 
     def subset(
         self,
