@@ -34,7 +34,7 @@ data-sim: install
 		--scenes 2400 --size 256 --seed 0 --objects 1-4 --background cluttered --object-set mixed \
 		--camera-heights 0.25-0.55 --tilt 10 --workers 2
 
-# The realistic training set of the real_* networks (conf/data/synthetic_real.yaml; about 6 min
+# The realistic training set of the real_* networks (conf/data/synthetic_real.yaml; about 7 min
 # on 2 cores): the realistic preset's sensors, tables, bins and objects (docs/synthetic.md).
 data-real: install
 	test -f $(DATA_DIR)/synthetic_real_256/camera.json || $(VENV)/bin/pegg-synth --preset realistic \
