@@ -40,6 +40,8 @@ module:
   lr_gamma: 0.5
   # epochs (from 0) after which lr is multiplied by lr_gamma, e.g. [24, 39]; not with lr_step
   lr_milestones: null
+  # fine-tuning: +module.init_from=pretrained:NAME (or a checkpoint file) starts from that
+  # network's weights only (docs/configuration.md, "Fine-tuning"); train.py reads and removes it
   modality: ${data.modality}
   input_size: ${data.input_size}
   channels_last: ${channels_last}

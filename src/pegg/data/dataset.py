@@ -317,11 +317,18 @@ class GraspDataset(Dataset, Generic[SampleT]):
         assert image is not None, "view() returns the images it is asked for"
         return image
 
-    def subset(self, indices: Sequence[int], augment: bool | None = None) -> GraspDataset[SampleT]:
+    def subset(
+        self,
+        indices: Sequence[int],
+        augment: bool | None = None,
+        augmentation: Augmentation | None = None,
+    ) -> GraspDataset[SampleT]:
         """A dataset of the samples at ``indices`` (renumbered ``0 ..``), optionally changing
-        ``augment``; the files are not read again."""
+        ``augment`` and the ``augmentation`` it applies; the files are not read again."""
         subset = copy.copy(self)
         subset.samples = [self.samples[self._position(i)] for i in indices]
         if augment is not None:
             subset.augment = bool(augment)
+        if augmentation is not None:
+            subset.augmentation = augmentation
         return subset
