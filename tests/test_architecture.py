@@ -26,6 +26,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
             "pegg",
             "pegg.errors",
             "pegg.atomic",
+            "pegg.native_stderr",
             "pegg.provenance",
             "pegg.geometry",
             "pegg.iou",

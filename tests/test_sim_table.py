@@ -6,6 +6,7 @@ import csv
 from pathlib import Path
 
 import pytest
+from test_sim_cli import one_line_exit
 
 from pegg.cli.sim_table import main
 from pegg.sim.table import PAPER, cell_path, read_cells, table_markdown, write_report
@@ -90,7 +91,45 @@ def test_report_without_cells_says_what_to_run(tmp_path):
         write_report(tmp_path)
 
 
-def test_an_unknown_network_is_refused_listing_the_choices(capsys):
-    with pytest.raises(SystemExit):
-        main(["--networks", "nope", "--report-only"])
-    assert "--networks: nope not shipped; expected oracle or one of" in capsys.readouterr().err
+def _one_line(capsys, monkeypatch, argv: list[str]) -> str:
+    return one_line_exit(main, capsys, monkeypatch, argv)
+
+
+def test_an_unknown_network_is_refused_listing_the_choices(capsys, monkeypatch):
+    line = _one_line(capsys, monkeypatch, ["--networks", "nope", "--report-only"])
+    assert line.startswith(
+        "pegg: configuration error: --networks: nope not shipped; expected oracle or one of"
+    )
+
+
+def test_report_only_without_cells_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    line = _one_line(capsys, monkeypatch, ["--report-only", "--out", str(tmp_path)])
+    assert line == (
+        f"pegg: configuration error: --report-only --out {tmp_path}: no cell files under "
+        f"{tmp_path / 'cells'}, expected the cells of earlier trials (run without --report-only "
+        "first)"
+    )
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("argv", "line"),
+    [
+        (["--seed", "-5"], "--seed -5: expected a whole number >= 0 (the trials' random seed)"),
+        (["--size", "8"], "--size 8: expected a whole number >= 32 (the camera image's side in"),
+        (["--threads", "0"], "--threads 0: expected a whole number >= 1 (torch CPU threads)"),
+        (["--scenarios", "static,fly"], "--scenarios 'fly': expected some of static, dynamic"),
+    ],
+)
+def test_bad_flags_are_one_line_before_any_trial(tmp_path, capsys, monkeypatch, argv, line):
+    got = _one_line(capsys, monkeypatch, [*argv, "--networks", "oracle", "--out", str(tmp_path)])
+    assert got.startswith(f"pegg: configuration error: {line}")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_damaged_cell_file_is_one_data_error_line(out, capsys, monkeypatch):
+    damaged = cell_path(out, "oracle", "off", "static")
+    damaged.write_text("trial,attempts\n0,one\n")
+    line = _one_line(capsys, monkeypatch, ["--report-only", "--out", str(out)])
+    assert line.startswith(f"pegg: data error: {damaged}: not a cell file of python -m pegg.sim")
+    assert line.endswith("expected one trial per row with whole-number attempts and cleared")

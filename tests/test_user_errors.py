@@ -101,6 +101,22 @@ def test_valid_overrides_and_sweeps_pass(capsys):
     [
         ("train", ["data.batch_size=0"], "data.batch_size: 0, expected a whole number >= 1"),
         ("eval", ["ckpt_path=x.ckpt", "split=val2"], "split: 'val2', expected test or val"),
+        (
+            "eval",
+            ["ckpt_path=x.ckpt", "backend=tf"],
+            "backend: 'tf', expected torch or onnxruntime or openvino",
+        ),
+        ("eval", ["ckpt_path=x.ckpt", "precision=fp16"], "precision: 'fp16', expected fp32 or"),
+        (
+            "eval",
+            ["ckpt_path=x.ckpt", "threads=-2"],
+            "threads: -2, expected null or a whole number >= 1 (CPU threads of onnxruntime",
+        ),
+        (
+            "eval",
+            ["ckpt_path=x.ckpt", "num_pictures=-1"],
+            "num_pictures: -1, expected a whole number >= 0 (pictures of predicted grasps)",
+        ),
         ("prepare", ["verify=maybe"], "verify: 'maybe', expected true or false"),
     ],
 )

@@ -46,6 +46,8 @@ class DiskFull(UserError, OSError):
     """A write stopped by a full disk or quota; names the folder and the bytes it needed."""
 
     kind = "disk full"
+    #: The bytes the write needed (at least), where known; 0 otherwise.
+    needed: int = 0
 
 
 def _umask() -> int:
@@ -88,10 +90,12 @@ def disk_full_error(folder: str | Path, name: str, needed: int, at_least: bool =
         need = f"needs {amount}" + (f", {free:,} bytes free" if free is not None else "")
     else:  # the disk filled before the first byte
         need = f"needs more than the {free:,} bytes free" if free is not None else "needs space"
-    return DiskFull(
+    error = DiskFull(
         f"{folder}: no space left to write {name}, which {need}; any previous "
         "copy is kept: free space there (or raise the quota) or write elsewhere"
     )
+    error.needed = needed
+    return error
 
 
 def fsync_file(path: str | Path) -> None:

@@ -13,6 +13,7 @@ import difflib
 import functools
 import os
 import sys
+import warnings
 from collections.abc import Callable, Iterable
 from typing import NoReturn, TypeVar
 
@@ -125,16 +126,43 @@ def report_and_exit(error: UserError) -> NoReturn:
 def one_line_errors(main: F) -> F:
     """Decorate an entry point: a :class:`UserError` (also one wrapped in another exception,
     :func:`user_error_in`) ends it with one line on stderr and the error's exit status (the
-    traceback stays when :func:`full_tracebacks`)."""
+    traceback stays when :func:`full_tracebacks`).
+
+    The Python warnings raised while it runs are held back: shown when it returns or fails
+    with a traceback, dropped when it ends with the one line, so that line is all a user sees
+    (a warning that came before it, e.g. torch's or the predictor's :class:`ScaleWarning`,
+    is about a run that did not happen)."""
 
     @functools.wraps(main)
     def wrapped(*args, **kwargs):
+        held: list[warnings.WarningMessage] = []
         try:
-            return main(*args, **kwargs)
-        except Exception as error:
-            user_error = user_error_in(error)
-            if user_error is None or full_tracebacks():
-                raise
-            report_and_exit(user_error)
+            with warnings.catch_warnings(record=True) as held:
+                try:
+                    return main(*args, **kwargs)
+                except Exception as error:
+                    user_error = user_error_in(error)
+                    if user_error is None or full_tracebacks():
+                        raise
+                    held.clear()
+                    report_and_exit(user_error)
+        finally:
+            _show_again(held)
 
     return wrapped  # type: ignore[return-value]
+
+
+def _show_again(held: list[warnings.WarningMessage]) -> None:
+    """Issue the warnings recorded by ``catch_warnings(record=True)`` again, as they were
+    (they passed the filters once; a recorder around the caller, e.g. ``pytest.warns``, gets
+    them)."""
+    for message in held:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            warnings.warn_explicit(
+                message.message,
+                message.category,
+                message.filename,
+                message.lineno,
+                source=message.source,
+            )

@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from pegg import atomic
 from pegg.encoding import OPENING_SCALE
 from pegg.geometry import Grasps
 
@@ -149,14 +150,19 @@ def grasp_figure(
 
 
 def save_png(array: Any, path: str | Path) -> Path:
-    """Write an RGB ``(H, W, 3)`` or grey ``(H, W)`` uint8 array as a PNG (folders created)."""
+    """Write an RGB ``(H, W, 3)`` or grey ``(H, W)`` uint8 array as a PNG (folders created),
+    atomically (:mod:`pegg.atomic`): a reader finds the previous picture or the new one, and a
+    full disk is a :class:`~pegg.atomic.DiskFull` naming the folder."""
     img = _numpy(array)
     if img.dtype != np.uint8 or img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
         raise ValueError(
             f"save_png: expected uint8 (H, W, 3) or (H, W), got {img.dtype} {img.shape}"
         )
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
-        raise OSError(f"save_png: could not write {path}")
-    return path
+    # encoded in memory, then written whole: a full disk is the one-line DiskFull, not libpng's
+    # "Write Error" and a False from cv2.imwrite
+    ok, encoded = cv2.imencode(
+        ".png", img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+    )
+    if not ok:
+        raise ValueError(f"save_png: OpenCV could not encode a {img.shape} picture for {path}")
+    return atomic.write_bytes(path, encoded.tobytes())

@@ -14,7 +14,31 @@ import hydra
 from omegaconf import DictConfig
 
 from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
-from pegg.training.config_checks import check_eval_values
+from pegg.inference.runtimes import BACKENDS, PRECISIONS
+from pegg.training.config_checks import check_choice, check_eval_values, check_number
+
+
+def check_eval_command(cfg: DictConfig) -> None:
+    """:func:`~pegg.training.config_checks.check_eval_values` and how the network runs
+    (``backend``, ``precision``, ``threads``) and ``num_pictures``, before any data is read."""
+    check_eval_values(cfg)
+    check_choice(cfg, "backend", BACKENDS)
+    check_choice(cfg, "precision", PRECISIONS)
+    check_number(
+        cfg,
+        "threads",
+        "null or a whole number >= 1 (CPU threads of onnxruntime / openvino)",
+        integer=True,
+        low=1,
+        optional=True,
+    )
+    check_number(
+        cfg,
+        "num_pictures",
+        "a whole number >= 0 (pictures of predicted grasps)",
+        integer=True,
+        low=0,
+    )
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="eval")
@@ -53,7 +77,7 @@ def run(cfg: DictConfig) -> float:
 def main() -> None:
     """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
     take_debug_flag()
-    check_command_line("eval", check_eval_values)
+    check_command_line("eval", check_eval_command)
     run()
 
 

@@ -10,7 +10,8 @@ Prints each trial and the success rate (objects lifted / attempts), writes ``tri
 ``episode.png`` (camera frames of the first trial's first attempt with the tracked grasp, and a
 side view after the lift) into ``--out``; without ``--out``, into a fresh folder
 ``logs/sim/<scenario>/<date>_<time>`` per run. An ``--out`` already holding ``trials.csv`` is
-refused unless ``--overwrite``. Bad flags are refused before any work (exit status 2).
+refused unless ``--overwrite``. Bad flags are refused before any work, each with one
+``pegg: configuration error`` line naming the flag (exit status 2).
 """
 
 from __future__ import annotations
@@ -23,7 +24,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pegg.errors import one_line_errors
+from pegg.cli.arguments import (
+    CommandParser,
+    check_at_least,
+    check_output_folder,
+    make_output_folder,
+)
+from pegg.errors import ConfigError, one_line_errors
 from pegg.inference import BACKENDS, PRECISIONS, GraspPredictor
 from pegg.inference.export import is_exported
 from pegg.inference.network import DEPTHS, choose_depth
@@ -37,7 +44,7 @@ from pegg.world import OBJECT_SETS
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="python -m pegg.sim", description="Closed-loop grasping trials in simulation."
     )
     parser.add_argument("--scenario", choices=SCENARIOS, default="static")
@@ -87,33 +94,35 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--overwrite", action="store_true", help="replace the trials.csv already in --out"
     )
     args = parser.parse_args(argv)
-    for flag, value, least in (
-        ("--trials", args.trials, 1),
-        ("--size", args.size, MIN_CAMERA_SIZE),
-        ("--objects", args.objects, 1),
-        ("--threads", args.threads, 1),
+    for flag, value, least, what in (
+        ("--trials", args.trials, 1, "trials to run"),
+        ("--seed", args.seed, 0, "the trials' random seed"),
+        ("--size", args.size, MIN_CAMERA_SIZE, "the camera image's side in pixels"),
+        ("--objects", args.objects, 1, "objects in a clutter scene"),
+        ("--threads", args.threads, 1, "CPU threads"),
     ):
-        if value < least:
-            parser.error(f"{flag} must be at least {least}; got {value}")
+        check_at_least(flag, value, least, what)
     problem = device_problem(args.device)
     if problem:
-        parser.error(problem)
-    if args.out is not None and (args.out / "trials.csv").exists() and not args.overwrite:
-        parser.error(
-            f"--out {args.out} already holds trials.csv from an earlier run; choose another "
-            "folder, leave --out out (a new folder per run) or pass --overwrite"
-        )
+        raise ConfigError(problem)
+    if args.out is not None:
+        check_output_folder("--out", args.out)
+        if (args.out / "trials.csv").exists() and not args.overwrite:
+            raise ConfigError(
+                f"--out {args.out} already holds trials.csv from an earlier run; choose another "
+                "folder, leave --out out (a new folder per run) or pass --overwrite"
+            )
     if args.ckpt is None and (args.backend or args.precision):
-        parser.error("--backend and --precision choose how the network of --ckpt runs")
+        raise ConfigError("--backend and --precision choose how the network of --ckpt runs")
     if args.ckpt is not None and is_exported(args.ckpt):
         args.ckpt = Path(args.ckpt)
     elif args.ckpt is not None:
         try:
             path = resolve_checkpoint(args.ckpt)
         except PretrainedError as err:
-            parser.error(f"--ckpt: {err}")
+            raise ConfigError(f"--ckpt: {err}") from None
         if not path.is_file():
-            parser.error(f"--ckpt {args.ckpt}: no such checkpoint file")
+            raise ConfigError(f"--ckpt {args.ckpt}: no such checkpoint file")
         args.ckpt = path
     return args
 
@@ -180,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"depth: {'stereo' if config.stereo else 'perfect'} (--depth {args.depth})")
     # the network loads before any trial: a bad file or backend is one line, not a traceback
     make_grasper, source = make_grasper_factory(args, config)
-    out = args.out or fresh_run_folder(Path("logs/sim") / args.scenario)
+    out = make_output_folder("--out", args.out) if args.out else None
+    out = out or fresh_run_folder(Path("logs/sim") / args.scenario)
     print(f"{args.scenario}: {args.trials} trial(s), seed {args.seed}, {source}, {args.size} px")
     results = []
     for trial in range(args.trials):

@@ -19,14 +19,23 @@ from pathlib import Path
 
 import torch
 
+from pegg.cli.arguments import (
+    CommandParser,
+    check_at_least,
+    check_output_folder,
+    make_output_folder,
+)
+from pegg.cli.sim import device_problem
+from pegg.errors import ConfigError, one_line_errors
 from pegg.models.shipped import available_pretrained
-from pegg.sim.table import NOISE, ORACLE, cell_text, run_cell, write_report
+from pegg.sim.config import MIN_CAMERA_SIZE
+from pegg.sim.table import NOISE, ORACLE, cell_text, read_cells, run_cell, write_report
 from pegg.sim.trials import SCENARIOS, TrialResult
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     shipped = available_pretrained()
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="python -m pegg.sim.table",
         description="The paper's closed-loop table (static, dynamic, clutter) in simulation.",
     )
@@ -54,16 +63,31 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args.networks = [n for n in args.networks.split(",") if n]
     unknown = [n for n in args.networks if n != ORACLE and n not in shipped]
     if unknown:
-        parser.error(
+        raise ConfigError(
             f"--networks: {', '.join(unknown)} not shipped; expected {ORACLE} or one of: "
             f"{', '.join(shipped) or 'none'}"
         )
     args.scenarios = [s for s in args.scenarios.split(",") if s]
-    bad = [s for s in args.scenarios if s not in SCENARIOS]
+    bad = [s for s in args.scenarios if s not in SCENARIOS] or ([] if args.scenarios else [""])
     if bad:
-        parser.error(f"--scenarios: {', '.join(bad)}; expected some of {', '.join(SCENARIOS)}")
-    if args.trials < 1 or args.clutter_trials < 1:
-        parser.error("--trials and --clutter-trials must be at least 1")
+        raise ConfigError(f"--scenarios {','.join(bad)!r}: expected some of {', '.join(SCENARIOS)}")
+    for flag, value, least, what in (
+        ("--trials", args.trials, 1, "static / dynamic trials per cell"),
+        ("--clutter-trials", args.clutter_trials, 1, "clutter scenes per cell"),
+        ("--seed", args.seed, 0, "the trials' random seed"),
+        ("--objects", args.objects, 1, "objects per clutter scene"),
+        ("--size", args.size, MIN_CAMERA_SIZE, "the camera image's side in pixels"),
+        ("--threads", args.threads, 1, "torch CPU threads"),
+    ):
+        check_at_least(flag, value, least, what)
+    if problem := device_problem(args.device):
+        raise ConfigError(problem)
+    check_output_folder("--out", args.out)
+    if args.report_only and not read_cells(args.out):
+        raise ConfigError(
+            f"--report-only --out {args.out}: no cell files under {args.out / 'cells'}, "
+            "expected the cells of earlier trials (run without --report-only first)"
+        )
     return args
 
 
@@ -101,9 +125,11 @@ def run_cells(args: argparse.Namespace) -> None:
                 print(f"{network} noise {noise} {scenario}: {cell_text(cell)}", flush=True)
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if not args.report_only:
+        make_output_folder("--out", args.out)
         torch.set_num_threads(max(1, args.threads))
         run_cells(args)
     settings = (

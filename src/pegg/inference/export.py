@@ -52,6 +52,7 @@ from pegg.inference.runtimes import (
     openvino_model,
     require,
 )
+from pegg.native_stderr import held_native_stderr
 from pegg.provenance import pegg_version, sha256_of
 from pegg.scale import SCALE_KEY
 
@@ -251,7 +252,8 @@ def _embedded(path: Path) -> str | None:
             }
             return props.get(METADATA_KEY)
         ov = require("openvino", "reading an OpenVINO export")
-        model = ov.Core().read_model(str(path))
+        with held_native_stderr():
+            model = ov.Core().read_model(str(path))
         if not model.has_rt_info([METADATA_KEY]):
             return None
         return str(model.get_rt_info([METADATA_KEY]).value)

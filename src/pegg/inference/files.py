@@ -43,8 +43,16 @@ def staged_folder(out: Path, names: Sequence[str], force: bool = False) -> Itera
     """
     out = Path(out).expanduser()
     check_free(out, names, force)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as error:  # a read-only or special filesystem, a parent that is a file
+        if atomic.is_disk_full(error):
+            raise atomic.disk_full_error(out.parent, out.name, 0, at_least=True) from None
+        raise InputError(
+            f"--out {out}: cannot create a folder in {out.parent} ({error.strerror or error}); "
+            "expected a folder you can write"
+        ) from None
     try:
         os.chmod(staging, atomic.folder_mode())  # a new ``out`` gets the umask's mode, not 700
         yield staging
@@ -66,6 +74,7 @@ def staged_folder(out: Path, names: Sequence[str], force: bool = False) -> Itera
         if not atomic.is_disk_full(error):
             raise
         written = sum(p.stat().st_size for p in staging.rglob("*") if p.is_file())
+        written += error.needed if isinstance(error, atomic.DiskFull) else 0  # the file that failed
         raise atomic.disk_full_error(out.parent, out.name, written, at_least=True) from None
     finally:
         shutil.rmtree(staging, ignore_errors=True)

@@ -31,6 +31,7 @@ from torch import nn
 from pegg.encoding import MAP_NAMES
 from pegg.inference.errors import BackendUnavailable, InputError
 from pegg.models import GraspMaps
+from pegg.native_stderr import held_native_stderr
 
 __all__ = [
     "BACKENDS",
@@ -170,7 +171,7 @@ def openvino_model(net: nn.Module, input_size: int) -> Any:
     ``GraspMaps``' fields)."""
     ov = require("openvino", "OpenVINO conversion")
     x = _example(net, input_size)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), held_native_stderr():
         warnings.simplefilter("ignore")
         model = ov.convert_model(net.eval(), example_input=x, input=[(-1, *x.shape[1:])])
     model.inputs[0].get_tensor().set_names({INPUT_NAME})
@@ -250,8 +251,9 @@ class OpenVINORuntime(Runtime):
             raise InputError(f"openvino backend: device {device!r}; this backend runs on the CPU")
         self.device = "cpu"
         self.core = ov.Core()
+        self.source = str(model) if isinstance(model, (str, Path)) else None
         if isinstance(model, (str, Path)):
-            model = self.core.read_model(str(model))
+            model = self._openvino(self.core.read_model, "read it as a model", str(model))
         self.config: dict[str, Any] = {
             "INFERENCE_PRECISION_HINT": _OV_PRECISION[self.precision],
             "PERFORMANCE_HINT": "LATENCY",
@@ -264,15 +266,32 @@ class OpenVINORuntime(Runtime):
         self.model = model
         single = model.clone()
         single.reshape({0: [1, *self.input_shape]})
-        self.compiled = self.core.compile_model(single, "CPU", self.config)
+        self.compiled = self._openvino(
+            self.core.compile_model, "compile it for the CPU", single, "CPU", self.config
+        )
         self.request = self.compiled.create_infer_request()
         self.input = self.request.get_input_tensor(0).data
         self.names = [o.get_any_name() for o in self.compiled.outputs]
         self.batched: Any = None
 
+    def _openvino(self, call: Any, doing: str, *args: Any) -> Any:
+        """``call(*args)``, an OpenVINO call, with its C++ log lines held
+        (:func:`~pegg.inference.native_stderr.held_native_stderr`); its failure on a user's file
+        is an ``InputError`` naming the file."""
+        try:
+            with held_native_stderr():
+                return call(*args)
+        except RuntimeError as error:
+            if self.source is None:
+                raise
+            reason = str(error).strip().splitlines()[0] if str(error).strip() else "no reason"
+            raise InputError(f"{self.source}: OpenVINO cannot {doing} ({reason})") from error
+
     def _batched_request(self) -> Any:
         if self.batched is None:
-            self.batched = self.core.compile_model(self.model, "CPU", self.config)
+            self.batched = self._openvino(
+                self.core.compile_model, "compile it for the CPU", self.model, "CPU", self.config
+            )
         return self.batched.create_infer_request()
 
     def __call__(self, x: torch.Tensor | np.ndarray) -> GraspMaps:

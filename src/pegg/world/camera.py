@@ -13,9 +13,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
 from pegg.camera import PinholeCamera
+from pegg.native_stderr import held_native_stderr
+
+with held_native_stderr():  # the first import prints "pybullet build time: ..." on stderr
+    import pybullet as p
 
 __all__ = [
     "RENDERER_AXIS_SHIFT",

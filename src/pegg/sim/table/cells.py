@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from pegg.errors import DataError
 from pegg.inference import GraspPredictor
 from pegg.models.shipped import pretrained
 from pegg.sim.config import SimConfig
@@ -47,11 +48,21 @@ def cell_path(out: Path, network: str, noise: str, scenario: str) -> Path:
 
 def read_cell(path: Path) -> Cell:
     """A cell file (``<network>__<noise>__<scenario>.csv``, one ``TrialResult`` row per trial)."""
-    network, noise, scenario = path.stem.split("__")
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    attempts = sum(int(r["attempts"]) for r in rows)
-    return Cell(network, noise, scenario, len(rows), attempts, sum(int(r["cleared"]) for r in rows))
+    parts = path.stem.split("__")
+    if len(parts) != 3:
+        raise DataError(f"{path}: expected a cell file named <network>__<noise>__<scenario>.csv")
+    network, noise, scenario = parts
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        attempts = sum(int(r["attempts"]) for r in rows)
+        lifted = sum(int(r["cleared"]) for r in rows)
+    except (KeyError, TypeError, ValueError) as error:  # UnicodeDecodeError is a ValueError
+        raise DataError(
+            f"{path}: not a cell file of python -m pegg.sim.table ({type(error).__name__}: "
+            f"{error}); expected one trial per row with whole-number attempts and cleared"
+        ) from None
+    return Cell(network, noise, scenario, len(rows), attempts, lifted)
 
 
 def read_cells(out: Path) -> list[Cell]:

@@ -118,8 +118,8 @@ def write_chart(cells: Sequence[Cell], path: Path) -> Path:
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title("closed-loop grasping in simulation")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    with atomic.staged_file(path) as temp:  # the suffix stays .png: matplotlib writes by it
+        fig.savefig(temp, dpi=120)
     plt.close(fig)
     return path
 
