@@ -138,3 +138,29 @@ def test_predict_after_a_scale_warning_on_a_full_disk_is_one_line(tmp_path):
         assert status == 2 and len(lines) == 1, lines
         assert lines[0].startswith(f"pegg: disk full: {small}: no space left to write out, ")
         assert list(small.iterdir()) == []
+
+
+# --- export / predict output folders on other filesystems ---------------------------------------
+
+
+def test_an_out_linking_to_another_filesystem_is_filled_without_crossing_it(tmp_path):
+    from pegg.inference.files import staged_folder
+
+    with small_filesystem(tmp_path / "other", 256) as other:
+        (other / "models").mkdir()
+        link = tmp_path / "out"
+        link.symlink_to(other / "models")
+        with staged_folder(link, ["model.json"]) as staging:
+            (staging / "model.json").write_text("{}\n")
+        assert (other / "models" / "model.json").read_text() == "{}\n"
+        assert sorted(p.name for p in (other / "models").iterdir()) == ["model.json"]
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
+def test_an_out_where_no_folder_can_be_made_is_one_input_error():
+    from pegg.inference.errors import InputError
+    from pegg.inference.files import staged_folder
+
+    with pytest.raises(InputError, match=r"^--out /proc/pegg-out: cannot create a folder in /proc"):
+        with staged_folder(Path("/proc/pegg-out"), ["model.json"]):
+            pass

@@ -102,6 +102,14 @@ def test_an_unknown_network_is_refused_listing_the_choices(capsys, monkeypatch):
     )
 
 
+def test_no_network_is_one_line(tmp_path, capsys, monkeypatch):
+    line = _one_line(capsys, monkeypatch, ["--networks", ",", "--out", str(tmp_path)])
+    assert line.startswith(
+        "pegg: configuration error: --networks: no network given; expected oracle or"
+    )
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_report_only_without_cells_is_one_line_and_writes_nothing(tmp_path, capsys, monkeypatch):
     line = _one_line(capsys, monkeypatch, ["--report-only", "--out", str(tmp_path)])
     assert line == (
@@ -119,6 +127,7 @@ def test_report_only_without_cells_is_one_line_and_writes_nothing(tmp_path, caps
         (["--size", "8"], "--size 8: expected a whole number >= 32 (the camera image's side in"),
         (["--threads", "0"], "--threads 0: expected a whole number >= 1 (torch CPU threads)"),
         (["--scenarios", "static,fly"], "--scenarios 'fly': expected some of static, dynamic"),
+        (["--scenarios", ","], "--scenarios '': expected some of static, dynamic, clutter"),
     ],
 )
 def test_bad_flags_are_one_line_before_any_trial(tmp_path, capsys, monkeypatch, argv, line):

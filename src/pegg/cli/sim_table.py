@@ -62,14 +62,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     args.networks = [n for n in args.networks.split(",") if n]
     unknown = [n for n in args.networks if n != ORACLE and n not in shipped]
-    if unknown:
+    if unknown or not args.networks:
+        given = f"{', '.join(unknown)} not shipped" if unknown else "no network given"
         raise ConfigError(
-            f"--networks: {', '.join(unknown)} not shipped; expected {ORACLE} or one of: "
-            f"{', '.join(shipped) or 'none'}"
+            f"--networks: {given}; expected {ORACLE} or one of: {', '.join(shipped) or 'none'}"
         )
     args.scenarios = [s for s in args.scenarios.split(",") if s]
-    bad = [s for s in args.scenarios if s not in SCENARIOS] or ([] if args.scenarios else [""])
-    if bad:
+    bad = [s for s in args.scenarios if s not in SCENARIOS]
+    if bad or not args.scenarios:
         raise ConfigError(f"--scenarios {','.join(bad)!r}: expected some of {', '.join(SCENARIOS)}")
     for flag, value, least, what in (
         ("--trials", args.trials, 1, "static / dynamic trials per cell"),

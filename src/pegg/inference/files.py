@@ -39,13 +39,17 @@ def staged_folder(out: Path, names: Sequence[str], force: bool = False) -> Itera
 
     Checks ``out`` first (:func:`check_free`); when the ``with`` block ends without an error,
     the staged files move into ``out`` (created if needed; a new ``out`` appears in one
-    rename). On an error nothing in ``out`` changes and the staging folder is removed.
+    rename; an existing one holds the staging folder, so the moves never cross filesystems).
+    On an error nothing in ``out`` changes and the staging folder is removed.
     """
     out = Path(out).expanduser()
     check_free(out, names, force)
+    # staged on out's own filesystem, so every move is a rename: inside an existing out (which
+    # may be a symlink to, or the mount point of, another filesystem), else beside the new one
+    home = out if out.is_dir() else out.parent
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+        home.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=home))
     except OSError as error:  # a read-only or special filesystem, a parent that is a file
         if atomic.is_disk_full(error):
             raise atomic.disk_full_error(out.parent, out.name, 0, at_least=True) from None
