@@ -55,6 +55,7 @@ def _unwritable(flag: str, out: Path, error: OSError) -> InputError:
 
 def _disk_full(staging: Path, out: Path, error: OSError) -> Exception:
     written = sum(p.stat().st_size for p in staging.rglob("*") if p.is_file())
+    written += error.needed if isinstance(error, atomic.DiskFull) else 0  # the file that failed
     return atomic.disk_full_error(out.parent, out.name, written, at_least=True)
 
 
