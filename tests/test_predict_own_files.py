@@ -13,6 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+import torch
 from test_export import write_checkpoint
 
 from pegg.cli.export import main as export_main
@@ -163,6 +164,8 @@ BAD = [
     ("depth_size", "input error", "depth is 160x100 but left.png is 160x120"),
     ("min_distance", "input error", "--min-distance -3: expected input pixels >= 0"),
     ("no_scale", "input error", "records no training scale (metres per input pixel)"),
+    ("threshold_nan", "input error", "--threshold nan: expected a finite quality"),
+    ("threads_zero", "input error", "--threads 0: expected at least 1"),
 ]
 
 
@@ -196,6 +199,10 @@ def test_bad_input_is_one_line_and_nothing_is_written(
         extra[extra.index("5")] = "-3"
     elif case == "no_scale":
         extra = extra[:-2]
+    elif case == "threshold_nan":
+        extra[extra.index("-100")] = "nan"
+    elif case == "threads_zero":
+        extra += ["--threads", "0"]
     (dump / "intrinsics.json").write_text(json.dumps(intrinsics))
     with pytest.raises(SystemExit) as code:
         run(model, *argv, "--out", tmp_path / "out", extra=extra)
@@ -205,6 +212,17 @@ def test_bad_input_is_one_line_and_nothing_is_written(
     assert err.startswith(f"pegg: {kind}: ") and message in err, err
     assert not (tmp_path / "out").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a CUDA device")
+def test_a_cuda_device_without_one_is_one_line(model, tmp_path, capsys, one_line):
+    dump = write_dump(tmp_path / "d")
+    with pytest.raises(SystemExit) as code:
+        run(model, dump, "--device", "cuda", "--out", tmp_path / "out")
+    assert code.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "pegg: input error: --device cuda: no CUDA device here; use --device cpu", err
+    assert not (tmp_path / "out").exists()
 
 
 def test_out_on_another_filesystem_or_a_link_to_one_is_written(model, tmp_path, tmpfs):

@@ -95,6 +95,17 @@ class PredictionRequest:
             )
         if self.scale is not None and not self.scale > 0:
             raise InputError(f"--scale {self.scale:g}: expected metres per input pixel > 0")
+        if self.threshold is not None and not np.isfinite(self.threshold):
+            raise InputError(
+                f"--threshold {self.threshold}: expected a finite quality (default 0.2)"
+            )
+        if self.threads is not None and self.threads < 1:
+            raise InputError(f"--threads {self.threads}: expected at least 1")
+        if str(self.device).startswith("cuda"):
+            import torch
+
+            if not torch.cuda.is_available():
+                raise InputError(f"--device {self.device}: no CUDA device here; use --device cpu")
         if self.max_opening is not None and self.max_opening.metric and self.intrinsics is None:
             raise InputError(
                 f"--max-opening {self.max_opening.describe()}: a length in metres needs "
