@@ -1,9 +1,11 @@
 """Issue 23: the closed loop's cheaper paths give the full-frame answers, the tie rule is stable,
-and the simulator / evaluation default to the network's training depth."""
+the simulator / evaluation default to the network's training depth, the deploy-time rewrites
+keep the maps, and prefetched frames are the frames rendered in turn."""
 
 from __future__ import annotations
 
 import json
+import threading
 
 import numpy as np
 import pytest
@@ -12,7 +14,12 @@ import torch
 from pegg.control.tracking import GraspTracker
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess, postprocess_region
+from pegg.inference.folding import CascadedSPP, FusedGraspHeads, deploy_copy
 from pegg.inference.network import choose_depth, training_depth
+from pegg.models import build_model
+from pegg.models.blocks import SPP, GraspHeads
+from pegg.sim import GraspWorld, SimConfig
+from pegg.sim.prefetch import PrefetchedFrames
 
 
 def _bump(size: int, centre: tuple[float, float], height: float, sigma: float) -> np.ndarray:
@@ -106,3 +113,61 @@ def test_training_depth_of_a_checkpoint_is_its_runs_hydra_config(tmp_path):
     assert training_depth(ckpt) == "perfect"  # no config: the data default
     (run / ".hydra" / "config.yaml").write_text(json.dumps({"data": {"depth": "stereo"}}))
     assert training_depth(ckpt) == "stereo"
+
+
+# --- deploy-time rewrites (the ONNX / OpenVINO backends' network) --------------------------------
+
+
+@pytest.mark.parametrize("name", ["pegg", "ggcnn", "ggcnn2", "grconvnet"])
+def test_the_deploy_copy_has_one_head_convolution_and_the_original_maps(name):
+    torch.manual_seed(0)
+    net = build_model(name, in_channels=4).eval()
+    deployed = deploy_copy(net)
+    x = torch.rand(2, 4, 32, 32)
+    with torch.no_grad():
+        want, got = net(x), deployed(x)
+    for w, g in zip(want, got, strict=True):
+        torch.testing.assert_close(g, w, rtol=1e-5, atol=1e-5)
+    assert sum(isinstance(m, FusedGraspHeads) for m in deployed.modules()) == 1
+    assert not any(isinstance(m, GraspHeads) for m in deployed.modules())
+    assert any(isinstance(m, GraspHeads) for m in net.modules())  # the original is untouched
+
+
+def test_cascaded_spp_pools_give_exactly_the_spp_output():
+    spp = SPP((13, 9, 5))
+    x = torch.randn(2, 8, 28, 28)
+    cascaded = CascadedSPP(spp)
+    assert [p.kernel_size for p in cascaded.pools] == [5, 5, 5]
+    assert torch.equal(cascaded(x), spp(x))
+    uneven = SPP((3, 7))  # any odd sizes, in any order
+    assert torch.equal(CascadedSPP(uneven)(x), uneven(x))
+
+
+# --- rendering overlapped with the network ------------------------------------------------------
+
+
+def test_prefetched_frames_are_the_frames_rendered_in_turn_on_another_thread():
+    def renderer():
+        rng = np.random.default_rng(5)
+        return lambda: (rng.random(3), threading.get_ident())
+
+    in_turn = renderer()
+    want = [in_turn()[0] for _ in range(4)]
+    with PrefetchedFrames(renderer()) as frames:
+        got = [frames.next() for _ in range(4)]
+    for (frame, thread), expected in zip(got, want, strict=True):
+        np.testing.assert_array_equal(frame, expected)
+        assert thread != threading.get_ident()
+
+
+def test_prefetched_camera_frames_equal_the_simulator_s_own():
+    with GraspWorld(SimConfig(camera_size=48)) as world:
+        world.build(np.random.default_rng(0), 1)
+        rng = np.random.default_rng(1)
+        want = [world.observe(rng) for _ in range(2)]
+        rng = np.random.default_rng(1)
+        with PrefetchedFrames(lambda: world.observe(rng)) as frames:
+            got = [frames.next() for _ in range(2)]
+    for g, w in zip(got, want, strict=True):
+        for key in ("rgb", "depth", "segmentation", "T_world_camera"):
+            np.testing.assert_array_equal(g[key], w[key])

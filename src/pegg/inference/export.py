@@ -1,6 +1,7 @@
 """Export of a grasp network to ONNX or OpenVINO IR, with what its inputs must be.
 
-:func:`export_model` folds the BatchNorms (:func:`~pegg.inference.folding.fold_batchnorm`),
+:func:`export_model` rewrites the network for deployment (BatchNorms folded, heads fused, SPP
+pools cascaded: :func:`~pegg.inference.folding.deploy_copy`),
 exports the network for a square input of a given side (a multiple of the model's
 ``input_multiple``; the batch stays free), checks the exported graph against eager PyTorch on a
 random input, and writes into the output folder
@@ -41,7 +42,7 @@ from pegg.data.normalise import (
 from pegg.encoding import MAP_NAMES, OPENING_SCALE
 from pegg.inference.errors import InputError
 from pegg.inference.files import check_free, staged_folder
-from pegg.inference.folding import fold_batchnorm
+from pegg.inference.folding import deploy_copy
 from pegg.inference.network import Network, check_input_size, load_network
 from pegg.inference.runtimes import (
     OnnxRuntime,
@@ -169,7 +170,7 @@ def export_network(
             "export --format openvino --precision bf16 (or run the fp32 .onnx with OpenVINO "
             "in bf16)"
         )
-    folded = fold_batchnorm(network.net)
+    folded = deploy_copy(network.net)
     size, channels = network.input_size, channels_for(network.modality)
     with staged_folder(out, names, force) as staging:
         if fmt == "onnx":

@@ -1,4 +1,6 @@
-"""BatchNorm folding: a copy of a grasp network in which every convolution followed by a
+"""Deploy-time rewrites of a grasp network: BatchNorm folding and head fusion.
+
+BatchNorm folding: a copy of a grasp network in which every convolution followed by a
 BatchNorm computes both at once.
 
 In evaluation mode a ``BatchNorm2d`` after a convolution is an affine map per output channel,
@@ -6,16 +8,38 @@ In evaluation mode a ``BatchNorm2d`` after a convolution is an affine map per ou
 ``s = gamma / sqrt(var + eps)`` along its output channels and gives it the bias
 ``(bias - mean) * s + beta``. The BatchNorm becomes ``nn.Identity``, so module names (and what
 ``state_dict`` keys remain) are kept.
+
+Head fusion: the four ``in -> 1`` head convolutions of :class:`~pegg.models.blocks.GraspHeads`
+become one ``in -> 4`` convolution whose output channels are split into the four maps. The
+values are the same; a CPU backend runs one convolution with four output channels in about the
+time of one with a single channel (the vector units pad the output channels), so PEGG-Net's
+heads (3x3 over 64 channels at full resolution) cost a quarter as much.
+
+Cascaded pooling: the stride-1 "same" max-pools of an :class:`~pegg.models.blocks.SPP` run one
+after the other on the previous pool's output (a ``k`` pool of an ``m`` pool is the
+``k + m - 1`` pool, exactly: the maximum over a window clipped at the border), so pools 5, 9, 13
+cost three 5x5 pools (YOLOv5's SPPF).
 """
 
 from __future__ import annotations
 
 import copy
+from typing import cast
 
 import torch
 from torch import nn
 
-__all__ = ["fold_batchnorm", "fold_conv_bn"]
+from pegg.models import GraspMaps
+from pegg.models.blocks import SPP, GraspHeads
+
+__all__ = [
+    "CascadedSPP",
+    "FusedGraspHeads",
+    "deploy_copy",
+    "fold_batchnorm",
+    "fold_conv_bn",
+    "fuse_heads",
+]
 
 _CONVS = (nn.Conv2d, nn.ConvTranspose2d)
 
@@ -83,3 +107,62 @@ def fold_batchnorm(net: nn.Module) -> nn.Module:
             f"cannot be folded: {', '.join(left[:5])}"
         )
     return folded
+
+
+class FusedGraspHeads(nn.Module):
+    """:class:`GraspHeads` (in evaluation mode: no dropout) as one convolution ``in -> 4``
+    whose output channels are the maps in ``GraspMaps`` order."""
+
+    def __init__(self, heads: GraspHeads) -> None:
+        super().__init__()
+        convs = [cast(nn.Conv2d, heads.get_submodule(field)) for field in GraspMaps._fields]
+        self.conv = copy.deepcopy(convs[0])
+        with torch.no_grad():
+            self.conv.weight = nn.Parameter(torch.cat([c.weight for c in convs]))
+            self.conv.bias = nn.Parameter(torch.cat([cast(torch.Tensor, c.bias) for c in convs]))
+        self.conv.out_channels = len(convs)
+
+    def forward(self, x: torch.Tensor) -> GraspMaps:
+        return GraspMaps(*self.conv(x).split(1, dim=1))
+
+
+class CascadedSPP(nn.Module):
+    """:class:`SPP` with its pools run in cascade, smallest first, each on the previous one's
+    output; the same output (concatenated in the SPP's own order)."""
+
+    def __init__(self, spp: SPP) -> None:
+        super().__init__()
+        sizes = [int(cast(int, cast(nn.MaxPool2d, pool).kernel_size)) for pool in spp.pools]
+        self.order = sorted(range(len(sizes)), key=sizes.__getitem__)
+        steps, previous = [], 1
+        for k in sorted(sizes):
+            steps.append(k - previous + 1)
+            previous = k
+        self.pools = nn.ModuleList(nn.MaxPool2d(k, stride=1, padding=k // 2) for k in steps)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        pooled, y = [x] * len(self.pools), x
+        for index, pool in zip(self.order, self.pools, strict=True):
+            y = pool(y)
+            pooled[index] = y
+        return torch.cat([*pooled, x], dim=1)
+
+
+def _replace(net: nn.Module, kind: type[nn.Module], rewrite: type[nn.Module]) -> nn.Module:
+    for name, module in list(net.named_modules()):
+        if isinstance(module, kind):
+            parent, _, child = name.rpartition(".")
+            net.get_submodule(parent).add_module(child, rewrite(module))
+    return net
+
+
+def fuse_heads(net: nn.Module) -> nn.Module:
+    """``net`` (changed in place, in evaluation mode, and returned) with every
+    :class:`GraspHeads` replaced by its :class:`FusedGraspHeads`."""
+    return _replace(net.eval(), GraspHeads, FusedGraspHeads)
+
+
+def deploy_copy(net: nn.Module) -> nn.Module:
+    """The copy of ``net`` that the ONNX / OpenVINO backends and exports run: BatchNorms folded,
+    heads fused, SPP pools cascaded; the same maps as ``net`` in evaluation mode."""
+    return _replace(fuse_heads(fold_batchnorm(net)), SPP, CascadedSPP)

@@ -41,7 +41,7 @@ from pegg.geometry import Grasps
 from pegg.inference.crop import InputCrop
 from pegg.inference.errors import FrameSizeError, InputError
 from pegg.inference.export import find_exported, format_of, is_exported, read_metadata
-from pegg.inference.folding import fold_batchnorm
+from pegg.inference.folding import deploy_copy
 from pegg.inference.images import fill_depth_holes
 from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.network import Network, load_network
@@ -139,7 +139,8 @@ class GraspPredictor:
             (``.onnx``, OpenVINO ``.xml``, or the folder ``pegg-export`` wrote).
         backend: ``torch``, ``onnxruntime`` or ``openvino`` (default: ``torch`` for torch
             sources; ``onnxruntime`` for ``.onnx`` and ``openvino`` for ``.xml`` files). A torch
-            source runs on the other backends by converting it in memory (BatchNorm folded).
+            source runs on the other backends by converting it in memory (BatchNorm folded,
+            heads fused).
         precision: ``fp32`` or ``bf16`` (default: fp32; an export's own precision).
         device: ``cpu`` or ``cuda`` (torch and onnxruntime).
         threads: CPU threads of the onnxruntime/openvino runtime (``None``: its default; the
@@ -225,7 +226,7 @@ class GraspPredictor:
             assert isinstance(model, Network)
             return TorchRuntime(model.net, precision, device)
         if isinstance(model, Network):
-            folded = fold_batchnorm(model.net)
+            folded = deploy_copy(model.net)
             if backend == "onnxruntime":
                 graph = onnx_model(folded, model.input_size).SerializeToString()
                 return OnnxRuntime(graph, precision, device, threads)
