@@ -9,7 +9,11 @@ network, post-processing (angle, opening, Gaussian smoothing), detection (best p
 interleaved (each repeat times every run once) so that a busy CPU slows them alike; the medians
 over ``--repeats`` (after two warm-up frames) are reported, and ``x`` columns are the eager fp32
 time of the same model and size divided by the run's. ``other/net`` is the time of the three
-stages besides the network as a share of the network's.
+stages besides the network as a share of the network's. ``net cpu`` is the process CPU time of
+the network alone (``GraspPredictor.maps`` on the frame's input, interleaved likewise) and its
+``x`` the eager fp32 CPU time divided by it: the ratio that a busy CPU leaves alone.
+``--empty-call`` also times each backend's call of a network that only slices its input (the
+fixed cost of a call: copying the input in and the maps out), in CPU time.
 
 Agreement (whenever ``--images`` is given; PEGG-Net's weights from ``--ckpt``): the best grasp
 of each run on each held-out frame (a Jacquard-layout folder, e.g. ``pegg-synth --format
@@ -26,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import statistics
 import time
 from pathlib import Path
@@ -37,7 +42,7 @@ import torch
 from pegg.data.dataset import read_depth, read_rgb
 from pegg.detection import detect_grasps
 from pegg.geometry import angle_difference
-from pegg.inference import PREDICTION_STAGES, GraspPredictor, InputError
+from pegg.inference import PREDICTION_STAGES, GraspPredictor, InputError, runtimes
 from pegg.inference.network import DEPTHS, choose_depth
 from pegg.models import available_models, build_model
 
@@ -67,6 +72,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="depth image of the held-out frames (auto: the one --ckpt was trained on)",
     )
     parser.add_argument("--out", type=Path, help="also write the results as JSON")
+    parser.add_argument(
+        "--empty-call", action="store_true", help="also time each runtime's fixed cost per call"
+    )
     args = parser.parse_args(argv)
     if BASELINE not in args.runs:
         args.runs.insert(0, BASELINE)
@@ -122,20 +130,66 @@ def make_predictors(source, size: int, runs: list[str], args) -> dict[str, Grasp
 
 
 def time_runs(predictors: dict, frame, repeats: int) -> dict[str, dict[str, float]]:
-    """Median seconds per stage and end to end of each run, interleaved over repeats."""
+    """Median seconds per stage and end to end of each run, and the network's CPU seconds
+    (``net_cpu``), interleaved over repeats."""
     samples: dict[str, dict[str, list]] = {
-        run: {s: [] for s in (*PREDICTION_STAGES, "total")} for run in predictors
+        run: {s: [] for s in (*PREDICTION_STAGES, "total", "net_cpu")} for run in predictors
     }
+    x = next(iter(predictors.values())).prepare(*frame)[0]
     for i in range(repeats + 2):
         for run, predictor in predictors.items():
             t0 = time.perf_counter()
             result = predictor.predict(*frame)
             total = time.perf_counter() - t0
+            c0 = time.process_time()
+            predictor.maps(x)
+            cpu = time.process_time() - c0
             if i >= 2:
                 for stage in PREDICTION_STAGES:
                     samples[run][stage].append(result.timings[stage])
                 samples[run]["total"].append(total)
+                samples[run]["net_cpu"].append(cpu)
     return {run: {s: statistics.median(v) for s, v in st.items()} for run, st in samples.items()}
+
+
+class SlicingNetwork(torch.nn.Module):
+    """A 'network' whose four maps are its first input channel plus 0, 1, 2, 3: the least work
+    a runtime call can do (the fixed cost of ``--empty-call``)."""
+
+    in_channels = 4
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        first = x[:, :1]
+        return first, first + 1, first + 2, first + 3
+
+
+def empty_calls(sizes: list[int], runs: list[str], args) -> None:
+    """Median CPU ms of one call of each backend's runtime on :class:`SlicingNetwork`."""
+    print("\nempty call (CPU ms per call of a network that only slices its input)")
+    print(f"  {'size':<6}" + "".join(f"{run:>18}" for run in runs))
+    net = SlicingNetwork()
+    for size in sizes:
+        calls = {}
+        for run in runs:
+            backend, precision = run.split(":")
+            if backend == "torch":
+                calls[run] = runtimes.TorchRuntime(net, precision, args.device)
+            elif backend == "onnxruntime" and precision == "fp32":
+                graph = runtimes.onnx_model(net, size).SerializeToString()
+                calls[run] = runtimes.OnnxRuntime(graph, precision, args.device, args.threads)
+            elif backend == "openvino":
+                model = runtimes.openvino_model(net, size)
+                calls[run] = runtimes.OpenVINORuntime(model, precision, "cpu", args.threads)
+        x = torch.rand(1, 4, size, size)
+        cpu: dict[str, list[float]] = {run: [] for run in calls}
+        for i in range(2 + 5 * args.repeats):
+            for run, call in calls.items():
+                c0 = time.process_time()
+                call(x)
+                if i >= 2:
+                    cpu[run].append(time.process_time() - c0)
+        cells = (f"{1e3 * statistics.median(cpu[r]):.3f}" if r in cpu else "-" for r in runs)
+        print(f"  {size:<6}" + "".join(f"{c:>18}" for c in cells))
 
 
 def same_grasp(a, b) -> bool:
@@ -179,7 +233,8 @@ def print_table(model: str, size: int, stats: dict, shares: dict) -> None:
     base = stats[BASELINE]
     print(
         f"  {'run':<17}{'input':>7}{'network':>9}{'x':>6}{'post':>7}{'detect':>7}"
-        f"{'total':>9}{'x':>6}{'other/net':>10}{'agree':>8}{'agree tie':>10}   (ms)"
+        f"{'total':>9}{'x':>6}{'other/net':>10}{'net cpu':>9}{'x':>6}{'agree':>8}{'agree tie':>10}"
+        "   (ms)"
     )
     for run, s in stats.items():
         other = s["input"] + s["postprocess"] + s["detect"]
@@ -188,7 +243,8 @@ def print_table(model: str, size: int, stats: dict, shares: dict) -> None:
             f"  {run:<17}{1e3 * s['input']:>7.2f}{1e3 * s['network']:>9.2f}"
             f"{base['network'] / s['network']:>6.1f}{1e3 * s['postprocess']:>7.2f}"
             f"{1e3 * s['detect']:>7.2f}{1e3 * s['total']:>9.2f}{base['total'] / s['total']:>6.1f}"
-            f"{100 * other / s['network']:>9.1f}%{plain:>8}{tied:>10}"
+            f"{100 * other / s['network']:>9.1f}%{1e3 * s['net_cpu']:>9.2f}"
+            f"{base['net_cpu'] / s['net_cpu']:>6.1f}{plain:>8}{tied:>10}"
         )
 
 
@@ -207,7 +263,7 @@ def main(argv: list[str] | None = None) -> None:
     print(
         f"GraspPredictor, RGB-D frame {timing_frame[1].shape[1]}x{timing_frame[1].shape[0]}, "
         f"{args.threads} thread(s), device {args.device}, median of {args.repeats} frames; "
-        f"PEGG-Net weights: {args.ckpt or 'random'}"
+        f"PEGG-Net weights: {args.ckpt or 'random'}; load average {os.getloadavg()[0]:.1f}"
     )
     results = []
     for model in args.models:
@@ -231,10 +287,14 @@ def main(argv: list[str] | None = None) -> None:
                         **{f"{k}_ms": 1e3 * v for k, v in s.items()},
                         "network_speedup": stats[BASELINE]["network"] / s["network"],
                         "total_speedup": stats[BASELINE]["total"] / s["total"],
+                        "network_cpu_speedup": stats[BASELINE]["net_cpu"] / s["net_cpu"],
                         "agreement": shares.get(run, (None, None))[0],
                         "agreement_tie_rule": shares.get(run, (None, None))[1],
                     }
                 )
+    if args.empty_call:
+        empty_calls(args.sizes, args.runs, args)
+    print(f"\nload average {os.getloadavg()[0]:.1f} at the end")
     if args.out:
         args.out.write_text(
             json.dumps(
