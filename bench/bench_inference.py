@@ -206,7 +206,7 @@ def best_grasps(predictor: GraspPredictor, frames, ties: tuple[float, ...]) -> l
     out: list[list] = [[] for _ in ties]
     for frame in frames:
         p = predictor.predict(*frame)
-        maps = (p.quality[None], p.angle[None], p.opening[None])
+        maps = (p.quality[None], p.angle[None], p.opening_px[None])
         for found, tie in zip(out, ties, strict=True):
             found.append(detect_grasps(*maps, tie_tolerance=tie)[0])
     return out
