@@ -108,6 +108,17 @@ def test_folding_leaves_the_original_network_untouched():
     assert all(torch.equal(before[k], v) for k, v in net.state_dict().items())
 
 
+def test_openvino_finds_each_map_when_the_static_shape_merges_output_names():
+    # GG-CNN's output crop folds away at 96 px, giving each output port several tensor names
+    # (as a model exported before the heads were fused has)
+    net = build_model("ggcnn", in_channels=4).eval()
+    runtime = runtimes.OpenVINORuntime(runtimes.openvino_model(fold_batchnorm(net), 96), "fp32")
+    assert all(len(port.get_names()) > 1 for port in runtime.compiled.outputs)
+    x = random_input(size=96, batch=1)
+    with torch.no_grad():
+        assert max_error(runtime(x), net(x)) < 1e-5
+
+
 def test_a_batchnorm_without_a_convolution_before_it_is_refused():
     net = nn.Sequential(nn.ReLU(), nn.BatchNorm2d(3))
     with pytest.raises(ValueError, match="do not follow a convolution"):

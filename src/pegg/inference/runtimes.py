@@ -85,6 +85,13 @@ def _maps(outputs: Any) -> GraspMaps:
     )
 
 
+def _map_name(port: Any) -> str:
+    """The ``GraspMaps`` field an OpenVINO output port carries (compiling for a static shape
+    can merge tensors, so a port may have several names; the field's is one of them)."""
+    names = set(port.get_names()) & set(MAP_NAMES)
+    return names.pop() if len(names) == 1 else str(port.get_any_name())
+
+
 class Runtime:
     """Base of the backends: ``runtime(x) -> GraspMaps``; ``backend``, ``precision``, ``device``
     say what runs, ``input_shape`` the ``(C, S, S)`` an exported graph takes (``None``: any)."""
@@ -271,7 +278,7 @@ class OpenVINORuntime(Runtime):
         self.compiled = self.core.compile_model(single, "CPU", self.config)
         self.request = self.compiled.create_infer_request()
         self.input = self.request.get_input_tensor(0).data
-        self.names = [o.get_any_name() for o in self.compiled.outputs]
+        self.names = [_map_name(o) for o in self.compiled.outputs]
         self.batched: Any = None
 
     def _batched_request(self) -> Any:
@@ -289,7 +296,7 @@ class OpenVINORuntime(Runtime):
             request = self._batched_request()
             request.infer({0: x})
         by_name = {
-            o.get_any_name(): request.get_output_tensor(i).data
+            _map_name(o): request.get_output_tensor(i).data
             for i, o in enumerate(request.model_outputs)
         }
         return _maps([np.array(by_name[name]) for name in MAP_NAMES])
