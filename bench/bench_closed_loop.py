@@ -8,16 +8,18 @@ tracked), tracking (peak detection and the choice of grasp), control (world tran
 The gripper holds still above a one-object scene, so every cycle does the same work. The
 network runs with each of ``--threads`` inference threads and the tracker's window, and with
 the first thread count over the whole frame: all interleaved cycle by cycle so that a busy CPU
-slows them alike. ``cpu ms`` is the process CPU time of a cycle without rendering (what the
-cycle costs when it has the cores to itself; all threads summed), ``cpu / threads`` that divided
-by the inference threads (a lower bound of the wall time on idle cores), ``busiest thread``
-the CPU time of the thread that worked most in the cycle (Linux ``schedstat``; OpenVINO's
-threads spin while they wait for each other, so on idle cores this is about the cycle's wall
-time). ``render cpu`` is the CPU time of rendering a frame. Then the windowed
-runs go round again with rendering overlapped (:class:`pegg.sim.prefetch.PrefetchedFrames`:
-the next frame rendered on a second thread while the network runs; one cycle of sensing
-delay): ``overlapped wall`` is their wall time per cycle, rendering included. ``--oracle`` adds
-a row for the simulated labeller in place of the network.
+slows them alike (runs with more threads last in each round: OpenVINO's idle workers spin for
+a while after a call and slow the run that follows). ``cpu ms`` is the process CPU time of a
+cycle without rendering (what the cycle costs when it has the cores to itself; all threads
+summed), ``cpu / threads`` that divided by the inference threads (a lower bound of the wall
+time on idle cores), ``busiest thread`` the CPU time of the thread that worked most in the
+cycle (Linux ``schedstat``; OpenVINO's threads spin while they wait for each other, so on idle
+cores this is about the cycle's wall time). ``render cpu`` is the CPU time of rendering a
+frame. Then the windowed runs go round again with rendering overlapped
+(:class:`pegg.sim.prefetch.PrefetchedFrames`: the next frame rendered on a second thread while
+the network runs; one cycle of sensing delay): ``overlapped wall`` is their wall time per
+cycle, rendering included. ``--oracle`` adds a row for the simulated labeller in place of
+the network.
 
     python bench/bench_closed_loop.py [--size 224] [--camera 224] [--cycles 30] [--ckpt PATH]
     python bench/bench_closed_loop.py --ckpt pretrained:sim_pegg_rgbd --size 224 \
@@ -232,8 +234,12 @@ def main() -> None:
             f"closed-loop cycle, camera {args.camera} px, {network}, window {args.window} px, "
             f"{args.cycles} cycles; load average {os.getloadavg()[0]:.1f}"
         )
-        graspers = windowed | {f"full, {first} thr": grasper_for(args, world, False, None, first)}
-        threads = dict(zip(graspers, [*args.threads, first], strict=True))
+        # the full-frame run right after the first windowed one: an OpenVINO run with more
+        # threads leaves its workers spinning for a while after each call, slowing what follows
+        full = {f"full, {first} thr": grasper_for(args, world, False, None, first)}
+        names = list(windowed)
+        graspers = {names[0]: windowed[names[0]]} | full | {n: windowed[n] for n in names[1:]}
+        threads = dict(zip(graspers, [first, first, *args.threads[1:]], strict=True))
         times = time_cycles(world, graspers, args.cycles)
         report(network, times, threads, time_overlapped(world, windowed, args.cycles))
         print(f"  load average {os.getloadavg()[0]:.1f} at the end")
