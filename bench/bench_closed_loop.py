@@ -219,7 +219,7 @@ def main() -> None:
     args = parser.parse_args()
     first = args.threads[0]
     torch.set_num_threads(first)
-    cv2.setNumThreads(first)
+    cv2.setNumThreads(1)  # OpenCV's pool beside OpenVINO's threads: 25 ms post-processing at 2
     config = SimConfig(camera_size=args.camera)
     with GraspWorld(config) as world:
         world.build(np.random.default_rng(0), 1)
