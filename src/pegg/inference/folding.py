@@ -1,4 +1,4 @@
-"""Deploy-time rewrites of a grasp network: BatchNorm folding and head fusion.
+"""Deploy-time rewrites of a grasp network: BatchNorm folding, head fusion, cascaded pooling.
 
 BatchNorm folding: a copy of a grasp network in which every convolution followed by a
 BatchNorm computes both at once.
