@@ -66,7 +66,9 @@ def jacquard_root(tmp_path_factory):
     return root
 
 
-def run_eval(tmp_path, root, input_size, *overrides):
+def run_eval(tmp_path, root, input_size, *overrides, pictures=1, submission=True):
+    """``evaluate`` of the blob network at ``input_size`` on ``root`` (Jacquard layout) into
+    ``tmp_path/eval``: ``pictures`` pictures, the Jacquard submission file if ``submission``."""
     ckpt = tmp_path / "blob.ckpt"
     module = GraspModule({"name": "blob", "in_channels": 4}, input_size=input_size)
     save_checkpoint(module, ckpt, overwrite=True)
@@ -79,8 +81,8 @@ def run_eval(tmp_path, root, input_size, *overrides):
                 f"data.root={root}",
                 "data.num_workers=0",
                 f"paths.output_dir={tmp_path / 'eval'}",
-                "num_pictures=1",
-                "jacquard_output=true",
+                f"num_pictures={pictures}",
+                f"jacquard_output={str(submission).lower()}",
                 *overrides,
             ],
         )

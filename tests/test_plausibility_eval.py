@@ -10,16 +10,13 @@ import json
 import cv2
 import numpy as np
 import pytest
+import test_jacquard_output as jacquard_output
 from datasets_fixtures import make_jacquard
-from hydra import compose, initialize_config_dir
 from test_jacquard_output import SIDE, BlobNet  # noqa: F401  (the network with a known grasp)
 
-from pegg.cli.common import CONFIG_DIR
 from pegg.data.scenes import mask_path, scene_truth
-from pegg.evaluation import CSV_FIELDS, evaluate
+from pegg.evaluation import CSV_FIELDS
 from pegg.models import registry
-from pegg.training.checkpoint import save_checkpoint
-from pegg.training.module import GraspModule
 
 # BlobNet's best grasp in a 96 px image: centre (36, 48), 30 degrees, opening 24 px; its
 # jaw ends lie at (36, 48) +- 12 (-sin 30, cos 30) = (30, 58.4) and (42, 37.6). Depth there is
@@ -55,22 +52,7 @@ def masked_root(tmp_path_factory):
 
 
 def run_eval(tmp_path, root, input_size: int) -> tuple[dict, list[dict]]:
-    ckpt = tmp_path / "blob.ckpt"
-    module = GraspModule({"name": "blob", "in_channels": 4}, input_size=input_size)
-    save_checkpoint(module, ckpt, overwrite=True)
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        cfg = compose(
-            "eval",
-            [
-                f"ckpt_path={ckpt}",
-                "data=jacquard",
-                f"data.root={root}",
-                "data.num_workers=0",
-                f"paths.output_dir={tmp_path / 'eval'}",
-                "num_pictures=0",
-            ],
-        )
-    summary = evaluate(cfg)
+    summary = jacquard_output.run_eval(tmp_path, root, input_size, pictures=0, submission=False)
     with open(tmp_path / "eval" / "results.csv") as f:
         return summary, list(csv.DictReader(f))
 
