@@ -95,6 +95,37 @@ def test_depth_kind_selects_perfect_or_stereo_files(jacquard_root):
     assert perfect[0, 0] == pytest.approx(1.001, abs=1e-4)  # rows 0 and 1 of 1 + 0.002 * row
 
 
+def test_stereo_holes_are_filled_as_inference_fills_them(tmp_path):
+    # A stereo image with a 6x6 hole (zeros) and a NaN pixel in a ramp: the loader's view has no
+    # hole left, the filled values lie within the ramp's range around the hole, and it is exactly
+    # what the predictor's fill gives (one rule); the hole-free perfect depth is untouched.
+    from pegg.inference.images import fill_depth_holes
+
+    ramp = (0.5 + 0.004 * np.mgrid[:48, :48][1]).astype(np.float32)
+    paths = write_jacquard_sample(
+        tmp_path, "p", "o", 0, [jacquard_line(24, 24, 0, 12, 4)], 48, ramp
+    )
+    holed = ramp + 0.01
+    holed[20:26, 10:16] = 0.0
+    holed[5, 40] = np.nan
+    assert cv2.imwrite(str(paths["stereo"]), holed)
+    stereo = JacquardDataset(tmp_path, input_size=48, depth="stereo").load_depth(0)
+    assert np.isfinite(stereo).all() and stereo.min() > 0.5
+    hole = stereo[20:26, 10:16]
+    assert hole.min() >= 0.01 + 0.5 + 0.004 * 9 - 1e-4 and hole.max() <= 0.51 + 0.004 * 16 + 1e-4
+    np.testing.assert_array_equal(stereo, fill_depth_holes(holed))
+    perfect = JacquardDataset(tmp_path, input_size=48, depth="perfect").load_depth(0)
+    np.testing.assert_array_equal(perfect, ramp)
+
+
+def test_depth_without_a_valid_pixel_names_the_file(tmp_path):
+    paths = write_jacquard_sample(tmp_path, "p", "o", 0, [jacquard_line(24, 24, 0, 12, 4)], 48)
+    assert cv2.imwrite(str(paths["stereo"]), np.zeros((48, 48), np.float32))
+    dataset = JacquardDataset(tmp_path, input_size=48, depth="stereo")
+    with pytest.raises(DataError, match=r"0_o_stereo_depth\.tiff: the depth image has no valid"):
+        dataset.load_depth(0)
+
+
 def test_limit_keeps_the_first_sorted_samples(jacquard_root):
     dataset = JacquardDataset(jacquard_root, input_size=32, limit=2)
     assert [s.name for s in dataset.samples] == ["0_obj0", "1_obj0"]

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, overload
 
-import cv2
 import numpy as np
 from PIL import Image
 from tqdm.auto import tqdm
@@ -47,6 +46,7 @@ from pegg.data.dataset import (
     read_rgb,
 )
 from pegg.data.files import read_text, write_atomically
+from pegg.data.holes import inpaint_holes
 from pegg.data.manifest import check_complete
 from pegg.data.normalise import needs_depth
 from pegg.errors import DataError
@@ -65,7 +65,6 @@ __all__ = [
     "derived_source",
     "find_cornell_samples",
     "first_cornell_image",
-    "inpaint_holes",
     "pcd_to_depth",
     "prepare_cornell_depth",
     "read_cornell_grasps",
@@ -272,18 +271,6 @@ def _check_pcd_header(path: Path, header: dict[str, list[str]]) -> PointCloud:
     if len(counts) != len(fields):
         raise DataError(f"{path}: COUNT has {len(counts)} entries for {len(fields)} FIELDS")
     return PointCloud(fields, counts, np.zeros((0, sum(counts))))
-
-
-def inpaint_holes(depth: np.ndarray) -> np.ndarray:
-    """Fill the zero pixels (holes) of a depth image ``(H, W)`` with OpenCV's Navier-Stokes
-    inpainting (radius 1) on a 1-pixel-padded copy scaled to [-1, 1], as the lineage does."""
-    padded = cv2.copyMakeBorder(depth.astype(np.float32), 1, 1, 1, 1, cv2.BORDER_DEFAULT)
-    mask = (padded == 0).astype(np.uint8)
-    scale = float(np.abs(padded).max())
-    if scale == 0:
-        raise ValueError("depth image has no valid (non-zero) pixel to inpaint from")
-    filled = cv2.inpaint((padded / scale).astype(np.float32), mask, 1, cv2.INPAINT_NS)
-    return (filled[1:-1, 1:-1] * scale).astype(np.float32)
 
 
 def pcd_to_depth(path: Path | str, shape: tuple[int, int] = (480, 640)) -> np.ndarray:

@@ -24,6 +24,7 @@ from pegg.data.dataset import (
     check_fits,
     png_size,
     read_depth,
+    read_filled_depth,
     read_rgb,
     resize_square,
 )
@@ -286,7 +287,7 @@ class JacquardDataset(GraspDataset[JacquardSample]):
         if rgb:
             images[sample.rgb_path] = read_rgb(sample.rgb_path)
         if depth:
-            images[sample.depth_path] = read_depth(sample.depth_path)
+            images[sample.depth_path] = read_filled_depth(sample.depth_path)
         sides = {path: image.shape[:2] for path, image in images.items()}
         first_path, (height, width) = next(iter(sides.items()))
         for path, shape in sides.items():

@@ -72,8 +72,9 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-FORMAT_VERSION = 2
-"""Layout version of the prepared folder; a folder of another version is rebuilt."""
+FORMAT_VERSION = 3
+"""Layout version of the prepared folder; a folder of another version is rebuilt (3: depth holes
+filled, :mod:`pegg.data.holes`)."""
 
 PREPARED_MANIFEST = "manifest.json"
 """File name of a prepared dataset's manifest, written last (a ``pegg-synth`` dataset's is

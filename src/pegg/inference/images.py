@@ -4,8 +4,8 @@ depth holes.
 - Colour: PNG or JPG, any bit depth OpenCV reads, returned as ``(H, W, 3)`` uint8 RGB.
 - Depth: a float TIFF (metres), a 16-bit PNG (integer units: give ``depth_scale``, metres per
   unit, e.g. ``0.001`` for millimetres) or an NPY array (float: metres; integers: as PNG).
-  ``depth_scale`` multiplies any depth. Holes (zero, negative, NaN, inf) are filled with the
-  inpainting the Cornell loader uses (``pegg.data.cornell.inpaint_holes``).
+  ``depth_scale`` multiplies any depth. Holes (zero, negative, NaN, inf) are filled by the
+  rule the training loaders use too (:mod:`pegg.data.holes`).
 - Pairs in a folder are matched by name: ``NAME.png`` (or ``.jpg``, ``.jpeg``, or
   ``NAME_color`` / ``_colour`` / ``_rgb`` with those suffixes) with ``NAME_depth.tiff`` (or
   ``.tif``, ``.npy``, ``.png``); a RealSense-style dump ``color.png`` + ``depth.png`` is the
@@ -21,8 +21,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pegg.data.cornell import inpaint_holes
 from pegg.data.files import imread_quietly
+from pegg.data.holes import fill_holes
 from pegg.data.normalise import needs_depth, needs_rgb
 from pegg.inference.errors import InputError
 
@@ -95,14 +95,12 @@ def _read_depth_raw(path: Path) -> np.ndarray:
 
 
 def fill_depth_holes(depth: np.ndarray, path: Path | str = "depth") -> np.ndarray:
-    """``depth`` (metres) with its holes (zero, negative, NaN, inf) inpainted."""
-    depth = np.asarray(depth, dtype=np.float32)
-    valid = np.isfinite(depth) & (depth > 0)
-    if not valid.any():
-        raise InputError(f"{path}: the depth image has no valid (positive) pixel")
-    if valid.all():
-        return depth
-    return inpaint_holes(np.where(valid, depth, 0.0).astype(np.float32))
+    """``depth`` (metres) with its holes (zero, negative, NaN, inf) inpainted by the one rule
+    training uses too (:func:`pegg.data.holes.fill_holes`)."""
+    try:
+        return fill_holes(depth)
+    except ValueError:
+        raise InputError(f"{path}: the depth image has no valid (positive) pixel") from None
 
 
 def read_depth_metres(
