@@ -86,3 +86,20 @@ def test_build_loss_rejects_unknown_kind_and_options():
         build_loss("l1")
     with pytest.raises(ValueError, match="unknown option.*reduction"):
         build_loss("mse", reduction="sum")
+
+
+def test_map_weights_scale_their_terms_in_the_total_only():
+    # opening weight 10, cos weight 0: 0.125 + 0 * 1.5 + 0 + 10 * 0.8125; terms stay unweighted
+    total, terms = build_loss("smooth_l1", weights={"opening": 10, "cos": 0})(*_case())
+    assert total.item() == pytest.approx(0.125 + 8.125, abs=1e-5)
+    assert terms["opening"].item() == pytest.approx(0.8125, abs=1e-6)
+    assert terms["cos"].item() == pytest.approx(1.5, abs=1e-6)
+
+
+def test_map_weights_name_known_maps_and_non_negative_numbers():
+    with pytest.raises(ValueError, match=r"unknown map\(s\) 'width'; expected some of: quality"):
+        build_loss("mse", weights={"width": 2.0})
+    with pytest.raises(ValueError, match=r"expected finite numbers >= 0"):
+        build_loss("mse", weights={"opening": -1.0})
+    with pytest.raises(ValueError, match=r"expected finite numbers >= 0"):
+        build_loss("mse", weights={"opening": float("nan")})
