@@ -21,12 +21,17 @@ from pegg.cli.predict import main
 
 H, W = 120, 160
 K = {"fx": 100.0, "fy": 100.0, "cx": 79.5, "cy": 59.5, "width": W, "height": H}
-ARGS = ["--threshold", "-100", "--min-distance", "5", "--quiet", "--scale", "0.005"]
+# A random network finds peaks anywhere, most on the bare table: the jaw check would drop those
+# (tested on its own below), so the other tests keep the network's grasps.
+ARGS = [
+    "--threshold", "-100", "--min-distance", "5", "--quiet", "--scale", "0.005", "--no-jaw-check"
+]  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def model(tmp_path_factory):
     path = tmp_path_factory.mktemp("model") / "tiny.ckpt"
+    torch.manual_seed(0)  # the same weights whatever ran before (some give no interior peak)
     write_checkpoint(path, name="ggcnn2", modality="rgbd", size=32)
     return path
 
@@ -137,6 +142,37 @@ def test_fewer_grasps_than_top_k_says_which_filter_removed_how_many(model, tmp_p
     assert "at or below --threshold 0.99" in line
 
 
+def test_the_jaw_check_keeps_grasps_on_the_object_with_both_fingers_beside_it(model, tmp_path):
+    # a grid of 30 mm boxes of 8 x 8 px (46 mm at their tops, 0.57 m) 20 px apart on the table
+    # at 0.6 m: by default (the jaw check on) every grasp is centred on a box, both jaw ends lie
+    # off every box and the opening fits the gripper; the random network's own grasps do not
+    dump = write_dump(tmp_path / "d")
+    metres = np.full((H, W), 0.6)
+    for top in range(16, H - 16, 20):
+        for left in range(16, W - 16, 20):
+            metres[top : top + 8, left : left + 8] = 0.57
+    cv2.imwrite(str(dump / "depth.png"), np.round(metres * 1000).astype(np.uint16))
+    on_box = metres < 0.59
+
+    def grasps(out: str, extra: list) -> list[dict]:
+        assert run(model, dump, *metric_args(dump), "--out", tmp_path / out, extra=extra) == 0
+        return json.loads((tmp_path / out / "d.json").read_text())["grasps"]
+
+    def fits(g: dict) -> bool:
+        row, col, half = g["row"], g["col"], g["opening_px"] / 2
+        axis = np.array([-np.sin(g["angle_rad"]), np.cos(g["angle_rad"])])
+        ends = [np.array([row, col]) + s * half * axis for s in (1, -1)]
+        off = [
+            not (0 <= round(r) < H and 0 <= round(c) < W and on_box[round(r), round(c)])
+            for r, c in ends
+        ]
+        return bool(on_box[round(row), round(col)] and all(off) and g["opening_m"] <= 0.085)
+
+    checked = grasps("checked", [a for a in ARGS if a != "--no-jaw-check"])
+    assert len(checked) == 5 and all(fits(g) for g in checked)
+    assert not all(fits(g) for g in grasps("unchecked", ARGS))
+
+
 def test_without_intrinsics_one_warning_line_says_what_is_lost(model, tmp_path, capsys):
     dump = write_dump(tmp_path / "d")
     assert run(model, dump, "--depth-scale", 0.001, "--out", tmp_path / "o") == 0
@@ -198,7 +234,8 @@ def test_bad_input_is_one_line_and_nothing_is_written(
     elif case == "min_distance":
         extra[extra.index("5")] = "-3"
     elif case == "no_scale":
-        extra = extra[:-2]
+        at = extra.index("--scale")
+        extra = extra[:at] + extra[at + 2 :]
     elif case == "threshold_nan":
         extra[extra.index("-100")] = "nan"
     elif case == "threads_zero":
@@ -274,3 +311,9 @@ def test_the_census_counts_each_filter_on_a_hand_made_quality_map():
         "0.2; 1 within the border band (20 px)"
     )
     assert shortfall_line("a", 5, 5, census, settings) is None
+    jaws = shortfall_line("a", 0, 5, census | {"jaws_not_raised": 2, "jaws_blocked": 3}, settings)
+    assert jaws is not None and jaws.endswith(
+        "; 2 centred where the depth rises nothing off the plane; 3 with no room for a finger "
+        "beside the object within the gripper's reach (--no-jaw-check keeps the network's "
+        "openings)"
+    )

@@ -111,7 +111,7 @@ def test_the_table_has_every_set_network_and_path_with_rates_in_0_1(benchmark):
     _, run, _ = benchmark
     summary = _read(run / "summary.csv")
     rows = {(r["set"], r["network"], r["path"]) for r in summary}
-    expected = {(s, NETWORK, p) for s in SETS for p in ("metric", "crop")}
+    expected = {(s, NETWORK, p) for s in SETS for p in ("metric", "metric_unchecked", "crop")}
     assert rows == expected | {(s, "oracle", "masks") for s in SETS}
     for r in summary:
         assert int(r["frames"]) == SCENES
@@ -121,12 +121,16 @@ def test_the_table_has_every_set_network_and_path_with_rates_in_0_1(benchmark):
     assert f"| {NETWORK} | metric |" in table and f"| {NETWORK} | crop |" in table
     assert "| oracle | masks |" in table
     assert (run / "results.png").read_bytes()[:4] == b"\x89PNG"
-    assert len(_read(run / "results.csv")) == len(SETS) * SCENES * 3
+    assert f"| {NETWORK} | metric_unchecked |" in table
+    assert len(_read(run / "results.csv")) == len(SETS) * SCENES * 4  # 3 paths and the oracle
 
 
-def _direct_scores(predictor: GraspPredictor, root) -> dict[str, tuple[bool, float]]:
+def _direct_scores(
+    predictor: GraspPredictor, root, jaws: bool = True
+) -> dict[str, tuple[bool, float]]:
     """Per scene of a set: the best grasp plausible and the top-5 plausible share, computed from
-    the files and the predictor alone (not through pegg.transfer)."""
+    the files and the predictor alone (not through pegg.transfer), with or without the jaw
+    check."""
     camera = json.loads((root / "camera.json").read_text())
     scores = {}
     for label, scene in zip(jacquard_label_files(root), camera["scenes"], strict=True):
@@ -137,7 +141,7 @@ def _direct_scores(predictor: GraspPredictor, root) -> dict[str, tuple[bool, flo
         mask = cv2.imread(f"{prefix}_mask.png", cv2.IMREAD_GRAYSCALE) > 0
         side, fx = camera["width"], scene["fx"]
         intrinsics = PinholeCamera(side, side, fx, fx, camera["cx"], camera["cy"])
-        found = predictor.predict(rgb, depth, k=5, intrinsics=intrinsics).grasps
+        found = predictor.predict(rgb, depth, k=5, intrinsics=intrinsics, jaws=jaws).grasps
         n = len(found)
         centers, angles, openings = np.zeros((1, 5, 2)), np.zeros((1, 5)), np.zeros((1, 5))
         centers[0, :n], angles[0, :n], openings[0, :n] = found.centers, found.angles, found.openings
@@ -147,13 +151,15 @@ def _direct_scores(predictor: GraspPredictor, root) -> dict[str, tuple[bool, flo
     return scores
 
 
-def test_the_rows_match_a_direct_computation(benchmark):
+@pytest.mark.parametrize("path", ["metric", "metric_unchecked"])
+def test_the_rows_match_a_direct_computation(benchmark, path):
     base, run, _ = benchmark
     predictor = GraspPredictor(f"pretrained:{NETWORK}")
-    recorded = [r for r in _read(run / "results.csv") if r["path"] == "metric"]
+    recorded = [r for r in _read(run / "results.csv") if r["path"] == path]
     shares = []
     for name in SETS:
-        direct = _direct_scores(predictor, next((base / "data").glob(f"{name}_*")))
+        root = next((base / "data").glob(f"{name}_*"))
+        direct = _direct_scores(predictor, root, jaws=path == "metric")
         rows = {r["scene"]: r for r in recorded if r["set"] == name}
         assert rows.keys() == direct.keys()
         for scene, (top1, share) in direct.items():
@@ -163,7 +169,7 @@ def test_the_rows_match_a_direct_computation(benchmark):
         summary = next(
             r
             for r in _read(run / "summary.csv")
-            if (r["set"], r["network"], r["path"]) == (name, NETWORK, "metric")
+            if (r["set"], r["network"], r["path"]) == (name, NETWORK, path)
         )
         mean = np.mean([direct[s][1] for s in direct])
         assert float(summary["top5_plausible_share"]) == pytest.approx(mean)

@@ -1,7 +1,9 @@
 """Issue 19's two-camera case: one rendered scene seen from 0.4 m and 0.8 m with two focal
 lengths gives the same grasps in metres through ``pegg-predict --intrinsics`` with the shipped
 ``pretrained:sim_pegg_rgbd`` network (top-down cameras: camera-frame grasps compared in the
-world frame, each of the far camera's grasps matched to the nearest of the near camera's)."""
+world frame, each of the far camera's grasps matched to the nearest of the near camera's).
+The jaw check is off (``--no-jaw-check``): this measures the network's own scale, and the check
+would replace its openings by ones read from each camera's depth."""
 
 from __future__ import annotations
 
@@ -37,6 +39,7 @@ def grasps(tmp_path_factory):
             "--out",
             str(out),
             "--quiet",
+            "--no-jaw-check",
         ]
         assert main(argv) == 0
         with open(out / "grasps.csv") as f:

@@ -113,6 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
         "or 120px; wider grasps are skipped",
     )
     parser.add_argument(
+        "--no-jaw-check",
+        dest="jaw_check",
+        action="store_false",
+        help="keep the network's openings: no widening until both fingers clear the object in "
+        "the depth, no dropping of grasps with no room for a finger (with --intrinsics)",
+    )
+    parser.add_argument(
         "--threshold", type=float, default=0.2, help="lowest peak quality (default 0.2)"
     )
     parser.add_argument(

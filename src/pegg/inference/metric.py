@@ -17,6 +17,14 @@ Given the frame's intrinsics, :func:`predict_metric`
    opening and jaw size in metres (``px * depth / fx``), and suppresses grasps closer than
    ``min_distance`` input pixels in metres (greedily, best first).
 
+With ``jaws`` (a :class:`pegg.inference.jaws.JawCheck`; :class:`GraspPredictor` passes the
+default one unless told not to) step 4 first checks every candidate's fingers against the depth
+frame (:func:`pegg.inference.jaws.check_jaws`): openings widen until both fingers come down
+beside the object, and grasps that cannot be executed are dropped, so that the next peak takes
+their place. Each tile then gives ``max(4 k, k + 8)`` candidates instead of ``k``. The ranking
+without the check (the network's openings alone, from the same candidates) is kept beside it
+(:attr:`MetricPrediction.unchecked`).
+
 ``depth_input="height"`` gives the network, instead of the z-depth, each point's distance
 from the camera along the plane's normal (its height above the plane, up to a constant that
 the normalisation removes): the input of a camera looking straight down, whatever the camera's
@@ -40,6 +48,7 @@ from pegg.detection import detect_outputs
 from pegg.geometry import Grasps
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import fill_depth_holes
+from pegg.inference.jaws import JawCheck, check_jaws
 from pegg.inference.plane import Plane, fit_plane
 from pegg.inference.tiling import Tiling, check_region, resample, suppress
 from pegg.models import GraspMaps
@@ -118,6 +127,7 @@ class MetricPrediction:
     timings: dict[str, float] = field(default_factory=dict)
     quality: np.ndarray | None = None
     counts: dict[str, int] = field(default_factory=dict)
+    unchecked: Grasps | None = None
 
     def records(self) -> list[dict[str, Any]]:
         """One dict per grasp: rank, frame pixels, degrees and metres (``pegg-predict``'s)."""
@@ -206,6 +216,7 @@ def predict_metric(
     depth_input: str = "depth",
     seed: int = 0,
     tie_tolerance: float = 0.0,
+    jaws: JawCheck | None = None,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -213,7 +224,8 @@ def predict_metric(
     ``input_size``; ``rgb`` ``(H, W, 3)`` uint8 (when the modality uses it); ``depth``
     ``(H, W)`` z-depth metres (always: the plane comes from it; holes are zero or NaN and are
     filled as ``pegg-predict`` fills them); ``camera``: the frame's intrinsics; ``roi``
-    ``(x, y, w, h)`` and/or a boolean ``workspace_mask`` ``(H, W)`` limit the grasp centres.
+    ``(x, y, w, h)`` and/or a boolean ``workspace_mask`` ``(H, W)`` limit the grasp centres;
+    ``jaws``: the jaw clearance check (module docstring), ``None`` for the network's openings.
     """
     if depth is None:
         raise InputError("depth=: metric-scale prediction needs the depth image (the plane)")
@@ -256,8 +268,13 @@ def predict_metric(
     t3 = time.perf_counter()
     raw = maps(x)
     t4 = time.perf_counter()
+    candidates = k if jaws is None else max(4 * k, k + 8)
     detection = detect_outputs(
-        raw, k=k, min_distance=min_distance, threshold=threshold, tie_tolerance=tie_tolerance
+        raw,
+        k=candidates,
+        min_distance=min_distance,
+        threshold=threshold,
+        tie_tolerance=tie_tolerance,
     )
     per_tile = detection.grasps
     found = _concat([tiling.grasps_to_frame(_numpy(g), i) for i, g in enumerate(per_tile)])
@@ -271,10 +288,27 @@ def predict_metric(
     holes = ~np.isfinite(z)  # a centre in a hole: the depth of the plane there
     z[holes] = plane.depth_at(camera, rows[keep][holes], cols[keep][holes])
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
-    assert found.quality is not None
-    distinct = keep[suppress(centres, found.quality[keep], min_distance * scale.m_per_px)]
-    order = distinct[:k]
-    index = np.searchsorted(keep, order)
+    quality = found.quality[keep]
+    radius = min_distance * scale.m_per_px
+    counts = {"tile_grasps": len(found), "outside_region": len(found) - len(keep)}
+    unchecked = None
+    if jaws is None:
+        chosen = suppress(centres, quality, radius)
+        counts["duplicates"] = len(keep) - len(chosen)
+    else:
+        first = suppress(centres, quality, radius)[:k]
+        unchecked = Grasps(*(getattr(found, f)[keep[first]] for f in found.__dataclass_fields__))
+        candidates_found = Grasps(*(getattr(found, f)[keep] for f in found.__dataclass_fields__))
+        result = check_jaws(candidates_found, depth, camera, plane, jaws)
+        found.openings[keep[result.keep]] = result.openings_px
+        chosen = result.keep[suppress(centres[result.keep], quality[result.keep], radius)]
+        counts.update(
+            duplicates=len(result.keep) - len(chosen),
+            jaws_not_raised=result.not_raised,
+            jaws_blocked=result.blocked,
+        )
+    index = chosen[:k]  # positions in keep
+    order = keep[index]
     grasps = Grasps(*(getattr(found, f)[order] for f in found.__dataclass_fields__))
     t5 = time.perf_counter()
     z = z[index]
@@ -290,9 +324,6 @@ def predict_metric(
         scale,
         dict(zip(METRIC_STAGES, np.diff([t0, t1, t2, t3, t4, t5]).tolist(), strict=True)),
         detection.quality.detach().cpu().numpy(),
-        {
-            "tile_grasps": len(found),
-            "outside_region": len(found) - len(keep),
-            "duplicates": len(keep) - len(distinct),
-        },
+        counts,
+        unchecked,
     )

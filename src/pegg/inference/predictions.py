@@ -35,6 +35,7 @@ from pegg.inference.grasp_records import (
     keep_fitting,
 )
 from pegg.inference.images import ImagePair, explicit_pair, find_pairs
+from pegg.inference.jaws import JawCheck
 from pegg.inference.metric import MetricPrediction, check_intrinsics
 from pegg.inference.pictures import prediction_picture
 from pegg.inference.plane import fit_plane
@@ -61,9 +62,11 @@ class PredictionRequest:
     unit); ``intrinsics`` (JSON path: the metric-scale path), ``roi`` ``(x, y, w, h)`` and
     ``workspace_mask`` (an image, nonzero = search) limiting it, ``scale`` (metres per input
     pixel, overriding the model's record), ``depth_input`` (``depth`` or ``height`` above
-    the plane, :mod:`pegg.inference.metric`); ``top_k`` grasps per frame within
-    ``max_opening``; peaks of quality above ``threshold``, ``min_distance`` input pixels
-    apart."""
+    the plane, :mod:`pegg.inference.metric`); ``jaw_check``: on the metric-scale path, widen
+    openings until both fingers clear the object and drop grasps with no room for a finger
+    (:mod:`pegg.inference.jaws`; a metric ``max_opening`` is its widest opening); ``top_k``
+    grasps per frame within ``max_opening``; peaks of quality above ``threshold``,
+    ``min_distance`` input pixels apart."""
 
     model: str | Path
     inputs: Sequence[Path]
@@ -77,6 +80,7 @@ class PredictionRequest:
     depth_input: str = "depth"
     top_k: int = 5
     max_opening: MaxOpening | None = None
+    jaw_check: bool = True
     threshold: float = 0.2
     min_distance: int = 20
     backend: str | None = None
@@ -301,7 +305,16 @@ def _predict_frame(
         roi=search.roi,
         workspace_mask=search.mask,
         depth_input=request.depth_input,
+        jaws=_jaws(request),
     )
+
+
+def _jaws(request: PredictionRequest) -> bool | JawCheck:
+    """The jaw check of ``request``: off, the default, or with the user's metric gripper."""
+    limit = request.max_opening
+    if not request.jaw_check:
+        return False
+    return JawCheck(max_opening_m=limit.value) if limit is not None and limit.metric else True
 
 
 def _write_frame(

@@ -43,6 +43,7 @@ from pegg.inference.errors import FrameSizeError, InputError
 from pegg.inference.export import find_exported, format_of, is_exported, read_metadata
 from pegg.inference.folding import deploy_copy
 from pegg.inference.images import fill_depth_holes
+from pegg.inference.jaws import JawCheck
 from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.network import Network, load_network
 from pegg.inference.runtimes import (
@@ -101,6 +102,14 @@ def _numpy_grasps(grasps: Grasps) -> Grasps:
         return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else x
 
     return Grasps(*(to_numpy(getattr(grasps, f)) for f in grasps.__dataclass_fields__))
+
+
+def _jaw_check(jaws: bool | JawCheck) -> JawCheck | None:
+    if isinstance(jaws, JawCheck):
+        return jaws
+    if isinstance(jaws, bool):
+        return JawCheck() if jaws else None
+    raise InputError(f"jaws={jaws!r}: expected True, False or a JawCheck")
 
 
 def prepare_input(
@@ -271,6 +280,7 @@ class GraspPredictor:
         roi: None = None,
         workspace_mask: None = None,
         depth_input: str = "depth",
+        jaws: bool | JawCheck = True,
     ) -> Prediction: ...
 
     @overload
@@ -284,6 +294,7 @@ class GraspPredictor:
         roi: tuple[int, int, int, int] | None = None,
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
+        jaws: bool | JawCheck = True,
     ) -> MetricPrediction: ...
 
     def predict(
@@ -295,15 +306,20 @@ class GraspPredictor:
         roi: tuple[int, int, int, int] | None = None,
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
+        jaws: bool | JawCheck = True,
     ) -> Prediction | MetricPrediction:
         """The best ``k`` (default: the predictor's) grasps of one frame.
 
         With ``intrinsics`` (the frame's camera): at the network's training scale, over the
-        ``roi`` ``(x, y, w, h)`` and/or boolean ``workspace_mask`` (:meth:`predict_metric`).
-        Without: the centred crop (:meth:`prepare`), after a :class:`ScaleWarning` (once).
+        ``roi`` ``(x, y, w, h)`` and/or boolean ``workspace_mask``, with the jaw clearance
+        check unless ``jaws=False`` (:meth:`predict_metric`). Without: the centred crop
+        (:meth:`prepare`), after a :class:`ScaleWarning` (once); ``jaws`` is unused there
+        (no metres, no plane).
         """
         if intrinsics is not None:
-            return self.predict_metric(rgb, depth, intrinsics, k, roi, workspace_mask, depth_input)
+            return self.predict_metric(
+                rgb, depth, intrinsics, k, roi, workspace_mask, depth_input, jaws
+            )
         if roi is not None or workspace_mask is not None:
             raise InputError("roi= and workspace_mask= need intrinsics= (metric-scale prediction)")
         if not self._warned:
@@ -335,9 +351,12 @@ class GraspPredictor:
         roi: tuple[int, int, int, int] | None = None,
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
+        jaws: bool | JawCheck = True,
     ) -> MetricPrediction:
         """The best ``k`` grasps of a frame at the network's training scale, in frame pixels
-        and metres (:func:`pegg.inference.metric.predict_metric`)."""
+        and metres (:func:`pegg.inference.metric.predict_metric`); ``jaws``: ``True`` for the
+        default jaw clearance check (:class:`pegg.inference.jaws.JawCheck`), a
+        :class:`JawCheck` of other settings, or ``False`` for the network's openings alone."""
         if self.scale is None:
             raise InputError(
                 f"{self.source}: records no training scale (metres per input pixel); give "
@@ -355,6 +374,7 @@ class GraspPredictor:
             roi,
             workspace_mask,
             depth_input=depth_input,
+            jaws=_jaw_check(jaws),
             **options,
         )
 

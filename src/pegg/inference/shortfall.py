@@ -4,10 +4,12 @@ A candidate is a peak of the post-processed quality map (a pixel equal to the ma
 ``(2 min_distance + 1)``-square window, :func:`pegg.detection.detect_grasps`). Detection keeps
 those above ``threshold`` and at least ``min_distance`` pixels from the input's border (at 128
 px the default 20 px keep the centre 88 px: 31 % of each side's length is trimmed); the
-metric path then drops grasps centred outside the region and duplicates of overlapping
-tiles; ``--max-opening`` drops grasps the gripper cannot take. :func:`peak_census` counts the
-first two on the maps themselves (by detecting again on the maps padded by ``min_distance``
-pixels of their minimum, so the border keeps no peak out), :func:`shortfall_line` says it.
+metric path then drops grasps centred outside the region, those the jaw check finds nothing
+to grasp under or no room for a finger beside (:mod:`pegg.inference.jaws`) and duplicates of
+overlapping tiles; ``--max-opening`` drops grasps the gripper cannot take.
+:func:`peak_census` counts the first two on the maps themselves (by detecting again on the
+maps padded by ``min_distance`` pixels of their minimum, so the border keeps no peak out),
+:func:`shortfall_line` says it.
 """
 
 from __future__ import annotations
@@ -63,7 +65,8 @@ def shortfall_line(
 ) -> str | None:
     """One line saying why frame ``name`` kept ``kept`` < ``top_k`` grasps (``None`` when it
     kept them all). ``census``: :func:`peak_census` plus, where they apply, the counts
-    ``outside_region``, ``duplicates`` and ``too_wide``; ``settings``: how each filter was
+    ``outside_region``, ``jaws_not_raised``, ``jaws_blocked``, ``duplicates`` and
+    ``too_wide``; ``settings``: how each filter was
     set, as shown to the user (``threshold``, ``min_distance``, ``max_opening``,
     ``duplicates``)."""
     if kept >= top_k:
@@ -75,6 +78,12 @@ def shortfall_line(
         (
             census.get("duplicates", 0),
             f"duplicates of overlapping tiles ({settings['duplicates']})",
+        ),
+        (census.get("jaws_not_raised", 0), "centred where the depth rises nothing off the plane"),
+        (
+            census.get("jaws_blocked", 0),
+            "with no room for a finger beside the object within the gripper's reach "
+            "(--no-jaw-check keeps the network's openings)",
         ),
         (census.get("too_wide", 0), f"wider than --max-opening {settings['max_opening']}"),
     ]

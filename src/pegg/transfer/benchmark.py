@@ -21,7 +21,6 @@ from pegg.inference import GraspPredictor
 from pegg.transfer.scoring import (
     ORACLE,
     ORACLE_PATH,
-    PATHS,
     NetworkEntry,
     oracle_grasps,
     predict_grasps,
@@ -146,10 +145,8 @@ def run_benchmark(
         for label in tqdm(labels, desc=entry.name, unit="scene", disable=not progress):
             frame = read_scene_frame(label, camera)
             for name, predictor in predictors:
-                for path in PATHS:
-                    grasps, seconds = predict_grasps(predictor, frame, path)
-                    if grasps is not None:
-                        keep(entry.name, name, path, frame, grasps, seconds)
+                for path, (grasps, seconds) in predict_grasps(predictor, frame).items():
+                    keep(entry.name, name, path, frame, grasps, seconds)
             if oracle:
                 grasps, seconds = oracle_grasps(frame, seed=scene_index(frame.name) or 0)
                 keep(entry.name, ORACLE, ORACLE_PATH, frame, grasps, seconds)

@@ -49,8 +49,10 @@ __all__ = [
 
 TOP = 5
 """How many of a frame's best grasps the plausible share judges."""
-PATHS = ("metric", "crop")
-"""The two ways a frame reaches a network: at its training scale (intrinsics) or centre-cropped."""
+PATHS = ("metric", "metric_unchecked", "crop")
+"""The ways a frame reaches a network: at its training scale (intrinsics) with the jaw
+clearance check (:mod:`pegg.inference.jaws`, what ``pegg-predict`` gives), the same without it
+(the network's openings alone, from the same call), or centre-cropped."""
 ORACLE = "oracle"
 """The row of the antipodal labeller given the masks."""
 ORACLE_PATH = "masks"
@@ -85,22 +87,25 @@ def _numpy(grasps: Grasps) -> Grasps:
 
 
 def predict_grasps(
-    predictor: GraspPredictor, frame: SceneFrame, path: str, k: int = TOP
-) -> tuple[Grasps | None, float]:
-    """The best ``k`` grasps (frame pixels, numpy) of ``frame`` through ``path`` and the
-    seconds it took; ``None`` for ``metric`` when the network records no training scale."""
+    predictor: GraspPredictor, frame: SceneFrame, k: int = TOP
+) -> dict[str, tuple[Grasps, float]]:
+    """The best ``k`` grasps (frame pixels, numpy) of ``frame`` through each of :data:`PATHS`
+    and the seconds each took (``metric_unchecked`` comes from the ``metric`` call, and shares
+    its seconds); the metric paths are missing when the network records no training scale."""
+    paths: dict[str, tuple[Grasps, float]] = {}
+    if predictor.scale is not None:
+        start = time.perf_counter()
+        found = predictor.predict(frame.rgb, frame.depth, k=k, intrinsics=frame.camera)
+        seconds = time.perf_counter() - start
+        assert found.unchecked is not None, "the jaw check is on by default"
+        paths["metric"] = _numpy(found.grasps), seconds
+        paths["metric_unchecked"] = _numpy(found.unchecked), seconds
     start = time.perf_counter()
-    if path == "metric":
-        if predictor.scale is None:
-            return None, 0.0
-        found = predictor.predict(frame.rgb, frame.depth, k=k, intrinsics=frame.camera).grasps
-    elif path == "crop":
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ScaleWarning)
-            found = predictor.predict(frame.rgb, frame.depth, k=k).grasps
-    else:
-        raise ValueError(f"path {path!r}: expected one of {', '.join(PATHS)}")
-    return _numpy(found), time.perf_counter() - start
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScaleWarning)
+        cropped = predictor.predict(frame.rgb, frame.depth, k=k).grasps
+    paths["crop"] = _numpy(cropped), time.perf_counter() - start
+    return paths
 
 
 def oracle_grasps(frame: SceneFrame, seed: int, k: int = TOP) -> tuple[Grasps, float]:
