@@ -22,6 +22,8 @@ data:
   input_size: null
   # null: the depth the checkpoint was trained on (its run's data.depth); perfect or stereo
   depth: null
+  # null: the checkpoint's depth hole rule (its run's data.holes; keep for runs that predate it)
+  holes: null
   augment: false
 
 # where the network runs: auto (cuda when available), cpu or cuda

@@ -14,6 +14,7 @@ from pegg.data.jacquard import JacquardDataset
 from pegg.data.synthetic import PRESETS, Views, generate_dataset
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
+from pegg.inference.network import training_holes
 from pegg.sim.physics import PhysicsChecker
 from pegg.training.checkpoint import load_module
 
@@ -108,7 +109,8 @@ def test_shipped_networks_score_well_on_fresh_scenes(request, name):
     root = request.getfixturevalue("real_fresh_root" if name.startswith("real_") else "fresh_root")
     module = load_module(f"pretrained:{name}").eval()
     hp = module.hparams
-    dataset = JacquardDataset(root, hp.input_size, hp.modality, depth="stereo")
+    holes = training_holes(f"pretrained:{name}")  # as the network was trained (pegg.data.holes)
+    dataset = JacquardDataset(root, hp.input_size, hp.modality, depth="stereo", holes=holes)
     metric = module.make_metric()
     with torch.inference_mode():
         for start in range(0, len(dataset), 10):

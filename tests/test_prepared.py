@@ -379,6 +379,7 @@ def test_the_manifest_records_settings_sources_and_versions(cornell_root):
         "input_size": 32,
         "modality": "rgbd",
         "depth": None,
+        "holes": None,  # Cornell's depth is always inpainted: no rule to choose
         "channels": ["depth", "R", "G", "B"],
         "view": prepared.VIEWS["cornell"],
     }

@@ -4,6 +4,7 @@ root: ${paths.data_dir}/jacquard
 input_size: 224
 modality: rgbd
 depth: perfect       # perfect or stereo
+holes: fill          # depth holes inpainted (fill) or left at zero (keep); pegg.data.holes
 train_fraction: 0.9
 batch_size: 8
 num_workers: 2

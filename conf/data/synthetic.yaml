@@ -11,6 +11,9 @@ background: cluttered
 # which depth image the network reads: perfect (the renderer's) or stereo (the stereo-like sensor's,
 # with noise and holes); both are written for every scene
 depth: perfect
+# depth holes (zero, NaN): fill = inpainted, as at inference (pegg.data.holes); keep = left at
+# zero, as the shipped sim_* networks were trained (inference follows each network's rule)
+holes: fill
 input_size: 224
 modality: rgbd
 train_fraction: 0.9

@@ -30,7 +30,7 @@ from pegg.detection import Detection, detect_grasps
 from pegg.errors import DataError
 from pegg.geometry import Grasps, rectangles_to_grasps
 from pegg.inference import GraspPredictor, InputError
-from pegg.inference.network import training_depth
+from pegg.inference.network import training_depth, training_holes
 from pegg.plausibility import grasp_slots, plausibility_scores, plausible_grasps
 from pegg.training.checkpoint import check_checkpoint, load_module
 from pegg.training.checks import (
@@ -85,19 +85,21 @@ def _takes_depth(data: DictConfig) -> bool:
 
 
 def _fill_depth(cfg: DictConfig) -> None:
-    """``data.depth: null`` (``conf/eval.yaml``) becomes the checkpoint's training depth
-    (:func:`pegg.inference.network.training_depth`) where the data has a depth choice, and is
+    """``data.depth: null`` and ``data.holes: null`` (``conf/eval.yaml``) become the
+    checkpoint's training depth and hole rule (:func:`pegg.inference.network.training_depth`,
+    :func:`~pegg.inference.network.training_holes`) where the data has a depth choice, and are
     dropped where it has none (Cornell)."""
-    if "depth" not in cfg.data or cfg.data.depth is not None:
-        return
-    if not _takes_depth(cfg.data):
-        del cfg.data["depth"]
-        return
-    cfg.data.depth = training_depth(cfg.ckpt_path)
-    print(
-        f"eval: data.depth={cfg.data.depth} (the checkpoint's training depth; set data.depth= "
-        "to override)"
-    )
+    for key, of_checkpoint, what in (
+        ("depth", training_depth, "training depth"),
+        ("holes", training_holes, "depth hole rule"),
+    ):
+        if key not in cfg.data or cfg.data[key] is not None:
+            continue
+        if not _takes_depth(cfg.data):
+            del cfg.data[key]
+            continue
+        cfg.data[key] = of_checkpoint(cfg.ckpt_path)
+        print(f"eval: data.{key}={cfg.data[key]} (the checkpoint's {what}; data.{key}= overrides)")
 
 
 def _device(name: str) -> torch.device:

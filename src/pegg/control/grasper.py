@@ -264,7 +264,8 @@ class ClosedLoopGrasper:
         ``segmentation`` and ``true_depth`` exist in simulation only, for the oracle)."""
         observation = Observation(rgb, depth, T_world_camera, T_world_ee, segmentation, true_depth)
         t0 = time.perf_counter()
-        x, crop = prepare_input(rgb, depth, self.modality, self.input_size)
+        holes = self.predictor.holes if isinstance(self.predictor, GraspPredictor) else "fill"
+        x, crop = prepare_input(rgb, depth, self.modality, self.input_size, holes)
         t1 = time.perf_counter()
         if isinstance(self.predictor, GraspPredictor):
             maps: Sequence[torch.Tensor] = self.predictor.maps(x)

@@ -30,6 +30,7 @@ from pegg.data.cornell import (
     prepare_cornell_depth,
 )
 from pegg.data.dataset import EpochSampler, GraspDataset, check_fits, collate_grasps, png_size
+from pegg.data.holes import check_hole_rule
 from pegg.data.jacquard import (
     JacquardDataset,
     check_depth_kind,
@@ -288,6 +289,8 @@ class CornellDataModule(GraspDataModule):
             ``~/.cache/pegg/cornell`` when the dataset folder is read-only).
         val_as_test: validate on the held-out split (the lineage); if false, the validation set
             is cut from the training part by the same rule.
+        holes: the depth hole rule (:mod:`pegg.data.holes`); Cornell's point clouds are always
+            inpainted, so only ``fill``.
         batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
         prepared, prepared_dir, prepared_verify: read a prepared dataset (``true``, ``false``
             or ``auto``; see :class:`GraspDataModule`), where the prepared folders are and
@@ -313,6 +316,7 @@ class CornellDataModule(GraspDataModule):
         prepared_dir: str | Path | None = None,
         prepared_verify: bool = False,
         zoom: Sequence[float] | None = ZOOM_RANGE,
+        holes: str = "fill",
     ) -> None:
         super().__init__(
             root,
@@ -329,6 +333,11 @@ class CornellDataModule(GraspDataModule):
             prepared_verify,
             zoom,
         )
+        if holes != "fill":
+            raise ConfigError(
+                f"data.holes={holes!r}: Cornell's depth is inpainted from its point clouds "
+                "(holes: fill only)"
+            )
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; expected one of: {', '.join(SPLITS)}")
         if not isinstance(fold, int) or isinstance(fold, bool) or fold < 0:
@@ -391,6 +400,7 @@ class JacquardDataModule(GraspDataModule):
         zoom: the zoom's crop fractions ``[min, max]`` (default the published ``[0.5, 1.0]``;
             above 1 zooms out: scale augmentation) or ``None`` (rotation only).
         limit: use only the first ``limit`` sorted samples (quick runs).
+        holes: the depth hole rule, ``fill`` or ``keep`` (:mod:`pegg.data.holes`).
         batches_per_epoch: training batches per epoch (``None``: one pass over the training set).
         prepared, prepared_dir, prepared_verify: read a prepared dataset (``true``, ``false``
             or ``auto``; see :class:`GraspDataModule`), where the prepared folders are and
@@ -415,6 +425,7 @@ class JacquardDataModule(GraspDataModule):
         prepared_dir: str | Path | None = None,
         prepared_verify: bool = False,
         zoom: Sequence[float] | None = ZOOM_RANGE,
+        holes: str = "fill",
     ) -> None:
         super().__init__(
             root,
@@ -432,6 +443,10 @@ class JacquardDataModule(GraspDataModule):
             zoom,
         )
         self.depth = check_depth_kind(depth)
+        try:
+            self.holes = check_hole_rule(holes)
+        except ValueError as error:
+            raise ConfigError(f"data.holes: {error}") from None
         self.limit = _positive_int("limit", limit, allow_none=True)
         first = first_jacquard_sample(self.root, self.depth)
         use_rgb = needs_rgb(self.modality)
@@ -442,11 +457,18 @@ class JacquardDataModule(GraspDataModule):
 
     def _full_dataset(self) -> GraspDataset:
         return JacquardDataset(
-            self.root, self.input_size, self.modality, self.depth, False, self.seed, self.limit
+            self.root,
+            self.input_size,
+            self.modality,
+            self.depth,
+            False,
+            self.seed,
+            self.limit,
+            self.holes,
         )
 
     def _prepared_settings(self) -> PreparedSettings:
-        return PreparedSettings("jacquard", self.input_size, self.modality, self.depth)
+        return PreparedSettings("jacquard", self.input_size, self.modality, self.depth, self.holes)
 
     def training_scale(self) -> TrainingScale:
         """Jacquard's nominal metres per input pixel (:func:`pegg.scale.jacquard_scale`)."""

@@ -29,7 +29,7 @@ from torch.utils.data import Dataset, Sampler, default_collate, get_worker_info
 
 from pegg.data.augment import Augmentation, sample_rng
 from pegg.data.files import imread_quietly
-from pegg.data.holes import fill_holes
+from pegg.data.holes import apply_hole_rule
 from pegg.data.normalise import channels_for, check_modality, make_input, needs_depth, needs_rgb
 from pegg.encoding import grasp_targets
 from pegg.errors import ConfigError, DataError
@@ -42,7 +42,7 @@ __all__ = [
     "collate_grasps",
     "png_size",
     "read_depth",
-    "read_filled_depth",
+    "read_network_depth",
     "read_rgb",
     "resize_square",
 ]
@@ -115,13 +115,13 @@ def read_depth(path: Path) -> np.ndarray:
     return depth.astype(np.float32, copy=False)
 
 
-def read_filled_depth(path: Path) -> np.ndarray:
-    """:func:`read_depth` with the holes filled by the one rule inference uses too
-    (:func:`pegg.data.holes.fill_holes`); a file without one valid pixel raises
-    :class:`~pegg.errors.DataError` naming it."""
+def read_network_depth(path: Path, holes: str = "fill") -> np.ndarray:
+    """:func:`read_depth` with the holes treated by ``holes``, the rule inference uses too
+    (:func:`pegg.data.holes.apply_hole_rule`); a file without one valid pixel raises
+    :class:`~pegg.errors.DataError` naming it (rule ``fill``)."""
     depth = read_depth(path)
     try:
-        return fill_holes(depth)
+        return apply_hole_rule(depth, holes)
     except ValueError:
         raise DataError(
             f"{path}: the depth image has no valid pixel; expected positive depths in metres"

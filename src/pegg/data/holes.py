@@ -1,13 +1,20 @@
 """Depth holes: the one rule that fills them, for training and for inference alike.
 
 A hole is a pixel without a depth reading: zero, negative, NaN or infinite (a real sensor's
-dropout, a synthetic sensor model's shadow or a Cornell pixel without a point). Every depth image
-a network reads has its holes inpainted first, by :func:`fill_holes`: the Jacquard and Cornell
-loaders (so training, validation and ``eval.py``) and :class:`pegg.inference.GraspPredictor`
-(so ``pegg-predict``, the simulator and the transfer benchmark). A network therefore never meets
-at inference a hole it was not trained on, nor a filled one it was trained without. An image
-without holes is returned unchanged (bit for bit), so perfect depth and the real Jacquard depth
-read exactly as before.
+dropout, a synthetic sensor model's shadow or a Cornell pixel without a point). A network is
+trained and run under one of two rules (:data:`HOLE_RULES`, :func:`apply_hole_rule`):
+
+- ``fill`` (the default of every data config): holes inpainted by :func:`fill_holes`;
+- ``keep``: holes left at zero, as pegg's Jacquard loader read them before the fill rule (the
+  shipped ``sim_*`` networks were trained so).
+
+The rule is a setting of the data (``data.holes``), recorded in the training run's config, and
+inference follows the network's own: the Jacquard loader (training, validation, ``eval.py``,
+whose ``data.holes`` defaults to the checkpoint's) and :class:`pegg.inference.GraspPredictor`
+(``pegg-predict``, the simulator, the transfer benchmark) apply the same function. A network
+therefore never meets at inference a filling it was not trained on, nor holes it was trained
+without. An image without holes is returned unchanged (bit for bit) under both rules, so perfect
+depth and the real Jacquard depth read exactly as before.
 """
 
 from __future__ import annotations
@@ -15,7 +22,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-__all__ = ["fill_holes", "inpaint_holes"]
+__all__ = ["HOLE_RULES", "apply_hole_rule", "check_hole_rule", "fill_holes", "inpaint_holes"]
+
+HOLE_RULES = ("fill", "keep")
+"""How a network sees depth holes: inpainted, or left at zero."""
 
 
 def inpaint_holes(depth: np.ndarray) -> np.ndarray:
@@ -40,3 +50,21 @@ def fill_holes(depth: np.ndarray) -> np.ndarray:
     if not valid.any():
         raise ValueError("the depth image has no valid (positive) pixel")
     return inpaint_holes(np.where(valid, depth, 0.0).astype(np.float32))
+
+
+def check_hole_rule(rule: str) -> str:
+    """``rule`` if it is one of :data:`HOLE_RULES`, else :class:`ValueError` naming them."""
+    if rule not in HOLE_RULES:
+        raise ValueError(f"holes={rule!r}: expected one of {', '.join(HOLE_RULES)}")
+    return rule
+
+
+def apply_hole_rule(depth: np.ndarray, rule: str) -> np.ndarray:
+    """``depth`` (metres) as a network trained under ``rule`` reads it: holes inpainted
+    (``fill``, :func:`fill_holes`) or set to zero (``keep``: NaN, inf and negative values
+    become 0, zeros stay). :class:`ValueError` when ``fill`` finds no valid pixel."""
+    if check_hole_rule(rule) == "fill":
+        return fill_holes(depth)
+    depth = np.asarray(depth, dtype=np.float32)
+    valid = np.isfinite(depth) & (depth > 0)
+    return depth if valid.all() else np.where(valid, depth, 0.0).astype(np.float32)

@@ -24,11 +24,12 @@ from pegg.data.dataset import (
     check_fits,
     png_size,
     read_depth,
-    read_filled_depth,
+    read_network_depth,
     read_rgb,
     resize_square,
 )
 from pegg.data.files import read_text
+from pegg.data.holes import check_hole_rule
 from pegg.data.manifest import check_complete
 from pegg.data.normalise import needs_depth, needs_rgb
 from pegg.errors import ConfigError, DataError
@@ -262,9 +263,14 @@ class JacquardDataset(GraspDataset[JacquardSample]):
         augment: bool = False,
         seed: int = 0,
         limit: int | None = None,
+        holes: str = "fill",
     ) -> None:
         self.root = Path(root).expanduser()
         self.depth = check_depth_kind(depth)
+        try:
+            self.holes = check_hole_rule(holes)
+        except ValueError as error:
+            raise ConfigError(f"data.holes: {error}") from None
         samples = find_jacquard_samples(
             self.root, depth, limit, need_rgb=needs_rgb(modality), need_depth=needs_depth(modality)
         )
@@ -287,7 +293,7 @@ class JacquardDataset(GraspDataset[JacquardSample]):
         if rgb:
             images[sample.rgb_path] = read_rgb(sample.rgb_path)
         if depth:
-            images[sample.depth_path] = read_filled_depth(sample.depth_path)
+            images[sample.depth_path] = read_network_depth(sample.depth_path, self.holes)
         sides = {path: image.shape[:2] for path, image in images.items()}
         first_path, (height, width) = next(iter(sides.items()))
         for path, shape in sides.items():

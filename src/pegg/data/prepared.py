@@ -108,17 +108,24 @@ def check_prepared_mode(prepared: Any) -> bool | str:
 @dataclass(frozen=True)
 class PreparedSettings:
     """What a prepared dataset holds: the dataset kind (``cornell`` or ``jacquard``), the input
-    side ``S`` in pixels, the modality, Jacquard's depth kind (``perfect`` or ``stereo``)."""
+    side ``S`` in pixels, the modality, Jacquard's depth kind (``perfect`` or ``stereo``) and
+    hole rule (``fill`` or ``keep``, :mod:`pegg.data.holes`)."""
 
     dataset: str
     input_size: int
     modality: str
     depth: str | None = None
+    holes: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.dataset == "jacquard" and self.holes is None:  # the data configs' default rule
+            object.__setattr__(self, "holes", "fill")
 
     @property
     def tag(self) -> str:
         """Folder name, e.g. ``jacquard-224-rgbd-perfect`` or ``cornell-480-d``."""
-        parts = [self.dataset, str(self.input_size), self.modality, self.depth]
+        kept = "holes" if self.holes == "keep" else None  # the default rule adds nothing
+        parts = [self.dataset, str(self.input_size), self.modality, self.depth, kept]
         return "-".join(part for part in parts if part)
 
     def record(self) -> dict[str, Any]:
@@ -151,7 +158,14 @@ def raw_dataset(
     if settings.dataset == "cornell":
         return CornellDataset(root, settings.input_size, settings.modality, depth_cache=depth_cache)
     depth = settings.depth or "perfect"
-    return JacquardDataset(root, settings.input_size, settings.modality, depth, limit=limit)
+    return JacquardDataset(
+        root,
+        settings.input_size,
+        settings.modality,
+        depth,
+        limit=limit,
+        holes=settings.holes or "fill",
+    )
 
 
 def prepared_location(

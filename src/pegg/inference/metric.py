@@ -168,11 +168,13 @@ def _depth_canvas(
     plane: Plane,
     tiling: Tiling,
     kind: str,
+    holes: str = "fill",
 ) -> np.ndarray:
-    """The depth channel on the tiling's canvas, holes filled there: the valid pixels are
+    """The depth channel on the tiling's canvas, holes treated there: the valid pixels are
     resampled with their weights (a canvas pixel mostly of holes is a hole) and the canvas's
-    holes inpainted (:func:`~pegg.inference.images.fill_depth_holes`), at the network's
-    scale instead of the frame's (the same for the Python API and ``pegg-predict``)."""
+    holes inpainted (``holes="fill"``, :func:`~pegg.inference.images.fill_depth_holes`) or
+    left at zero (``keep``: :mod:`pegg.data.holes`), at the network's scale instead of the
+    frame's (the same for the Python API and ``pegg-predict``)."""
     if valid.all():
         canvas = resample(depth, tiling, True)
     else:
@@ -180,7 +182,12 @@ def _depth_canvas(
         weighted = cv2.merge([np.where(valid, depth, 0.0).astype(np.float32), valid_f])
         summed, weight = cv2.split(resample(weighted, tiling, True))
         canvas = np.where(weight > 0.5, summed / np.maximum(weight, 1e-6), 0.0)
-        canvas = fill_depth_holes(canvas.astype(np.float32))
+        canvas = canvas.astype(np.float32)
+        if holes == "fill":
+            canvas = fill_depth_holes(canvas)
+        elif kind == "height":  # a hole has no height: zero, as in the depth it stands for
+            height = _network_depth(canvas, tiling.camera(camera), plane, kind)
+            return np.where(canvas > 0, height, 0.0).astype(np.float32)
     return _network_depth(canvas, tiling.camera(camera), plane, kind)
 
 
@@ -217,6 +224,7 @@ def predict_metric(
     seed: int = 0,
     tie_tolerance: float = 0.0,
     jaws: JawCheck | None = None,
+    holes: str = "fill",
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -225,7 +233,8 @@ def predict_metric(
     ``(H, W)`` z-depth metres (always: the plane comes from it; holes are zero or NaN and are
     filled as ``pegg-predict`` fills them); ``camera``: the frame's intrinsics; ``roi``
     ``(x, y, w, h)`` and/or a boolean ``workspace_mask`` ``(H, W)`` limit the grasp centres;
-    ``jaws``: the jaw clearance check (module docstring), ``None`` for the network's openings.
+    ``jaws``: the jaw clearance check (module docstring), ``None`` for the network's openings;
+    ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`).
     """
     if depth is None:
         raise InputError("depth=: metric-scale prediction needs the depth image (the plane)")
@@ -247,7 +256,7 @@ def predict_metric(
     tiling = Tiling.plan(box, frame_m_per_px / scale.m_per_px, input_size, stride)
     t1 = time.perf_counter()
     d_canvas = (
-        _depth_canvas(depth, valid, camera, plane, tiling, depth_input)
+        _depth_canvas(depth, valid, camera, plane, tiling, depth_input, holes)
         if needs_depth(modality)
         else None
     )
@@ -285,8 +294,8 @@ def predict_metric(
     inside[inside] = region[r[inside], c[inside]]
     keep = np.flatnonzero(inside)
     z = np.array([robust_depth(depth, rows[i], cols[i]) for i in keep], dtype=np.float64)
-    holes = ~np.isfinite(z)  # a centre in a hole: the depth of the plane there
-    z[holes] = plane.depth_at(camera, rows[keep][holes], cols[keep][holes])
+    in_hole = ~np.isfinite(z)  # a centre in a hole: the depth of the plane there
+    z[in_hole] = plane.depth_at(camera, rows[keep][in_hole], cols[keep][in_hole])
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
     quality = found.quality[keep]
     radius = min_distance * scale.m_per_px

@@ -14,6 +14,7 @@ from typing import Any
 
 from torch import nn
 
+from pegg.data.holes import HOLE_RULES
 from pegg.data.normalise import MODALITIES, channels_for, check_modality
 from pegg.inference.errors import InputError
 from pegg.models import ModelInputError, get_model_class
@@ -28,7 +29,9 @@ __all__ = [
     "choose_depth",
     "load_network",
     "model_name_of",
+    "training_config",
     "training_depth",
+    "training_holes",
 ]
 
 
@@ -175,22 +178,19 @@ def _run_config(path: Path) -> dict | None:
     return loaded if isinstance(loaded, dict) else None
 
 
-def training_depth(source: str | Path | None) -> str:
-    """The depth (``perfect`` or ``stereo``) the network of ``source`` was trained on: its
-    training config's ``data.depth``.
-
-    ``source``: ``pretrained:<name>`` (the shipped card's config), a checkpoint file (the
-    ``.hydra/config.yaml`` of the run folder it was written in), or an export (the checkpoint it
-    was exported from). ``perfect`` (the data configs' default) when the config cannot be found
-    or ``source`` is ``None`` (e.g. the simulated oracle).
-    """
+def training_config(source: str | Path | None) -> dict | None:
+    """The training config (a mapping) of the network of ``source``: ``pretrained:<name>``
+    (the shipped card's ``config``), a checkpoint file (the ``.hydra/config.yaml`` of the run
+    folder it was written in), or an export (the checkpoint's it was exported from); ``None``
+    when it cannot be found or ``source`` is ``None`` (e.g. the simulated oracle)."""
     if source is None:
-        return _DEFAULT_DEPTH
+        return None
     text = str(source)
     from pegg.models.shipped import PREFIX, pretrained_card
 
     if text.startswith(PREFIX):
-        return _depth_in(pretrained_card(text[len(PREFIX) :]).get("config")) or _DEFAULT_DEPTH
+        config = pretrained_card(text[len(PREFIX) :]).get("config")
+        return config if isinstance(config, dict) else None
     path = Path(text).expanduser()
     if path.suffix in (".onnx", ".xml") or path.is_dir():
         from pegg.inference.export import read_metadata  # export imports this module
@@ -198,9 +198,32 @@ def training_depth(source: str | Path | None) -> str:
         try:
             origin = read_metadata(path).get("source")
         except InputError:
-            return _DEFAULT_DEPTH
-        return training_depth(origin) if origin and origin != text else _DEFAULT_DEPTH
-    return _depth_in(_run_config(path)) or _DEFAULT_DEPTH
+            return None
+        return training_config(origin) if origin and origin != text else None
+    return _run_config(path)
+
+
+def training_depth(source: str | Path | None) -> str:
+    """The depth (``perfect`` or ``stereo``) the network of ``source`` was trained on: its
+    training config's ``data.depth`` (:func:`training_config`); ``perfect`` (the data configs'
+    default) when the config cannot be found."""
+    return _depth_in(training_config(source)) or _DEFAULT_DEPTH
+
+
+def training_holes(source: str | Path | None) -> str:
+    """The depth hole rule (:data:`pegg.data.holes.HOLE_RULES`) the network of ``source`` was
+    trained under: its training config's ``data.holes``. A Jacquard-layout config without the
+    key (a run from before the rule) read stereo depth with its holes at zero: ``keep``; any
+    other, or no config at all (imported weights, a bare checkpoint), ``fill`` (Cornell is
+    always inpainted, perfect depth has no holes, and a real sensor's holes are best filled)."""
+    config = training_config(source)
+    data = config.get("data") if isinstance(config, dict) else None
+    if not isinstance(data, dict):
+        return "fill"
+    rule = data.get("holes")
+    if rule in HOLE_RULES:
+        return str(rule)
+    return "keep" if data.get("depth") == "stereo" else "fill"
 
 
 def choose_depth(choice: str, source: str | Path | None) -> str:

@@ -14,11 +14,11 @@ One predictor serves every consumer (the closed-loop controller, the simulator, 
 4. ``detect``: :func:`pegg.detection.detect_grasps` (the best ``k`` peaks), mapped back
    to the frame's pixels.
 
-Depth holes (zero, negative, NaN) are filled first, by the one function ``pegg-predict``'s
-file reading uses (:func:`pegg.inference.images.fill_depth_holes`). Given the frame's
-``intrinsics``, :meth:`GraspPredictor.predict` instead works at the network's training scale
-(:mod:`pegg.inference.metric`: plane fit, resampling, batched tiles, grasps in metres); without
-them it warns once (:class:`ScaleWarning`) that the centred crop ignores the scale.
+Depth holes (zero, negative, NaN) are treated first by the network's own rule (filled, or left
+at zero for networks trained so: :mod:`pegg.data.holes`, :attr:`GraspPredictor.holes`). Given
+the frame's ``intrinsics``, :meth:`GraspPredictor.predict` instead works at the network's
+training scale (:mod:`pegg.inference.metric`: plane fit, resampling, batched tiles, grasps in
+metres); without them it warns once (:class:`ScaleWarning`) that the centred crop ignores the scale.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ import torch
 from torch import nn
 
 from pegg.camera import PinholeCamera
+from pegg.data.holes import apply_hole_rule, check_hole_rule
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
@@ -45,7 +46,7 @@ from pegg.inference.folding import deploy_copy
 from pegg.inference.images import fill_depth_holes
 from pegg.inference.jaws import JawCheck
 from pegg.inference.metric import MetricPrediction, predict_metric
-from pegg.inference.network import Network, load_network
+from pegg.inference.network import Network, load_network, training_holes
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -113,14 +114,18 @@ def _jaw_check(jaws: bool | JawCheck) -> JawCheck | None:
 
 
 def prepare_input(
-    rgb: np.ndarray | None, depth: np.ndarray | None, modality: str, input_size: int
+    rgb: np.ndarray | None,
+    depth: np.ndarray | None,
+    modality: str,
+    input_size: int,
+    holes: str = "fill",
 ) -> tuple[torch.Tensor, InputCrop]:
     """The network input ``(1, C, S, S)`` of a frame and its crop: ``rgb`` ``(H, W, 3)`` uint8
     and ``depth`` ``(H, W)`` metres (the ones ``modality`` needs; holes, zero or NaN, are
-    filled as ``pegg-predict`` fills them: :func:`~pegg.inference.images.fill_depth_holes`),
-    cut to the largest centred square, resized to ``input_size`` and normalised."""
+    treated by the network's rule ``holes``, :func:`pegg.data.holes.apply_hole_rule`), cut to
+    the largest centred square, resized to ``input_size`` and normalised."""
     if depth is not None and needs_depth(modality):
-        depth = fill_depth_holes(depth)
+        depth = fill_depth_holes(depth) if holes == "fill" else apply_hole_rule(depth, holes)
     image = depth if needs_depth(modality) else rgb
     if image is None:
         need = "depth" if needs_depth(modality) else "rgb"
@@ -161,6 +166,8 @@ class GraspPredictor:
         scale: metres per input pixel the network was trained at (a
             :class:`~pegg.scale.TrainingScale` or a number), overriding the checkpoint's or
             export's record (:attr:`scale`); metric-scale prediction needs one.
+        holes: the depth hole rule (``fill`` or ``keep``, :mod:`pegg.data.holes`), overriding
+            the network's own (:attr:`holes`).
     """
 
     def __init__(
@@ -177,6 +184,7 @@ class GraspPredictor:
         threshold: float | None = 0.2,
         scale: TrainingScale | float | None = None,
         tie_tolerance: float = 0.0,
+        holes: str | None = None,
     ) -> None:
         self._warned = False
         self.detection: dict[str, Any] = {
@@ -227,6 +235,10 @@ class GraspPredictor:
             self.scale = (
                 scale if isinstance(scale, TrainingScale) else TrainingScale.given(scale, "given")
             )
+        #: How the network sees depth holes (:mod:`pegg.data.holes`): its training run's rule
+        #: (:func:`pegg.inference.network.training_holes`) unless ``holes`` is given.
+        origin = source if isinstance(source, (str, Path)) else None
+        self.holes = check_hole_rule(holes if holes is not None else training_holes(origin))
 
     def _runtime(
         self, backend: str, model: Path | Network, precision: str, device: str, threads: int | None
@@ -264,7 +276,7 @@ class GraspPredictor:
         self, rgb: np.ndarray | None = None, depth: np.ndarray | None = None
     ) -> tuple[torch.Tensor, InputCrop]:
         """The network input ``(1, C, S, S)`` of a frame and its crop (:func:`prepare_input`)."""
-        return prepare_input(rgb, depth, self.modality, self.input_size)
+        return prepare_input(rgb, depth, self.modality, self.input_size, self.holes)
 
     def maps(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
         """Raw network maps ``(B, 1, S, S)`` float32 (CPU) of inputs ``x`` ``(B, C, S, S)``."""
@@ -375,6 +387,7 @@ class GraspPredictor:
             workspace_mask,
             depth_input=depth_input,
             jaws=_jaw_check(jaws),
+            holes=self.holes,
             **options,
         )
 

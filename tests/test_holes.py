@@ -1,0 +1,103 @@
+"""Specification of the depth hole rule (``pegg.data.holes``): ``fill`` or ``keep``, recorded in a
+training run's config, read back for each network, and applied alike by the loader and the
+predictor."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+from datasets_fixtures import jacquard_line, write_jacquard_sample
+
+from pegg.data.holes import apply_hole_rule, fill_holes
+from pegg.data.jacquard import JacquardDataset
+from pegg.data.prepared import PreparedSettings
+from pegg.errors import ConfigError
+from pegg.inference import GraspPredictor
+from pegg.inference.network import training_holes
+from pegg.inference.predictor import prepare_input
+
+
+def holed_ramp() -> tuple[np.ndarray, np.ndarray]:
+    """A 48 px depth ramp (0.5-0.69 m) and the same with a 6 x 6 hole of zeros and a NaN."""
+    ramp = (0.5 + 0.004 * np.mgrid[:48, :48][1]).astype(np.float32)
+    holed = ramp.copy()
+    holed[20:26, 10:16] = 0.0
+    holed[5, 40] = np.nan
+    return ramp, holed
+
+
+def test_keep_sets_every_hole_to_zero_and_fill_inpaints_them():
+    ramp, holed = holed_ramp()
+    kept = apply_hole_rule(holed, "keep")
+    assert kept[5, 40] == 0.0 and (kept[20:26, 10:16] == 0).all()
+    np.testing.assert_array_equal(kept[holed > 0], holed[holed > 0])
+    np.testing.assert_array_equal(apply_hole_rule(holed, "fill"), fill_holes(holed))
+    for rule in ("fill", "keep"):  # an image without holes is the same array under both
+        assert apply_hole_rule(ramp, rule) is ramp
+    with pytest.raises(ValueError, match=r"holes='zero': expected one of fill, keep"):
+        apply_hole_rule(ramp, "zero")
+
+
+def test_the_loader_reads_stereo_depth_under_either_rule(tmp_path):
+    ramp, holed = holed_ramp()
+    paths = write_jacquard_sample(
+        tmp_path, "p", "o", 0, [jacquard_line(24, 24, 0, 12, 4)], 48, ramp
+    )
+    assert cv2.imwrite(str(paths["stereo"]), holed)
+    kept = JacquardDataset(tmp_path, 48, depth="stereo", holes="keep").load_depth(0)
+    np.testing.assert_array_equal(kept, apply_hole_rule(holed, "keep"))
+    filled = JacquardDataset(tmp_path, 48, depth="stereo").load_depth(0)  # fill by default
+    np.testing.assert_array_equal(filled, fill_holes(holed))
+    with pytest.raises(ConfigError, match=r"data.holes: holes='none': expected one of"):
+        JacquardDataset(tmp_path, 48, depth="stereo", holes="none")
+
+
+def test_a_prepared_dataset_of_the_keep_rule_lives_apart():
+    fill = PreparedSettings("jacquard", 96, "rgbd", "stereo", "fill")
+    keep = PreparedSettings("jacquard", 96, "rgbd", "stereo", "keep")
+    assert fill.tag == "jacquard-96-rgbd-stereo" and keep.tag == "jacquard-96-rgbd-stereo-holes"
+    assert fill.record()["holes"] == "fill" and keep.record()["holes"] == "keep"
+
+
+def _run_checkpoint(tmp_path, data: dict) -> str:
+    """An (empty) checkpoint path inside a run folder whose config holds ``data``."""
+    (tmp_path / ".hydra").mkdir(parents=True)
+    (tmp_path / ".hydra" / "config.yaml").write_text(yaml.safe_dump({"data": data}))
+    (tmp_path / "checkpoints").mkdir()
+    return str(tmp_path / "checkpoints" / "best.ckpt")
+
+
+@pytest.mark.parametrize(
+    ("data", "rule"),
+    [
+        ({"depth": "stereo", "holes": "fill"}, "fill"),
+        ({"depth": "stereo", "holes": "keep"}, "keep"),
+        ({"depth": "stereo"}, "keep"),  # a run from before the rule: holes were left at zero
+        ({"depth": "perfect"}, "fill"),  # no holes to keep
+        ({"root": "cornell"}, "fill"),
+    ],
+)
+def test_each_network_is_run_under_the_rule_of_its_training(tmp_path, data, rule):
+    assert training_holes(_run_checkpoint(tmp_path, data)) == rule
+
+
+def test_shipped_networks_and_unknown_sources():
+    assert training_holes("pretrained:sim_pegg_rgbd") == "keep"  # trained on stereo holes at 0
+    assert training_holes(None) == "fill"
+    predictor = GraspPredictor("pretrained:sim_ggcnn2_rgbd")
+    assert predictor.holes == "keep"
+    assert GraspPredictor("pretrained:sim_ggcnn2_rgbd", holes="fill").holes == "fill"
+    assert GraspPredictor(predictor.network.net, modality="rgbd", input_size=96).holes == "fill"
+
+
+def test_the_predictor_input_follows_its_rule():
+    # the hole's pixels: zero depth minus the image mean under keep, the inpainted ramp under fill
+    _, holed = holed_ramp()
+    rgb = np.zeros((48, 48, 3), np.uint8)
+    kept, _ = prepare_input(rgb, holed, "rgbd", 48, "keep")
+    filled, _ = prepare_input(rgb, holed, "rgbd", 48, "fill")
+    zeroed = apply_hole_rule(holed, "keep")
+    np.testing.assert_allclose(kept[0, 0], np.clip(zeroed - zeroed.mean(), -1, 1), atol=1e-6)
+    assert float(kept[0, 0, 22, 12]) < -0.5 < float(filled[0, 0, 22, 12])
