@@ -40,8 +40,8 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from bench_precision import make_step
 
-from pegg.losses import build_loss
 from pegg.models import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,29 +77,10 @@ def median_seconds(run: Callable[[], None], device: str, warmup: int, repeats: i
 
 def training_step(
     device: str, size: int, batch: int, bf16: bool, channels_last: bool, compile_: bool
-) -> Callable[[], None]:
-    """One Adam step of a fresh PEGG-Net RGB-D on a fixed random batch, as the settings say."""
-    torch.manual_seed(0)
-    net: Any = build_model("pegg", in_channels=4).to(device)
-    x = torch.randn(batch, 4, size, size, device=device)
-    target = torch.rand(batch, 4, size, size, device=device)
-    if channels_last:
-        net = net.to(memory_format=torch.channels_last)
-        x = x.contiguous(memory_format=torch.channels_last)
-    criterion = build_loss("smooth_l1")
-    optimizer = torch.optim.Adam(net.parameters(), lr=1e-3)
-    forward = torch.compile(net) if compile_ else net
-    autocast = torch.autocast(device, dtype=torch.bfloat16) if bf16 else nullcontext()
-
-    def step() -> None:
-        with autocast:
-            pred = forward(x)
-        loss, _ = criterion(pred, target)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
-
-    return step
+) -> Callable[[], float]:
+    """One Adam step of a fresh PEGG-Net RGB-D on a fixed random batch, as the settings say
+    (``bench_precision.make_step``)."""
+    return make_step("pegg", 4, size, batch, bf16, device, channels_last, compile_)
 
 
 def bench_train(args: argparse.Namespace) -> list[dict[str, Any]]:

@@ -23,23 +23,35 @@ from pegg.losses import build_loss
 from pegg.models import build_model
 
 
-def make_step(model_name: str, channels: int, size: int, batch: int, fast: bool, device: str):
-    """A closure running one training step of a fresh model, in fp32 or bf16 + channels_last."""
+def make_step(
+    model_name: str,
+    channels: int,
+    size: int,
+    batch: int,
+    fast: bool,
+    device: str,
+    channels_last: bool | None = None,
+    compile_: bool = False,
+):
+    """A closure running one Adam step of a fresh model on a fixed random batch and returning
+    its seconds: in fp32, or with ``fast`` in bf16 autocast (+ ``channels_last``, which follows
+    ``fast`` unless given); ``compile_``: through ``torch.compile`` (``bench_gpu.py``)."""
     torch.manual_seed(0)
     net = build_model(model_name, in_channels=channels).to(device)
     criterion = build_loss("smooth_l1")
     optimizer = torch.optim.Adam(net.parameters(), lr=1e-3)
     x = torch.randn(batch, channels, size, size, device=device)
     target = torch.rand(batch, 4, size, size, device=device)
-    if fast:
+    if fast if channels_last is None else channels_last:
         net = net.to(memory_format=torch.channels_last)
         x = x.contiguous(memory_format=torch.channels_last)
+    forward = torch.compile(net) if compile_ else net
     autocast = torch.autocast(device, dtype=torch.bfloat16) if fast else nullcontext()
 
     def step() -> float:
         start = time.perf_counter()
         with autocast:
-            pred = net(x)
+            pred = forward(x)
         loss, _ = criterion(pred, target)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
