@@ -80,20 +80,20 @@ def test_a_folder_without_a_generator_manifest_is_refused(tmp_path):
 
 # Measured on these 20 scenes (the held-out 240 of the training set in brackets, from the
 # sidecars): PEGG-Net RGB-D 90 % (92.5 %), PEGG-Net D 60 % (60.0 %), GG-CNN2 90 % (85.4 %),
-# GR-ConvNet 85 % (91.2 %). The real_* networks on 20 fresh realistic scenes (real_fresh_root;
-# the 150 held-out realistic scenes in brackets): PEGG-Net RGB-D 65 % (64.7 %), PEGG-Net D 55 %
-# (42.7 %), GG-CNN2 80 % (66.0 %), GR-ConvNet 70 % (72.0 %). Each bound is 20 points
-# (4 scenes) below: it tells a working network from a broken, stale or untrained one, not one
-# scene from another.
+# GR-ConvNet 85 % (91.2 %), each read as it was trained (stereo holes at zero). The real_*
+# networks (3,000 steps, holes filled) on 20 fresh realistic scenes (real_fresh_root; the 150
+# held-out realistic scenes in brackets): PEGG-Net RGB-D 85 % (86.0 %), PEGG-Net D 75 % (66.7 %),
+# GG-CNN2 70 % (82.7 %), GR-ConvNet 90 % (92.7 %). Each bound is 20 points (4 scenes) below: it
+# tells a working network from a broken, stale or untrained one, not one scene from another.
 SHIPPED_BOUNDS = {
     "sim_pegg_rgbd": 0.70,
     "sim_pegg_d": 0.40,
     "sim_ggcnn2_rgbd": 0.70,
     "sim_grconvnet_rgbd": 0.65,
-    "real_pegg_rgbd": 0.45,
-    "real_pegg_d": 0.35,
-    "real_ggcnn2_rgbd": 0.60,
-    "real_grconvnet_rgbd": 0.50,
+    "real_pegg_rgbd": 0.65,
+    "real_pegg_d": 0.55,
+    "real_ggcnn2_rgbd": 0.50,
+    "real_grconvnet_rgbd": 0.70,
 }
 
 

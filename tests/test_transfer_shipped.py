@@ -1,9 +1,9 @@
 """Each shipped ``real_*`` network's transfer score on freshly generated scenes (slow): the top-1
-plausible rate through the metric-scale path, on 12 new scenes of every held-out transfer set,
-stays within 20 points of what was measured when the network was shipped (docs/results.md,
-"Transfer benchmark"), and so does the best ``sim_*`` network beside them. ``real_pegg_d``
-scored 2.1 % on these scenes (0.8 % on the benchmark's): it has no bound that could fail and is
-left out (docs/results.md says why)."""
+plausible rate through the metric-scale path, with the jaw check (``metric``, what
+``pegg-predict`` gives) and without it (``metric_unchecked``: the network's own openings), on 12
+new scenes of every held-out transfer set, stays within 20 points of what was measured when the
+network was shipped (docs/results.md, "Transfer benchmark"), and so does the best ``sim_*``
+network beside them."""
 
 from __future__ import annotations
 
@@ -17,11 +17,13 @@ pytestmark = pytest.mark.slow
 
 HELD_OUT = ("transfer_sensor", "transfer_distance", "transfer_table", "transfer_objects")
 SCENES, SEED = 12, 101  # not the benchmark's seed 20: scenes no number was tuned on
-MEASURED = {  # top-1 plausible, metric path, mean of the held-out sets (seed 101, 12 scenes)
-    "real_grconvnet_rgbd": 0.396,
-    "real_ggcnn2_rgbd": 0.375,
-    "real_pegg_rgbd": 0.354,
-    "sim_pegg_rgbd": 0.625,  # the best network on the benchmark, beside them
+PATHS = ("metric", "metric_unchecked")
+MEASURED = {  # top-1 plausible (metric, metric_unchecked), mean of the held-out sets
+    "real_pegg_rgbd": (0.938, 0.792),
+    "real_grconvnet_rgbd": (0.917, 0.667),
+    "real_ggcnn2_rgbd": (0.812, 0.500),
+    "real_pegg_d": (0.917, 0.500),
+    "sim_pegg_rgbd": (0.812, 0.667),  # the best sim_* network, beside them
 }
 
 
@@ -33,12 +35,15 @@ def scores(tmp_path_factory):
     summaries = summarise(run_benchmark(sets, networks, oracle=False, progress=False))
     means = {}
     for name in MEASURED:
-        rows = [s for s in summaries if s.network == name and s.path == "metric"]
-        assert len(rows) == len(HELD_OUT)
-        means[name] = sum(r.top1_plausible for r in rows) / len(rows)
+        for path in PATHS:
+            rows = [s for s in summaries if s.network == name and s.path == path]
+            assert len(rows) == len(HELD_OUT)
+            means[name, path] = sum(r.top1_plausible for r in rows) / len(rows)
     return means
 
 
+@pytest.mark.parametrize("path", PATHS)
 @pytest.mark.parametrize("name", sorted(MEASURED))
-def test_a_real_network_keeps_its_transfer_score_on_fresh_scenes(scores, name):
-    assert scores[name] >= MEASURED[name] - 0.20, f"{name}: {scores[name]:.3f}"
+def test_a_real_network_keeps_its_transfer_score_on_fresh_scenes(scores, name, path):
+    measured = MEASURED[name][PATHS.index(path)]
+    assert scores[name, path] >= measured - 0.20, f"{name} {path}: {scores[name, path]:.3f}"

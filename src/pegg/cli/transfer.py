@@ -27,6 +27,7 @@ from pegg.models.shipped import available_pretrained
 from pegg.transfer import (
     BENCHMARK_SEED,
     DEFAULT_SCENES,
+    PATHS,
     SETS,
     benchmark_networks,
     ensure_set,
@@ -108,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(
         f"pegg-transfer: {len(args.sets)} sets x {args.scenes} scenes ({missing} to generate), "
-        f"{len(networks)} networks x 2 paths{' + oracle' if oracle else ''}: "
+        f"{len(networks)} networks x {len(PATHS)} paths{' + oracle' if oracle else ''}: "
         f"estimate ~{estimate / 60:.1f} min on 2 cores",
         flush=True,
     )
