@@ -1,6 +1,6 @@
 """The benchmark's files: ``results.csv`` (one row per set, network, path and frame),
 ``summary.csv`` (one per set, network and path), ``results.md`` (the table) and
-``results.png`` (its bar chart). Each is written to a temporary sibling and renamed into place,
+``results.png`` (its heat maps). Each is written to a temporary sibling and renamed into place,
 so a reader never sees half a file."""
 
 from __future__ import annotations
@@ -84,7 +84,9 @@ def summary_table(summaries: Sequence[Summary]) -> str:
 
 
 def write_chart(summaries: Sequence[Summary], path: Path) -> Path:
-    """Bar chart: one panel per score, a group of bars per set, a bar per network and path."""
+    """Heat maps, one panel per score: a row per network and path (the oracle last), a column
+    per set and the held-out mean, each cell coloured by its % and labelled with it (grey:
+    not run)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -92,20 +94,36 @@ def write_chart(summaries: Sequence[Summary], path: Path) -> Path:
 
     index = {(s.set, s.network, s.path): s for s in summaries}
     sets, rows = _sets(summaries), _rows(summaries)
-    width = 0.8 / max(1, len(rows))
-    x = np.arange(len(sets))
-    fig, axes = plt.subplots(len(SCORES), 1, figsize=(12, 3.2 * len(SCORES)), sharex=True)
-    for ax, (score, title) in zip(np.atleast_1d(axes), SCORES, strict=True):
-        for k, (network, route) in enumerate(rows):
+    columns = [*sets, HELD_OUT]
+    fig, axes = plt.subplots(
+        1,
+        len(SCORES),
+        figsize=(4.2 * len(SCORES) + 2.5, 0.32 * len(rows) + 1.8),
+        sharey=True,
+        squeeze=False,
+    )
+    for ax, (score, title) in zip(axes[0], SCORES, strict=True):
+        grid = np.full((len(rows), len(columns)), np.nan)
+        for i, (network, route) in enumerate(rows):
             cells = [index.get((name, network, route)) for name in sets]
-            values = [0.0 if c is None else 100 * np.nan_to_num(getattr(c, score)) for c in cells]
-            ax.bar(x + k * width, values, width, label=f"{network} ({route})")
-        ax.set_ylabel(f"{title} %")
-        ax.set_ylim(0, 100)
-        ax.grid(axis="y", alpha=0.3)
-    ax.set_xticks(x + 0.4 - width / 2, sets)
-    np.atleast_1d(axes)[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    np.atleast_1d(axes)[0].set_title("transfer benchmark: held-out synthetic sets")
+            for j, cell in enumerate(cells):
+                if cell is not None:
+                    grid[i, j] = 100 * getattr(cell, score)
+            grid[i, -1] = 100 * _held_out_mean(cells, score)
+        shown = np.ma.masked_invalid(grid)
+        cmap = plt.get_cmap("viridis").copy()
+        cmap.set_bad("0.85")
+        ax.imshow(shown, cmap=cmap, vmin=0, vmax=100, aspect="auto")
+        for (i, j), value in np.ndenumerate(grid):
+            if not math.isnan(value):
+                colour = "black" if value > 60 else "white"
+                ax.text(j, i, f"{value:.0f}", ha="center", va="center", fontsize=7, color=colour)
+        ax.axvline(len(sets) - 0.5, color="white", linewidth=2)
+        ax.set_xticks(range(len(columns)), [c.replace("transfer_", "") for c in columns])
+        ax.tick_params(axis="x", labelrotation=45, labelsize=8)
+        ax.set_title(f"{title} %", fontsize=10)
+    axes[0][0].set_yticks(range(len(rows)), [f"{n} ({r})" for n, r in rows], fontsize=8)
+    fig.suptitle("transfer benchmark: held-out synthetic sets (last column: mean of transfer_*)")
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=90)
