@@ -111,8 +111,7 @@ def write_chart(summaries: Sequence[Summary], path: Path) -> Path:
                     grid[i, j] = 100 * getattr(cell, score)
             grid[i, -1] = 100 * _held_out_mean(cells, score)
         shown = np.ma.masked_invalid(grid)
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("0.85")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
         ax.imshow(shown, cmap=cmap, vmin=0, vmax=100, aspect="auto")
         for (i, j), value in np.ndenumerate(grid):
             if not math.isnan(value):
