@@ -10,7 +10,9 @@ a RealSense D435-like colour camera, ``fx`` 920 px, 0.45 m above the table) with
 ``active_stereo`` sensor's depth (holes included). Stages of the tiled path
 (:data:`pegg.inference.metric.METRIC_STAGES`): ``plane`` (hole filling and the plane fit),
 ``resample``, ``tiles`` (cut and normalised), ``network`` (the tiles as one batch), ``merge``
-(decoding, back to frame pixels and metres, suppression). The centred crop's stages are
+(decoding, back to frame pixels and metres, the jaw check, suppression); ``tiled`` runs with
+the jaw check (the default, ``pegg.inference.jaws``) and ``tiled_nojaw`` without it, so the
+difference of their ``merge`` is the check's cost. The centred crop's stages are
 :data:`pegg.inference.PREDICTION_STAGES`. Runs are interleaved (every repeat times every run
 once) so that a loaded CPU slows them alike; medians and the 10th-90th percentile spread of
 the whole frame's time are printed.
@@ -80,14 +82,15 @@ def main(argv: list[str] | None = None) -> None:
             args.ckpt, backend=backend, precision=precision, threads=args.threads, k=args.top_k
         )
     paths = {("tiled", r): p for r, p in predictors.items()}
+    paths |= {("tiled_nojaw", r): p for r, p in predictors.items()}
     paths |= {("crop", r): p for r, p in predictors.items()}
     times: dict = {key: {"total": [], "stages": []} for key in paths}
     warnings.simplefilter("ignore", ScaleWarning)
     for repeat in range(args.repeats + 2):
         for (path, run), predictor in paths.items():
             t0 = time.perf_counter()
-            if path == "tiled":
-                result = predictor.predict(rgb, depth, intrinsics=camera)
+            if path.startswith("tiled"):
+                result = predictor.predict(rgb, depth, intrinsics=camera, jaws=path == "tiled")
             else:
                 result = predictor.predict(rgb, depth)
             total = time.perf_counter() - t0
@@ -102,7 +105,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     results = []
     for (path, run), measured in times.items():
-        stages = METRIC_STAGES if path == "tiled" else PREDICTION_STAGES
+        stages = METRIC_STAGES if path.startswith("tiled") else PREDICTION_STAGES
         median = float(np.median(measured["total"]))
         per_stage = {s: 1000 * float(np.median([t[s] for t in measured["stages"]])) for s in stages}
         row = {
@@ -117,7 +120,7 @@ def main(argv: list[str] | None = None) -> None:
         results.append(row)
         shown = "  ".join(f"{s} {v:.1f}" for s, v in per_stage.items())
         print(
-            f"{path:5s} {run:15s} {row['hz']:6.1f} Hz  {row['ms']:6.1f} ms "
+            f"{path:11s} {run:15s} {row['hz']:6.1f} Hz  {row['ms']:6.1f} ms "
             f"(p10-p90 {row['ms_p10']:.1f}-{row['ms_p90']:.1f})  | {shown}"
         )
     if args.out:
