@@ -38,6 +38,9 @@ def test_keep_sets_every_hole_to_zero_and_fill_inpaints_them():
         assert apply_hole_rule(ramp, rule) is ramp
     with pytest.raises(ValueError, match=r"holes='zero': expected one of fill, keep"):
         apply_hole_rule(ramp, "zero")
+    for rule in ("fill", "keep"):  # nothing to read under either rule: an error, not zeros
+        with pytest.raises(ValueError, match=r"the depth image has no valid \(positive\) pixel"):
+            apply_hole_rule(np.zeros((4, 4), np.float32), rule)
 
 
 def test_the_loader_reads_stereo_depth_under_either_rule(tmp_path):

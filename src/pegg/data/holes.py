@@ -43,13 +43,7 @@ def inpaint_holes(depth: np.ndarray) -> np.ndarray:
 def fill_holes(depth: np.ndarray) -> np.ndarray:
     """``depth`` (metres, float32) with its holes (module docstring) inpainted; the same array
     when it has none. :class:`ValueError` when no pixel is valid (callers name the file)."""
-    depth = np.asarray(depth, dtype=np.float32)
-    valid = np.isfinite(depth) & (depth > 0)
-    if valid.all():
-        return depth
-    if not valid.any():
-        raise ValueError("the depth image has no valid (positive) pixel")
-    return inpaint_holes(np.where(valid, depth, 0.0).astype(np.float32))
+    return apply_hole_rule(depth, "fill")
 
 
 def check_hole_rule(rule: str) -> str:
@@ -62,9 +56,14 @@ def check_hole_rule(rule: str) -> str:
 def apply_hole_rule(depth: np.ndarray, rule: str) -> np.ndarray:
     """``depth`` (metres) as a network trained under ``rule`` reads it: holes inpainted
     (``fill``, :func:`fill_holes`) or set to zero (``keep``: NaN, inf and negative values
-    become 0, zeros stay). :class:`ValueError` when ``fill`` finds no valid pixel."""
-    if check_hole_rule(rule) == "fill":
-        return fill_holes(depth)
+    become 0, zeros stay); the same array when it has no hole. :class:`ValueError` when no
+    pixel is valid, under either rule (callers name the file)."""
+    check_hole_rule(rule)
     depth = np.asarray(depth, dtype=np.float32)
     valid = np.isfinite(depth) & (depth > 0)
-    return depth if valid.all() else np.where(valid, depth, 0.0).astype(np.float32)
+    if valid.all():
+        return depth
+    if not valid.any():
+        raise ValueError("the depth image has no valid (positive) pixel")
+    zeroed = np.where(valid, depth, 0.0).astype(np.float32)
+    return inpaint_holes(zeroed) if rule == "fill" else zeroed

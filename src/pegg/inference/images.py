@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from pegg.data.files import imread_quietly
-from pegg.data.holes import fill_holes
+from pegg.data.holes import apply_hole_rule, check_hole_rule
 from pegg.data.normalise import needs_depth, needs_rgb
 from pegg.inference.errors import InputError
 
@@ -32,6 +32,7 @@ __all__ = [
     "DEPTH_TAG",
     "ImagePair",
     "explicit_pair",
+    "apply_depth_holes",
     "fill_depth_holes",
     "find_pairs",
     "read_colour",
@@ -94,13 +95,20 @@ def _read_depth_raw(path: Path) -> np.ndarray:
     return depth
 
 
-def fill_depth_holes(depth: np.ndarray, path: Path | str = "depth") -> np.ndarray:
-    """``depth`` (metres) with its holes (zero, negative, NaN, inf) inpainted by the one rule
-    training uses too (:func:`pegg.data.holes.fill_holes`)."""
+def apply_depth_holes(depth: np.ndarray, rule: str, path: Path | str = "depth") -> np.ndarray:
+    """``depth`` (metres) with its holes (zero, negative, NaN, inf) treated by a network's
+    ``rule`` (inpainted or zeroed: :func:`pegg.data.holes.apply_hole_rule`, as training does);
+    :class:`InputError` naming ``path`` when no pixel is valid."""
+    check_hole_rule(rule)
     try:
-        return fill_holes(depth)
+        return apply_hole_rule(depth, rule)
     except ValueError:
         raise InputError(f"{path}: the depth image has no valid (positive) pixel") from None
+
+
+def fill_depth_holes(depth: np.ndarray, path: Path | str = "depth") -> np.ndarray:
+    """``depth`` (metres) with its holes inpainted (:func:`apply_depth_holes`, rule ``fill``)."""
+    return apply_depth_holes(depth, "fill", path)
 
 
 def read_depth_metres(

@@ -47,7 +47,7 @@ from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_outputs
 from pegg.geometry import Grasps
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
-from pegg.inference.images import fill_depth_holes
+from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck, check_jaws
 from pegg.inference.plane import Plane, fit_plane
 from pegg.inference.tiling import Tiling, check_region, resample, suppress
@@ -172,7 +172,7 @@ def _depth_canvas(
 ) -> np.ndarray:
     """The depth channel on the tiling's canvas, holes treated there: the valid pixels are
     resampled with their weights (a canvas pixel mostly of holes is a hole) and the canvas's
-    holes inpainted (``holes="fill"``, :func:`~pegg.inference.images.fill_depth_holes`) or
+    holes inpainted (``holes="fill"``, :func:`~pegg.inference.images.apply_depth_holes`) or
     left at zero (``keep``: :mod:`pegg.data.holes`), at the network's scale instead of the
     frame's (the same for the Python API and ``pegg-predict``)."""
     if valid.all():
@@ -182,10 +182,8 @@ def _depth_canvas(
         weighted = cv2.merge([np.where(valid, depth, 0.0).astype(np.float32), valid_f])
         summed, weight = cv2.split(resample(weighted, tiling, True))
         canvas = np.where(weight > 0.5, summed / np.maximum(weight, 1e-6), 0.0)
-        canvas = canvas.astype(np.float32)
-        if holes == "fill":
-            canvas = fill_depth_holes(canvas)
-        elif kind == "height":  # a hole has no height: zero, as in the depth it stands for
+        canvas = apply_depth_holes(canvas.astype(np.float32), holes)
+        if holes == "keep" and kind == "height":  # a hole has no height: zero, as its depth
             height = _network_depth(canvas, tiling.camera(camera), plane, kind)
             return np.where(canvas > 0, height, 0.0).astype(np.float32)
     return _network_depth(canvas, tiling.camera(camera), plane, kind)

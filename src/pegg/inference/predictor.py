@@ -34,7 +34,7 @@ import torch
 from torch import nn
 
 from pegg.camera import PinholeCamera
-from pegg.data.holes import apply_hole_rule, check_hole_rule
+from pegg.data.holes import check_hole_rule
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
@@ -43,7 +43,7 @@ from pegg.inference.crop import InputCrop
 from pegg.inference.errors import FrameSizeError, InputError
 from pegg.inference.export import find_exported, format_of, is_exported, read_metadata
 from pegg.inference.folding import deploy_copy
-from pegg.inference.images import fill_depth_holes
+from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck
 from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.network import Network, load_network, training_holes
@@ -125,7 +125,7 @@ def prepare_input(
     treated by the network's rule ``holes``, :func:`pegg.data.holes.apply_hole_rule`), cut to
     the largest centred square, resized to ``input_size`` and normalised."""
     if depth is not None and needs_depth(modality):
-        depth = fill_depth_holes(depth) if holes == "fill" else apply_hole_rule(depth, holes)
+        depth = apply_depth_holes(depth, holes)
     image = depth if needs_depth(modality) else rgb
     if image is None:
         need = "depth" if needs_depth(modality) else "rgb"
