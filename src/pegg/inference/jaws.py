@@ -90,14 +90,14 @@ class JawResult:
     blocked: int
 
 
-def _heights(
+def _sample(
     depth: np.ndarray, camera: PinholeCamera, plane: Plane, rows: np.ndarray, cols: np.ndarray
-) -> np.ndarray:
-    """Heights above ``plane`` (metres) of the integer pixels ``rows, cols`` (in the frame);
-    NaN where the depth is a hole."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """z-depths and heights above ``plane`` (metres) of the integer pixels ``rows, cols`` (in
+    the frame); NaN where the depth is a hole."""
     z = depth[rows, cols].astype(np.float64)
     z = np.where(np.isfinite(z) & (z > 0), z, np.nan)
-    return plane.height(camera.back_project(rows, cols, z))
+    return z, plane.height(camera.back_project(rows, cols, z))
 
 
 def check_jaws(
@@ -124,9 +124,7 @@ def check_jaws(
     wr = np.clip(r0[:, None, None] + offsets[None, :, None], 0, height - 1)
     wc = np.clip(c0[:, None, None] + offsets[None, None, :], 0, width - 1)
     wr, wc = (a.reshape(n, -1) for a in np.broadcast_arrays(wr, wc))
-    window_z = depth[wr, wc].astype(np.float64)
-    window_z = np.where(np.isfinite(window_z) & (window_z > 0), window_z, np.nan)
-    window_h = plane.height(camera.back_project(wr, wc, window_z))
+    window_z, window_h = _sample(depth, camera, plane, wr, wc)
     valid = np.isfinite(window_z).any(axis=1)
     centre_z = np.asarray(plane.depth_at(camera, r0, c0), np.float64)  # a hole: the plane's
     centre_h = np.zeros(n)
@@ -144,7 +142,7 @@ def check_jaws(
     cols = centers[:, None, None, 1] + side[None, :, None] * t[:, None, :] * axis[:, None, None, 1]
     ri, ci = np.rint(rows).astype(np.int64), np.rint(cols).astype(np.int64)
     outside = (ri < 0) | (ri >= height) | (ci < 0) | (ci >= width)
-    h = _heights(depth, camera, plane, np.clip(ri, 0, height - 1), np.clip(ci, 0, width - 1))
+    _, h = _sample(depth, camera, plane, np.clip(ri, 0, height - 1), np.clip(ci, 0, width - 1))
     limit = np.maximum(check.free_fraction * centre_h, check.free_floor_m)
     free = outside | (np.isfinite(h) & (h < limit[:, None, None]))
     reach = t[:, None, :] <= max_px[:, None, None] / 2 + 1e-9
