@@ -121,3 +121,15 @@ def test_grasps_dataclass_round_trip():
     grasps = g.Grasps.from_rectangles(one((5, 6), 0.1, 7, 3))
     assert len(grasps) == 1
     np.testing.assert_allclose(grasps.rectangles(), one((5, 6), 0.1, 7, 3))
+
+
+def test_numpy_converts_tensor_fields_and_keeps_numpy_ones():
+    grasps = g.Grasps(
+        torch.tensor([[1.0, 2.0]]), torch.tensor([0.5]), torch.tensor([10.0]), torch.tensor([5.0])
+    )
+    out = grasps.numpy()
+    assert all(isinstance(getattr(out, f), np.ndarray) for f in ("centers", "angles", "jaws"))
+    np.testing.assert_array_equal(out.centers, [[1.0, 2.0]])
+    assert out.openings[0] == 10.0 and out.quality is None
+    scored = g.Grasps(np.ones((1, 2)), np.ones(1), np.ones(1), np.ones(1), torch.tensor([0.9]))
+    assert scored.numpy().quality.tolist() == pytest.approx([0.9])

@@ -270,3 +270,18 @@ class Grasps(Generic[ArrayT]):
     @classmethod
     def from_rectangles(cls, rects: ArrayT) -> Grasps[ArrayT]:
         return cls(*rectangles_to_grasps(rects))
+
+    def numpy(self) -> Grasps[np.ndarray]:
+        """The same grasps with numpy fields (tensors detached and moved to the CPU)."""
+
+        def as_numpy(x: ArrayT) -> np.ndarray:
+            return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
+
+        quality = None if self.quality is None else as_numpy(self.quality)
+        return Grasps(
+            as_numpy(self.centers),
+            as_numpy(self.angles),
+            as_numpy(self.openings),
+            as_numpy(self.jaws),
+            quality,
+        )

@@ -199,12 +199,6 @@ def _concat(found: list[Grasps]) -> Grasps:
     )
 
 
-def _numpy(grasps: Grasps) -> Grasps:
-    return Grasps(
-        *(np.asarray(getattr(grasps, f).detach().cpu()) for f in grasps.__dataclass_fields__)
-    )
-
-
 def predict_metric(
     maps: Callable[[np.ndarray], GraspMaps],
     modality: str,
@@ -284,7 +278,7 @@ def predict_metric(
         tie_tolerance=tie_tolerance,
     )
     per_tile = detection.grasps
-    found = _concat([tiling.grasps_to_frame(_numpy(g), i) for i, g in enumerate(per_tile)])
+    found = _concat([tiling.grasps_to_frame(g.numpy(), i) for i, g in enumerate(per_tile)])
     assert found.quality is not None, "predict_grasps scores every grasp"
     rows, cols = found.centers[:, 0], found.centers[:, 1]
     r, c = np.rint(rows).astype(int), np.rint(cols).astype(int)

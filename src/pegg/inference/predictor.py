@@ -98,13 +98,6 @@ class Prediction:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def _numpy_grasps(grasps: Grasps) -> Grasps:
-    def to_numpy(x: Any) -> Any:
-        return x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else x
-
-    return Grasps(*(to_numpy(getattr(grasps, f)) for f in grasps.__dataclass_fields__))
-
-
 def _jaw_check(jaws: bool | JawCheck) -> JawCheck | None:
     if isinstance(jaws, JawCheck):
         return jaws
@@ -350,9 +343,7 @@ class GraspPredictor:
         timings = dict(zip(PREDICTION_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True))
         in_image = crop.grasps_to_camera(found) if len(found) else found
         quality, angle, opening_px = (m[0] for m in post)
-        return Prediction(
-            _numpy_grasps(in_image), found, raw, quality, angle, opening_px, crop, timings
-        )
+        return Prediction(in_image.numpy(), found, raw, quality, angle, opening_px, crop, timings)
 
     def predict_metric(
         self,

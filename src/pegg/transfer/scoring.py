@@ -77,15 +77,6 @@ def benchmark_networks(
     return entries + [NetworkEntry(str(ckpt), str(ckpt)) for ckpt in ckpts or []]
 
 
-def _numpy(grasps: Grasps) -> Grasps:
-    return Grasps(
-        *(
-            v.detach().cpu().numpy() if isinstance(v, torch.Tensor) else v
-            for v in (grasps.centers, grasps.angles, grasps.openings, grasps.jaws, grasps.quality)
-        )
-    )
-
-
 def predict_grasps(
     predictor: GraspPredictor, frame: SceneFrame, k: int = TOP
 ) -> dict[str, tuple[Grasps, float]]:
@@ -98,13 +89,13 @@ def predict_grasps(
         found = predictor.predict(frame.rgb, frame.depth, k=k, intrinsics=frame.camera)
         seconds = time.perf_counter() - start
         assert found.unchecked is not None, "the jaw check is on by default"
-        paths["metric"] = _numpy(found.grasps), seconds
-        paths["metric_unchecked"] = _numpy(found.unchecked), seconds
+        paths["metric"] = found.grasps.numpy(), seconds
+        paths["metric_unchecked"] = found.unchecked.numpy(), seconds
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScaleWarning)
         cropped = predictor.predict(frame.rgb, frame.depth, k=k).grasps
-    paths["crop"] = _numpy(cropped), time.perf_counter() - start
+    paths["crop"] = cropped.numpy(), time.perf_counter() - start
     return paths
 
 
