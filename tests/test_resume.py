@@ -1,5 +1,10 @@
 """Kill and resume: ``last.ckpt`` is the latest completed epoch, and a run killed with SIGKILL
-continues from it with no epoch or step redone, ending where an uninterrupted run ends."""
+continues from it with no epoch or step redone, ending where an uninterrupted run ends.
+
+The uninterrupted, the killed and the resumed runs are compared weight by weight, so all three run
+as ``train.py`` processes with one thread each and deterministic kernels: CPU kernels reduce in an
+order that depends on the thread count, and two processes with different counts (or the test
+process, whose count depends on the machine) may differ by more than rounding."""
 
 import csv
 import json
@@ -40,17 +45,37 @@ def logged_epochs(run_dir):
         return sorted({int(r["epoch"]) for r in csv.DictReader(f) if r.get("train/loss_step")})
 
 
-def kill_after_epoch(overrides, run_dir, epoch, timeout=120.0):
-    """Run ``train.py`` and SIGKILL it as soon as ``last.ckpt`` holds ``epoch``; returns the
-    epoch the file holds after the kill."""
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen(
-        [sys.executable, str(REPO / "train.py"), *overrides, f"hydra.run.dir={run_dir}"],
-        env=env,
+# One thread for every kernel library, in every run that is compared.
+ONE_THREAD = {name: "1" for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
+
+
+def train_process(overrides, run_dir) -> subprocess.Popen:
+    """``train.py`` with ``overrides`` into ``run_dir``, one thread, deterministic kernels."""
+    return subprocess.Popen(
+        [
+            sys.executable,
+            str(REPO / "train.py"),
+            *overrides,
+            "trainer.deterministic=true",
+            f"hydra.run.dir={run_dir}",
+        ],
+        env={**os.environ, **ONE_THREAD},
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
     )
+
+
+def train_to_end(overrides, run_dir, timeout=300.0) -> None:
+    proc = train_process(overrides, run_dir)
+    _, err = proc.communicate(timeout=timeout)
+    assert proc.returncode == 0, f"train.py failed (rc {proc.returncode}): {err[-2000:]}"
+
+
+def kill_after_epoch(overrides, run_dir, epoch, timeout=300.0):
+    """Run ``train.py`` and SIGKILL it as soon as ``last.ckpt`` holds ``epoch``; returns the
+    epoch the file holds after the kill."""
+    proc = train_process(overrides, run_dir)
     last = run_dir / "checkpoints" / "last.ckpt"
     deadline = time.monotonic() + timeout
     try:
@@ -71,7 +96,7 @@ def test_last_checkpoint_is_every_epoch_and_a_killed_run_resumes_without_redoing
     jacquard_root, tmp_path
 ):
     whole_dir, killed_dir, resumed_dir = tmp_path / "whole", tmp_path / "killed", tmp_path / "res"
-    train(compose_cfg("train", schedule(jacquard_root, whole_dir)))
+    train_to_end(schedule(jacquard_root, None), whole_dir)
     whole = checkpoint_state(whole_dir / "checkpoints" / "last.ckpt")
     assert (whole["epoch"], whole["global_step"]) == (EPOCHS - 1, EPOCHS * STEPS_PER_EPOCH)
     result = json.loads((whole_dir / "result.json").read_text())
@@ -85,15 +110,16 @@ def test_last_checkpoint_is_every_epoch_and_a_killed_run_resumes_without_redoing
     assert killed["global_step"] == (killed_at + 1) * STEPS_PER_EPOCH  # a completed epoch
 
     last = killed_dir / "checkpoints" / "last.ckpt"
-    train(compose_cfg("train", schedule(jacquard_root, resumed_dir, f"ckpt_path={last}")))
+    train_to_end(schedule(jacquard_root, None, f"ckpt_path={last}"), resumed_dir)
     resumed = checkpoint_state(resumed_dir / "checkpoints" / "last.ckpt")
     assert (resumed["epoch"], resumed["global_step"]) == (whole["epoch"], whole["global_step"])
     # the resumed process trained only the epochs the killed one had not completed
     assert logged_epochs(resumed_dir) == list(range(killed_at + 1, EPOCHS))
     optimizer = resumed["optimizer_states"][0]["state"]
     assert int(next(iter(optimizer.values()))["step"]) == EPOCHS * STEPS_PER_EPOCH
-    for name, weight in whole["state_dict"].items():  # same data order, same Adam state
-        torch.testing.assert_close(resumed["state_dict"][name], weight, rtol=1e-4, atol=1e-5)
+    # same data order, same Adam state, same kernels and thread count: the same weights
+    for name, weight in whole["state_dict"].items():
+        torch.testing.assert_close(resumed["state_dict"][name], weight, rtol=1e-5, atol=1e-6)
 
 
 def test_resuming_in_place_continues_the_run_folder_and_its_metrics(jacquard_root, tmp_path):
