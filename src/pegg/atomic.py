@@ -32,6 +32,7 @@ __all__ = [
     "fsync_file",
     "fsync_folder",
     "is_disk_full",
+    "remove_temporaries",
     "replacing",
     "staged_file",
     "write_bytes",
@@ -110,6 +111,18 @@ def fsync_file(path: str | Path) -> None:
 def fsync_folder(path: str | Path) -> None:
     """Flush folder ``path``'s entries (a rename into it) to the disk."""
     fsync_file(path)
+
+
+def remove_temporaries(folder: str | Path) -> list[Path]:
+    """Remove the temporary files that killed writers left in ``folder`` (``.<name>.*.tmp*``,
+    :func:`staged_file`'s names); returns them. Only for a folder no other process writes
+    into at the time, e.g. a run folder under its run lock."""
+    removed = []
+    for path in Path(folder).glob(".*.*.tmp*"):
+        if path.is_file():
+            path.unlink(missing_ok=True)
+            removed.append(path)
+    return removed
 
 
 @contextmanager

@@ -12,10 +12,12 @@ from __future__ import annotations
 import difflib
 import functools
 import os
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Callable, Iterable
-from typing import NoReturn, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 __all__ = [
     "EXIT_DIVERGED",
@@ -23,6 +25,7 @@ __all__ = [
     "CheckpointError",
     "ConfigError",
     "DataError",
+    "Terminated",
     "TrainingDiverged",
     "UserError",
     "closest_names",
@@ -136,6 +139,7 @@ def one_line_errors(main: F) -> F:
     @functools.wraps(main)
     def wrapped(*args, **kwargs):
         held: list[warnings.WarningMessage] = []
+        previous = _terminate_as_interrupt()
         try:
             with warnings.catch_warnings(record=True) as held:
                 try:
@@ -146,10 +150,38 @@ def one_line_errors(main: F) -> F:
                         raise
                     held.clear()
                     report_and_exit(user_error)
+                except KeyboardInterrupt as stop:
+                    if full_tracebacks():
+                        raise
+                    held.clear()
+                    signal_name = "SIGTERM" if isinstance(stop, Terminated) else "SIGINT (Ctrl-C)"
+                    print(f"pegg: interrupted: stopped by {signal_name}", file=sys.stderr)
+                    sys.exit(128 + (signal.SIGTERM if isinstance(stop, Terminated) else 2))
         finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
             _show_again(held)
 
     return wrapped  # type: ignore[return-value]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C's ``KeyboardInterrupt`` so that ``finally`` blocks (staging
+    folders, temporary files) run before the process ends."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
+def _terminate_as_interrupt() -> Any:
+    """Make SIGTERM raise :class:`Terminated` (main thread, default handler only); returns the
+    handler to restore, or ``None`` when none was installed."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        return None  # an outer entry point or the host application handles it
+    return signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 def _show_again(held: list[warnings.WarningMessage]) -> None:

@@ -121,8 +121,26 @@ def _check_command_line(
                 f"hydra.{run}.dir: {str(folder_value)!r} is a file, expected a folder (a new "
                 "one, or the run's own folder to resume it)"
             )
+    if folder_value is not None:
+        _check_writable(Path(str(folder_value)), f"hydra.{run}.dir")
     if check_values is not None:
         check_values(cfg)
+
+
+def _check_writable(folder: Path, key: str) -> None:
+    """Refuse a run folder that cannot be created or written: on a read-only filesystem or
+    without permission, Hydra and the run's log would fail with a traceback after composing."""
+    existing = folder.absolute()
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if os.access(existing, os.W_OK | os.X_OK):
+        return
+    read_only = bool(os.statvfs(existing).f_flag & os.ST_RDONLY)
+    why = "is on a read-only filesystem" if read_only else "is not writable by this user"
+    raise ConfigError(
+        f"{key}: {str(folder)!r} cannot be written ({existing} {why}), expected a folder "
+        f"this user can write (e.g. {key}=runs/<name>)"
+    )
 
 
 def _first_line(error: BaseException) -> str:

@@ -21,7 +21,7 @@ from pathlib import Path
 from pegg import atomic
 from pegg.inference.errors import InputError
 
-__all__ = ["check_free", "staged_folder"]
+__all__ = ["STAGING_OWNER", "check_free", "remove_stale_staging", "staged_folder"]
 
 _UNWRITABLE = {
     errno.EROFS: "is on a read-only file system",
@@ -46,6 +46,38 @@ def check_free(out: Path, names: Sequence[str], force: bool, flag: str = "--out"
             f"{flag} {out}: {shown} already exist(s); choose another folder or pass --force to "
             "replace"
         )
+
+
+#: The file in a staging folder naming the process that stages into it.
+STAGING_OWNER = ".pegg-staging-pid"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def remove_stale_staging(out: Path) -> list[Path]:
+    """Remove the staging folders of ``out`` (beside it, or inside it) whose process has ended
+    without cleaning up (``kill -9``, a power cut); returns them. A folder whose owner runs, or
+    that names no owner, is kept."""
+    removed = []
+    places = [out.parent] + ([out] if out.is_dir() else [])
+    for place in places:
+        for folder in place.glob(f".{out.name}.*"):
+            try:
+                pid = int((folder / STAGING_OWNER).read_text().strip())
+            except (OSError, ValueError):
+                continue
+            if not _alive(pid):
+                shutil.rmtree(folder, ignore_errors=True)
+                removed.append(folder)
+    return removed
 
 
 def _unwritable(flag: str, out: Path, error: OSError) -> InputError:
@@ -76,8 +108,10 @@ def staged_folder(
     fresh = not out.exists()
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_staging(out)
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent if fresh else out))
         os.chmod(staging, atomic.folder_mode())  # a new ``out`` gets the umask's mode, not 700
+        (staging / STAGING_OWNER).write_text(f"{os.getpid()}\n")
     except OSError as error:
         raise _unwritable(flag, shown, error) from error
     try:
@@ -89,6 +123,7 @@ def staged_folder(
             if error.errno not in _UNWRITABLE:
                 raise
             raise _unwritable(flag, shown, error) from error
+        (staging / STAGING_OWNER).unlink()
         missing = [n for n in names if not (staging / n).exists()]
         if missing:
             raise RuntimeError(f"staged output lacks {', '.join(missing)}")

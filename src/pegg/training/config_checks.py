@@ -22,8 +22,12 @@ __all__ = [
     "check_eval_values",
     "check_number",
     "check_prepare_values",
+    "check_seed",
     "check_train_values",
 ]
+
+SEED_LIMIT = 2**32
+"""Seeds run from 0 to ``SEED_LIMIT - 1``: numpy's generators take no other value."""
 
 _MISSING = object()
 
@@ -77,9 +81,22 @@ def check_choice(cfg: DictConfig, key: str, choices: Sequence[str], why: str = "
     return str(value)
 
 
+def check_seed(cfg: DictConfig) -> None:
+    """``seed``: a whole number numpy's and torch's generators both take."""
+    check_number(
+        cfg,
+        "seed",
+        f"a whole number from 0 to {SEED_LIMIT - 1} (2**32 - 1)",
+        integer=True,
+        low=0,
+        high=SEED_LIMIT - 1,
+    )
+
+
 def check_data_values(cfg: DictConfig) -> None:
-    """``data.batch_size``, ``data.num_workers``, ``data.train_fraction`` and
+    """``seed``, ``data.batch_size``, ``data.num_workers``, ``data.train_fraction`` and
     ``data.batches_per_epoch``."""
+    check_seed(cfg)
     check_number(
         cfg, "data.batch_size", "a whole number >= 1 (samples a batch)", integer=True, low=1
     )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import shutil
 import traceback
 from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
@@ -18,7 +19,7 @@ from lightning.pytorch.loggers import CSVLogger
 from omegaconf import DictConfig, OmegaConf
 
 from pegg import atomic
-from pegg.errors import TrainingDiverged
+from pegg.errors import TrainingDiverged, user_error_in
 from pegg.training import results
 from pegg.training.checkpoint import AtomicCheckpointIO, check_resumable, init_weights
 from pegg.training.checks import validate_train_config
@@ -29,7 +30,7 @@ from pegg.training.results import (
     first_process,
     output_dir,
 )
-from pegg.training.run_lock import claimed_run_folder
+from pegg.training.run_lock import claimed_run_folder, created_by_this_process
 
 log = logging.getLogger(__name__)
 
@@ -173,6 +174,19 @@ def _fit(cfg: DictConfig) -> dict[str, Any]:
     return {"metrics": metrics, **paths}
 
 
+def _remove_refused_run(cfg: DictConfig, error: BaseException) -> bool:
+    """A single run refused for bad input (a :class:`~pegg.errors.UserError`: a data file, a
+    checkpoint) before it wrote a checkpoint, into a folder this process created: the folder is
+    removed whole, so the refusal leaves nothing behind. Returns whether it was."""
+    out = output_dir(cfg)
+    if _is_multirun() or user_error_in(error) is None or not created_by_this_process(out):
+        return False
+    if any((out / "checkpoints").glob("*.ckpt")):
+        return False
+    shutil.rmtree(out, ignore_errors=True)
+    return True
+
+
 def train(cfg: DictConfig) -> float:
     """Hydra task: fit one configuration, record ``result.json`` and return the objective.
 
@@ -191,6 +205,8 @@ def train(cfg: DictConfig) -> float:
             return float("nan")
         raise
     except Exception as error:
+        if _remove_refused_run(cfg, error):
+            raise
         failure = {
             "status": "failed",
             "error": f"{type(error).__name__}: {error}",

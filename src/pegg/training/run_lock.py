@@ -16,15 +16,31 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from pegg import atomic
 from pegg.training.results import RunFolderInUse
 
-__all__ = ["LOCK_FILE", "RunFolderBusy", "claimed_run_folder", "lock_holder"]
+__all__ = [
+    "LOCK_FILE",
+    "RunFolderBusy",
+    "claimed_run_folder",
+    "created_by_this_process",
+    "lock_holder",
+]
 
 #: The lock file in a run folder (it stays after the run; only a live process's lock counts).
 LOCK_FILE = ".pegg-run.lock"
 
 #: The folders this process holds: resolved folder -> [lock file descriptor, claims].
 _HELD: dict[Path, list[int]] = {}
+
+#: The folders a claim of this process created (they did not exist before it).
+_CREATED: set[Path] = set()
+
+
+def created_by_this_process(folder: str | Path) -> bool:
+    """Whether a claim in this process created ``folder``: a run refused for bad input removes
+    such a folder whole instead of leaving its first records behind."""
+    return Path(folder).expanduser().resolve() in _CREATED
 
 
 class RunFolderBusy(RunFolderInUse):
@@ -80,7 +96,9 @@ def claimed_run_folder(
     if held is None:
         if not (folder / LOCK_FILE).exists():
             check()
-        folder.mkdir(parents=True, exist_ok=True)
+        if not folder.exists():
+            folder.mkdir(parents=True)
+            _CREATED.add(folder.resolve())
         fd = _lock(folder, key)
         try:
             check()
@@ -90,6 +108,8 @@ def claimed_run_folder(
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         held = _HELD[folder.resolve()] = [fd, 0]
+        for place in (folder, folder / "checkpoints"):  # a killed run's half-written files
+            atomic.remove_temporaries(place)
     else:
         check()
     held[1] += 1
