@@ -28,6 +28,7 @@ from pathlib import Path
 
 from pegg.errors import one_line_errors
 from pegg.inference.grasp_records import MaxOpening, parse_max_opening
+from pegg.inference.limits import set_max_megapixels
 from pegg.inference.metric import DEPTH_INPUTS
 from pegg.inference.predictions import PredictionRequest, predict_files
 from pegg.inference.runtimes import BACKENDS, PRECISIONS
@@ -132,6 +133,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--precision", choices=PRECISIONS, default=None)
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=None, help="CPU threads of the runtime")
+    parser.add_argument(
+        "--max-megapixels",
+        type=float,
+        default=None,
+        help="the largest frame and resampled frame taken (default 64; about 20 bytes a pixel)",
+    )
     parser.add_argument("--force", action="store_true", help="replace existing outputs")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
@@ -142,6 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     """Bad input ends with one line naming the file or flag, ``pegg: <kind>: ...``, status 2."""
     settings = vars(build_parser().parse_args(argv))
     quiet = settings.pop("quiet")
+    megapixels = settings.pop("max_megapixels")
+    if megapixels is not None:
+        set_max_megapixels(megapixels)
     summary = predict_files(PredictionRequest(**settings), progress=not quiet)
     for note in summary.notes:
         print(f"pegg: {note}", file=sys.stderr)

@@ -25,6 +25,7 @@ from pegg.data.files import imread_quietly
 from pegg.data.holes import apply_hole_rule, check_hole_rule
 from pegg.data.normalise import needs_depth, needs_rgb
 from pegg.inference.errors import InputError
+from pegg.inference.limits import check_image_file
 
 __all__ = [
     "COLOUR_SUFFIXES",
@@ -62,6 +63,7 @@ class ImagePair:
 
 def read_colour(path: Path) -> np.ndarray:
     """A colour image ``(H, W, 3)`` uint8 RGB (8- or 16-bit files; grey images are repeated)."""
+    check_image_file(path)
     image = imread_quietly(path, cv2.IMREAD_UNCHANGED)
     if image is None:
         state = "is missing" if not path.exists() else "is corrupt or not an image"
@@ -78,6 +80,7 @@ def read_colour(path: Path) -> np.ndarray:
 
 
 def _read_depth_raw(path: Path) -> np.ndarray:
+    check_image_file(path)
     if path.suffix.lower() == ".npy":
         try:
             depth = np.load(path, allow_pickle=False)

@@ -49,6 +49,7 @@ from pegg.geometry import Grasps
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck, check_jaws
+from pegg.inference.limits import check_canvas, check_frame_pixels
 from pegg.inference.plane import Plane, fit_plane
 from pegg.inference.tiling import Tiling, check_region, resample, suppress
 from pegg.models import GraspMaps
@@ -235,6 +236,7 @@ def predict_metric(
     if needs_rgb(modality) and rgb is None:
         raise InputError(f"modality {modality!r} needs rgb=; got None")
     check_frame(rgb, depth)
+    check_frame_pixels(*depth.shape[:2])
     check_intrinsics(camera, depth.shape)
     region, box = check_region(depth.shape, roi, workspace_mask)
     t0 = time.perf_counter()
@@ -246,6 +248,7 @@ def predict_metric(
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
     stride = max(input_size - 2 * min_distance, input_size // 4)
     tiling = Tiling.plan(box, frame_m_per_px / scale.m_per_px, input_size, stride)
+    check_canvas(*tiling.canvas, len(tiling.starts), tiling.factor, frame_m_per_px)
     t1 = time.perf_counter()
     d_canvas = (
         _depth_canvas(depth, valid, camera, plane, tiling, depth_input, holes)

@@ -45,6 +45,7 @@ from pegg.inference.export import find_exported, format_of, is_exported, read_me
 from pegg.inference.folding import deploy_copy
 from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck
+from pegg.inference.limits import check_frame_pixels
 from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.network import Network, load_network, training_holes
 from pegg.inference.runtimes import (
@@ -117,6 +118,9 @@ def prepare_input(
     and ``depth`` ``(H, W)`` metres (the ones ``modality`` needs; holes, zero or NaN, are
     treated by the network's rule ``holes``, :func:`pegg.data.holes.apply_hole_rule`), cut to
     the largest centred square, resized to ``input_size`` and normalised."""
+    for given in (rgb, depth):
+        if given is not None:
+            check_frame_pixels(*given.shape[:2])
     if depth is not None and needs_depth(modality):
         depth = apply_depth_holes(depth, holes)
     image = depth if needs_depth(modality) else rgb
