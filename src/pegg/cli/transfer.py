@@ -23,6 +23,7 @@ import torch
 
 from pegg.cli.sim import fresh_run_folder
 from pegg.errors import one_line_errors
+from pegg.inference.errors import InputError
 from pegg.models.shipped import available_pretrained
 from pegg.transfer import (
     BENCHMARK_SEED,
@@ -95,6 +96,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.scenes < 1 or args.workers < 1 or args.threads < 1:
         parser.error("--scenes, --workers and --threads must be at least 1")
+    for flag, folder in (("--out", args.out), ("--data-dir", args.data_dir)):
+        if folder.exists() and not folder.is_dir():  # before any scene is generated
+            raise InputError(f"{flag} {folder}: is a file, expected a folder")
     torch.set_num_threads(args.threads)
     networks = benchmark_networks(args.ckpt, args.networks)
     missing = sum(

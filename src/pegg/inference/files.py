@@ -91,6 +91,25 @@ def _disk_full(staging: Path, out: Path, error: OSError) -> Exception:
     return atomic.disk_full_error(out.parent, out.name, written, at_least=True)
 
 
+def _taken_meanwhile(staging: Path, shown: Path, out: Path, flag: str) -> InputError:
+    """Another process created ``out`` while this one staged its files: they move to the first
+    free ``<out>-2``, ``<out>-3``, ... instead of being lost, and the error says where."""
+    for n in range(2, 1000):
+        kept = out.with_name(f"{out.name}-{n}")
+        try:
+            os.rename(staging, kept)
+        except OSError as error:
+            if error.errno in (errno.EEXIST, errno.ENOTEMPTY):
+                continue
+            raise
+        atomic.fsync_folder(out.parent)
+        return InputError(
+            f"{flag} {shown}: another run created it while this one ran; this run's files "
+            f"were kept in {kept} (one --out per run)"
+        )
+    return InputError(f"{flag} {shown}: another run created it while this one ran")
+
+
 @contextmanager
 def staged_folder(
     out: Path, names: Sequence[str], force: bool = False, flag: str = "--out"
@@ -133,7 +152,12 @@ def staged_folder(
                     atomic.fsync_file(path)
             atomic.fsync_folder(staging)
             if fresh:
-                os.rename(staging, out)
+                try:
+                    os.rename(staging, out)
+                except OSError as error:
+                    if error.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                        raise
+                    raise _taken_meanwhile(staging, shown, out, flag) from None
             else:
                 for name in names:
                     os.replace(staging / name, out / name)

@@ -15,6 +15,7 @@ depth holes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -121,8 +122,11 @@ def read_depth_metres(
     docstring; ``fill=False``: holes kept, for a predictor that fills them itself); integer
     files need ``depth_scale`` (metres per unit)."""
     raw = _read_depth_raw(path)
-    if depth_scale is not None and not depth_scale > 0:
-        raise InputError(f"--depth-scale {depth_scale}: expected metres per unit > 0")
+    if depth_scale is not None and not (math.isfinite(depth_scale) and depth_scale > 0):
+        raise InputError(
+            f"--depth-scale {depth_scale}: expected a finite number of metres per unit > 0 "
+            "(0.001 for millimetres)"
+        )
     if np.issubdtype(raw.dtype, np.integer) or raw.dtype == np.bool_:
         if depth_scale is None:
             raise InputError(

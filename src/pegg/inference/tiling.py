@@ -57,7 +57,12 @@ def check_region(
         return region, (y, x, h, w)
     rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
     if not len(rows):
-        raise RegionError("the region to search is empty (roi and workspace mask share no pixel)")
+        raise RegionError(
+            "the region to search is empty (roi and workspace mask share no pixel)"
+            if roi is not None
+            else "the workspace mask has no pixel set: nothing to search (expected non-zero "
+            "pixels where grasps may lie)"
+        )
     top, left = int(rows[0]), int(cols[0])
     return region, (top, left, int(rows[-1]) - top + 1, int(cols[-1]) - left + 1)
 
