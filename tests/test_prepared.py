@@ -422,3 +422,20 @@ def test_pegg_prepare_composes_the_data_settings_of_a_training_run(data):
     assert train.data.prepared == "auto"
     want = OmegaConf.to_container(train.data, resolve=True)
     assert OmegaConf.to_container(ready.data, resolve=True) == want
+
+
+def test_a_label_edited_at_the_same_size_and_time_is_named_without_verify(cornell_root):
+    """Small files (labels) are compared by content at every check; a large one edited the
+    same way needs verify=true (docs/datasets.md, "Stale or edited sources")."""
+    prepare(CORNELL, cornell_root)
+    label = cornell_root / "01" / "pcd0101cpos.txt"
+    stat = label.stat()
+    text = label.read_text()
+    digit = next(i for i, ch in enumerate(text) if ch.isdigit() and ch != "9")
+    label.write_text(text[:digit] + str(int(text[digit]) + 1) + text[digit + 1 :])
+    os.utime(label, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    assert label.stat().st_size == stat.st_size
+    assert differences(CORNELL, cornell_root) == [
+        "source file 01/pcd0101cpos.txt changed (its content, at the same size and modification "
+        "time)"
+    ]

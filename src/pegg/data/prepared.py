@@ -198,6 +198,13 @@ def _stat(path: Path) -> tuple[int, int]:
     return info.st_size, info.st_mtime_ns
 
 
+HASHED_ALWAYS_BYTES = 64 * 1024
+"""Source files up to this size (grasp labels, masks) are compared by content at every check,
+``verify`` or not: a label edit keeps its file's size more often than not, and reading a few
+kilobytes costs about what the ``stat`` does. Larger files (images, depth) are compared by size
+and modification time unless ``verify``."""
+
+
 def content_hash(path: Path | str) -> str:
     """A fast hash of the bytes of ``path`` (BLAKE2b, 128 bits, hex; about 1 GB/s a core)."""
     digest = hashlib.blake2b(digest_size=16)
@@ -548,7 +555,7 @@ def _check_sources(
             problems.append(
                 f"source file {path} changed (modified {_time(mtime)} -> {_time(now_mtime)})"
             )
-        elif verify and content_hash(root / path) != digest:
+        elif (verify or size <= HASHED_ALWAYS_BYTES) and content_hash(root / path) != digest:
             problems.append(
                 f"source file {path} changed (its content, at the same size and modification time)"
             )
