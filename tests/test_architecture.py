@@ -44,8 +44,8 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
     ("models", ("pegg.models", "pegg.losses")),
     ("metric", ("pegg.metrics",)),
     ("training", ("pegg.training", "pegg.sweeps", "pegg.conf")),
-    ("inference", ("pegg.inference", "pegg.evaluation", "pegg.transfer")),
-    ("control", ("pegg.control",)),
+    ("inference", ("pegg.inference", "pegg.evaluation", "pegg.transfer", "pegg.sanity")),
+    ("control", ("pegg.control", "pegg.handeye")),
     ("sim", ("pegg.sim",)),
     ("cli", ("pegg.cli",)),
 ]

@@ -466,9 +466,7 @@ class HandEye:
         }
 
 
-def _solve(
-    hands: list[np.ndarray], boards: list[np.ndarray], method: int
-) -> np.ndarray | None:
+def _solve(hands: list[np.ndarray], boards: list[np.ndarray], method: int) -> np.ndarray | None:
     try:
         rotation, translation = cv2.calibrateHandEye(
             [h[:3, :3] for h in hands],
@@ -612,9 +610,9 @@ def grasp_in_base(
     when the frame was taken (:class:`BaseGrasp`)."""
     T_base_camera = hand_eye.T_base_camera(T_base_gripper)
     R_camera_grasp = grasp_rotation(float(angle_rad), np.eye(3))
-    point = np.asarray(centre_m, dtype=np.float64).reshape(3) + float(depth_m) * R_camera_grasp[
-        :, 2
-    ]
+    point = (
+        np.asarray(centre_m, dtype=np.float64).reshape(3) + float(depth_m) * R_camera_grasp[:, 2]
+    )
     T_camera_grasp = make_pose(R_camera_grasp, point)
     return BaseGrasp(T_base_camera @ T_camera_grasp, float(opening_m), float(depth_m), quality)
 

@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.out.exists() and not args.force:
         raise InputError(f"--out {args.out}: exists; give --force to replace it")
-    board = CharucoBoard(*args.board, args.square, args.marker, args.dictionary)
+    board = CharucoBoard(args.board[0], args.board[1], args.square, args.marker, args.dictionary)
     folder = args.images if args.images.is_dir() else args.poses.parent
     first = next((p for p in sorted(folder.iterdir()) if p.suffix.lower() in IMAGE_SUFFIXES), None)
     shape = None if first is None else cv2.imread(str(first), cv2.IMREAD_GRAYSCALE)
