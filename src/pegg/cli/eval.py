@@ -16,7 +16,7 @@ import hydra
 from omegaconf import DictConfig
 
 from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
-from pegg.inference.runtimes import BACKENDS, PRECISIONS
+from pegg.inference.options import BACKENDS, PRECISIONS
 from pegg.training.config_checks import check_choice, check_eval_values, check_number
 
 

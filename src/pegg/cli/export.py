@@ -15,8 +15,7 @@ import argparse
 import sys
 
 from pegg.errors import one_line_errors
-from pegg.inference.export import EXPORT_FORMATS, export_model
-from pegg.inference.runtimes import PRECISIONS
+from pegg.inference.options import EXPORT_FORMATS, PRECISIONS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     """Bad input (a checkpoint that does not load, a size the model cannot take, files in the
     way, a backend not installed) ends with one line, ``pegg: <kind>: ...``, and status 2."""
     args = build_parser().parse_args(argv)
+    from pegg.inference.export import export_model
+
     result = export_model(
         args.checkpoint,
         args.out,

@@ -25,16 +25,19 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pegg.errors import one_line_errors
-from pegg.inference.grasp_records import MaxOpening, parse_max_opening
-from pegg.inference.metric import DEPTH_INPUTS
-from pegg.inference.predictions import PredictionRequest, predict_files
-from pegg.inference.runtimes import BACKENDS, PRECISIONS
+from pegg.inference.options import BACKENDS, DEPTH_INPUTS, PRECISIONS
+
+if TYPE_CHECKING:
+    from pegg.inference.grasp_records import MaxOpening
 
 
 def max_opening(text: str) -> MaxOpening:
     """``--max-opening``: :func:`~pegg.inference.grasp_records.parse_max_opening` for argparse."""
+    from pegg.inference.grasp_records import parse_max_opening
+
     try:
         return parse_max_opening(text)
     except ValueError as error:
@@ -141,6 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Bad input ends with one line naming the file or flag, ``pegg: <kind>: ...``, status 2."""
     settings = vars(build_parser().parse_args(argv))
+    from pegg.inference.predictions import PredictionRequest, predict_files
+
     quiet = settings.pop("quiet")
     summary = predict_files(PredictionRequest(**settings), progress=not quiet)
     for note in summary.notes:

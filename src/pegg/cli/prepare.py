@@ -22,7 +22,6 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from pegg.cli.common import CONFIG_DIR, check_command_line, take_debug_flag
-from pegg.data.datamodules import SyntheticDataModule
 from pegg.errors import UserError, one_line_errors
 from pegg.training.config_checks import check_prepare_values
 
@@ -31,6 +30,8 @@ from pegg.training.config_checks import check_prepare_values
 @one_line_errors
 def run(cfg: DictConfig) -> Path:
     """Build (or keep) the prepared form of ``cfg.data``; prints and returns its folder."""
+    from pegg.data.datamodules import SyntheticDataModule
+
     try:
         verify = bool(cfg.get("verify")) or bool(cfg.data.get("prepared_verify"))
         datamodule = instantiate(cfg.data, prepared=True, prepared_verify=verify, _convert_="all")

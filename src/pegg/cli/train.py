@@ -14,13 +14,14 @@ from omegaconf import DictConfig
 
 from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
 from pegg.training.config_checks import check_train_values
-from pegg.training.run import train
 
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
 @report_user_errors
 def run(cfg: DictConfig) -> float:
     """Fit, test, and return the objective (``val/acc`` by default) for sweepers."""
+    from pegg.training.run import train
+
     return train(cfg)
 
 

@@ -1,22 +1,53 @@
 """Grasp datasets: Cornell and Jacquard readers, normalisation, augmentation, splits and
 LightningDataModules (``docs/protocol.md`` sections 2-5).
 
-The data modules import Lightning, so they load on first use:
+Every name loads on first use (:mod:`pegg.lazy`; the data modules import Lightning):
 ``from pegg.data import CornellDataModule`` works as usual.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
-from pegg.data.augment import Augmentation
-from pegg.data.cornell import CornellDataset, pcd_to_depth, read_cornell_grasps, read_pcd
-from pegg.data.dataset import EpochSampler, GraspDataset, collate_grasps
-from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
-from pegg.data.normalise import MODALITIES, channels_for, make_input
-from pegg.data.splits import image_wise_split, object_wise_split, split_indices
+from pegg.lazy import lazy_exports
 
-_DATAMODULES = ("CornellDataModule", "GraspDataModule", "JacquardDataModule", "SyntheticDataModule")
+if TYPE_CHECKING:
+    from pegg.data.augment import Augmentation
+    from pegg.data.cornell import CornellDataset, pcd_to_depth, read_cornell_grasps, read_pcd
+    from pegg.data.datamodules import (
+        CornellDataModule,
+        GraspDataModule,
+        JacquardDataModule,
+        SyntheticDataModule,
+    )
+    from pegg.data.dataset import EpochSampler, GraspDataset, collate_grasps
+    from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
+    from pegg.data.normalise import MODALITIES, channels_for, make_input
+    from pegg.data.splits import image_wise_split, object_wise_split, split_indices
+
+#: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
+_EXPORTS = {
+    "MODALITIES": "pegg.data.normalise",
+    "Augmentation": "pegg.data.augment",
+    "CornellDataset": "pegg.data.cornell",
+    "EpochSampler": "pegg.data.dataset",
+    "GraspDataset": "pegg.data.dataset",
+    "JacquardDataset": "pegg.data.jacquard",
+    "channels_for": "pegg.data.normalise",
+    "collate_grasps": "pegg.data.dataset",
+    "image_wise_split": "pegg.data.splits",
+    "make_input": "pegg.data.normalise",
+    "object_wise_split": "pegg.data.splits",
+    "pcd_to_depth": "pegg.data.cornell",
+    "read_cornell_grasps": "pegg.data.cornell",
+    "read_jacquard_grasps": "pegg.data.jacquard",
+    "read_pcd": "pegg.data.cornell",
+    "split_indices": "pegg.data.splits",
+    "CornellDataModule": "pegg.data.datamodules",
+    "GraspDataModule": "pegg.data.datamodules",
+    "JacquardDataModule": "pegg.data.datamodules",
+    "SyntheticDataModule": "pegg.data.datamodules",
+}
 
 __all__ = [
     "MODALITIES",
@@ -35,13 +66,10 @@ __all__ = [
     "read_jacquard_grasps",
     "read_pcd",
     "split_indices",
-    *_DATAMODULES,
+    "CornellDataModule",
+    "GraspDataModule",
+    "JacquardDataModule",
+    "SyntheticDataModule",
 ]
 
-
-def __getattr__(name: str) -> Any:
-    if name in _DATAMODULES:
-        from pegg.data import datamodules
-
-        return getattr(datamodules, name)
-    raise AttributeError(f"module 'pegg.data' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -7,13 +7,44 @@
 - :class:`InputCrop`: training's crop and resize policy, both ways.
 """
 
-from pegg.inference.crop import InputCrop
-from pegg.inference.errors import BackendUnavailable, InputError
-from pegg.inference.export import EXPORT_FORMATS, export_model, read_metadata
-from pegg.inference.folding import fold_batchnorm
-from pegg.inference.network import Network, load_network
-from pegg.inference.predictor import PREDICTION_STAGES, GraspPredictor, Prediction, prepare_input
-from pegg.inference.runtimes import BACKENDS, PRECISIONS
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pegg.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from pegg.inference.crop import InputCrop
+    from pegg.inference.errors import BackendUnavailable, InputError
+    from pegg.inference.export import EXPORT_FORMATS, export_model, read_metadata
+    from pegg.inference.folding import fold_batchnorm
+    from pegg.inference.network import Network, load_network
+    from pegg.inference.predictor import (
+        PREDICTION_STAGES,
+        GraspPredictor,
+        Prediction,
+        prepare_input,
+    )
+    from pegg.inference.runtimes import BACKENDS, PRECISIONS
+
+#: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
+_EXPORTS = {
+    "BACKENDS": "pegg.inference.options",
+    "EXPORT_FORMATS": "pegg.inference.options",
+    "PRECISIONS": "pegg.inference.options",
+    "PREDICTION_STAGES": "pegg.inference.predictor",
+    "BackendUnavailable": "pegg.inference.errors",
+    "GraspPredictor": "pegg.inference.predictor",
+    "InputCrop": "pegg.inference.crop",
+    "InputError": "pegg.inference.errors",
+    "Network": "pegg.inference.network",
+    "Prediction": "pegg.inference.predictor",
+    "export_model": "pegg.inference.export",
+    "fold_batchnorm": "pegg.inference.folding",
+    "load_network": "pegg.inference.network",
+    "prepare_input": "pegg.inference.predictor",
+    "read_metadata": "pegg.inference.export",
+}
 
 __all__ = [
     "BACKENDS",
@@ -32,3 +63,5 @@ __all__ = [
     "prepare_input",
     "read_metadata",
 ]
+
+__getattr__ = lazy_exports(__name__, _EXPORTS)

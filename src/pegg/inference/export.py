@@ -44,6 +44,7 @@ from pegg.inference.errors import InputError
 from pegg.inference.files import check_free, staged_folder
 from pegg.inference.folding import deploy_copy
 from pegg.inference.network import Network, check_input_size, load_network
+from pegg.inference.options import EXPORT_FORMATS
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -67,8 +68,6 @@ __all__ = [
     "read_metadata",
 ]
 
-EXPORT_FORMATS = {"onnx": (".onnx",), "openvino": (".xml", ".bin")}
-"""Export formats and the files each writes (besides the ``.json`` metadata)."""
 METADATA_KEY = "pegg"
 FORMAT_NAME = "pegg-export"
 FORMAT_VERSION = 1

@@ -49,6 +49,7 @@ from pegg.geometry import Grasps
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck, check_jaws
+from pegg.inference.options import DEPTH_INPUTS
 from pegg.inference.plane import Plane, fit_plane
 from pegg.inference.tiling import Tiling, check_region, resample, suppress
 from pegg.models import GraspMaps
@@ -63,8 +64,6 @@ __all__ = [
     "predict_metric",
 ]
 
-DEPTH_INPUTS = ("depth", "height")
-"""What the depth channel holds: the z-depth (as in training) or the height above the plane."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, cutting and normalising the tiles, the network on the batch, decoding and

@@ -30,6 +30,7 @@ from torch import nn
 
 from pegg.encoding import MAP_NAMES
 from pegg.inference.errors import BackendUnavailable, InputError
+from pegg.inference.options import BACKENDS, PRECISIONS
 from pegg.models import GraspMaps
 from pegg.native_stderr import held_native_stderr
 
@@ -48,8 +49,6 @@ __all__ = [
     "require",
 ]
 
-BACKENDS = ("torch", "onnxruntime", "openvino")
-PRECISIONS = ("fp32", "bf16")
 DEPLOY_EXTRA = "pip install 'pegg[deploy]'"
 INPUT_NAME = "x"
 _OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
