@@ -83,9 +83,9 @@ def heaviest(target: str, env: dict[str, str], top: int) -> str:
         parts = line.split("|")
         if len(parts) != 3 or not parts[1].strip().isdigit():
             continue
-        name = parts[2].rstrip()[1:]
-        if name.startswith(" ") or name.startswith("pegg") or "." in name:
-            continue  # only the top-level packages a command pulls in, not pegg's own
+        name = parts[2].strip()
+        if name.startswith("pegg") or "." in name or name in sys.stdlib_module_names:
+            continue  # the third-party packages a command pulls in
         cost[name] = max(cost.get(name, 0), int(parts[1]))
     ranked = sorted(cost.items(), key=lambda kv: -kv[1])[:top]
     return ", ".join(f"{n} {us / 1e6:.2f}s" for n, us in ranked)

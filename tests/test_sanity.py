@@ -150,3 +150,32 @@ def test_rules_whose_input_is_missing_are_not_run(scene):
         "field_of_view",
         "edge_alignment",
     }
+
+
+def test_warn_frame_warns_raises_or_stays_off_by_mode(scene):
+    from pegg.sanity import SanityWarning, warn_frame
+
+    rgb, depth, camera, _ = scene
+    with pytest.warns(SanityWarning, match="10x too large"):
+        assert len(warn_frame(rgb, depth * 10, camera, "warn")) == 1
+    assert warn_frame(rgb, depth * 10, camera, "off") == []
+    with pytest.raises(SanityError):
+        warn_frame(rgb, depth * 10, camera, "strict")
+    with pytest.raises(Exception, match="expected one of off, warn, strict"):
+        warn_frame(rgb, depth, camera, "loud")
+
+
+def test_the_predictor_checks_its_inputs_when_asked(scene):
+    import warnings
+
+    from pegg.inference import GraspPredictor
+    from pegg.models import build_model
+
+    rgb, depth, _, _ = scene
+    predictor = GraspPredictor(build_model("ggcnn2", in_channels=4), input_size=64)
+    with pytest.raises(SanityError, match="implausibly far"):
+        predictor.predict(rgb, depth * 10, sanity="strict")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", category=UserWarning)
+        warnings.filterwarnings("ignore", message="no intrinsics")
+        assert predictor.predict(rgb, depth, sanity="strict").grasps is not None

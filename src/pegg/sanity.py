@@ -30,11 +30,13 @@ states it instead: every ``rgb`` argument is ``(H, W, 3)`` uint8 in R, G, B orde
 
 :func:`check_frame` runs the rules and returns their lines; ``strict=True`` raises
 :class:`SanityError` (an :class:`~pegg.inference.errors.InputError`) with all of them instead.
+:func:`warn_frame` gives them as warnings (``GraspPredictor.predict(..., sanity="warn")``).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Iterable
 
 import cv2
@@ -47,14 +49,17 @@ __all__ = [
     "CENTRE_TOLERANCE",
     "DEPTH_RANGE_M",
     "FIELD_OF_VIEW_DEG",
+    "MODES",
     "RULES",
     "SanityError",
+    "SanityWarning",
     "check_depth_distance",
     "check_edge_alignment",
     "check_field_of_view",
     "check_focal_aspect",
     "check_frame",
     "check_principal_point",
+    "warn_frame",
 ]
 
 DEPTH_RANGE_M = (0.1, 3.0)
@@ -64,6 +69,8 @@ TABLETOP_M = (0.2, 2.0)
 CENTRE_TOLERANCE = 0.15
 """How far (a fraction of the image's width / height) the principal point may lie from the
 image's centre."""
+RESIZE_RATIOS = (1 / 4, 1 / 3, 1 / 2, 2 / 3, 3 / 4, 4 / 3, 3 / 2, 2.0, 3.0, 4.0)
+"""Common ratios between image resolutions (the principal-point rule names the nearest)."""
 FOCAL_ASPECT_TOLERANCE = 0.05
 """How much ``fx`` and ``fy`` may differ (a fraction)."""
 FIELD_OF_VIEW_DEG = (25.0, 130.0)
@@ -80,6 +87,14 @@ class SanityError(InputError):
     """A frame or intrinsics that one of the sanity rules finds implausible (strict mode)."""
 
     kind = "input sanity"
+
+
+class SanityWarning(UserWarning):
+    """A line of a sanity rule, as a warning (:func:`warn_frame`)."""
+
+
+MODES = ("off", "warn", "strict")
+"""What :func:`warn_frame` does with the rules' lines: nothing, warnings, an error."""
 
 
 def _valid_sample(depth: np.ndarray, points: int = 4000) -> np.ndarray:
@@ -113,9 +128,10 @@ def check_depth_distance(depth: np.ndarray) -> str | None:
                 -3: "e.g. depth in metres given a scale of 0.001: give 1",
                 -1: "e.g. 0.0001 for millimetre depth, where 0.001 is right",
             }.get(power)
+            how = f"divided by {10.0**power:g}" if power > 0 else f"times {10.0**-power:g}"
             return (
-                f"{line}; divided by {10.0**power:g} it would be {corrected:.3g} m: the depth "
-                f"scale looks {factor}" + (f" ({hint})" if hint else "")
+                f"{line}; {how} it would be {corrected:.3g} m: the depth scale looks {factor}"
+                + (f" ({hint})" if hint else "")
             )
     return f"{line}; check the depth scale (metres per depth unit, 0.001 for millimetres)"
 
@@ -138,10 +154,12 @@ def check_principal_point(camera: PinholeCamera) -> str | None:
         return f"{line}; cx and cy look swapped (cx is the column, cy the row)"
     scale_x, scale_y = (2 * camera.cx + 1) / width, (2 * camera.cy + 1) / height
     if scale_x > 0 and abs(scale_x / scale_y - 1) < 0.05:
-        other = f"{round(width * scale_x)}x{round(height * scale_y)}"
+        factor = 1 / scale_x  # this frame's size over the size the intrinsics are for
+        factor = next((r for r in RESIZE_RATIOS if abs(factor / r - 1) < 0.03), factor)
+        other = f"{round(width / factor)}x{round(height / factor)}"
         return (
             f"{line}; it is the centre of a {other} image: intrinsics for another resolution? "
-            f"scale fx, fy, cx, cy by {1 / scale_x:.4g} for this frame"
+            f"scale fx, fy, cx, cy by {factor:.4g} for this frame"
         )
     return f"{line}; check that the intrinsics are this camera's, for this image size"
 
@@ -286,4 +304,22 @@ def check_frame(
             lines.append(line)
     if strict and lines:
         raise SanityError("; ".join(lines))
+    return lines
+
+
+def warn_frame(
+    rgb: np.ndarray | None,
+    depth: np.ndarray | None,
+    camera: PinholeCamera | None,
+    mode: str = "warn",
+) -> list[str]:
+    """:func:`check_frame` by ``mode`` (:data:`MODES`): ``off`` runs nothing, ``warn`` gives
+    each line as a :class:`SanityWarning`, ``strict`` raises :class:`SanityError`; the lines."""
+    if mode not in MODES:
+        raise InputError(f"sanity={mode!r}: expected one of {', '.join(MODES)}")
+    if mode == "off":
+        return []
+    lines = check_frame(rgb, depth, camera, strict=mode == "strict")
+    for line in lines:
+        warnings.warn(line, SanityWarning, stacklevel=3)
     return lines

@@ -58,6 +58,7 @@ from pegg.inference.runtimes import (
     openvino_model,
 )
 from pegg.models import GraspMaps
+from pegg.sanity import warn_frame
 from pegg.scale import SCALE_KEY, TrainingScale
 
 __all__ = ["PREDICTION_STAGES", "GraspPredictor", "Prediction", "ScaleWarning", "prepare_input"]
@@ -286,6 +287,7 @@ class GraspPredictor:
         workspace_mask: None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
+        sanity: str = "off",
     ) -> Prediction: ...
 
     @overload
@@ -300,6 +302,7 @@ class GraspPredictor:
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
+        sanity: str = "off",
     ) -> MetricPrediction: ...
 
     def predict(
@@ -312,6 +315,7 @@ class GraspPredictor:
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
+        sanity: str = "off",
     ) -> Prediction | MetricPrediction:
         """The best ``k`` (default: the predictor's) grasps of one frame.
 
@@ -319,8 +323,10 @@ class GraspPredictor:
         ``roi`` ``(x, y, w, h)`` and/or boolean ``workspace_mask``, with the jaw clearance
         check unless ``jaws=False`` (:meth:`predict_metric`). Without: the centred crop
         (:meth:`prepare`), after a :class:`ScaleWarning` (once); ``jaws`` is unused there
-        (no metres, no plane).
+        (no metres, no plane). ``sanity``: the input sanity rules (:mod:`pegg.sanity`), ``off``,
+        ``warn`` (a :class:`~pegg.sanity.SanityWarning` per line) or ``strict`` (an error).
         """
+        warn_frame(rgb, depth, intrinsics, sanity)
         if intrinsics is not None:
             return self.predict_metric(
                 rgb, depth, intrinsics, k, roi, workspace_mask, depth_input, jaws
