@@ -76,6 +76,8 @@ bench: install
 	$(PY) bench/bench_loaders.py
 	$(PY) bench/bench_synthetic.py
 	$(PY) bench/bench_inference.py --repeats 3
+	$(PY) bench/bench_sanity.py
+	$(PY) bench/bench_startup.py
 
 # On a machine with a CUDA GPU: training rates, loader against the step, inference latency and a
 # short paper-recipe run, in one run of about 5 minutes (bench/bench_gpu.py; --device cpu --quick
