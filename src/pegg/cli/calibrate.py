@@ -85,6 +85,8 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.out.exists() and not args.force:
         raise InputError(f"--out {args.out}: exists; give --force to replace it")
+    if not args.out.parent.is_dir():
+        raise InputError(f"--out {args.out}: the folder {args.out.parent} does not exist")
     board = CharucoBoard(args.board[0], args.board[1], args.square, args.marker, args.dictionary)
     folder = args.images if args.images.is_dir() else args.poses.parent
     first = next((p for p in sorted(folder.iterdir()) if p.suffix.lower() in IMAGE_SUFFIXES), None)
