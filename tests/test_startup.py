@@ -1,0 +1,69 @@
+"""Start-up: a command's ``--help`` and argument errors load no more than they need.
+
+Each check runs in a fresh interpreter and looks at ``sys.modules`` after the command has
+printed its help or refused a flag (no wall-clock asserts: ``bench/bench_startup.py`` times
+them)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def modules_after(module: str, args: list[str]) -> tuple[int, set[str]]:
+    """The exit status of ``module``'s ``main`` on ``args`` and the top-level packages then
+    imported."""
+    code = (
+        "import sys\n"
+        f"sys.argv = ['x', *{args!r}]\n"
+        f"from {module} import main\n"
+        "try:\n    main()\nexcept SystemExit as end:\n    status = end.code\n"
+        "print(status)\nprint(' '.join(sorted({m.split('.')[0] for m in sys.modules})))\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    env.pop("HYDRA_FULL_ERROR", None)
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    )
+    status, loaded = done.stdout.strip().splitlines()[-2:]
+    return int(status), set(loaded.split())
+
+
+@pytest.mark.parametrize("command", ["predict", "export", "calibrate"])
+@pytest.mark.parametrize("args", [["--help"], ["--no-such-flag"]])
+def test_help_and_argument_errors_load_neither_torch_nor_opencv(command, args):
+    status, loaded = modules_after(f"pegg.cli.{command}", args)
+    assert status == (0 if args == ["--help"] else 2)
+    assert not loaded & {"torch", "cv2", "lightning", "onnxruntime", "openvino", "numpy"}
+
+
+@pytest.mark.parametrize("command", ["train", "prepare"])
+def test_hydra_help_loads_no_torch(command):
+    status, loaded = modules_after(f"pegg.cli.{command}", ["--help"])
+    assert status == 0
+    assert not loaded & {"torch", "lightning"}
+
+
+def test_package_names_load_on_first_use():
+    code = (
+        "import sys\nimport pegg.inference, pegg.control, pegg.data\n"
+        "assert 'torch' not in sys.modules\n"
+        "from pegg.inference import BACKENDS, GraspPredictor\n"
+        "assert 'torch' in sys.modules and GraspPredictor.__name__ == 'GraspPredictor'\n"
+        "assert pegg.inference.__dict__['GraspPredictor'] is GraspPredictor\n"
+        "try:\n    pegg.inference.NoSuchName\nexcept AttributeError as e:\n    print(e)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(SRC)},
+        check=True,
+    )
+    assert "module 'pegg.inference' has no attribute 'NoSuchName'" in done.stdout
