@@ -8,6 +8,7 @@ reports. The ``python -m`` forms outside this package are two-line shims calling
 - ``pegg-import``: :mod:`pegg.cli.import_weights` (:mod:`pegg.training.import_weights`);
 - ``pegg-export``: :mod:`pegg.cli.export` (:mod:`pegg.inference.export`);
 - ``pegg-predict``: :mod:`pegg.cli.predict` (:mod:`pegg.inference.predictions`);
+- ``pegg-calibrate``: :mod:`pegg.cli.calibrate` (:mod:`pegg.handeye`);
 - ``pegg-synth``, ``python -m pegg.data.synthetic``: :mod:`pegg.cli.synth`
   (:mod:`pegg.data.synthetic`);
 - ``python -m pegg.sim``: :mod:`pegg.cli.sim` (:mod:`pegg.sim.trials`);
