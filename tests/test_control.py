@@ -405,7 +405,8 @@ def test_pegg_control_imports_without_pybullet_the_generator_or_the_simulator():
                 return None
 
         sys.meta_path.insert(0, NoPybullet())
-        import pegg.control
+        import pegg.control.grasper, pegg.control.pbvs, pegg.control.tracking
+        import pegg.control.transforms
 
         later = ("pybullet", "pegg.data.synthetic", "pegg.world", "pegg.sim", "pegg.training")
         print("loaded:", sorted(name for name in sys.modules if name.startswith(later)))
