@@ -62,7 +62,7 @@ def test_a_depth_in_millimetres_puts_the_plane_hundreds_of_metres_away():
 
 @pytest.mark.parametrize("factor", [0.2, 0.45, 1.7])  # 0.2, 0.45: halved twice, once
 def test_resampling_and_tile_to_frame_are_exact_inverses(factor):
-    tiling = Tiling.plan((10, 20, 40, 50), factor, SIZE, 12)
+    tiling = Tiling.plan((10, 20, 40, 50), factor, SIZE, 12, max_pixels=0)  # tiles
     rows, cols = np.indices((CAMERA.height, CAMERA.width)).astype(np.float32)
     got_rows, got_cols = resample(rows, tiling, True), resample(cols, tiling, True)
     v, u = np.indices(tiling.canvas)
@@ -92,16 +92,27 @@ def closer_is_better(x):
     return GraspMaps(q, torch.ones_like(q), torch.zeros_like(q), torch.full_like(q, 15 / 150))
 
 
+@pytest.mark.parametrize("pass_pixels", [0, 128 * 128])  # tiles; one pass
 @pytest.mark.parametrize("m_per_px", [0.004, 0.0065])  # the frame is 5 mm/px: up and down
-def test_a_grasp_found_in_tiles_maps_back_to_its_frame_pixel_and_metres(m_per_px):
+def test_a_grasp_found_in_tiles_maps_back_to_its_frame_pixel_and_metres(m_per_px, pass_pixels):
     row, col = 30.0, 47.0
     depth = bump_frame(row, col)
     scale = TrainingScale.given(m_per_px)
     result = predict_metric(
-        closer_is_better, "d", SIZE, scale, None, depth, CAMERA, k=5, min_distance=4
+        closer_is_better,
+        "d",
+        SIZE,
+        scale,
+        None,
+        depth,
+        CAMERA,
+        k=5,
+        min_distance=4,
+        pass_pixels=pass_pixels,
     )
-    assert len(result.tiling.starts) > 1  # several overlapping tiles saw the bump...
-    assert len(result.grasps) == 1  # ...and suppression in metres kept one grasp
+    # several overlapping tiles saw the bump, or the one pass did
+    assert (len(result.tiling.starts) > 1) == (pass_pixels == 0)
+    assert len(result.grasps) == 1  # and suppression in metres kept one grasp
     assert result.frame_m_per_px == pytest.approx(0.5 / 100, rel=1e-3)  # the table, fitted
     assert result.tiling.factor == pytest.approx(0.005 / m_per_px, rel=1e-3)
     np.testing.assert_allclose(result.grasps.centers[0], [row, col], atol=0.5)

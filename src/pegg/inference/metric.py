@@ -8,9 +8,11 @@ Given the frame's intrinsics, :func:`predict_metric`
    covers the network's training metres per pixel (:class:`pegg.scale.TrainingScale`) at the
    plane's z-depth under the region's centre (:mod:`pegg.inference.tiling`);
    (depth holes are filled on the resampled canvas: :func:`_depth_canvas`);
-3. covers it with overlapping tiles of the network's input (every point of the region lies
-   ``min_distance`` pixels inside some tile, where peaks are allowed), normalised each as a
-   training crop (``pegg.data.normalise.make_input``) and run as one batch;
+3. normalises the canvas as one image (``pegg.data.normalise.make_input``) and runs it through
+   the fully convolutional network in one pass (its sides padded to the network's stride
+   with the frame around the region); only a canvas above ``pass_pixels`` is covered by
+   overlapping tiles of the network's input (every point of the region lies
+   ``min_distance`` pixels inside some tile, where peaks are allowed), run in batches;
 4. decodes them with :func:`pegg.detection.predict_grasps`, maps them back to frame pixels
    (the exact inverse of step 2), keeps those centred in the region, gives each its camera-frame
    centre (the median depth of the 5 x 5 window, :func:`pegg.camera.robust_depth`) and its
@@ -50,7 +52,14 @@ from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck, check_jaws
 from pegg.inference.plane import Plane, fit_plane
-from pegg.inference.tiling import Tiling, check_region, resample, suppress
+from pegg.inference.tiling import (
+    MAX_PASS_PIXELS,
+    Tiling,
+    check_region,
+    resample,
+    run_passes,
+    suppress,
+)
 from pegg.models import GraspMaps
 from pegg.scale import TrainingScale
 
@@ -67,8 +76,8 @@ DEPTH_INPUTS = ("depth", "height")
 """What the depth channel holds: the z-depth (as in training) or the height above the plane."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
-network's scale, cutting and normalising the tiles, the network on the batch, decoding and
-merging the grasps."""
+network's scale, normalising the canvas and cutting its passes (one, or tiles), the network,
+decoding and merging the grasps."""
 
 
 def check_frame(rgb: np.ndarray | None, depth: np.ndarray | None) -> None:
@@ -109,10 +118,11 @@ class MetricPrediction:
     forward); ``depth_m``, ``openings_m``, ``jaws_m`` ``(N,)`` metres; ``plane``: the fitted
     working plane; ``tiling``: how the frame became the tiles; ``frame_m_per_px``: metres per
     frame pixel at the plane under the region's centre; ``scale``: the network's;
-    ``timings``: seconds per stage (:data:`METRIC_STAGES`); ``quality``: the tiles'
-    post-processed quality maps ``(T, S, S)``; ``counts``: the tiles' grasps
-    (``tile_grasps``), those centred outside the region (``outside_region``) and those closer
-    than the suppression distance to a better one (``duplicates``).
+    ``timings``: seconds per stage (:data:`METRIC_STAGES`); ``quality``: the passes'
+    post-processed quality maps ``(T, h, w)`` (``T = 1``: the whole canvas, unless tiled);
+    ``counts``: the passes' grasps (``tile_grasps``), those centred outside the region
+    (``outside_region``) and those closer than the suppression distance to a better one
+    (``duplicates``).
     """
 
     grasps: Grasps
@@ -217,6 +227,8 @@ def predict_metric(
     tie_tolerance: float = 0.0,
     jaws: JawCheck | None = None,
     holes: str = "fill",
+    multiple: int = 1,
+    pass_pixels: int = MAX_PASS_PIXELS,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -226,7 +238,9 @@ def predict_metric(
     filled as ``pegg-predict`` fills them); ``camera``: the frame's intrinsics; ``roi``
     ``(x, y, w, h)`` and/or a boolean ``workspace_mask`` ``(H, W)`` limit the grasp centres;
     ``jaws``: the jaw clearance check (module docstring), ``None`` for the network's openings;
-    ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`).
+    ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`); ``multiple``: the
+    network's input sides are multiples of it; ``pass_pixels``: the most input pixels of one
+    run of the network (a larger canvas is tiled: :class:`~pegg.inference.tiling.Tiling`).
     """
     if depth is None:
         raise InputError("depth=: metric-scale prediction needs the depth image (the plane)")
@@ -245,7 +259,9 @@ def predict_metric(
     centre = (box[0] + (box[2] - 1) / 2, box[1] + (box[3] - 1) / 2)
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
     stride = max(input_size - 2 * min_distance, input_size // 4)
-    tiling = Tiling.plan(box, frame_m_per_px / scale.m_per_px, input_size, stride)
+    tiling = Tiling.plan(
+        box, frame_m_per_px / scale.m_per_px, input_size, stride, multiple, pass_pixels
+    )
     t1 = time.perf_counter()
     d_canvas = (
         _depth_canvas(depth, valid, camera, plane, tiling, depth_input, holes)
@@ -254,20 +270,9 @@ def predict_metric(
     )
     c_canvas = resample(rgb, tiling) if needs_rgb(modality) and rgb is not None else None
     t2 = time.perf_counter()
-    d_tiles = None if d_canvas is None else tiling.tiles(d_canvas)
-    c_tiles = None if c_canvas is None else tiling.tiles(c_canvas)
-    x = np.stack(
-        [
-            make_input(
-                None if d_tiles is None else d_tiles[i],
-                None if c_tiles is None else c_tiles[i],
-                modality,
-            )
-            for i in range(len(tiling.starts))
-        ]
-    )
+    x = tiling.inputs(make_input(d_canvas, c_canvas, modality))  # normalised as one image
     t3 = time.perf_counter()
-    raw = maps(x)
+    raw = run_passes(maps, x, pass_pixels)
     t4 = time.perf_counter()
     candidates = k if jaws is None else max(4 * k, k + 8)
     detection = detect_outputs(

@@ -34,6 +34,7 @@ import torch
 from torch import nn
 
 from pegg.camera import PinholeCamera
+from pegg.cpu import AUTO, auto_precision
 from pegg.data.holes import check_hole_rule
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_grasps
@@ -57,10 +58,18 @@ from pegg.inference.runtimes import (
     onnx_model,
     openvino_model,
 )
-from pegg.models import GraspMaps
+from pegg.inference.tiling import MAX_PASS_PIXELS
+from pegg.models import GraspMaps, get_model_class
 from pegg.scale import SCALE_KEY, TrainingScale
 
-__all__ = ["PREDICTION_STAGES", "GraspPredictor", "Prediction", "ScaleWarning", "prepare_input"]
+__all__ = [
+    "PREDICTION_STAGES",
+    "GraspPredictor",
+    "Prediction",
+    "ScaleWarning",
+    "choose_precision",
+    "prepare_input",
+]
 
 PREDICTION_STAGES = ("input", "network", "postprocess", "detect")
 """The timed stages of :meth:`GraspPredictor.predict` (module docstring)."""
@@ -137,6 +146,24 @@ def prepare_input(
     return torch.from_numpy(x)[None], crop
 
 
+def choose_precision(
+    precision: str | None, backend: str, device: str = "cpu", exported: str | None = None
+) -> str:
+    """The precision a predictor runs in: ``precision`` itself, or for ``auto`` (and ``None``)
+    an int8 export's int8, fp32 on ONNX Runtime (no bf16 convolutions), on CUDA bf16 where
+    the GPU supports it, and on the CPU bf16 only where it computes bf16 natively
+    (:func:`pegg.cpu.auto_precision`)."""
+    if precision not in (None, AUTO):
+        return check_precision(str(precision))
+    if exported == "int8":
+        return "int8"
+    if backend == "onnxruntime":
+        return "fp32"
+    if torch.device(device).type == "cuda":
+        return "bf16" if torch.cuda.is_bf16_supported() else "fp32"
+    return auto_precision()
+
+
 class GraspPredictor:
     """Grasp detection on RGB-D frames with a trained network and a choice of runtime.
 
@@ -148,7 +175,8 @@ class GraspPredictor:
             sources; ``onnxruntime`` for ``.onnx`` and ``openvino`` for ``.xml`` files). A torch
             source runs on the other backends by converting it in memory (BatchNorm folded,
             heads fused).
-        precision: ``fp32`` or ``bf16`` (default: fp32; an export's own precision).
+        precision: ``auto`` (the default: :func:`choose_precision`), ``fp32``, ``bf16`` or
+            ``int8`` (an int8 export only).
         device: ``cpu`` or ``cuda`` (torch and onnxruntime).
         threads: CPU threads of the onnxruntime/openvino runtime (``None``: its default; the
             torch backend uses the process's ``torch.set_num_threads``).
@@ -161,13 +189,15 @@ class GraspPredictor:
             export's record (:attr:`scale`); metric-scale prediction needs one.
         holes: the depth hole rule (``fill`` or ``keep``, :mod:`pegg.data.holes`), overriding
             the network's own (:attr:`holes`).
+        pass_pixels: the most input pixels of one run of the network in the metric path
+            (:data:`pegg.inference.tiling.MAX_PASS_PIXELS`; a larger canvas is tiled).
     """
 
     def __init__(
         self,
         source: str | Path | nn.Module,
         backend: str | None = None,
-        precision: str | None = None,
+        precision: str | None = AUTO,
         device: str = "cpu",
         threads: int | None = None,
         modality: str | None = None,
@@ -178,8 +208,10 @@ class GraspPredictor:
         scale: TrainingScale | float | None = None,
         tie_tolerance: float = 0.0,
         holes: str | None = None,
+        pass_pixels: int = MAX_PASS_PIXELS,
     ) -> None:
         self._warned = False
+        self.pass_pixels = int(pass_pixels)
         self.detection: dict[str, Any] = {
             "k": int(k),
             "min_distance": int(min_distance),
@@ -191,7 +223,16 @@ class GraspPredictor:
             meta = read_metadata(path)
             fmt = format_of(path)
             backend = check_backend(backend or _NATIVE[fmt])
-            precision = check_precision(precision or meta["precision"])
+            precision = choose_precision(precision, backend, device, str(meta["precision"]))
+            if (precision == "int8") != (meta["precision"] == "int8"):
+                raise InputError(
+                    f"{path}: exported for {meta['precision']}; precision {precision} "
+                    + (
+                        "runs an int8 export only (pegg-export --precision int8)"
+                        if precision == "int8"
+                        else "cannot run its quantised graph (give precision='int8' or 'auto')"
+                    )
+                )
             if modality is not None and modality != meta["modality"]:
                 raise InputError(
                     f"{path}: exported for modality {meta['modality']!r}, not {modality!r}"
@@ -218,7 +259,7 @@ class GraspPredictor:
         else:
             network = load_network(source, modality, input_size)
             backend = check_backend(backend or "torch")
-            precision = check_precision(precision or "fp32")
+            precision = choose_precision(precision, backend, device)
             self.network, self.metadata = network, {}
             self.model, self.modality = network.model, network.modality
             self.input_size, self.source = network.input_size, network.source
@@ -233,23 +274,34 @@ class GraspPredictor:
         origin = source if isinstance(source, (str, Path)) else None
         self.holes = check_hole_rule(holes if holes is not None else training_holes(origin))
 
+    @property
+    def input_multiple(self) -> int:
+        """The network's input sides are multiples of this (its model's ``input_multiple``)."""
+        return int(getattr(get_model_class(self.model), "input_multiple", 1))
+
     def _runtime(
         self, backend: str, model: Path | Network, precision: str, device: str, threads: int | None
     ) -> Runtime:
         if backend == "torch":
             assert isinstance(model, Network)
             return TorchRuntime(model.net, precision, device)
+        multiple = self.input_multiple
+        if precision == "int8" and isinstance(model, Network):
+            raise InputError(
+                f"{model.source}: precision int8 runs an int8 export; write one with "
+                "pegg-export --format openvino --precision int8"
+            )
         if isinstance(model, Network):
             folded = deploy_copy(model.net)
             if backend == "onnxruntime":
                 graph = onnx_model(folded, model.input_size).SerializeToString()
-                return OnnxRuntime(graph, precision, device, threads)
+                return OnnxRuntime(graph, precision, device, threads, multiple)
             return OpenVINORuntime(
-                openvino_model(folded, model.input_size), precision, device, threads
+                openvino_model(folded, model.input_size), precision, device, threads, multiple
             )
         if backend == "onnxruntime":
-            return OnnxRuntime(model, precision, device, threads)
-        return OpenVINORuntime(model, precision, device, threads)
+            return OnnxRuntime(model, precision, device, threads, multiple)
+        return OpenVINORuntime(model, precision, device, threads, multiple)
 
     @property
     def backend(self) -> str:
@@ -379,6 +431,9 @@ class GraspPredictor:
             depth_input=depth_input,
             jaws=_jaw_check(jaws),
             holes=self.holes,
+            multiple=self.input_multiple,
+            # a graph of one fixed side (an older ONNX export) is run in tiles of that side
+            pass_pixels=self.pass_pixels if self.runtime.fixed_size is None else 0,
             **options,
         )
 

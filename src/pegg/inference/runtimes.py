@@ -1,16 +1,22 @@
 """Inference backends: one grasp network run by eager PyTorch, ONNX Runtime or OpenVINO.
 
-Every runtime maps a network input ``x`` ``(B, C, S, S)`` float32 (``make_input``'s channels) to
-the raw maps ``GraspMaps`` ``(B, 1, S, S)`` as float32 CPU tensors, whatever runs it:
+Every runtime maps a network input ``x`` ``(B, C, H, W)`` float32 (``make_input``'s channels)
+to the raw maps ``GraspMaps`` ``(B, 1, H, W)`` as float32 CPU tensors, whatever runs it:
 
 - ``torch``: the ``nn.Module`` itself, ``bf16`` = CPU/CUDA autocast with channels-last memory;
 - ``onnxruntime``: an ONNX graph (fp32; ONNX Runtime has no bf16 convolutions on CPU);
 - ``openvino``: an OpenVINO model compiled for the CPU with the inference precision hint
-  ``f32`` or ``bf16`` (AMX / AVX512-BF16 where the CPU has them).
+  ``f32`` or ``bf16`` (AMX / AVX512-BF16 where the CPU has them), or an INT8 model quantised
+  by NNCF (``pegg-export --precision int8``: :mod:`pegg.inference.quantise`).
+
+The networks are fully convolutional: the graphs converted here have a free batch, height and
+width (sides multiples of the model's ``input_multiple``), so one frame of any size runs in one
+pass. OpenVINO compiles the model once per input shape and keeps the last
+:data:`COMPILED_SHAPES` compiled; a graph exported with a fixed side (an older export) takes
+that side only (:attr:`Runtime.input_shape`).
 
 ONNX Runtime and OpenVINO are optional (``pip install 'pegg[deploy]'``); asking for one that is
-not installed raises :class:`~pegg.inference.errors.BackendUnavailable` saying so. Exported
-graphs have a free batch dimension and the fixed square side they were exported at.
+not installed raises :class:`~pegg.inference.errors.BackendUnavailable` saying so.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import importlib
 import io
 import logging
 import warnings
+from collections import OrderedDict
 from pathlib import Path
 from types import ModuleType
 from typing import Any, cast
@@ -35,6 +42,8 @@ from pegg.native_stderr import held_native_stderr
 
 __all__ = [
     "BACKENDS",
+    "COMPILED_SHAPES",
+    "PRECISION_CHOICES",
     "DEPLOY_EXTRA",
     "PRECISIONS",
     "OnnxRuntime",
@@ -49,10 +58,14 @@ __all__ = [
 ]
 
 BACKENDS = ("torch", "onnxruntime", "openvino")
-PRECISIONS = ("fp32", "bf16")
+PRECISIONS = ("fp32", "bf16", "int8")
+PRECISION_CHOICES = ("auto", *PRECISIONS)
+"""What a user may ask for: ``auto`` (:func:`pegg.cpu.resolve_precision`) or one precision."""
 DEPLOY_EXTRA = "pip install 'pegg[deploy]'"
 INPUT_NAME = "x"
-_OV_PRECISION = {"fp32": "f32", "bf16": "bf16"}
+COMPILED_SHAPES = 8
+"""Input shapes an OpenVINO runtime keeps compiled (the least recently used goes first)."""
+_OV_PRECISION = {"fp32": "f32", "bf16": "bf16", "int8": "f32"}  # int8: the quantised ops
 
 
 def check_backend(backend: str) -> str:
@@ -95,25 +108,38 @@ def _map_name(port: Any) -> str:
 
 class Runtime:
     """Base of the backends: ``runtime(x) -> GraspMaps``; ``backend``, ``precision``, ``device``
-    say what runs, ``input_shape`` the ``(C, S, S)`` an exported graph takes (``None``: any)."""
+    say what runs, ``input_shape`` the ``(C, H, W)`` a graph takes (``None`` for the whole
+    shape or a side: any; sides must be multiples of ``multiple``)."""
 
     backend: str = ""
     precision: str = "fp32"
     device: str = "cpu"
-    input_shape: tuple[int, int, int] | None = None
+    input_shape: tuple[int | None, int | None, int | None] | None = None
+    multiple: int = 1
 
     def __call__(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
         raise NotImplementedError
 
+    @property
+    def fixed_size(self) -> int | None:
+        """The one square side a graph exported with a fixed side takes (``None``: any)."""
+        shape = self.input_shape
+        return None if shape is None or shape[1] is None else int(shape[1])
+
     def _checked(self, x: torch.Tensor | np.ndarray) -> np.ndarray:
         x = x.detach().cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
-        if x.ndim != 4 or (self.input_shape is not None and tuple(x.shape[1:]) != self.input_shape):
-            want = (
-                "(B, C, S, S)"
-                if self.input_shape is None
-                else f"(B, {', '.join(map(str, self.input_shape))})"
+        want = self.input_shape or (None, None, None)
+        if (
+            x.ndim != 4
+            or any(w is not None and int(n) != w for n, w in zip(x.shape[1:], want, strict=True))
+            or x.shape[2] % self.multiple
+            or x.shape[3] % self.multiple
+        ):
+            sides = ", ".join(n if w is None else str(w) for n, w in zip("CHW", want, strict=True))
+            rule = "" if self.multiple == 1 else f", sides multiples of {self.multiple}"
+            raise InputError(
+                f"{self.backend} runtime: input {tuple(x.shape)}, expected (B, {sides}){rule}"
             )
-            raise InputError(f"{self.backend} runtime: input {tuple(x.shape)}, expected {want}")
         return np.ascontiguousarray(x, dtype=np.float32)
 
 
@@ -125,6 +151,11 @@ class TorchRuntime(Runtime):
 
     def __init__(self, net: nn.Module, precision: str = "fp32", device: str = "cpu") -> None:
         self.precision = check_precision(precision)
+        if self.precision == "int8":
+            raise InputError(
+                "precision int8 runs an NNCF-quantised OpenVINO export (pegg-export --format "
+                "openvino --precision int8), not an eager network"
+            )
         self.device = str(torch.device(device))
         self.net = net.to(self.device).eval()
         if self.precision == "bf16":
@@ -148,9 +179,22 @@ def _example(net: nn.Module, input_size: int) -> torch.Tensor:
     return torch.zeros(2, channels, input_size, input_size)
 
 
+def input_multiple(net: nn.Module) -> int:
+    """Input sides ``net`` takes are multiples of this (its class's ``input_multiple``)."""
+    return int(getattr(net, "input_multiple", 1))
+
+
+def _side(name: str, multiple: int) -> Any:
+    """A free side of ``torch.export``: any multiple of ``multiple`` from 2 of them."""
+    if multiple == 1:
+        return torch.export.Dim(name, min=2 * 8, max=8192)
+    return multiple * torch.export.Dim(f"{name}_{multiple}", min=2, max=8192 // multiple)
+
+
 def onnx_model(net: nn.Module, input_size: int) -> Any:
-    """``net`` as an ``onnx.ModelProto`` (torch's exporter; input ``x`` ``(batch, C, S, S)``,
-    outputs named after ``GraspMaps``' fields)."""
+    """``net`` as an ``onnx.ModelProto`` (torch's exporter, traced at ``input_size``; input
+    ``x`` ``(batch, C, height, width)`` with free sides, outputs named after ``GraspMaps``'
+    fields)."""
     require("onnx", "ONNX export")
     require("onnxscript", "ONNX export")
     x = _example(net, input_size)
@@ -167,7 +211,13 @@ def onnx_model(net: nn.Module, input_size: int) -> Any:
                 input_names=[INPUT_NAME],
                 output_names=list(MAP_NAMES),
                 dynamo=True,
-                dynamic_shapes=({0: torch.export.Dim("batch")},),
+                dynamic_shapes=(
+                    {
+                        0: torch.export.Dim("batch"),
+                        2: _side("height", input_multiple(net)),
+                        3: _side("width", input_multiple(net)),
+                    },
+                ),
                 verbose=False,
             )
     finally:
@@ -177,13 +227,13 @@ def onnx_model(net: nn.Module, input_size: int) -> Any:
 
 
 def openvino_model(net: nn.Module, input_size: int) -> Any:
-    """``net`` as an ``openvino.Model`` (input ``x`` ``(?, C, S, S)``, outputs named after
-    ``GraspMaps``' fields)."""
+    """``net`` as an ``openvino.Model`` (traced at ``input_size``; input ``x`` ``(?, C, ?, ?)``,
+    outputs named after ``GraspMaps``' fields)."""
     ov = require("openvino", "OpenVINO conversion")
     x = _example(net, input_size)
     with warnings.catch_warnings(), held_native_stderr():
         warnings.simplefilter("ignore")
-        model = ov.convert_model(net.eval(), example_input=x, input=[(-1, *x.shape[1:])])
+        model = ov.convert_model(net.eval(), example_input=x, input=[(-1, x.shape[1], -1, -1)])
     model.inputs[0].get_tensor().set_names({INPUT_NAME})
     for output, name in zip(model.outputs, MAP_NAMES, strict=True):
         output.get_tensor().set_names({name})
@@ -193,7 +243,9 @@ def openvino_model(net: nn.Module, input_size: int) -> Any:
 class OnnxRuntime(Runtime):
     """An ONNX graph (a file or serialised bytes) in an ONNX Runtime session: fp32 on the CPU,
     or on CUDA (TensorRT first where onnxruntime-gpu provides it); ``threads`` = intra-op
-    threads (``None``: ONNX Runtime's default)."""
+    threads (``None``: ONNX Runtime's default); ``multiple``: the sides the network takes are
+    multiples of it. A graph with free sides takes any frame size (ONNX Runtime plans each new
+    shape on its first run)."""
 
     backend = "onnxruntime"
 
@@ -203,6 +255,7 @@ class OnnxRuntime(Runtime):
         precision: str = "fp32",
         device: str = "cpu",
         threads: int | None = None,
+        multiple: int = 1,
     ) -> None:
         ort = require("onnxruntime", "backend 'onnxruntime'")
         if check_precision(precision) != "fp32":
@@ -211,6 +264,7 @@ class OnnxRuntime(Runtime):
                 "backend='openvino' (it reads .onnx files too)"
             )
         self.precision, self.device = precision, str(torch.device(device))
+        self.multiple = int(multiple)
         options = ort.SessionOptions()
         if threads:
             options.intra_op_num_threads = int(threads)
@@ -230,7 +284,8 @@ class OnnxRuntime(Runtime):
         self.session = ort.InferenceSession(source, options, providers=providers)
         shape = self.session.get_inputs()[0].shape
         self.input_name = self.session.get_inputs()[0].name
-        self.input_shape = tuple(int(s) for s in shape[1:])  # type: ignore[assignment]
+        channels, rows, cols = (s if isinstance(s, int) else None for s in shape[1:])
+        self.input_shape = (channels, rows, cols)
 
     def __call__(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
         return _maps(self.session.run(list(MAP_NAMES), {self.input_name: self._checked(x)}))
@@ -238,12 +293,15 @@ class OnnxRuntime(Runtime):
 
 class OpenVINORuntime(Runtime):
     """An OpenVINO model (IR ``.xml``, ``.onnx`` file or ``openvino.Model``) compiled for the
-    CPU with inference precision ``f32`` (fp32) or ``bf16``, for latency (``PERFORMANCE_HINT``
-    ``LATENCY``, one stream); ``threads`` = inference threads (``None``: OpenVINO's default).
+    CPU with inference precision ``f32`` (fp32 and the float parts of an int8 model) or
+    ``bf16``, for latency (``PERFORMANCE_HINT`` ``LATENCY``, one stream); ``threads`` =
+    inference threads (``None``: OpenVINO's default); ``multiple``: the sides the network takes
+    are multiples of it.
 
-    A batch of one (the closed loop's frames) runs a copy of the model compiled for the static
-    shape ``(1, C, S, S)`` through one infer request whose input tensor is reused; other batch
-    sizes compile the model with its free batch dimension on first use.
+    Each input shape ``(B, C, H, W)`` runs a copy of the model reshaped to it and compiled on
+    its first use, through one infer request whose input tensor is reused; the last
+    :data:`COMPILED_SHAPES` shapes stay compiled. A model with a fixed side (an older export)
+    is reshaped too: its convolutions take any multiple of ``multiple``.
     """
 
     backend = "openvino"
@@ -254,13 +312,15 @@ class OpenVINORuntime(Runtime):
         precision: str = "fp32",
         device: str = "cpu",
         threads: int | None = None,
+        multiple: int = 1,
     ) -> None:
-        ov = require("openvino", "backend 'openvino'")
+        self.ov = require("openvino", "backend 'openvino'")
         self.precision = check_precision(precision)
         if torch.device(device).type != "cpu":
             raise InputError(f"openvino backend: device {device!r}; this backend runs on the CPU")
         self.device = "cpu"
-        self.core = ov.Core()
+        self.multiple = int(multiple)
+        self.core = self.ov.Core()
         self.source = str(model) if isinstance(model, (str, Path)) else None
         if isinstance(model, (str, Path)):
             model = self._openvino(self.core.read_model, "read it as a model", str(model))
@@ -271,19 +331,14 @@ class OpenVINORuntime(Runtime):
         }
         if threads:
             self.config["INFERENCE_NUM_THREADS"] = int(threads)
-        shape = model.inputs[0].get_partial_shape()
-        channels, rows, cols = (int(d.get_length()) for d in list(shape)[1:])
-        self.input_shape = (channels, rows, cols)
+        shape = list(model.inputs[0].get_partial_shape())
+        channels = int(shape[1].get_length())
+        self.input_shape = (channels, None, None)
         self.model = model
-        single = model.clone()
-        single.reshape({0: [1, channels, rows, cols]})
-        self.compiled = self._openvino(
-            self.core.compile_model, "compile it for the CPU", single, "CPU", self.config
-        )
-        self.request = self.compiled.create_infer_request()
-        self.input = self.request.get_input_tensor(0).data
-        self.names = [_map_name(o) for o in self.compiled.outputs]
-        self.batched: Any = None
+        self._compiled: OrderedDict[tuple[int, ...], tuple[Any, Any, np.ndarray, list[str]]]
+        self._compiled = OrderedDict()
+        if all(d.is_static for d in shape[2:]):  # a fixed-side export: ready for batch 1
+            self._request((1, channels, int(shape[2].get_length()), int(shape[3].get_length())))
 
     def _openvino(self, call: Any, doing: str, *args: Any) -> Any:
         """``call(*args)``, an OpenVINO call, with its C++ log lines held
@@ -298,24 +353,34 @@ class OpenVINORuntime(Runtime):
             reason = str(error).strip().splitlines()[0] if str(error).strip() else "no reason"
             raise InputError(f"{self.source}: OpenVINO cannot {doing} ({reason})") from error
 
-    def _batched_request(self) -> Any:
-        if self.batched is None:
-            self.batched = self._openvino(
-                self.core.compile_model, "compile it for the CPU", self.model, "CPU", self.config
-            )
-        return self.batched.create_infer_request()
+    @property
+    def compiled(self) -> Any:
+        """The most recently used compiled model."""
+        return next(reversed(self._compiled.values()))[0]
+
+    def _request(self, shape: tuple[int, ...]) -> tuple[Any, Any, np.ndarray, list[str]]:
+        """The compiled model, infer request, input array and output names for ``shape``
+        (compiled on first use, least recently used dropped beyond :data:`COMPILED_SHAPES`)."""
+        if shape in self._compiled:
+            self._compiled.move_to_end(shape)
+            return self._compiled[shape]
+        model = self.model.clone()
+        model.reshape({0: list(shape)})
+        compiled = self._openvino(
+            self.core.compile_model, "compile it for the CPU", model, "CPU", self.config
+        )
+        request = compiled.create_infer_request()
+        names = [_map_name(o) for o in compiled.outputs]
+        entry = (compiled, request, request.get_input_tensor(0).data, names)
+        self._compiled[shape] = entry
+        while len(self._compiled) > COMPILED_SHAPES:
+            self._compiled.popitem(last=False)
+        return entry
 
     def __call__(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
         x = self._checked(x)
-        if x.shape[0] == 1:
-            np.copyto(self.input, x)
-            self.request.infer()
-            request = self.request
-        else:
-            request = self._batched_request()
-            request.infer({0: x})
-        by_name = {
-            _map_name(o): request.get_output_tensor(i).data
-            for i, o in enumerate(request.model_outputs)
-        }
+        _, request, data, names = self._request(tuple(int(n) for n in x.shape))
+        np.copyto(data, x)
+        request.infer()
+        by_name = {name: request.get_output_tensor(i).data for i, name in enumerate(names)}
         return _maps([np.array(by_name[name]) for name in MAP_NAMES])

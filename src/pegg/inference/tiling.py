@@ -1,28 +1,51 @@
-"""A frame at the network's scale in tiles of its input, and grasps back, exactly.
+"""A frame at the network's scale in one pass (or tiles) of the network, and grasps back, exactly.
 
 - :func:`check_region`: the pixels to search, from a ``roi`` ``(x, y, w, h)`` (pixels: column,
   row, width, height) or a boolean workspace mask, and their bounding box;
 - :class:`Tiling`: the region resampled by ``factor`` (network-input pixels per frame pixel,
   isotropic), ``resampled = factor * (frame - box corner)`` with pixel centres at integer
-  coordinates (:func:`resample` is this map through ``cv2.warpAffine``), covered by
-  overlapping square tiles of the input side; :meth:`Tiling.grasps_to_frame` is its exact
-  inverse for grasps (centres, openings and jaw sizes; angles are unchanged);
+  coordinates (:func:`resample` is this map through ``cv2.warpAffine``), on a canvas whose
+  sides are multiples of the network's stride (filled from the frame around the box). The
+  networks are fully convolutional, so the whole canvas runs as **one pass** of the network;
+  only a canvas of more than ``max_pixels`` (:data:`MAX_PASS_PIXELS` by default: the memory a
+  pass may take) is covered by overlapping square tiles of the input side instead, run in
+  batches of at most ``max_pixels`` (:func:`run_passes`). Tiles are cut from the canvas
+  normalised as a whole, so a tile sees the values the one pass sees and the two agree away
+  from the tiles' borders. :meth:`Tiling.grasps_to_frame` is the exact inverse for grasps
+  (centres, openings and jaw sizes; angles are unchanged);
 - :func:`suppress`: greedy suppression of grasps closer than a distance in metres.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
+import torch
 
 from pegg.camera import PinholeCamera
 from pegg.geometry import Grasps
 from pegg.inference.errors import RegionError
+from pegg.models import GraspMaps
 
-__all__ = ["Tiling", "check_region", "resample", "suppress", "tile_starts"]
+__all__ = [
+    "MAX_PASS_PIXELS",
+    "Tiling",
+    "check_region",
+    "resample",
+    "run_passes",
+    "suppress",
+    "tile_starts",
+]
+
+MAX_PASS_PIXELS = 1024 * 1024
+"""The most input pixels (height x width x batch) one run of the network takes in the metric
+path: a canvas above it is tiled. PEGG-Net's activations in eager PyTorch fp32 take about
+1.2 kB per input pixel, so a pass of this size holds about 1.3 GB; the canvas of a 1280x720
+frame at the shipped networks' scale has 15-70 k pixels."""
 
 
 def check_region(
@@ -102,8 +125,9 @@ def resample(image: np.ndarray, tiling: Tiling, depth: bool = False) -> np.ndarr
 @dataclass(frozen=True)
 class Tiling:
     """The region box ``(top, left)`` (frame pixels) resampled by ``factor`` onto a canvas of
-    ``canvas`` ``(H, W)`` pixels, covered by tiles of side ``size`` at ``starts`` ``(row,
-    col)`` (canvas pixels)."""
+    ``canvas`` ``(H, W)`` pixels, run by the network (input side ``size``) in passes of
+    ``shape`` ``(h, w)`` at ``starts`` ``(row, col)`` (canvas pixels): one pass of the whole
+    canvas, or tiles of side ``size``."""
 
     top: int
     left: int
@@ -111,18 +135,37 @@ class Tiling:
     canvas: tuple[int, int]
     size: int
     starts: tuple[tuple[int, int], ...]
+    shape: tuple[int, int]
+
+    @property
+    def one_pass(self) -> bool:
+        """Whether the whole canvas runs in one pass (no tiles)."""
+        return self.shape == self.canvas
 
     @classmethod
-    def plan(cls, box: tuple[int, int, int, int], factor: float, size: int, stride: int) -> Tiling:
-        """Tiles of side ``size`` every ``stride`` pixels over the region ``box`` ``(top,
-        left, height, width)`` (frame pixels) resampled by ``factor``; a canvas smaller than
-        a tile grows to one tile (filled from the frame around the box)."""
+    def plan(
+        cls,
+        box: tuple[int, int, int, int],
+        factor: float,
+        size: int,
+        stride: int,
+        multiple: int = 1,
+        max_pixels: int = MAX_PASS_PIXELS,
+    ) -> Tiling:
+        """The region ``box`` ``(top, left, height, width)`` (frame pixels) resampled by
+        ``factor`` onto a canvas of at least one input side ``size`` each way, its sides
+        rounded up to multiples of ``multiple`` (the network's stride; the extra pixels are
+        filled from the frame around the box); run in one pass when it has at most
+        ``max_pixels`` pixels, else in tiles of side ``size`` every ``stride`` pixels."""
         top, left, height, width = box
-        canvas = (max(math.ceil(height * factor), size), max(math.ceil(width * factor), size))
+        sides = (max(math.ceil(height * factor), size), max(math.ceil(width * factor), size))
+        m = max(int(multiple), 1)
+        canvas = (-(-sides[0] // m) * m, -(-sides[1] // m) * m)
+        if canvas[0] * canvas[1] <= max_pixels:
+            return cls(top, left, float(factor), canvas, size, ((0, 0),), canvas)
         rows, cols = (tile_starts(n, size, stride) for n in canvas)
-        return cls(
-            top, left, float(factor), canvas, size, tuple((r, c) for r in rows for c in cols)
-        )
+        starts = tuple((r, c) for r in rows for c in cols)
+        return cls(top, left, float(factor), canvas, size, starts, (size, size))
 
     def camera(self, frame_camera: PinholeCamera) -> PinholeCamera:
         """The intrinsics of the canvas: the frame's camera scaled by ``factor`` about the
@@ -138,9 +181,15 @@ class Tiling:
         )
 
     def tiles(self, canvas: np.ndarray) -> np.ndarray:
-        """The tiles ``(N, size, size, ...)`` of a resampled image (:func:`resample`)."""
-        s = self.size
-        return np.stack([canvas[r : r + s, c : c + s] for r, c in self.starts])
+        """The passes ``(N, h, w, ...)`` of a resampled image (:func:`resample`)."""
+        h, w = self.shape
+        return np.stack([canvas[r : r + h, c : c + w] for r, c in self.starts])
+
+    def inputs(self, x: np.ndarray) -> np.ndarray:
+        """The network inputs ``(N, C, h, w)`` of the normalised canvas ``x`` ``(C, H, W)``
+        (:func:`pegg.data.normalise.make_input` of the whole canvas)."""
+        h, w = self.shape
+        return np.ascontiguousarray(np.stack([x[:, r : r + h, c : c + w] for r, c in self.starts]))
 
     def to_frame(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Canvas pixels ``(row, col)`` -> frame pixels."""
@@ -162,8 +211,20 @@ class Tiling:
         """Each tile's area in frame pixels ``(N, 4)``: top, left, bottom, right."""
         starts = np.asarray(self.starts, dtype=np.float64).reshape(-1, 2)
         top, left = self.to_frame(starts[:, 0], starts[:, 1])
-        bottom, right = self.to_frame(starts[:, 0] + self.size, starts[:, 1] + self.size)
+        bottom, right = self.to_frame(starts[:, 0] + self.shape[0], starts[:, 1] + self.shape[1])
         return np.stack([top, left, bottom, right], axis=1)
+
+
+def run_passes(
+    maps: Callable[[np.ndarray], GraspMaps], x: np.ndarray, max_pixels: int = MAX_PASS_PIXELS
+) -> GraspMaps:
+    """``maps(x)`` for inputs ``x`` ``(N, C, h, w)``, in batches of at most ``max_pixels``
+    input pixels (at least one input each)."""
+    per_batch = max(int(max_pixels) // (x.shape[2] * x.shape[3]), 1)
+    if len(x) <= per_batch:
+        return maps(x)
+    parts = [maps(x[i : i + per_batch]) for i in range(0, len(x), per_batch)]
+    return GraspMaps(*(torch.cat(list(m)) for m in zip(*parts, strict=True)))
 
 
 def suppress(centres_m: np.ndarray, quality: np.ndarray, min_separation_m: float) -> np.ndarray:

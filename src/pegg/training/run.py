@@ -15,9 +15,10 @@ from hydra.types import RunMode
 from hydra.utils import instantiate
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.loggers import CSVLogger
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pegg import atomic
+from pegg.cpu import AUTO, cpu_line, resolve_trainer_precision
 from pegg.errors import TrainingDiverged
 from pegg.training import results
 from pegg.training.checkpoint import AtomicCheckpointIO, check_resumable, init_weights
@@ -126,9 +127,23 @@ def _checkpoint_paths(trainer: L.Trainer) -> dict[str, str | None]:
     }
 
 
+def resolve_precision(cfg: DictConfig) -> None:
+    """Replace ``trainer.precision=auto`` by what this machine computes fastest
+    (:func:`pegg.cpu.resolve_trainer_precision`: bf16-mixed only on native bf16) before the
+    Trainer is built, and log one line naming the CPU, its instruction sets and the precision
+    that runs."""
+    given = cfg.trainer.get("precision", AUTO)
+    precision = resolve_trainer_precision(given, str(cfg.trainer.get("accelerator", "cpu")))
+    with open_dict(cfg):
+        cfg.trainer.precision = precision
+    chosen = f"{precision} (trainer.precision={given})" if given == AUTO else str(precision)
+    log.info("%s", cpu_line(precision=chosen))
+
+
 def _fit(cfg: DictConfig) -> dict[str, Any]:
     out = output_dir(cfg)
     validate_train_config(cfg)
+    resolve_precision(cfg)
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     if first_process():
         out.mkdir(parents=True, exist_ok=True)
