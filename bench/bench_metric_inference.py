@@ -51,10 +51,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def rendered_frame(seed: int = 0):
-    """``(rgb, depth, camera)``: a 1280x720 tabletop scene, active-stereo depth (metres;
-    holes 0)."""
-    camera = RenderCamera.from_fov(WIDTH, HEIGHT, FOV_Y_DEG, CAMERA_M)
+def rendered_frame(seed: int = 0, camera_m: float = CAMERA_M):
+    """``(rgb, depth, camera)``: a 1280x720 tabletop scene seen from ``camera_m`` metres,
+    active-stereo depth (metres; holes 0)."""
+    camera = RenderCamera.from_fov(WIDTH, HEIGHT, FOV_Y_DEG, camera_m)
     rng = np.random.default_rng(seed)
     with TabletopWorld() as world:
         scene = world.render_scene(rng, camera, 6, "mixed", "cluttered")

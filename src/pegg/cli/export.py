@@ -4,6 +4,8 @@ Example::
 
     pegg-export logs/demo/train/checkpoints/best.ckpt --format openvino --precision bf16 \\
         --out exports/demo_ov
+    pegg-export pretrained:real_pegg_rgbd --format openvino --precision int8 \\
+        --calibration-frames 128 --out exports/real_int8
 
 Writes ``model.onnx`` (or ``model.xml`` + ``model.bin``) and ``model.json`` (the metadata, also
 embedded in the model file) into ``--out``; run it with ``GraspPredictor("exports/demo_ov")``.
@@ -16,6 +18,7 @@ import sys
 
 from pegg.errors import one_line_errors
 from pegg.inference.export import EXPORT_FORMATS, export_model
+from pegg.inference.quantise import CALIBRATION_FRAMES
 from pegg.inference.runtimes import PRECISIONS
 
 
@@ -30,7 +33,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--precision",
         choices=PRECISIONS,
         default="fp32",
-        help="precision the model is meant to run in (bf16: --format openvino)",
+        help="precision the model is meant to run in (bf16: --format openvino; int8: "
+        "--format openvino, quantised by NNCF from synthetic calibration frames)",
+    )
+    parser.add_argument(
+        "--calibration-frames",
+        type=int,
+        default=CALIBRATION_FRAMES,
+        help=f"synthetic frames that calibrate an int8 export (default {CALIBRATION_FRAMES})",
     )
     parser.add_argument(
         "--input-size",
@@ -56,13 +66,14 @@ def main(argv: list[str] | None = None) -> int:
         args.precision,
         input_size=args.input_size,
         force=args.force,
+        calibration_frames=args.calibration_frames,
     )
     meta = result.metadata
-    bf16 = meta.get("max_abs_error_bf16")
+    low = next((p for p in ("bf16", "int8") if meta.get(f"max_abs_error_{p}") is not None), None)
     checked = (
-        f"bf16 run's max. difference from eager fp32 {bf16:.1e}; fp32 graph's "
-        f"{meta['max_abs_error_fp32']:.1e}"
-        if bf16 is not None
+        f"{low} run's max. difference from eager fp32 {meta[f'max_abs_error_{low}']:.1e}; "
+        f"fp32 graph's {meta['max_abs_error_fp32']:.1e}"
+        if low is not None
         else f"max. difference from eager fp32 {meta['max_abs_error_fp32']:.1e}"
     )
     print(

@@ -2,13 +2,18 @@
 
 :func:`export_model` rewrites the network for deployment (BatchNorms folded, heads fused, SPP
 pools cascaded: :func:`~pegg.inference.folding.deploy_copy`),
-exports the network for a square input of a given side (a multiple of the model's
-``input_multiple``; the batch stays free), checks the exported graph against eager PyTorch on a
-random input, and writes into the output folder
+exports the network traced at a square input of a given side (a multiple of the model's
+``input_multiple``; the batch and both sides stay free, so a frame of any size runs in one
+pass), checks the exported graph against eager PyTorch on a random input, and writes into the
+output folder
 
 - ``model.onnx``, or ``model.xml`` + ``model.bin`` (OpenVINO IR), and
 - ``model.json``: the metadata, also embedded in the model file (ONNX ``metadata_props`` /
   OpenVINO ``rt_info`` under the key ``pegg``), so the file alone is enough.
+
+``precision="int8"`` (OpenVINO IR only) quantises the graph with NNCF from synthetic
+calibration frames (:mod:`pegg.inference.quantise`) and records the int8 run's largest
+difference from eager fp32 on the random input and the calibration it used.
 
 The metadata (:func:`read_metadata`) names the model and its options, the modality, input size,
 channel order, normalisation and crop, the output maps and the opening scale, the scale the
@@ -43,7 +48,13 @@ from pegg.encoding import MAP_NAMES, OPENING_SCALE
 from pegg.inference.errors import InputError
 from pegg.inference.files import check_free, staged_folder
 from pegg.inference.folding import deploy_copy
-from pegg.inference.network import Network, check_input_size, load_network
+from pegg.inference.network import Network, check_input_size, load_network, training_holes
+from pegg.inference.quantise import (
+    CALIBRATION_FRAMES,
+    CALIBRATION_SEED,
+    calibration_inputs,
+    quantise_openvino,
+)
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -91,11 +102,18 @@ def _first_line(doc: str | None) -> str:
 
 
 def make_metadata(
-    network: Network, fmt: str, precision: str, max_error: float, bf16_error: float | None = None
+    network: Network,
+    fmt: str,
+    precision: str,
+    max_error: float,
+    bf16_error: float | None = None,
+    int8_error: float | None = None,
+    calibration: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The metadata of an export of ``network`` (see the module docstring): ``max_error``
     the fp32 graph's largest difference from eager fp32, ``bf16_error`` the bf16 run's (for
-    a bf16 export)."""
+    a bf16 export), ``int8_error`` the int8 graph's and ``calibration`` its calibration
+    frames (for an int8 export)."""
     source = Path(network.source)
     return {
         "format": FORMAT_NAME,
@@ -106,12 +124,7 @@ def make_metadata(
         "in_channels": channels_for(network.modality),
         "input_size": network.input_size,
         "input_name": "x",
-        "input_shape": [
-            "batch",
-            channels_for(network.modality),
-            network.input_size,
-            network.input_size,
-        ],
+        "input_shape": ["batch", channels_for(network.modality), "height", "width"],
         "channel_order": list(channel_names(network.modality)),
         "normalisation": {
             "function": f"{make_input.__module__}.{make_input.__name__}",
@@ -129,6 +142,8 @@ def make_metadata(
         "precision": precision,
         "max_abs_error_fp32": max_error,
         "max_abs_error_bf16": bf16_error,
+        "max_abs_error_int8": int8_error,
+        "calibration": calibration,
         "pegg_version": pegg_version(),
         "source": network.source,
         "source_sha256": sha256_of(source) if source.is_file() else None,
@@ -170,18 +185,27 @@ def export_network(
     fmt: str = "onnx",
     precision: str = "fp32",
     force: bool = False,
+    calibration_frames: int = CALIBRATION_FRAMES,
 ) -> Export:
-    """Export ``network`` at its ``input_size`` into folder ``out`` (module docstring)."""
+    """Export ``network`` at its ``input_size`` into folder ``out`` (module docstring); an
+    int8 export is calibrated on ``calibration_frames`` synthetic frames."""
     out = Path(out).expanduser()
     names = _file_names(fmt)
     check_free(out, names, force)
     precision = check_precision(precision)
-    if fmt == "onnx" and precision != "fp32":
+    if fmt == "onnx" and precision == "bf16":
         raise InputError(
             "--precision bf16 with --format onnx: onnxruntime has no bf16 convolutions on CPU; "
             "export --format openvino --precision bf16 (or run the fp32 .onnx with OpenVINO "
             "in bf16)"
         )
+    if fmt == "onnx" and precision == "int8":
+        raise InputError(
+            "--precision int8 with --format onnx: int8 exports are OpenVINO IR; "
+            "export --format openvino --precision int8"
+        )
+    if precision == "int8" and not int(calibration_frames) >= 1:
+        raise InputError(f"--calibration-frames {calibration_frames}: expected at least 1 frame")
     folded = deploy_copy(network.net)
     size, channels = network.input_size, channels_for(network.modality)
     with staged_folder(out, names, force) as staging:
@@ -197,11 +221,26 @@ def export_network(
             ov = require("openvino", "OpenVINO export")
             model = openvino_model(folded, size)
             error = _check_export(network.net, OpenVINORuntime(model, "fp32"), size, channels)
-            bf16 = None
+            bf16 = int8 = calibration = None
             if precision == "bf16":  # what the export will run as: measured, not bounded
                 in_bf16 = OpenVINORuntime(model, "bf16")
                 bf16 = _check_export(network.net, in_bf16, size, channels, atol=None)
-            meta = make_metadata(network, fmt, precision, error, bf16)
+            if precision == "int8":
+                frames = int(calibration_frames)
+                holes = training_holes(network.source)
+                inputs = calibration_inputs(
+                    network.modality, size, network.scale, frames, holes=holes
+                )
+                model = quantise_openvino(model, inputs)
+                in_int8 = OpenVINORuntime(model, "int8")
+                int8 = _check_export(network.net, in_int8, size, channels, atol=None)
+                calibration = {
+                    "frames": frames,
+                    "seed": CALIBRATION_SEED,
+                    "source": "pegg.inference.quantise.calibration_inputs (synthetic scenes at "
+                    "the network's training scale, normalised by make_input)",
+                }
+            meta = make_metadata(network, fmt, precision, error, bf16, int8, calibration)
             model.set_rt_info(json.dumps(meta), [METADATA_KEY])
             ov.save_model(model, str(staging / names[0]), compress_to_fp16=False)
         (staging / names[-1]).write_text(json.dumps(meta, indent=2) + "\n")
@@ -216,13 +255,16 @@ def export_model(
     input_size: int | None = None,
     modality: str | None = None,
     force: bool = False,
+    calibration_frames: int = CALIBRATION_FRAMES,
 ) -> Export:
     """Export a checkpoint, ``GraspModule`` or registered network (``load_network``'s sources)
-    to folder ``out`` in ``fmt`` (``onnx`` or ``openvino``) for a square input of side
-    ``input_size`` (default: the checkpoint's), meant to run in ``precision``."""
+    to folder ``out`` in ``fmt`` (``onnx`` or ``openvino``) traced at a square input of side
+    ``input_size`` (default: the checkpoint's), meant to run in ``precision`` (``int8``:
+    quantised on ``calibration_frames`` synthetic frames)."""
     out = Path(out).expanduser()
     check_free(out, _file_names(fmt), force)  # refuse before loading anything
-    return export_network(load_network(source, modality, input_size), out, fmt, precision, force)
+    network = load_network(source, modality, input_size)
+    return export_network(network, out, fmt, precision, force, calibration_frames)
 
 
 def find_exported(path: str | Path) -> Path:
