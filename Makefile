@@ -69,7 +69,10 @@ lint: install
 	$(VENV)/bin/ruff format --check src tests bench setup.py train.py eval.py
 	$(VENV)/bin/mypy
 
+# First this machine's CPU and the metric path / closed loop per backend and precision
+# (bench/bench_cpu.py), then the older tables.
 bench: install
+	$(PY) bench/bench_cpu.py
 	$(PY) bench/bench_models.py
 	$(PY) bench/bench_precision.py
 	$(PY) bench/bench_metric.py

@@ -41,8 +41,9 @@ physics: false
 # seed): results.csv gains `label_lifted`, the summary `label_lift_rate`, the lift rate of a
 # network that hits the labels (the reference for `lift_rate`)
 physics_labels: false
-# how it runs (pegg.inference.GraspPredictor): torch, onnxruntime or openvino; fp32 or bf16;
+# how it runs (pegg.inference.GraspPredictor): torch, onnxruntime or openvino; auto (bf16 where
+# the CPU computes bf16 natively, else fp32: pegg.cpu), fp32 or bf16 (int8: an int8 export);
 # CPU threads of onnxruntime / openvino (null: their default)
 backend: torch
-precision: fp32
+precision: auto
 threads: null

@@ -104,7 +104,7 @@ def test_the_demo_experiment_trains_pegg_net_at_128_px_for_15_epochs():
     cfg = compose_train(["experiment=demo"])
     assert (cfg.model.name, cfg.data.modality, cfg.data.input_size) == ("pegg", "rgbd", 128)
     assert (cfg.trainer.max_epochs, cfg.data.batches_per_epoch, cfg.data.batch_size) == (15, 30, 8)
-    assert cfg.trainer.precision == "bf16-mixed" and cfg.task_name == "demo"
+    assert cfg.trainer.precision == "auto" and cfg.task_name == "demo"  # pegg.cpu decides
 
 
 def test_ablation_combinations_set_all_three_knobs():
@@ -126,9 +126,9 @@ def test_wandb_logger_is_offline_and_keeps_a_csv_log():
     assert "csv" in cfg.logger
 
 
-def test_cpu_trainer_uses_bf16_and_channels_last():
+def test_cpu_trainer_lets_the_cpu_choose_its_precision_and_uses_channels_last():
     cfg = compose_train(["trainer=cpu"])
-    assert cfg.trainer.precision == "bf16-mixed" and cfg.channels_last is True
+    assert cfg.trainer.precision == "auto" and cfg.channels_last is True
 
 
 def test_ddp_trainer_and_slurm_launcher_configs():

@@ -23,6 +23,7 @@ from omegaconf import DictConfig, open_dict
 from tqdm import tqdm
 
 from pegg import atomic
+from pegg.cpu import cpu_line
 from pegg.data.dataset import GraspDataset
 from pegg.data.jacquard import format_jacquard_grasps, labelled_image_side
 from pegg.data.scenes import mask_path, read_set_camera, scene_truth
@@ -342,7 +343,7 @@ def _physics_check(
 
 def _predictor(cfg: DictConfig, module: Any, device: torch.device) -> GraspPredictor:
     """The module in the configured ``backend`` and ``precision`` (a refusal: ``ConfigError``)."""
-    backend, precision = str(cfg.get("backend", "torch")), str(cfg.get("precision", "fp32"))
+    backend, precision = str(cfg.get("backend", "torch")), str(cfg.get("precision", "auto"))
     try:
         predictor = GraspPredictor(
             module,
@@ -355,6 +356,7 @@ def _predictor(cfg: DictConfig, module: Any, device: torch.device) -> GraspPredi
     except InputError as error:
         raise ConfigError(f"backend={backend} precision={precision}: {error}") from error
     log.info("network: %s", predictor)
+    log.info("%s", cpu_line(precision=f"{predictor.precision} (precision={precision})"))
     return predictor
 
 

@@ -16,7 +16,7 @@ import hydra
 from omegaconf import DictConfig
 
 from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
-from pegg.inference.runtimes import BACKENDS, PRECISIONS
+from pegg.inference.runtimes import BACKENDS, PRECISION_CHOICES
 from pegg.training.config_checks import check_choice, check_eval_values, check_number
 
 
@@ -25,7 +25,7 @@ def check_eval_command(cfg: DictConfig) -> None:
     (``backend``, ``precision``, ``threads``) and ``num_pictures``, before any data is read."""
     check_eval_values(cfg)
     check_choice(cfg, "backend", BACKENDS)
-    check_choice(cfg, "precision", PRECISIONS)
+    check_choice(cfg, "precision", PRECISION_CHOICES)
     check_number(
         cfg,
         "threads",

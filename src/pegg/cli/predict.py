@@ -30,7 +30,7 @@ from pegg.errors import one_line_errors
 from pegg.inference.grasp_records import MaxOpening, parse_max_opening
 from pegg.inference.metric import DEPTH_INPUTS
 from pegg.inference.predictions import PredictionRequest, predict_files
-from pegg.inference.runtimes import BACKENDS, PRECISIONS
+from pegg.inference.runtimes import BACKENDS, PRECISION_CHOICES
 
 
 def max_opening(text: str) -> MaxOpening:
@@ -129,7 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="pixels of the network input between peaks and from the border (default 20)",
     )
     parser.add_argument("--backend", choices=BACKENDS, default=None)
-    parser.add_argument("--precision", choices=PRECISIONS, default=None)
+    parser.add_argument(
+        "--precision",
+        choices=PRECISION_CHOICES,
+        default="auto",
+        help="auto (default): bf16 where the CPU computes bf16 natively, else fp32 (an int8 "
+        "export: int8)",
+    )
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=None, help="CPU threads of the runtime")
     parser.add_argument("--force", action="store_true", help="replace existing outputs")

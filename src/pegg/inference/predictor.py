@@ -282,15 +282,15 @@ class GraspPredictor:
     def _runtime(
         self, backend: str, model: Path | Network, precision: str, device: str, threads: int | None
     ) -> Runtime:
-        if backend == "torch":
-            assert isinstance(model, Network)
-            return TorchRuntime(model.net, precision, device)
-        multiple = self.input_multiple
         if precision == "int8" and isinstance(model, Network):
             raise InputError(
                 f"{model.source}: precision int8 runs an int8 export; write one with "
                 "pegg-export --format openvino --precision int8"
             )
+        if backend == "torch":
+            assert isinstance(model, Network)
+            return TorchRuntime(model.net, precision, device)
+        multiple = self.input_multiple
         if isinstance(model, Network):
             folded = deploy_copy(model.net)
             if backend == "onnxruntime":

@@ -136,7 +136,7 @@ def resolve_precision(cfg: DictConfig) -> None:
     precision = resolve_trainer_precision(given, str(cfg.trainer.get("accelerator", "cpu")))
     with open_dict(cfg):
         cfg.trainer.precision = precision
-    chosen = f"{precision} (trainer.precision={given})" if given == AUTO else str(precision)
+    chosen = f"{precision} (auto)" if given == AUTO else str(precision)
     log.info("%s", cpu_line(precision=chosen))
 
 
