@@ -5,8 +5,12 @@
 with a top-down camera whose pixels at the table cover the network's training metres per pixel
 (:class:`pegg.scale.TrainingScale`; 0.5 m high without a recorded scale), each normalised as a
 training input by :func:`pegg.data.normalise.make_input`. :func:`quantise_openvino` hands them
-to ``nncf.quantize`` (symmetric int8 weights and activations, the OpenVINO backend's defaults),
-which returns an OpenVINO model whose convolutions run in int8 on any x86 CPU (VNNI / AMX
+to ``nncf.quantize`` with the ``MIXED`` preset (symmetric int8 weights, asymmetric
+activations: Mish's and the normalised inputs' ranges are lopsided), leaving in fp32 the
+convolutions of :data:`FLOAT_LAYERS`: the stem, which reads the normalised image, and the
+heads, which write the maps the peaks are read from (with both quantised, the best grasp of
+``real_pegg_rgbd`` moved on 12 % of held-out frames, against 7 % so; docs/benchmarks.md). The
+result is an OpenVINO model whose other convolutions run in int8 on any x86 CPU (VNNI / AMX
 where present, AVX2 otherwise); the float parts run in fp32.
 
 NNCF is optional (``pip install 'pegg[deploy]'``).
@@ -30,6 +34,7 @@ from pegg.scale import TrainingScale
 
 __all__ = [
     "CALIBRATION_FRAMES",
+    "FLOAT_LAYERS",
     "CALIBRATION_SEED",
     "calibration_inputs",
     "quantise_openvino",
@@ -41,6 +46,8 @@ CALIBRATION_FRAMES = 128
 CALIBRATION_SEED = 31_000
 """The generator seed of the calibration scenes (the training sets use small seeds)."""
 _DEFAULT_HEIGHT_M = 0.5
+FLOAT_LAYERS = ("stem", "heads")
+"""Convolutions whose OpenVINO name holds one of these module names stay fp32."""
 
 
 def synthetic_frames(
@@ -84,16 +91,29 @@ def calibration_inputs(
 
 
 def quantise_openvino(model: Any, inputs: list[np.ndarray]) -> Any:
-    """``model`` (an ``openvino.Model``) quantised to int8 by NNCF on the calibration
-    ``inputs`` (each ``(1, C, H, W)``)."""
+    """``model`` (an ``openvino.Model`` of :func:`~pegg.inference.runtimes.openvino_model`)
+    quantised to int8 by NNCF on the calibration ``inputs`` (each ``(1, C, H, W)``; module
+    docstring)."""
     nncf = require("nncf", "INT8 quantisation")
     dataset = nncf.Dataset(inputs)
+    kept = [
+        op.get_friendly_name()
+        for op in model.get_ops()
+        if op.get_type_name() == "Convolution"
+        and any(f"__module.{name}." in op.get_friendly_name() for name in FLOAT_LAYERS)
+    ]
     nncf_log = logging.getLogger("nncf")
     level = nncf_log.level
     nncf_log.setLevel(logging.ERROR)
     try:  # its progress bars go to stdout
         with warnings.catch_warnings(), held_native_stderr(), redirect_stdout(io.StringIO()):
             warnings.simplefilter("ignore")
-            return nncf.quantize(model, dataset, subset_size=len(inputs))
+            return nncf.quantize(
+                model,
+                dataset,
+                preset=nncf.QuantizationPreset.MIXED,
+                subset_size=len(inputs),
+                ignored_scope=nncf.IgnoredScope(names=kept, validate=False),
+            )
     finally:
         nncf_log.setLevel(level)
