@@ -200,7 +200,9 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=30)
     parser.add_argument("--ckpt", default=None, help="a GraspModule checkpoint or an export")
     parser.add_argument("--backend", choices=BACKENDS, default=None, help="default: torch")
-    parser.add_argument("--precision", choices=PRECISIONS, default=None, help="default: fp32")
+    parser.add_argument(
+        "--precision", choices=PRECISIONS, default=None, help="default: auto (pegg.cpu)"
+    )
     parser.add_argument("--device", default="cpu")
     parser.add_argument(
         "--threads",

@@ -11,6 +11,7 @@ import torch
 from torch import nn
 
 from pegg.cli.export import main as export_main
+from pegg.cpu import auto_precision
 from pegg.inference import (
     BackendUnavailable,
     GraspPredictor,
@@ -113,10 +114,10 @@ def test_openvino_finds_each_map_when_the_static_shape_merges_output_names():
     # (as a model exported before the heads were fused has)
     net = build_model("ggcnn", in_channels=4).eval()
     runtime = runtimes.OpenVINORuntime(runtimes.openvino_model(fold_batchnorm(net), 96), "fp32")
-    assert all(len(port.get_names()) > 1 for port in runtime.compiled.outputs)
     x = random_input(size=96, batch=1)
     with torch.no_grad():
         assert max_error(runtime(x), net(x)) < 1e-5
+    assert all(len(port.get_names()) > 1 for port in runtime.compiled.outputs)
 
 
 def test_a_batchnorm_without_a_convolution_before_it_is_refused():
@@ -242,17 +243,24 @@ def test_bf16_onnx_export_is_refused_with_the_alternative(checkpoint, tmp_path):
 def test_openvino_bf16_export_records_its_precision(checkpoint, tmp_path):
     result = export_model(checkpoint[0], tmp_path / "o", "openvino", "bf16")
     assert read_metadata(result.path)["precision"] == "bf16"
-    predictor = GraspPredictor(tmp_path / "o")
+    predictor = GraspPredictor(tmp_path / "o", precision="bf16")
     assert (predictor.backend, predictor.precision) == ("openvino", "bf16")
+    # by default the CPU decides: bf16 only where it computes bf16 natively (pegg.cpu)
+    assert GraspPredictor(tmp_path / "o").precision == auto_precision()
 
 
+@pytest.mark.skipif(
+    auto_precision() != "bf16",
+    reason="without native bf16 (pegg.cpu) OpenVINO runs a bf16 hint in fp32: no bf16 difference",
+)
 def test_a_bf16_export_reports_the_bf16_difference_not_the_fp32_one(checkpoint, tmp_path):
     meta = export_model(checkpoint[0], tmp_path / "o", "openvino", "bf16").metadata
     fp32, bf16 = meta["max_abs_error_fp32"], meta["max_abs_error_bf16"]
     assert fp32 < 1e-3 < bf16 < 0.2  # bf16 keeps 8 bits of mantissa: O(1e-2) on O(1) maps
     x = random_input(batch=1)
     want = runtimes.TorchRuntime(checkpoint[1].net)(x)
-    running = max_error(GraspPredictor(tmp_path / "o").maps(x), want)  # another random input
+    in_bf16 = GraspPredictor(tmp_path / "o", precision="bf16")
+    running = max_error(in_bf16.maps(x), want)  # another random input
     assert bf16 / 3 < running < 3 * bf16
     fp32_only = export_model(checkpoint[0], tmp_path / "f", "openvino", "fp32").metadata
     assert fp32_only["max_abs_error_bf16"] is None
@@ -310,10 +318,13 @@ def test_onnxruntime_refuses_bf16_and_points_at_openvino(exports):
         GraspPredictor(exports["onnx"].path, precision="bf16")
 
 
-def test_an_exported_model_refuses_inputs_of_another_size(exports):
+def test_an_exported_model_takes_any_multiple_of_the_stride_and_refuses_other_sides(exports):
     predictor = GraspPredictor(exports["openvino"].path)
-    with pytest.raises(InputError, match=r"input \(1, 4, 40, 40\), expected \(B, 4, 32, 32\)"):
-        predictor.maps(random_input(size=40, batch=1))
+    assert predictor.maps(random_input(size=40, batch=1)).quality.shape == (1, 1, 40, 40)
+    with pytest.raises(
+        InputError, match=r"input \(1, 4, 36, 36\), expected \(B, 4, H, W\), sides multiples of 8"
+    ):
+        predictor.maps(random_input(size=36, batch=1))
     with pytest.raises(InputError, match="exported for 32 px inputs, not 64"):
         GraspPredictor(exports["openvino"].path, input_size=64)
 

@@ -9,7 +9,8 @@ to ``nncf.quantize`` with the ``MIXED`` preset (symmetric int8 weights, asymmetr
 activations: Mish's and the normalised inputs' ranges are lopsided), leaving in fp32 the
 convolutions of :data:`FLOAT_LAYERS`: the stem, which reads the normalised image, and the
 heads, which write the maps the peaks are read from (with both quantised, the best grasp of
-``real_pegg_rgbd`` moved on 12 % of held-out frames, against 7 % so; docs/benchmarks.md). The
+``real_pegg_rgbd`` moved on 7 of 60 held-out frames, against 4 of 60 so;
+docs/benchmarks.md). The
 result is an OpenVINO model whose other convolutions run in int8 on any x86 CPU (VNNI / AMX
 where present, AVX2 otherwise); the float parts run in fp32.
 
