@@ -106,7 +106,11 @@ def test_valid_overrides_and_sweeps_pass(capsys):
             ["ckpt_path=x.ckpt", "backend=tf"],
             "backend: 'tf', expected torch or onnxruntime or openvino",
         ),
-        ("eval", ["ckpt_path=x.ckpt", "precision=fp16"], "precision: 'fp16', expected fp32 or"),
+        (
+            "eval",
+            ["ckpt_path=x.ckpt", "precision=fp16"],
+            "precision: 'fp16', expected auto or fp32 or",
+        ),
         (
             "eval",
             ["ckpt_path=x.ckpt", "threads=-2"],
