@@ -43,9 +43,10 @@ __all__ = [
 
 MAX_PASS_PIXELS = 1024 * 1024
 """The most input pixels (height x width x batch) one run of the network takes in the metric
-path: a canvas above it is tiled. PEGG-Net's activations in eager PyTorch fp32 take about
-1.2 kB per input pixel, so a pass of this size holds about 1.3 GB; the canvas of a 1280x720
-frame at the shipped networks' scale has 15-70 k pixels."""
+path: a canvas above it is tiled. PEGG-Net in eager PyTorch fp32 peaks at 0.9-1.3 kB of memory
+per input pixel (measured at 384-768 px sides), so a pass of this size holds about 1 GB; the
+canvas of a 1280x720 frame 0.46 m from the table has 23 k pixels at ``real_pegg_rgbd``'s scale
+and 45 k at ``sim_pegg_rgbd``'s."""
 
 
 def check_region(
