@@ -8,11 +8,12 @@ training input by :func:`pegg.data.normalise.make_input`. :func:`quantise_openvi
 to ``nncf.quantize`` with the ``MIXED`` preset (symmetric int8 weights, asymmetric
 activations: Mish's and the normalised inputs' ranges are lopsided), leaving in fp32 the
 convolutions of :data:`FLOAT_LAYERS`: the stem, which reads the normalised image, and the
-heads, which write the maps the peaks are read from (with both quantised, the best grasp of
-``real_pegg_rgbd`` moved on 7 of 60 held-out frames, against 4 of 60 so;
-docs/benchmarks.md). The
-result is an OpenVINO model whose other convolutions run in int8 on any x86 CPU (VNNI / AMX
-where present, AVX2 otherwise); the float parts run in fp32.
+heads, which write the maps the peaks are read from. On held-out frames of
+``real_pegg_rgbd`` the best grasp moved on 7 of 60 with only the heads kept and 4 of 60 with
+both, and on 41 % of 200 with NNCF's defaults (everything quantised, symmetric) against
+17.5 % so (docs/benchmarks.md). The result is an OpenVINO model whose other convolutions
+run in int8 on any x86 CPU (VNNI / AMX where present, AVX2 otherwise); the float parts run in
+fp32.
 
 NNCF is optional (``pip install 'pegg[deploy]'``).
 """
