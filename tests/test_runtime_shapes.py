@@ -87,8 +87,11 @@ def test_an_int8_export_loads_in_int8_and_refuses_another_precision(int8_export)
 
 @pytest.mark.slow
 def test_int8_finds_the_best_grasp_of_fp32_on_synthetic_frames(int8_export):
-    int8 = GraspPredictor(int8_export)
-    fp32 = GraspPredictor(SHIPPED, backend="openvino", precision="fp32", input_size=64)
+    # peaks 8 px apart and from the border: a 64 px frame keeps room for them
+    int8 = GraspPredictor(int8_export, min_distance=8)
+    fp32 = GraspPredictor(
+        SHIPPED, backend="openvino", precision="fp32", input_size=64, min_distance=8
+    )
     frames = synthetic_frames(64, int8.scale, 6, seed=5)  # not the calibration scenes
     agree = found = 0
     with warnings.catch_warnings():
