@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pegg.errors import one_line_errors
-from pegg.inference.options import BACKENDS, DEPTH_INPUTS, PRECISIONS
+from pegg.inference.options import BACKENDS, DEPTH_INPUTS, PRECISION_CHOICES
 
 if TYPE_CHECKING:
     from pegg.inference.grasp_records import MaxOpening
@@ -132,7 +132,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="pixels of the network input between peaks and from the border (default 20)",
     )
     parser.add_argument("--backend", choices=BACKENDS, default=None)
-    parser.add_argument("--precision", choices=PRECISIONS, default=None)
+    parser.add_argument(
+        "--precision",
+        choices=PRECISION_CHOICES,
+        default="auto",
+        help="auto (default): bf16 where the CPU computes bf16 natively, else fp32 (an int8 "
+        "export: int8)",
+    )
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=None, help="CPU threads of the runtime")
     parser.add_argument(

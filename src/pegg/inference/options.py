@@ -4,12 +4,23 @@ arguments before it loads torch or a runtime."""
 
 from __future__ import annotations
 
-__all__ = ["BACKENDS", "DEPTH_INPUTS", "EXPORT_FORMATS", "PRECISIONS"]
+__all__ = [
+    "BACKENDS",
+    "CALIBRATION_FRAMES",
+    "DEPTH_INPUTS",
+    "EXPORT_FORMATS",
+    "PRECISIONS",
+    "PRECISION_CHOICES",
+]
 
 BACKENDS = ("torch", "onnxruntime", "openvino")
 """The runtimes a network runs on (:mod:`pegg.inference.runtimes`)."""
-PRECISIONS = ("fp32", "bf16")
-"""The precisions a runtime runs in."""
+PRECISIONS = ("fp32", "bf16", "int8")
+"""The precisions a runtime runs in (int8: an NNCF-quantised OpenVINO export)."""
+PRECISION_CHOICES = ("auto", *PRECISIONS)
+"""What a user may ask for: ``auto`` (:func:`pegg.cpu.resolve_precision`) or one precision."""
+CALIBRATION_FRAMES = 128
+"""The synthetic frames that calibrate an int8 export by default."""
 EXPORT_FORMATS = {"onnx": (".onnx",), "openvino": (".xml", ".bin")}
 """Export formats and the files each writes (besides the ``.json`` metadata)."""
 DEPTH_INPUTS = ("depth", "height")
