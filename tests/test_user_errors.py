@@ -20,7 +20,12 @@ from training_fixtures import REPO
 from pegg.cli.common import check_command_line
 from pegg.data.cornell import CornellDataset
 from pegg.data.datamodules import JacquardDataModule
-from pegg.data.prepared import PreparedSettings, check_prepared, prepare_dataset
+from pegg.data.prepared import (
+    HASHED_ALWAYS_BYTES,
+    PreparedSettings,
+    check_prepared,
+    prepare_dataset,
+)
 from pegg.errors import DataError
 from pegg.inference.errors import InputError
 from pegg.inference.images import read_depth_metres
@@ -304,11 +309,14 @@ def test_16_bit_depth_with_scale_1_is_refused_like_float_depth_in_millimetres(tm
 
 
 def test_a_same_size_edit_with_its_time_reset_is_found_only_by_verify(tmp_path):
-    make_jacquard(tmp_path / "data", count=4, size=32)
+    """An image (larger than HASHED_ALWAYS_BYTES: 160 x 160 float32 is 100 KB) is compared by
+    size and time unless verify; small files are hashed every time (test_prepared.py)."""
+    make_jacquard(tmp_path / "data", count=4, size=160)
     settings = PreparedSettings("jacquard", 32, "d", "perfect")
     location = prepare_dataset(settings, tmp_path / "data", tmp_path / "prep", progress=False)
     depth = sorted((tmp_path / "data").rglob("*_perfect_depth.tiff"))[0]
     before = depth.stat()
+    assert before.st_size > HASHED_ALWAYS_BYTES
     image = cv2.imread(str(depth), cv2.IMREAD_UNCHANGED)
     cv2.imwrite(str(depth), image + np.float32(0.25))
     assert depth.stat().st_size == before.st_size
