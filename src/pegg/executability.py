@@ -1,0 +1,355 @@
+"""Executability: whether a parallel-jaw gripper can take a grasp, judged from the depth frame.
+
+A candidate (frame pixels: centre, angle, opening) is checked against the frame's z-depth
+(metres), its intrinsics (:class:`pegg.camera.PinholeCamera`) and the working plane (the table,
+:class:`pegg.inference.plane.Plane`, fitted or known). Heights are metres above the plane. The
+gripper comes down along the plane's normal; its footprints are laid out in the image at the
+scale of the grasp centre (``fx / z`` pixels per metre, ``z`` the median z-depth of the centre's
+5 x 5 window): exact for a camera looking straight down, an approximation under tilt. The grasp
+axis at ``theta`` is ``(drow, dcol) = (-sin theta, cos theta)`` (``docs/protocol.md`` section 1),
+the jaw direction across it ``(cos theta, sin theta)``.
+
+Heights along the way (per candidate):
+
+- the object top ``top``: the highest valid point between the open fingers (the opening along
+  the axis, the jaw width across);
+- the fingertips' height ``tip = max(top - (finger_length - margin), tip_clearance)``: the
+  fingers go down as far as they reach, the palm staying ``margin`` above the top, but never
+  closer to the table than ``tip_clearance``; the grasp depth ``top - tip`` is at most the
+  finger length;
+- the palm's underside ``tip + finger_length``.
+
+The rules, in the order a rejection is named (:data:`REASONS`):
+
+1. ``finger_blocked``: each finger's footprint at the open position (the jaw width across, the
+   finger thickness outwards from ``opening / 2``) swept down to the fingertip must be free:
+   no valid depth point higher than ``tip`` in it. A neighbour under one finger (on or off the
+   axis line), a bin wall, the object's own corner or overhang are rejections;
+2. ``palm_blocked``: no point in the palm's footprint (``palm_length`` along the axis,
+   ``palm_width`` across, centred) is higher than the palm's underside less ``margin``;
+3. ``no_contact``: closing along the axis line from the open position, each finger meets
+   something higher than ``tip`` before the centre;
+4. ``not_antipodal``: the surface normal at each contact lies within the friction cone
+   (``friction_deg``, the labeller's) around the closing direction. The normal comes from the
+   height profile where the finger first meets the object: the face's steepness is the rise
+   ``min(face_rise, (top - tip) / 2)`` over the run the closing finger travels to climb it
+   (less one pixel, the depth's quantisation), its tilt in the image plane from where the
+   lines a quarter jaw either side of the axis meet it; the normal's angle to the closing
+   direction is ``acos(sin(steepness) cos(tilt))``;
+5. ``clearance``: the nearest point higher than ``tip`` beside or behind a finger's footprint
+   (outwards along the axis and across the jaw, up to ``clearance_band``) is at least
+   ``margin`` away.
+
+Depth holes and points outside the frame are unknown, neither blocking nor touching (a
+structured-light shadow beside an edge is a hole where a finger goes down). Every rule is
+vectorised over candidates (numpy); only the sampled pixels are read. The margins
+(:attr:`Executability.clearance_m`, :attr:`Executability.antipodal_deg`) feed the ranking
+(:func:`ranking_score`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from pegg.camera import PinholeCamera
+from pegg.geometry import Grasps
+from pegg.inference.errors import InputError
+from pegg.inference.plane import Plane
+from pegg.labeller import Gripper
+
+__all__ = [
+    "REASONS",
+    "Checks",
+    "Executability",
+    "GripperBody",
+    "check_grasps",
+    "object_labels",
+    "ranking_score",
+    "sample_heights",
+]
+
+REASONS = ("ok", "finger_blocked", "palm_blocked", "no_contact", "not_antipodal", "clearance")
+"""What :attr:`Executability.reason` codes index: ``ok`` or the first rule a grasp fails."""
+
+
+@dataclass(frozen=True)
+class GripperBody(Gripper):
+    """The gripper (:class:`pegg.labeller.Gripper`: jaw width ``jaw_m``, finger thickness
+    ``finger_m``, ``margin_m``, ``friction_deg``) with the sizes the executability checks also
+    need, metres: how far the fingers reach below the palm (``finger_length_m``, a Robotiq
+    2F-85's are about 40 mm), the palm's footprint across the jaw (``palm_width_m``) and along
+    the axis (``palm_length_m``; ``None``: the fingers' full travel plus both fingers,
+    :attr:`palm_span_m`), and the lowest fingertip height above the table
+    (``tip_clearance_m``)."""
+
+    finger_length_m: float = 0.04
+    palm_width_m: float = 0.04
+    palm_length_m: float | None = None
+    tip_clearance_m: float = 0.003
+
+    @property
+    def palm_span_m(self) -> float:
+        """The palm's length along the grasp axis (metres)."""
+        if self.palm_length_m is not None:
+            return self.palm_length_m
+        return self.full_opening_m + 2 * self.finger_m
+
+
+@dataclass(frozen=True)
+class Checks:
+    """The executability rules' settings (module docstring), metres unless named otherwise:
+    the gripper, how far beside a finger clearance is measured (``clearance_band_m``, the
+    largest clearance reported), the rise over which a contact face's steepness is measured
+    (``face_rise_m``), the sample spacing of the footprints (``step_m``) and the samples of
+    the closing walk (``contact_steps``)."""
+
+    gripper: GripperBody = field(default_factory=GripperBody)
+    clearance_band_m: float = 0.01
+    face_rise_m: float = 0.005
+    step_m: float = 0.002
+    contact_steps: int = 64
+
+    def __post_init__(self) -> None:
+        g = self.gripper
+        values = {
+            "jaw_m": g.jaw_m,
+            "finger_m": g.finger_m,
+            "finger_length_m": g.finger_length_m,
+            "palm_width_m": g.palm_width_m,
+            "palm_span_m": g.palm_span_m,
+            "clearance_band_m": self.clearance_band_m,
+            "face_rise_m": self.face_rise_m,
+            "step_m": self.step_m,
+        }
+        bad = [f"{k}={v!r}" for k, v in values.items() if not (math.isfinite(v) and v > 0)]
+        if g.margin_m < 0 or g.tip_clearance_m < 0 or not 0 < g.friction_deg < 90:
+            bad.append(f"margin_m={g.margin_m!r}, tip_clearance_m={g.tip_clearance_m!r}")
+        if g.margin_m >= g.finger_length_m or self.contact_steps < 2:
+            bad.append(f"finger_length_m > margin_m, contact_steps={self.contact_steps} >= 2")
+        if bad:
+            raise InputError(
+                f"Checks({', '.join(bad)}): expected sizes > 0, margins >= 0, 0 < friction_deg < 90"
+            )
+
+
+@dataclass(frozen=True)
+class Executability:
+    """Per candidate: ``ok``, ``reason`` (codes into :data:`REASONS`), ``clearance_m`` (the
+    nearest obstacle beside a finger, capped at the band), ``palm_clearance_m`` (palm
+    underside over the highest point under it), ``antipodal_deg`` (the worse contact
+    normal's angle to its closing direction; ``nan`` without contacts), ``top_m`` and
+    ``grasp_depth_m`` (module docstring)."""
+
+    ok: np.ndarray
+    reason: np.ndarray
+    clearance_m: np.ndarray
+    palm_clearance_m: np.ndarray
+    antipodal_deg: np.ndarray
+    top_m: np.ndarray
+    grasp_depth_m: np.ndarray
+
+    def reasons(self) -> list[str]:
+        """Each candidate's :data:`REASONS` name."""
+        return [REASONS[int(r)] for r in self.reason]
+
+    def counts(self) -> dict[str, int]:
+        """Rejections per rule (every name of :data:`REASONS` but ``ok``)."""
+        found = np.bincount(self.reason.astype(np.int64), minlength=len(REASONS))
+        return {name: int(found[i]) for i, name in enumerate(REASONS) if i > 0}
+
+
+def sample_heights(
+    depth: np.ndarray, camera: PinholeCamera, plane: Plane, rows: np.ndarray, cols: np.ndarray
+) -> np.ndarray:
+    """Heights above ``plane`` (metres) of the nearest pixels to ``rows, cols`` (float, any
+    shape); ``nan`` where the depth is a hole (zero, negative, non-finite) or off the frame."""
+    height, width = depth.shape
+    r, c = np.rint(rows).astype(np.int64), np.rint(cols).astype(np.int64)
+    inside = (r >= 0) & (r < height) & (c >= 0) & (c < width)
+    r, c = np.clip(r, 0, height - 1), np.clip(c, 0, width - 1)
+    z = depth[r, c].astype(np.float64)
+    z = np.where(inside & np.isfinite(z) & (z > 0), z, np.nan)
+    n = plane.normal
+    ray = (c - camera.cx) / camera.fx * n[0] + (r - camera.cy) / camera.fy * n[1] + n[2]
+    return plane.distance_m - z * ray
+
+
+def _centre_depth(depth: np.ndarray, plane: Plane, camera: PinholeCamera, r0, c0) -> np.ndarray:
+    """Median z-depth of the valid pixels of each centre's 5 x 5 window (the plane's where
+    all are holes)."""
+    height, width = depth.shape
+    offsets = np.arange(-2, 3)
+    wr = np.clip(r0[:, None, None] + offsets[None, :, None], 0, height - 1)
+    wc = np.clip(c0[:, None, None] + offsets[None, None, :], 0, width - 1)
+    window = depth[wr, wc].reshape(len(r0), -1).astype(np.float64)
+    window = np.where(np.isfinite(window) & (window > 0), window, np.nan)
+    valid = np.isfinite(window).any(axis=1)
+    z = np.asarray(plane.depth_at(camera, r0, c0), np.float64).reshape(-1)
+    if valid.any():
+        z[valid] = np.nanmedian(window[valid], axis=1)
+    return z
+
+
+def _nanmax(values: np.ndarray, axis: tuple[int, ...], empty: float) -> np.ndarray:
+    """``nanmax`` over ``axis`` with ``empty`` where every value is ``nan``."""
+    return np.where(np.isnan(values), -np.inf, values).max(axis=axis, initial=empty)
+
+
+def check_grasps(
+    grasps: Grasps,
+    depth: np.ndarray,
+    camera: PinholeCamera,
+    plane: Plane,
+    checks: Checks | None = None,
+) -> Executability:
+    """Apply the executability rules (module docstring) to ``grasps`` (frame pixels, numpy;
+    the openings where the fingers come down, e.g. :func:`pegg.inference.jaws.check_jaws`'s)
+    of a frame with z-depth ``depth`` (metres; holes zero or NaN), intrinsics ``camera`` and
+    working ``plane``."""
+    checks = Checks() if checks is None else checks
+    g = checks.gripper
+    depth = np.asarray(depth)
+    n = len(grasps)
+    centers = np.asarray(grasps.centers, np.float64).reshape(-1, 2)
+    angles = np.asarray(grasps.angles, np.float64).reshape(-1)
+    height, width = depth.shape
+    r0 = np.clip(np.rint(centers[:, 0]).astype(np.int64), 0, height - 1)
+    c0 = np.clip(np.rint(centers[:, 1]).astype(np.int64), 0, width - 1)
+    px_per_m = camera.fx / _centre_depth(depth, plane, camera, r0, c0)
+    half_open = np.asarray(grasps.openings, np.float64).reshape(-1) / px_per_m / 2  # metres
+    axis = np.stack([-np.sin(angles), np.cos(angles)], axis=1)  # (N, 2) (drow, dcol)
+    across = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+
+    def heights(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Heights at axis offsets ``u`` and jaw offsets ``v`` (metres, ``(N, ...)``)."""
+        shape = (n,) + (1,) * (u.ndim - 1)
+        scale = px_per_m.reshape(shape)
+        rows = centers[:, 0].reshape(shape) + scale * (
+            u * axis[:, 0].reshape(shape) + v * across[:, 0].reshape(shape)
+        )
+        cols = centers[:, 1].reshape(shape) + scale * (
+            u * axis[:, 1].reshape(shape) + v * across[:, 1].reshape(shape)
+        )
+        return sample_heights(depth, camera, plane, rows, cols)
+
+    step = checks.step_m
+    half_jaw = g.jaw_m / 2
+    # the object top, between the open fingers
+    s = np.linspace(-1.0, 1.0, 17)
+    jaw_v = np.linspace(-half_jaw, half_jaw, 5)
+    u_top = np.broadcast_to(s[None, :, None] * half_open[:, None, None], (n, len(s), len(jaw_v)))
+    h_top = heights(u_top, np.broadcast_to(jaw_v[None, None, :], u_top.shape))
+    centre_h = sample_heights(depth, camera, plane, r0.astype(np.float64), c0.astype(np.float64))
+    top = _nanmax(h_top, (1, 2), -np.inf)
+    top = np.where(np.isfinite(top), top, np.nan_to_num(centre_h, nan=0.0))
+    tip = np.maximum(top - (g.finger_length_m - g.margin_m), g.tip_clearance_m)
+    palm = tip + g.finger_length_m
+    # fingers: footprint and the clearance band beside and behind it, both sides
+    band = checks.clearance_band_m
+    w = np.arange(0.0, g.finger_m + band + 1e-9, step)  # outwards from the inner face
+    v = np.linspace(
+        -half_jaw - band, half_jaw + band, int(math.ceil((g.jaw_m + 2 * band) / step)) + 1
+    )
+    side = np.array([1.0, -1.0])
+    u_f = side[None, :, None, None] * (half_open[:, None, None, None] + w[None, None, :, None])
+    u_f = np.broadcast_to(u_f, (n, 2, len(w), len(v)))
+    v_f = np.broadcast_to(v[None, None, None, :], u_f.shape)
+    h_f = heights(u_f, v_f)
+    distance = np.hypot(np.maximum(w - g.finger_m, 0)[:, None], np.maximum(np.abs(v) - half_jaw, 0))
+    blocked = h_f > tip[:, None, None, None]  # nan compares False: unknown is not blocked
+    in_foot = distance <= 1e-9
+    finger_blocked = (blocked & in_foot).any(axis=(1, 2, 3))
+    near = np.where(blocked & ~in_foot, distance, np.inf).min(axis=(1, 2, 3))
+    clearance = np.minimum(near, band)
+    # palm
+    span = g.palm_span_m
+    pu = np.linspace(-span / 2, span / 2, int(math.ceil(span / (2 * step))) + 1)
+    pv = np.linspace(
+        -g.palm_width_m / 2, g.palm_width_m / 2, int(math.ceil(g.palm_width_m / (2 * step))) + 1
+    )
+    u_p = np.broadcast_to(pu[None, :, None], (n, len(pu), len(pv)))
+    h_p = heights(u_p, np.broadcast_to(pv[None, None, :], u_p.shape))
+    palm_clearance = palm - _nanmax(h_p, (1, 2), 0.0)
+    palm_blocked = palm_clearance < g.margin_m - 1e-9
+    # contacts: close along three lines (the axis and a quarter jaw either side)
+    lines = np.array([0.0, -half_jaw / 2, half_jaw / 2])
+    k = checks.contact_steps
+    frac = 1.0 - np.arange(k) / (k - 1)  # from the open position (1) to the centre (0)
+    run = half_open[:, None, None, None] * frac[None, None, None, :]
+    u_c = np.broadcast_to(side[None, :, None, None] * run, (n, 2, len(lines), k))
+    v_c = np.broadcast_to(lines[None, None, :, None], u_c.shape)
+    h_c = heights(u_c, v_c)
+    rise = np.minimum(checks.face_rise_m, (top - tip) / 2)
+    over_lo = h_c > tip[:, None, None, None]
+    over_hi = h_c > (tip + rise)[:, None, None, None]
+    met = over_lo.any(axis=3)  # (N, 2, 3)
+    k_lo = np.argmax(over_lo, axis=3)
+    k_hi = np.where(over_hi.any(axis=3), np.argmax(over_hi, axis=3), k - 1)
+    du = half_open / (k - 1)  # metres per closing step
+    run_m = np.maximum((k_hi - k_lo)[:, :, 0] * du[:, None] - 1.0 / px_per_m[:, None], 0.0)
+    steep = np.arctan2(rise[:, None], run_m)  # (N, 2) the face's angle from the horizontal
+    meet_u = half_open[:, None, None] * frac[k_lo]  # (N, 2, 3) distance from the centre
+    both = met[:, :, 1] & met[:, :, 2]
+    tilt_both = np.abs(meet_u[:, :, 2] - meet_u[:, :, 1]) / half_jaw
+    tilt_one = np.where(
+        met[:, :, 2],
+        np.abs(meet_u[:, :, 2] - meet_u[:, :, 0]),
+        np.abs(meet_u[:, :, 1] - meet_u[:, :, 0]),
+    ) / (half_jaw / 2)
+    one = (met[:, :, 1] | met[:, :, 2]) & met[:, :, 0]
+    tilt = np.arctan(np.where(both, tilt_both, np.where(one, tilt_one, 0.0)))
+    contact = met[:, :, 0].all(axis=1) & (top > tip)
+    cosine = np.clip(np.sin(steep) * np.cos(tilt), -1.0, 1.0)
+    angle = np.degrees(np.arccos(cosine)).max(axis=1)
+    angle = np.where(contact, angle, np.nan)
+    antipodal = contact & (angle <= g.friction_deg + 1e-9)
+    short = clearance < g.margin_m - 1e-9
+    reason = np.select(
+        [finger_blocked, palm_blocked, ~contact, ~antipodal, short],
+        [1, 2, 3, 4, 5],
+        default=0,
+    ).astype(np.int8)
+    return Executability(reason == 0, reason, clearance, palm_clearance, angle, top, top - tip)
+
+
+def ranking_score(
+    quality: np.ndarray, result: Executability, checks: Checks | None = None, weight: float = 0.1
+) -> np.ndarray:
+    """The ranking of checked candidates: ``quality + weight * geometry`` (higher first), the
+    geometry in [0, 1] the mean of the clearance over the band and one less the worse contact
+    angle over the friction cone's half-angle. The network proposes (its quality), the checks
+    veto (rejected candidates score ``-inf``) and the geometry orders candidates whose
+    quality lies within ``weight`` of each other (``weight=0``: the network's order)."""
+    checks = Checks() if checks is None else checks
+    clear = np.clip(result.clearance_m / checks.clearance_band_m, 0.0, 1.0)
+    angle = np.nan_to_num(result.antipodal_deg, nan=checks.gripper.friction_deg)
+    antipodal = np.clip(1.0 - angle / checks.gripper.friction_deg, 0.0, 1.0)
+    score = np.asarray(quality, np.float64) + weight * 0.5 * (clear + antipodal)
+    return np.where(result.ok, score, -np.inf)
+
+
+def object_labels(
+    depth: np.ndarray,
+    camera: PinholeCamera,
+    plane: Plane,
+    min_height_m: float = 0.004,
+    max_pixels: int = 80000,
+) -> np.ndarray:
+    """Objects as they separate in the depth: connected components (8-connected) of the
+    pixels higher than ``min_height_m`` above ``plane``, labels ``(H, W)`` int32 (0: the
+    table and holes). Computed on every ``s``-th pixel (``s`` chosen for at most
+    ``max_pixels``) and spread to the frame by nearest pixel."""
+    height, width = depth.shape
+    s = max(1, math.ceil(math.sqrt(height * width / max_pixels)))
+    rows, cols = np.meshgrid(
+        np.arange(0, height, s, dtype=np.float64),
+        np.arange(0, width, s, dtype=np.float64),
+        indexing="ij",
+    )
+    raised = sample_heights(depth, camera, plane, rows, cols) > min_height_m
+    _, grid = cv2.connectedComponents(raised.astype(np.uint8), connectivity=8)
+    return np.repeat(np.repeat(grid, s, axis=0), s, axis=1)[:height, :width].astype(np.int32)

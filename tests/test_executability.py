@@ -1,0 +1,183 @@
+"""The executability checks on hand-made depth frames: a table 0.5 m below a camera looking
+straight down (fx 250 px: 2 mm per pixel on the table), objects as raised height fields."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pegg.camera import PinholeCamera
+from pegg.executability import REASONS, Checks, check_grasps, object_labels, ranking_score
+from pegg.geometry import Grasps
+from pegg.inference.plane import Plane
+
+SIDE = 128
+TABLE_M = 0.5
+CAMERA = PinholeCamera(SIDE, SIDE, 250.0, 250.0, (SIDE - 1) / 2, (SIDE - 1) / 2)
+PLANE = Plane(np.array([0.0, 0.0, 1.0]), TABLE_M, 1.0)
+MM_PER_PX = 2.0  # on the table
+
+
+def frame(heights_mm: np.ndarray) -> np.ndarray:
+    """The z-depth (metres) of a height field (mm above the table)."""
+    return (TABLE_M - heights_mm / 1000.0).astype(np.float32)
+
+
+def box(h: np.ndarray, rows: tuple[int, int], cols: tuple[int, int], mm: float) -> None:
+    h[rows[0] : rows[1], cols[0] : cols[1]] = np.maximum(
+        h[rows[0] : rows[1], cols[0] : cols[1]], mm
+    )
+
+
+def grasp(row: float, col: float, angle: float, opening_mm: float, z_m: float) -> Grasps:
+    """One grasp; the opening in frame pixels at z-depth ``z_m`` (the centre's)."""
+    opening_px = opening_mm / 1000.0 * CAMERA.fx / z_m
+    return Grasps(
+        np.array([[row, col]], float), np.array([angle]), np.array([opening_px]), np.array([8.0])
+    )
+
+
+def reason(heights_mm: np.ndarray, g: Grasps) -> str:
+    return check_grasps(g, frame(heights_mm), CAMERA, PLANE).reasons()[0]
+
+
+def isolated_box() -> np.ndarray:
+    """A 30 mm tall box 20 mm (10 px) along the grasp axis (columns) and 30 mm across."""
+    h = np.zeros((SIDE, SIDE))
+    box(h, (56, 71), (59, 69), 30.0)
+    return h
+
+
+def box_grasp() -> Grasps:
+    """Across the box along the image rows' direction (angle 0: the axis runs along columns),
+    opening 20 mm + 2 x 5 mm margin, at the box top's depth."""
+    return grasp(63.0, 63.5, 0.0, 32.0, TABLE_M - 0.03)
+
+
+def test_clean_isolated_box_passes_every_rule_with_full_clearance() -> None:
+    result = check_grasps(box_grasp(), frame(isolated_box()), CAMERA, PLANE)
+    assert result.reasons() == ["ok"]
+    assert result.clearance_m[0] == pytest.approx(Checks().clearance_band_m)
+    assert result.antipodal_deg[0] < 5.0
+    assert result.top_m[0] == pytest.approx(0.03, abs=1e-6)
+    assert result.grasp_depth_m[0] == pytest.approx(0.03 - 0.003, abs=1e-6)  # tip 3 mm up
+
+
+def test_neighbour_under_one_finger_off_the_axis_line_is_rejected() -> None:
+    h = isolated_box()
+    # beside the right finger (cols 72-75), 6-8 mm across from the axis line (rows 66-67)
+    box(h, (66, 70), (71, 78), 20.0)
+    assert reason(h, box_grasp()) == "finger_blocked"
+
+
+def test_neighbour_just_beside_a_finger_fails_the_clearance_margin() -> None:
+    h = isolated_box()
+    box(h, (69, 75), (71, 78), 20.0)  # 12 mm across: 2 mm past the finger's side
+    result = check_grasps(box_grasp(), frame(h), CAMERA, PLANE)
+    assert result.reasons() == ["clearance"]
+    assert 0.0 < result.clearance_m[0] < 0.005
+
+
+def test_bin_wall_under_a_finger_is_rejected() -> None:
+    h = isolated_box()
+    h[:, 73:76] = 80.0  # a wall along the rows, 8-14 mm right of the box
+    assert reason(h, box_grasp()) == "finger_blocked"
+
+
+def test_palm_over_a_taller_neighbour_is_rejected() -> None:
+    h = isolated_box()
+    # 50 mm tall, 16-28 mm across from the axis: clear of the fingers' band, under the palm;
+    # the palm's underside is 3 + 40 = 43 mm up, the finger tips 3 mm
+    h[:] = 0.0
+    box(h, (56, 71), (59, 69), 20.0)
+    box(h, (71, 78), (50, 78), 50.0)
+    result = check_grasps(grasp(63.0, 63.5, 0.0, 32.0, TABLE_M - 0.02), frame(h), CAMERA, PLANE)
+    assert result.reasons() == ["palm_blocked"]
+    lower = h.copy()
+    lower[71:78] = np.minimum(lower[71:78], 30.0)  # the same neighbour below the palm passes
+    assert reason(lower, grasp(63.0, 63.5, 0.0, 32.0, TABLE_M - 0.02)) == "ok"
+
+
+def prism(slope_deg: float) -> np.ndarray:
+    """A 24 mm tall ridge along the rows, flat top 10 mm wide (cols 59-63), faces rising at
+    ``slope_deg`` from the table towards it."""
+    h = np.zeros((SIDE, SIDE))
+    cols = np.arange(SIDE) * MM_PER_PX
+    top0, top1 = 59 * MM_PER_PX, 64 * MM_PER_PX
+    rise = np.tan(math.radians(slope_deg))
+    profile = np.minimum(24.0, np.maximum(0.0, np.minimum(cols - top0, top1 - cols) * rise + 24.0))
+    h[40:90] = profile[None, :]
+    return h
+
+
+def test_contact_on_a_slope_outside_the_friction_cone_is_rejected() -> None:
+    h = prism(45.0)  # normal 45 degrees from the closing direction: outside 20
+    g = grasp(63.0, 61.0, 0.0, 66.0, TABLE_M - 0.024)
+    result = check_grasps(g, frame(h), CAMERA, PLANE)
+    assert result.reasons() == ["not_antipodal"]
+    assert 35.0 < result.antipodal_deg[0] < 55.0
+
+
+def test_contact_on_a_steep_slope_inside_the_friction_cone_passes() -> None:
+    h = prism(80.0)  # normal 10 degrees from the closing direction
+    g = grasp(63.0, 61.0, 0.0, 30.0, TABLE_M - 0.024)
+    result = check_grasps(g, frame(h), CAMERA, PLANE)
+    assert result.reasons() == ["ok"]
+    assert result.antipodal_deg[0] <= 20.0
+
+
+def test_box_turned_against_the_axis_is_not_antipodal() -> None:
+    h = np.zeros((SIDE, SIDE))
+    rows, cols = np.indices(h.shape)
+    a = math.radians(40)
+    u = (cols - 63.5) * math.cos(a) + (rows - 63) * math.sin(a)
+    v = -(cols - 63.5) * math.sin(a) + (rows - 63) * math.cos(a)
+    h[(np.abs(u) <= 6) & (np.abs(v) <= 12)] = 30.0
+    # 40 degrees off the box's faces; an opening wide enough for its corners
+    result = check_grasps(grasp(63.0, 63.5, 0.0, 60.0, TABLE_M - 0.03), frame(h), CAMERA, PLANE)
+    assert result.reasons() == ["not_antipodal"]
+
+
+def test_grasp_over_nothing_has_no_contact() -> None:
+    h = np.zeros((SIDE, SIDE))
+    assert reason(h, box_grasp()) == "no_contact"
+
+
+def test_every_reason_is_counted_and_ranking_vetoes_rejections() -> None:
+    h = isolated_box()
+    box(h, (66, 70), (71, 78), 20.0)  # the finger_blocked neighbour
+    grasps = Grasps(
+        np.array([[63.0, 63.5], [20.0, 20.0]]), np.zeros(2), np.full(2, 16.3), np.full(2, 8.0)
+    )
+    result = check_grasps(grasps, frame(h), CAMERA, PLANE)
+    counts = result.counts()
+    assert set(counts) == set(REASONS) - {"ok"}
+    assert counts["finger_blocked"] == 1 and counts["no_contact"] == 1
+    assert np.isneginf(ranking_score(np.array([0.9, 0.8]), result)).all()
+
+
+def test_ranking_orders_near_ties_by_the_geometry_only() -> None:
+    h = isolated_box()
+    box(h, (20, 35), (59, 69), 30.0)
+    box(h, (22, 33), (81, 86), 20.0)  # about 8 mm behind the first grasp's right finger
+    grasps = Grasps(
+        np.array([[27.0, 63.5], [63.0, 63.5]]), np.zeros(2), np.full(2, 17.1), np.full(2, 8.0)
+    )
+    result = check_grasps(grasps, frame(h), CAMERA, PLANE)
+    assert result.ok.all() and result.clearance_m[0] < result.clearance_m[1]
+    near_tie = ranking_score(np.array([0.805, 0.80]), result)
+    assert near_tie[1] > near_tie[0]  # the clearer grasp first
+    apart = ranking_score(np.array([0.95, 0.80]), result)
+    assert apart[0] > apart[1]  # the network's clear preference stands
+    assert (ranking_score(np.array([0.805, 0.8]), result, weight=0.0) == [0.805, 0.8]).all()
+
+
+def test_objects_that_separate_in_the_depth_get_their_own_labels() -> None:
+    h = np.zeros((SIDE, SIDE))
+    box(h, (50, 70), (40, 50), 25.0)
+    box(h, (50, 70), (70, 80), 25.0)  # 40 mm apart
+    labels = object_labels(frame(h), CAMERA, PLANE)
+    assert labels[60, 45] > 0 and labels[60, 75] > 0 and labels[60, 45] != labels[60, 75]
+    assert labels[10, 10] == 0
