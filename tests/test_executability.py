@@ -7,11 +7,16 @@ import math
 
 import numpy as np
 import pytest
+import torch
 
 from pegg.camera import PinholeCamera
 from pegg.executability import REASONS, Checks, check_grasps, object_labels, ranking_score
 from pegg.geometry import Grasps
+from pegg.inference.jaws import JawCheck
+from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.plane import Plane
+from pegg.models import GraspMaps
+from pegg.scale import TrainingScale
 
 SIDE = 128
 TABLE_M = 0.5
@@ -181,3 +186,73 @@ def test_objects_that_separate_in_the_depth_get_their_own_labels() -> None:
     labels = object_labels(frame(h), CAMERA, PLANE)
     assert labels[60, 45] > 0 and labels[60, 75] > 0 and labels[60, 45] != labels[60, 75]
     assert labels[10, 10] == 0
+
+
+def raised_is_better(angle: float):
+    """A stand-in network: quality where the tile's normalised depth is below its mean
+    (raised), the grasp angle ``angle`` and an opening of 10 input pixels everywhere."""
+
+    def maps(x):
+        x = torch.as_tensor(x)
+        q = (-x[:, :1] * 20).clamp(0, 1)
+        two = torch.full_like(q, 2 * angle)
+        return GraspMaps(q, torch.cos(two), torch.sin(two), torch.full_like(q, 10 / 150))
+
+    return maps
+
+
+def metric_grasps(h: np.ndarray, angle: float = 0.0, size: int = 32, **options) -> MetricPrediction:
+    """``predict_metric`` with both checks (unless ``options`` say otherwise), 4 mm per input
+    pixel (a factor of 0.5 on the 2 mm frame)."""
+    settings = {"k": 5, "jaws": JawCheck(), "checks": Checks(), **options}
+    scale = TrainingScale.given(0.004)
+    return predict_metric(
+        raised_is_better(angle), "d", size, scale, None, frame(h), CAMERA, **settings
+    )
+
+
+def two_boxes_40_mm_apart() -> np.ndarray:
+    """Two 30 mm tall boxes, 20 mm along the axis (columns) and 16 mm across, their centres
+    40 mm (20 px) apart across the axis."""
+    h = np.zeros((SIDE, SIDE))
+    box(h, (44, 52), (59, 69), 30.0)
+    box(h, (64, 72), (59, 69), 30.0)
+    return h
+
+
+def test_two_objects_40_mm_apart_give_two_grasps() -> None:
+    result = metric_grasps(two_boxes_40_mm_apart())
+    rows = sorted(result.grasps.centers[:, 0])
+    assert len(result.grasps) == 2
+    assert rows[0] == pytest.approx(47.5, abs=2) and rows[1] == pytest.approx(67.5, abs=2)
+    assert result.clearance_m is not None and len(result.clearance_m) == 2
+    # spaced by 20 input pixels (80 mm) as the centred crop spaces them, they merge into one
+    wide = metric_grasps(two_boxes_40_mm_apart(), size=64)
+    assert len(wide.grasps) == 2
+    merged = metric_grasps(two_boxes_40_mm_apart(), size=64, separation_m=None, min_distance=20)
+    assert len(merged.grasps) == 1
+
+
+def test_objects_at_the_frame_edge_and_at_the_mask_edge_are_found() -> None:
+    h = np.zeros((SIDE, SIDE))
+    box(h, (54, 64), (0, 8), 30.0)  # touching the frame's left edge
+    edge = metric_grasps(h, angle=math.pi / 2)  # the axis along the rows: fingers in the frame
+    assert len(edge.grasps) >= 1
+    assert edge.grasps.centers[0] == pytest.approx([58.5, 3.5], abs=2.5)
+    h = np.zeros((SIDE, SIDE))
+    box(h, (54, 64), (60, 68), 30.0)
+    mask = np.zeros((SIDE, SIDE), bool)
+    mask[:, 60:] = True  # the mask's edge on the box's
+    inside = metric_grasps(h, angle=math.pi / 2, workspace_mask=mask)
+    assert len(inside.grasps) >= 1
+    assert inside.grasps.centers[0] == pytest.approx([58.5, 63.5], abs=2.5)
+
+
+def test_a_rejected_grasp_is_counted_and_stays_in_the_unchecked_ranking() -> None:
+    h = isolated_box()
+    box(h, (66, 70), (71, 78), 8.0)  # low (no peak of its own), under the right finger
+    result = metric_grasps(h)
+    assert result.counts["exec_finger_blocked"] >= 1 and len(result.grasps) == 0
+    assert result.unchecked is not None and len(result.unchecked) == 1
+    unchecked = metric_grasps(h, checks=None)
+    assert len(unchecked.grasps) == 1 and unchecked.clearance_m is None

@@ -21,10 +21,12 @@ from pegg.cli.predict import main
 
 H, W = 120, 160
 K = {"fx": 100.0, "fy": 100.0, "cx": 79.5, "cy": 59.5, "width": W, "height": H}
-# A random network finds peaks anywhere, most on the bare table: the jaw check would drop those
-# (tested on its own below), so the other tests keep the network's grasps.
+# A random network finds peaks anywhere, most on the bare table: the jaw check and the
+# executability checks would drop those (tested on their own below and in
+# test_executability.py), so the other tests keep the network's grasps.
 ARGS = [
-    "--threshold", "-100", "--min-distance", "5", "--quiet", "--scale", "0.005", "--no-jaw-check"
+    "--threshold", "-100", "--min-distance", "5", "--quiet", "--scale", "0.005", "--no-jaw-check",
+    "--no-checks",
 ]  # fmt: skip
 
 
@@ -142,7 +144,20 @@ def test_fewer_grasps_than_top_k_says_which_filter_removed_how_many(model, tmp_p
     assert "at or below --threshold 0.99" in line
 
 
-def test_the_jaw_check_keeps_grasps_on_the_object_with_both_fingers_beside_it(model, tmp_path):
+@pytest.fixture(scope="module")
+def model_on_boxes(tmp_path_factory):
+    """A random network some of whose peaks fall on the boxes below (seed 3; with the padded
+    tile grid, seed 0's all fall on the table)."""
+    path = tmp_path_factory.mktemp("model") / "tiny3.ckpt"
+    torch.manual_seed(3)
+    write_checkpoint(path, name="ggcnn2", modality="rgbd", size=32)
+    return path
+
+
+def test_the_jaw_check_keeps_grasps_on_the_object_with_both_fingers_beside_it(
+    model_on_boxes, tmp_path
+):
+    model = model_on_boxes
     # a grid of 30 mm boxes of 8 x 8 px (46 mm at their tops, 0.57 m) 20 px apart on the table
     # at 0.6 m: by default (the jaw check on) every grasp is centred on a box, both jaw ends lie
     # off every box and the opening fits the gripper; the random network's own grasps do not

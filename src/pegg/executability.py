@@ -51,15 +51,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from pegg.camera import PinholeCamera
+from pegg.errors import ConfigError
 from pegg.geometry import Grasps
-from pegg.inference.errors import InputError
-from pegg.inference.plane import Plane
 from pegg.labeller import Gripper
+
+if TYPE_CHECKING:  # pegg.inference imports this module (a stage before it)
+    from pegg.inference.plane import Plane
 
 __all__ = [
     "REASONS",
@@ -131,7 +134,7 @@ class Checks:
         if g.margin_m >= g.finger_length_m or self.contact_steps < 2:
             bad.append(f"finger_length_m > margin_m, contact_steps={self.contact_steps} >= 2")
         if bad:
-            raise InputError(
+            raise ConfigError(
                 f"Checks({', '.join(bad)}): expected sizes > 0, margins >= 0, 0 < friction_deg < 90"
             )
 
@@ -214,6 +217,9 @@ def check_grasps(
     g = checks.gripper
     depth = np.asarray(depth)
     n = len(grasps)
+    if n == 0:
+        empty = np.zeros(0)
+        return Executability(np.zeros(0, bool), np.zeros(0, np.int8), *(empty,) * 5)
     centers = np.asarray(grasps.centers, np.float64).reshape(-1, 2)
     angles = np.asarray(grasps.angles, np.float64).reshape(-1)
     height, width = depth.shape

@@ -120,13 +120,21 @@ def build_parser() -> argparse.ArgumentParser:
         "the depth, no dropping of grasps with no room for a finger (with --intrinsics)",
     )
     parser.add_argument(
+        "--no-checks",
+        dest="checks",
+        action="store_false",
+        help="rank without the executability checks (finger footprints, palm, antipodal "
+        "contacts, clearance; with --intrinsics)",
+    )
+    parser.add_argument(
         "--threshold", type=float, default=0.2, help="lowest peak quality (default 0.2)"
     )
     parser.add_argument(
         "--min-distance",
         type=int,
         default=20,
-        help="pixels of the network input between peaks and from the border (default 20)",
+        help="pixels of the network input between peaks and from the border (default 20; the "
+        "metric path spaces grasps by the jaw width, 20 mm, per object)",
     )
     parser.add_argument("--backend", choices=BACKENDS, default=None)
     parser.add_argument("--precision", choices=PRECISIONS, default=None)

@@ -15,15 +15,29 @@ Given the frame's intrinsics, :func:`predict_metric`
    (the exact inverse of step 2), keeps those centred in the region, gives each its camera-frame
    centre (the median depth of the 5 x 5 window, :func:`pegg.camera.robust_depth`) and its
    opening and jaw size in metres (``px * depth / fx``), and suppresses grasps closer than
-   ``min_distance`` input pixels in metres (greedily, best first).
+   ``separation_m`` on the same object (greedily, best first; objects are the connected
+   components of the height map, :func:`pegg.executability.object_labels`, so grasps on two
+   objects that separate in the depth never suppress each other).
+
+Grasps are spaced by ``separation_m`` (default the gripper's jaw width, 20 mm): peaks of a
+tile at least that far apart in input pixels (``round(separation_m / m_per_px)``, at least 1),
+and the same in metres across tiles; ``separation_m=None`` spaces them by ``min_distance``
+input pixels instead. A peak may not lie within that spacing of a tile's border, so the
+canvas is padded by it on every side (:meth:`pegg.inference.tiling.Tiling.plan`): the search
+covers the region up to its edges, the frame's and the workspace mask's.
 
 With ``jaws`` (a :class:`pegg.inference.jaws.JawCheck`; :class:`GraspPredictor` passes the
 default one unless told not to) step 4 first checks every candidate's fingers against the depth
 frame (:func:`pegg.inference.jaws.check_jaws`): openings widen until both fingers come down
 beside the object, and grasps that cannot be executed are dropped, so that the next peak takes
-their place. Each tile then gives ``max(4 k, k + 8)`` candidates instead of ``k``. The ranking
-without the check (the network's openings alone, from the same candidates) is kept beside it
-(:attr:`MetricPrediction.unchecked`).
+their place. With ``checks`` (a :class:`pegg.executability.Checks`; :class:`GraspPredictor`
+passes the default one unless told not to) the survivors then pass the executability checks
+(:func:`pegg.executability.check_grasps`: finger footprints, palm, antipodal contacts,
+clearance), each rejection counted by its rule (``counts["exec_<reason>"]``), and are ranked
+by :func:`pegg.executability.ranking_score` (the network's quality, near ties ordered by the
+geometric margins, ``ranking_weight``). Each tile then gives ``max(4 k, k + 8)`` candidates
+instead of ``k``. The ranking without either check (the network's openings alone, from the
+same candidates) is kept beside it (:attr:`MetricPrediction.unchecked`).
 
 ``depth_input="height"`` gives the network, instead of the z-depth, each point's distance
 from the camera along the plane's normal (its height above the plane, up to a constant that
@@ -45,6 +59,7 @@ import numpy as np
 from pegg.camera import PinholeCamera, robust_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_outputs
+from pegg.executability import Checks, GripperBody, check_grasps, object_labels, ranking_score
 from pegg.geometry import Grasps
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import apply_depth_holes
@@ -57,6 +72,8 @@ from pegg.scale import TrainingScale
 __all__ = [
     "DEPTH_INPUTS",
     "METRIC_STAGES",
+    "RANKING_WEIGHT",
+    "SEPARATION_M",
     "MetricPrediction",
     "check_frame",
     "check_intrinsics",
@@ -65,6 +82,10 @@ __all__ = [
 
 DEPTH_INPUTS = ("depth", "height")
 """What the depth channel holds: the z-depth (as in training) or the height above the plane."""
+SEPARATION_M = GripperBody().jaw_m
+"""The default spacing of grasps (metres): the gripper's jaw width."""
+RANKING_WEIGHT = 0.1
+"""How far the geometric margins may reorder the network's quality (:func:`ranking_score`)."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, cutting and normalising the tiles, the network on the batch, decoding and
@@ -112,7 +133,11 @@ class MetricPrediction:
     ``timings``: seconds per stage (:data:`METRIC_STAGES`); ``quality``: the tiles'
     post-processed quality maps ``(T, S, S)``; ``counts``: the tiles' grasps
     (``tile_grasps``), those centred outside the region (``outside_region``) and those closer
-    than the suppression distance to a better one (``duplicates``).
+    than the suppression distance to a better one (``duplicates``), and with the checks the
+    rejections of each rule (``jaws_*``, ``exec_*``); ``unchecked``: the same candidates
+    ranked without the checks; ``clearance_m`` and ``antipodal_deg``: each grasp's margins
+    (:class:`pegg.executability.Executability`) where the executability checks ran;
+    ``peak_distance_px``: the peaks' spacing and border band in input pixels.
     """
 
     grasps: Grasps
@@ -128,10 +153,18 @@ class MetricPrediction:
     quality: np.ndarray | None = None
     counts: dict[str, int] = field(default_factory=dict)
     unchecked: Grasps | None = None
+    clearance_m: np.ndarray | None = None
+    antipodal_deg: np.ndarray | None = None
+    peak_distance_px: int | None = None
 
     def records(self) -> list[dict[str, Any]]:
         """One dict per grasp: rank, frame pixels, degrees and metres (``pegg-predict``'s)."""
         g = self.grasps
+        margins = (
+            {}
+            if self.clearance_m is None or self.antipodal_deg is None
+            else {"clearance_m": self.clearance_m, "antipodal_deg": self.antipodal_deg}
+        )
         return [
             {
                 "rank": i + 1,
@@ -148,6 +181,7 @@ class MetricPrediction:
                 "z_m": float(self.centres_m[i, 2]),
                 "opening_m": float(self.openings_m[i]),
                 "jaw_m": float(self.jaws_m[i]),
+                **{name: float(values[i]) for name, values in margins.items()},
             }
             for i in range(len(g))
         ]
@@ -183,10 +217,33 @@ def _depth_canvas(
         summed, weight = cv2.split(resample(weighted, tiling, True))
         canvas = np.where(weight > 0.5, summed / np.maximum(weight, 1e-6), 0.0)
         canvas = apply_depth_holes(canvas.astype(np.float32), holes)
-        if holes == "keep" and kind == "height":  # a hole has no height: zero, as its depth
-            height = _network_depth(canvas, tiling.camera(camera), plane, kind)
-            return np.where(canvas > 0, height, 0.0).astype(np.float32)
+    canvas = _table_beyond_frame(canvas, depth.shape, camera, plane, tiling)
+    if holes == "keep" and kind == "height" and not valid.all():  # a hole has no height
+        height = _network_depth(canvas, tiling.camera(camera), plane, kind)
+        return np.where(canvas > 0, height, 0.0).astype(np.float32)
     return _network_depth(canvas, tiling.camera(camera), plane, kind)
+
+
+def _table_beyond_frame(
+    canvas: np.ndarray,
+    shape: tuple[int, ...],
+    camera: PinholeCamera,
+    plane: Plane,
+    tiling: Tiling,
+) -> np.ndarray:
+    """The depth canvas with its pixels beyond the frame (the pad around a region at the
+    frame's edge) set to the table plane's depth: the network sees empty table there, not
+    the frame's border smeared outwards (an object cut by the edge keeps its extent)."""
+    grid = np.indices(canvas.shape[:2])
+    v, u = grid[0], grid[1]
+    rows, cols = tiling.to_frame(v, u)
+    beyond = (rows < -0.5) | (rows > shape[0] - 0.5) | (cols < -0.5) | (cols > shape[1] - 0.5)
+    if not beyond.any():
+        return canvas
+    table = np.asarray(plane.depth_at(tiling.camera(camera), v[beyond], u[beyond]))
+    out = canvas.copy()
+    out[beyond] = table.astype(out.dtype)
+    return out
 
 
 def _concat(found: list[Grasps]) -> Grasps:
@@ -217,6 +274,9 @@ def predict_metric(
     tie_tolerance: float = 0.0,
     jaws: JawCheck | None = None,
     holes: str = "fill",
+    checks: Checks | None = None,
+    separation_m: float | None = SEPARATION_M,
+    ranking_weight: float = RANKING_WEIGHT,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -226,8 +286,13 @@ def predict_metric(
     filled as ``pegg-predict`` fills them); ``camera``: the frame's intrinsics; ``roi``
     ``(x, y, w, h)`` and/or a boolean ``workspace_mask`` ``(H, W)`` limit the grasp centres;
     ``jaws``: the jaw clearance check (module docstring), ``None`` for the network's openings;
-    ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`).
+    ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`); ``checks``: the
+    executability checks (``None``: none); ``separation_m``: the spacing of grasps (module
+    docstring; ``None``: ``min_distance`` input pixels); ``ranking_weight``: the geometry's
+    weight in the checked ranking.
     """
+    if separation_m is not None and not (math.isfinite(separation_m) and separation_m > 0):
+        raise InputError(f"separation_m={separation_m!r}: expected metres > 0 (or None)")
     if depth is None:
         raise InputError("depth=: metric-scale prediction needs the depth image (the plane)")
     if depth_input not in DEPTH_INPUTS:
@@ -244,8 +309,13 @@ def predict_metric(
     plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
     centre = (box[0] + (box[2] - 1) / 2, box[1] + (box[3] - 1) / 2)
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
-    stride = max(input_size - 2 * min_distance, input_size // 4)
-    tiling = Tiling.plan(box, frame_m_per_px / scale.m_per_px, input_size, stride)
+    if separation_m is None:
+        peak_px, radius = min_distance, min_distance * scale.m_per_px
+    else:
+        peak_px, radius = max(1, round(separation_m / scale.m_per_px)), separation_m
+    stride = max(input_size - 2 * peak_px, input_size // 4)
+    factor = frame_m_per_px / scale.m_per_px
+    tiling = Tiling.plan(box, factor, input_size, stride, pad=peak_px)
     t1 = time.perf_counter()
     d_canvas = (
         _depth_canvas(depth, valid, camera, plane, tiling, depth_input, holes)
@@ -269,11 +339,11 @@ def predict_metric(
     t3 = time.perf_counter()
     raw = maps(x)
     t4 = time.perf_counter()
-    candidates = k if jaws is None else max(4 * k, k + 8)
+    candidates = k if jaws is None and checks is None else max(4 * k, k + 8)
     detection = detect_outputs(
         raw,
         k=candidates,
-        min_distance=min_distance,
+        min_distance=peak_px,
         threshold=threshold,
         tie_tolerance=tie_tolerance,
     )
@@ -290,24 +360,39 @@ def predict_metric(
     z[in_hole] = plane.depth_at(camera, rows[keep][in_hole], cols[keep][in_hole])
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
     quality = found.quality[keep]
-    radius = min_distance * scale.m_per_px
+    labels = object_labels(depth, camera, plane)
+    groups = labels[r[keep], c[keep]]
     counts = {"tile_grasps": len(found), "outside_region": len(found) - len(keep)}
     unchecked = None
-    if jaws is None:
-        chosen = suppress(centres, quality, radius)
+    margins: tuple[np.ndarray, np.ndarray] | None = None
+    fields = found.__dataclass_fields__
+    if jaws is None and checks is None:
+        chosen = suppress(centres, quality, radius, groups)
         counts["duplicates"] = len(keep) - len(chosen)
     else:
-        first = suppress(centres, quality, radius)[:k]
-        unchecked = Grasps(*(getattr(found, f)[keep[first]] for f in found.__dataclass_fields__))
-        candidates_found = Grasps(*(getattr(found, f)[keep] for f in found.__dataclass_fields__))
-        result = check_jaws(candidates_found, depth, camera, plane, jaws)
-        found.openings[keep[result.keep]] = result.openings_px
-        chosen = result.keep[suppress(centres[result.keep], quality[result.keep], radius)]
-        counts.update(
-            duplicates=len(result.keep) - len(chosen),
-            jaws_not_raised=result.not_raised,
-            jaws_blocked=result.blocked,
-        )
+        first = suppress(centres, quality, radius, groups)[:k]
+        unchecked = Grasps(*(getattr(found, f)[keep[first]] for f in fields))
+        alive = np.arange(len(keep))  # positions in keep
+        if jaws is not None:
+            candidates_found = Grasps(*(getattr(found, f)[keep] for f in fields))
+            result = check_jaws(candidates_found, depth, camera, plane, jaws)
+            found.openings[keep[result.keep]] = result.openings_px
+            alive = result.keep
+            counts.update(jaws_not_raised=result.not_raised, jaws_blocked=result.blocked)
+        score = quality[alive]
+        if checks is not None:
+            survivors = Grasps(*(getattr(found, f)[keep[alive]] for f in fields))
+            executable = check_grasps(survivors, depth, camera, plane, checks)
+            counts.update({f"exec_{n}": v for n, v in executable.counts().items()})
+            score = ranking_score(score, executable, checks, ranking_weight)[executable.ok]
+            clearance = executable.clearance_m[executable.ok]
+            antipodal = executable.antipodal_deg[executable.ok]
+            alive = alive[executable.ok]
+        best = suppress(centres[alive], score, radius, groups[alive])
+        chosen = alive[best]
+        if checks is not None:
+            margins = clearance[best][:k], antipodal[best][:k]
+        counts["duplicates"] = len(alive) - len(chosen)
     index = chosen[:k]  # positions in keep
     order = keep[index]
     grasps = Grasps(*(getattr(found, f)[order] for f in found.__dataclass_fields__))
@@ -327,4 +412,7 @@ def predict_metric(
         detection.quality.detach().cpu().numpy(),
         counts,
         unchecked,
+        None if margins is None else margins[0],
+        None if margins is None else margins[1],
+        peak_px,
     )

@@ -64,7 +64,9 @@ class PredictionRequest:
     pixel, overriding the model's record), ``depth_input`` (``depth`` or ``height`` above
     the plane, :mod:`pegg.inference.metric`); ``jaw_check``: on the metric-scale path, widen
     openings until both fingers clear the object and drop grasps with no room for a finger
-    (:mod:`pegg.inference.jaws`; a metric ``max_opening`` is its widest opening); ``top_k``
+    (:mod:`pegg.inference.jaws`; a metric ``max_opening`` is its widest opening); ``checks``:
+    on the metric-scale path, the executability checks and their ranking
+    (:mod:`pegg.executability`); ``top_k``
     grasps per frame within ``max_opening``; peaks of quality above ``threshold``,
     ``min_distance`` input pixels apart."""
 
@@ -81,6 +83,7 @@ class PredictionRequest:
     top_k: int = 5
     max_opening: MaxOpening | None = None
     jaw_check: bool = True
+    checks: bool = True
     threshold: float = 0.2
     min_distance: int = 20
     backend: str | None = None
@@ -265,22 +268,24 @@ def _shortfall(
     if kept >= request.top_k:
         return None
     metric = isinstance(result, MetricPrediction)
+    md = request.min_distance
     if isinstance(result, MetricPrediction):
         assert result.quality is not None
-        census = peak_census(result.quality, request.min_distance, request.threshold)
+        md = md if result.peak_distance_px is None else result.peak_distance_px
+        census = peak_census(result.quality, md, request.threshold)
         census |= {k: v for k, v in result.counts.items() if k != "tile_grasps"}
     else:
         quality = result.quality.detach().cpu().numpy()
         census = peak_census(quality, request.min_distance, request.threshold)
     census["too_wide"] = found - kept if request.max_opening is not None else 0
-    size, md = predictor.input_size, request.min_distance
+    size = predictor.input_size
     border = f"--min-distance {md} px: no peak within {md} px of an edge, "
     border += f"{100 * border_share(size, md):.0f} % of the {size} px input's side"
     if metric:
-        border += "; tiles overlap, so a peak there may be found by its neighbour"
+        border = f"{md} px: the peaks' spacing; tiles overlap and the canvas is padded by it"
     duplicates = "closer than --min-distance at the network's scale"
     if predictor.scale is not None:
-        duplicates = f"within {1000 * md * predictor.scale.m_per_px:.0f} mm"
+        duplicates = f"within {1000 * md * predictor.scale.m_per_px:.0f} mm on one object"
     settings = {
         "threshold": f"{request.threshold:g}",
         "min_distance": border,
@@ -306,6 +311,7 @@ def _predict_frame(
         workspace_mask=search.mask,
         depth_input=request.depth_input,
         jaws=_jaws(request),
+        checks=request.checks,
     )
 
 

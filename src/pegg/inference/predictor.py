@@ -38,6 +38,7 @@ from pegg.data.holes import check_hole_rule
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
+from pegg.executability import Checks
 from pegg.geometry import Grasps
 from pegg.inference.crop import InputCrop
 from pegg.inference.errors import FrameSizeError, InputError
@@ -96,6 +97,14 @@ class Prediction:
     opening_px: torch.Tensor
     crop: InputCrop
     timings: dict[str, float] = field(default_factory=dict)
+
+
+def _checks(checks: bool | Checks) -> Checks | None:
+    if isinstance(checks, Checks):
+        return checks
+    if isinstance(checks, bool):
+        return Checks() if checks else None
+    raise InputError(f"checks={checks!r}: expected True, False or a Checks")
 
 
 def _jaw_check(jaws: bool | JawCheck) -> JawCheck | None:
@@ -286,6 +295,7 @@ class GraspPredictor:
         workspace_mask: None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
+        checks: bool | Checks = True,
     ) -> Prediction: ...
 
     @overload
@@ -300,6 +310,7 @@ class GraspPredictor:
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
+        checks: bool | Checks = True,
     ) -> MetricPrediction: ...
 
     def predict(
@@ -312,18 +323,20 @@ class GraspPredictor:
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
+        checks: bool | Checks = True,
     ) -> Prediction | MetricPrediction:
         """The best ``k`` (default: the predictor's) grasps of one frame.
 
         With ``intrinsics`` (the frame's camera): at the network's training scale, over the
         ``roi`` ``(x, y, w, h)`` and/or boolean ``workspace_mask``, with the jaw clearance
-        check unless ``jaws=False`` (:meth:`predict_metric`). Without: the centred crop
-        (:meth:`prepare`), after a :class:`ScaleWarning` (once); ``jaws`` is unused there
-        (no metres, no plane).
+        check unless ``jaws=False`` and the executability checks unless ``checks=False``
+        (:meth:`predict_metric`). Without: the centred crop (:meth:`prepare`), after a
+        :class:`ScaleWarning` (once); ``jaws`` and ``checks`` are unused there (no metres, no
+        plane).
         """
         if intrinsics is not None:
             return self.predict_metric(
-                rgb, depth, intrinsics, k, roi, workspace_mask, depth_input, jaws
+                rgb, depth, intrinsics, k, roi, workspace_mask, depth_input, jaws, checks
             )
         if roi is not None or workspace_mask is not None:
             raise InputError("roi= and workspace_mask= need intrinsics= (metric-scale prediction)")
@@ -355,11 +368,16 @@ class GraspPredictor:
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
+        checks: bool | Checks = True,
     ) -> MetricPrediction:
         """The best ``k`` grasps of a frame at the network's training scale, in frame pixels
         and metres (:func:`pegg.inference.metric.predict_metric`); ``jaws``: ``True`` for the
         default jaw clearance check (:class:`pegg.inference.jaws.JawCheck`), a
-        :class:`JawCheck` of other settings, or ``False`` for the network's openings alone."""
+        :class:`JawCheck` of other settings, or ``False`` for the network's openings alone;
+        ``checks``: ``True`` for the default executability checks
+        (:class:`pegg.executability.Checks`: finger footprints, palm, antipodal contacts,
+        clearance, and the ranking by their margins), a :class:`Checks` of other settings, or
+        ``False`` for the ranking without them."""
         if self.scale is None:
             raise InputError(
                 f"{self.source}: records no training scale (metres per input pixel); give "
@@ -378,6 +396,7 @@ class GraspPredictor:
             workspace_mask,
             depth_input=depth_input,
             jaws=_jaw_check(jaws),
+            checks=_checks(checks),
             holes=self.holes,
             **options,
         )

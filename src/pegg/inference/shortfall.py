@@ -5,8 +5,10 @@ A candidate is a peak of the post-processed quality map (a pixel equal to the ma
 those above ``threshold`` and at least ``min_distance`` pixels from the input's border (at 128
 px the default 20 px keep the centre 88 px: 31 % of each side's length is trimmed); the
 metric path then drops grasps centred outside the region, those the jaw check finds nothing
-to grasp under or no room for a finger beside (:mod:`pegg.inference.jaws`) and duplicates of
-overlapping tiles; ``--max-opening`` drops grasps the gripper cannot take.
+to grasp under or no room for a finger beside (:mod:`pegg.inference.jaws`), those the
+executability checks reject (:mod:`pegg.executability`, one count per rule) and duplicates (of
+overlapping tiles, or closer than the grasps' spacing on one object); ``--max-opening`` drops
+grasps the gripper cannot take.
 :func:`peak_census` counts the first two on the maps themselves (by detecting again on the
 maps padded by ``min_distance`` pixels of their minimum, so the border keeps no peak out),
 :func:`shortfall_line` says it.
@@ -20,7 +22,18 @@ import torch.nn.functional as F
 
 from pegg.detection import detect_grasps
 
-__all__ = ["border_share", "peak_census", "shortfall_line"]
+__all__ = ["EXECUTABILITY_NOTES", "border_share", "peak_census", "shortfall_line"]
+
+EXECUTABILITY_NOTES = {
+    "finger_blocked": "with something under a finger's footprint (a neighbour, a wall, an "
+    "overhang)",
+    "palm_blocked": "with something under the palm higher than it clears",
+    "no_contact": "where a closing finger meets nothing above the fingertips",
+    "not_antipodal": "with a contact's surface normal outside the friction cone",
+    "clearance": "with an obstacle within the clearance margin of a finger",
+}
+"""What each executability rejection (:data:`pegg.executability.REASONS`) says in the note;
+``--no-checks`` ranks without the checks."""
 
 
 def border_share(input_size: int, min_distance: int) -> float:
@@ -65,10 +78,10 @@ def shortfall_line(
 ) -> str | None:
     """One line saying why frame ``name`` kept ``kept`` < ``top_k`` grasps (``None`` when it
     kept them all). ``census``: :func:`peak_census` plus, where they apply, the counts
-    ``outside_region``, ``jaws_not_raised``, ``jaws_blocked``, ``duplicates`` and
-    ``too_wide``; ``settings``: how each filter was
-    set, as shown to the user (``threshold``, ``min_distance``, ``max_opening``,
-    ``duplicates``)."""
+    ``outside_region``, ``jaws_not_raised``, ``jaws_blocked``, ``exec_<reason>`` (each
+    executability rule, :data:`EXECUTABILITY_NOTES`), ``duplicates`` and ``too_wide``;
+    ``settings``: how each filter was set, as shown to the user (``threshold``,
+    ``min_distance``, ``max_opening``, ``duplicates``)."""
     if kept >= top_k:
         return None
     parts = [
@@ -85,6 +98,7 @@ def shortfall_line(
             "with no room for a finger beside the object within the gripper's reach "
             "(--no-jaw-check keeps the network's openings)",
         ),
+        *((census.get(f"exec_{name}", 0), why) for name, why in EXECUTABILITY_NOTES.items()),
         (census.get("too_wide", 0), f"wider than --max-opening {settings['max_opening']}"),
     ]
     removed = "; ".join(f"{n} {why}" for n, why in parts if n > 0) or "no filter removed any"

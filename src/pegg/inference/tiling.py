@@ -7,7 +7,8 @@
   coordinates (:func:`resample` is this map through ``cv2.warpAffine``), covered by
   overlapping square tiles of the input side; :meth:`Tiling.grasps_to_frame` is its exact
   inverse for grasps (centres, openings and jaw sizes; angles are unchanged);
-- :func:`suppress`: greedy suppression of grasps closer than a distance in metres.
+- :func:`suppress`: greedy suppression of grasps closer than a distance in metres (within
+  one group, e.g. one object).
 """
 
 from __future__ import annotations
@@ -101,27 +102,45 @@ def resample(image: np.ndarray, tiling: Tiling, depth: bool = False) -> np.ndarr
 
 @dataclass(frozen=True)
 class Tiling:
-    """The region box ``(top, left)`` (frame pixels) resampled by ``factor`` onto a canvas of
-    ``canvas`` ``(H, W)`` pixels, covered by tiles of side ``size`` at ``starts`` ``(row,
-    col)`` (canvas pixels)."""
+    """The region box's corner ``(top, left)`` (frame pixels, less any pad) resampled by
+    ``factor`` onto a canvas of ``canvas`` ``(H, W)`` pixels, covered by tiles of side ``size``
+    at ``starts`` ``(row, col)`` (canvas pixels)."""
 
-    top: int
-    left: int
+    top: float
+    left: float
     factor: float
     canvas: tuple[int, int]
     size: int
     starts: tuple[tuple[int, int], ...]
 
     @classmethod
-    def plan(cls, box: tuple[int, int, int, int], factor: float, size: int, stride: int) -> Tiling:
+    def plan(
+        cls,
+        box: tuple[int, int, int, int],
+        factor: float,
+        size: int,
+        stride: int,
+        pad: int = 0,
+    ) -> Tiling:
         """Tiles of side ``size`` every ``stride`` pixels over the region ``box`` ``(top,
-        left, height, width)`` (frame pixels) resampled by ``factor``; a canvas smaller than
-        a tile grows to one tile (filled from the frame around the box)."""
+        left, height, width)`` (frame pixels) resampled by ``factor`` and padded by ``pad``
+        canvas pixels on every side (a peak may not lie within a tile's border band, so a
+        pad of that band lets the search reach the region's edges; beyond the frame the
+        resampling replicates its border); a canvas smaller than a tile grows to one tile
+        (filled from the frame around the box)."""
         top, left, height, width = box
-        canvas = (max(math.ceil(height * factor), size), max(math.ceil(width * factor), size))
+        canvas = (
+            max(math.ceil(height * factor) + 2 * pad, size),
+            max(math.ceil(width * factor) + 2 * pad, size),
+        )
         rows, cols = (tile_starts(n, size, stride) for n in canvas)
         return cls(
-            top, left, float(factor), canvas, size, tuple((r, c) for r in rows for c in cols)
+            top - pad / factor,
+            left - pad / factor,
+            float(factor),
+            canvas,
+            size,
+            tuple((r, c) for r in rows for c in cols),
         )
 
     def camera(self, frame_camera: PinholeCamera) -> PinholeCamera:
@@ -166,12 +185,21 @@ class Tiling:
         return np.stack([top, left, bottom, right], axis=1)
 
 
-def suppress(centres_m: np.ndarray, quality: np.ndarray, min_separation_m: float) -> np.ndarray:
+def suppress(
+    centres_m: np.ndarray,
+    quality: np.ndarray,
+    min_separation_m: float,
+    groups: np.ndarray | None = None,
+) -> np.ndarray:
     """Indices of the grasps kept, best first: greedily by ``quality``, each kept grasp drops
-    the later ones whose centre ``(N, 3)`` (metres) lies within ``min_separation_m``."""
+    the later ones whose centre ``(N, 3)`` (metres) lies within ``min_separation_m`` and, with
+    ``groups`` ``(N,)`` (e.g. the object under each centre), in the same group."""
     order = np.argsort(-np.asarray(quality, dtype=np.float64), kind="stable")
     points = np.asarray(centres_m, dtype=np.float64).reshape(-1, 3)[order]
     near = np.linalg.norm(points[:, None] - points[None], axis=2) < min_separation_m
+    if groups is not None:
+        group = np.asarray(groups).reshape(-1)[order]
+        near &= group[:, None] == group[None, :]
     alive = np.ones(len(order), dtype=bool)
     kept: list[int] = []
     for i in range(len(order)):
