@@ -171,14 +171,14 @@ def sample_heights(
     """Heights above ``plane`` (metres) of the nearest pixels to ``rows, cols`` (float, any
     shape); ``nan`` where the depth is a hole (zero, negative, non-finite) or off the frame."""
     height, width = depth.shape
-    r, c = np.rint(rows).astype(np.int64), np.rint(cols).astype(np.int64)
-    inside = (r >= 0) & (r < height) & (c >= 0) & (c < width)
-    r, c = np.clip(r, 0, height - 1), np.clip(c, 0, width - 1)
-    z = depth[r, c].astype(np.float64)
-    z = np.where(inside & np.isfinite(z) & (z > 0), z, np.nan)
+    r, c = np.rint(rows), np.rint(cols)
+    inside = (r >= 0) & (r <= height - 1) & (c >= 0) & (c <= width - 1)
+    flat = np.clip(r, 0, height - 1) * width + np.clip(c, 0, width - 1)
+    z = np.ravel(depth).take(flat.astype(np.intp)).astype(np.float64)
     n = plane.normal
-    ray = (c - camera.cx) / camera.fx * n[0] + (r - camera.cy) / camera.fy * n[1] + n[2]
-    return plane.distance_m - z * ray
+    ray = (c - camera.cx) * (n[0] / camera.fx) + (r - camera.cy) * (n[1] / camera.fy) + n[2]
+    heights = plane.distance_m - z * ray
+    return np.where(inside & (z > 0) & np.isfinite(z), heights, np.nan)
 
 
 def _centre_depth(depth: np.ndarray, plane: Plane, camera: PinholeCamera, r0, c0) -> np.ndarray:
@@ -192,8 +192,12 @@ def _centre_depth(depth: np.ndarray, plane: Plane, camera: PinholeCamera, r0, c0
     window = np.where(np.isfinite(window) & (window > 0), window, np.nan)
     valid = np.isfinite(window).any(axis=1)
     z = np.asarray(plane.depth_at(camera, r0, c0), np.float64).reshape(-1)
-    if valid.any():
-        z[valid] = np.nanmedian(window[valid], axis=1)
+    if valid.any():  # the median of the valid values (holes sort last)
+        ordered = np.sort(window[valid], axis=1)
+        count = np.isfinite(ordered).sum(axis=1)
+        low = np.take_along_axis(ordered, ((count - 1) // 2)[:, None], axis=1)[:, 0]
+        high = np.take_along_axis(ordered, (count // 2)[:, None], axis=1)[:, 0]
+        z[valid] = (low + high) / 2
     return z
 
 
@@ -230,65 +234,75 @@ def check_grasps(
     axis = np.stack([-np.sin(angles), np.cos(angles)], axis=1)  # (N, 2) (drow, dcol)
     across = np.stack([np.cos(angles), np.sin(angles)], axis=1)
 
-    def heights(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Heights at axis offsets ``u`` and jaw offsets ``v`` (metres, ``(N, ...)``)."""
-        shape = (n,) + (1,) * (u.ndim - 1)
-        scale = px_per_m.reshape(shape)
-        rows = centers[:, 0].reshape(shape) + scale * (
-            u * axis[:, 0].reshape(shape) + v * across[:, 0].reshape(shape)
+    def heights(*pairs: tuple[np.ndarray, np.ndarray]) -> list[np.ndarray]:
+        """Heights at axis offsets ``u`` and jaw offsets ``v`` (metres, each pair broadcast
+        to ``(N, ...)``), sampled in one pass."""
+        shapes = [np.broadcast_shapes(u.shape, v.shape) for u, v in pairs]
+        u = np.concatenate(
+            [
+                np.broadcast_to(a, sh).reshape(n, -1)
+                for (a, _), sh in zip(pairs, shapes, strict=True)
+            ],
+            axis=1,
         )
-        cols = centers[:, 1].reshape(shape) + scale * (
-            u * axis[:, 1].reshape(shape) + v * across[:, 1].reshape(shape)
+        v = np.concatenate(
+            [
+                np.broadcast_to(b, sh).reshape(n, -1)
+                for (_, b), sh in zip(pairs, shapes, strict=True)
+            ],
+            axis=1,
         )
-        return sample_heights(depth, camera, plane, rows, cols)
+        u, v = u * px_per_m[:, None], v * px_per_m[:, None]
+        rows = centers[:, :1] + u * axis[:, :1] + v * across[:, :1]
+        cols = centers[:, 1:] + u * axis[:, 1:] + v * across[:, 1:]
+        flat = sample_heights(depth, camera, plane, rows, cols)
+        sizes = np.cumsum([int(np.prod(sh[1:])) for sh in shapes])[:-1]
+        return [
+            part.reshape(sh) for part, sh in zip(np.split(flat, sizes, axis=1), shapes, strict=True)
+        ]
 
     step = checks.step_m
     half_jaw = g.jaw_m / 2
+    side = np.array([1.0, -1.0])
     # the object top, between the open fingers
     s = np.linspace(-1.0, 1.0, 17)
     jaw_v = np.linspace(-half_jaw, half_jaw, 5)
-    u_top = np.broadcast_to(s[None, :, None] * half_open[:, None, None], (n, len(s), len(jaw_v)))
-    h_top = heights(u_top, np.broadcast_to(jaw_v[None, None, :], u_top.shape))
+    u_top = s[None, :, None] * half_open[:, None, None]
+    # fingers: footprint and the clearance band beside and behind it, both sides
+    band = checks.clearance_band_m
+    w = np.arange(0.0, g.finger_m + band + 1e-9, step)  # outwards from the inner face
+    count_v = int(math.ceil((g.jaw_m + 2 * band) / step)) + 1
+    v = np.linspace(-half_jaw - band, half_jaw + band, count_v)
+    u_f = side[None, :, None, None] * (half_open[:, None, None, None] + w[None, None, :, None])
+    # palm
+    span = g.palm_span_m
+    pu = np.linspace(-span / 2, span / 2, int(math.ceil(span / (2 * step))) + 1)
+    count_pv = int(math.ceil(g.palm_width_m / (2 * step))) + 1
+    pv = np.linspace(-g.palm_width_m / 2, g.palm_width_m / 2, count_pv)
+    # contacts: close along three lines (the axis and a quarter jaw either side)
+    lines = np.array([0.0, -half_jaw / 2, half_jaw / 2])
+    k = checks.contact_steps
+    frac = 1.0 - np.arange(k) / (k - 1)  # from the open position (1) to the centre (0)
+    u_c = side[None, :, None, None] * half_open[:, None, None, None] * frac[None, None, None, :]
+    h_top, h_f, h_p, h_c = heights(
+        (np.broadcast_to(u_top, (n, len(s), len(jaw_v))), jaw_v[None, None, :]),
+        (np.broadcast_to(u_f, (n, 2, len(w), len(v))), v[None, None, None, :]),
+        (np.broadcast_to(pu[None, :, None], (n, len(pu), len(pv))), pv[None, None, :]),
+        (np.broadcast_to(u_c, (n, 2, len(lines), k)), lines[None, None, :, None]),
+    )
     centre_h = sample_heights(depth, camera, plane, r0.astype(np.float64), c0.astype(np.float64))
     top = _nanmax(h_top, (1, 2), -np.inf)
     top = np.where(np.isfinite(top), top, np.nan_to_num(centre_h, nan=0.0))
     tip = np.maximum(top - (g.finger_length_m - g.margin_m), g.tip_clearance_m)
     palm = tip + g.finger_length_m
-    # fingers: footprint and the clearance band beside and behind it, both sides
-    band = checks.clearance_band_m
-    w = np.arange(0.0, g.finger_m + band + 1e-9, step)  # outwards from the inner face
-    v = np.linspace(
-        -half_jaw - band, half_jaw + band, int(math.ceil((g.jaw_m + 2 * band) / step)) + 1
-    )
-    side = np.array([1.0, -1.0])
-    u_f = side[None, :, None, None] * (half_open[:, None, None, None] + w[None, None, :, None])
-    u_f = np.broadcast_to(u_f, (n, 2, len(w), len(v)))
-    v_f = np.broadcast_to(v[None, None, None, :], u_f.shape)
-    h_f = heights(u_f, v_f)
     distance = np.hypot(np.maximum(w - g.finger_m, 0)[:, None], np.maximum(np.abs(v) - half_jaw, 0))
     blocked = h_f > tip[:, None, None, None]  # nan compares False: unknown is not blocked
     in_foot = distance <= 1e-9
     finger_blocked = (blocked & in_foot).any(axis=(1, 2, 3))
     near = np.where(blocked & ~in_foot, distance, np.inf).min(axis=(1, 2, 3))
     clearance = np.minimum(near, band)
-    # palm
-    span = g.palm_span_m
-    pu = np.linspace(-span / 2, span / 2, int(math.ceil(span / (2 * step))) + 1)
-    pv = np.linspace(
-        -g.palm_width_m / 2, g.palm_width_m / 2, int(math.ceil(g.palm_width_m / (2 * step))) + 1
-    )
-    u_p = np.broadcast_to(pu[None, :, None], (n, len(pu), len(pv)))
-    h_p = heights(u_p, np.broadcast_to(pv[None, None, :], u_p.shape))
     palm_clearance = palm - _nanmax(h_p, (1, 2), 0.0)
     palm_blocked = palm_clearance < g.margin_m - 1e-9
-    # contacts: close along three lines (the axis and a quarter jaw either side)
-    lines = np.array([0.0, -half_jaw / 2, half_jaw / 2])
-    k = checks.contact_steps
-    frac = 1.0 - np.arange(k) / (k - 1)  # from the open position (1) to the centre (0)
-    run = half_open[:, None, None, None] * frac[None, None, None, :]
-    u_c = np.broadcast_to(side[None, :, None, None] * run, (n, 2, len(lines), k))
-    v_c = np.broadcast_to(lines[None, None, :, None], u_c.shape)
-    h_c = heights(u_c, v_c)
     rise = np.minimum(checks.face_rise_m, (top - tip) / 2)
     over_lo = h_c > tip[:, None, None, None]
     over_hi = h_c > (tip + rise)[:, None, None, None]

@@ -10,16 +10,33 @@ A grasp is *plausible* when
 3. its opening in metres, ``opening_px * depth / fx`` (``depth``: the z-depth at the centre),
    is within 5-85 mm (a Robotiq-85-like gripper).
 
+Given each frame's camera (``cameras``: the depth rules; without them the mask-only score
+above, kept for comparison), also
+
+4. finger footprints: each finger's footprint at the open position, the gripper's jaw width
+   across the axis by its finger thickness outwards from the jaw end
+   (:class:`pegg.executability.GripperBody`, laid out at the centre's ``fx / z``), holds no
+   object pixel (a neighbour off the axis line, or the object's own corner, under a finger);
+5. antipodal contacts: closing along the axis, each finger meets the object and the surface
+   normal there, from the true depth's height above the table (the plane fitted to the
+   mask's table pixels), lies within the labeller's friction cone: the contact rule of
+   :func:`pegg.executability.check_grasps`, the one the predictor's check applies.
+
 Per set of frames: the top-1 plausible rate (the best grasp is plausible) and the share of
 plausible grasps among the top 5; a missing grasp (fewer detected) counts as implausible.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+
+from pegg.camera import PinholeCamera
+from pegg.executability import Checks, check_grasps
+from pegg.geometry import Grasps
 
 __all__ = [
     "MAX_OPENING_M",
@@ -71,6 +88,55 @@ def _numpy(values: Any) -> np.ndarray:
     return values.detach().cpu().numpy() if hasattr(values, "detach") else np.asarray(values)
 
 
+def _fingers_off_objects(
+    masks: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    angles: np.ndarray,
+    openings: np.ndarray,
+    px_per_m: np.ndarray,
+    checks: Checks,
+) -> np.ndarray:
+    """Whether both finger footprints (rule 4) of grasps ``(B, K)`` hold no object pixel."""
+    g = checks.gripper
+    step = checks.step_m
+    w = np.linspace(0.0, g.finger_m, max(2, math.ceil(g.finger_m / step) + 1))
+    v = np.linspace(-g.jaw_m / 2, g.jaw_m / 2, max(2, math.ceil(g.jaw_m / step) + 1))
+    ar, ac = -np.sin(angles), np.cos(angles)  # the axis, (drow, dcol)
+    free = np.ones(rows.shape, dtype=bool)
+    for side in (1.0, -1.0):
+        u = side * (openings[..., None, None] / 2 + w[:, None] * px_per_m[..., None, None])
+        across = v[None, :] * px_per_m[..., None, None]
+        r = rows[..., None, None] + u * ar[..., None, None] + across * ac[..., None, None]
+        c = cols[..., None, None] + u * ac[..., None, None] - across * ar[..., None, None]
+        b, k = rows.shape
+        hit = _on_object(masks, r.reshape(b, -1), c.reshape(b, -1)).reshape(r.shape)
+        free &= ~hit.any(axis=(-1, -2))
+    return free
+
+
+def _antipodal(
+    centers: np.ndarray,
+    angles: np.ndarray,
+    openings: np.ndarray,
+    mask: np.ndarray,
+    depth: np.ndarray,
+    camera: PinholeCamera,
+    checks: Checks,
+) -> np.ndarray:
+    """Whether grasps ``(K,)`` of one frame have antipodal contacts (rule 5)."""
+    from pegg.inference.plane import fit_plane  # pegg.inference imports this module
+
+    table = np.asarray(mask) == 0
+    plane = fit_plane(depth, camera, mask=table if table.sum() >= 3 else None)
+    k = len(angles)
+    grasps = Grasps(centers, angles, openings, np.zeros(k))
+    result = check_grasps(grasps, depth, camera, plane, checks)
+    return np.isfinite(result.antipodal_deg) & (
+        np.nan_to_num(result.antipodal_deg, nan=90.0) <= checks.gripper.friction_deg + 1e-9
+    )
+
+
 def plausible_grasps(
     centers: np.ndarray,
     angles: np.ndarray,
@@ -81,13 +147,17 @@ def plausible_grasps(
     fx: float | np.ndarray,
     min_opening_m: float = MIN_OPENING_M,
     max_opening_m: float = MAX_OPENING_M,
+    cameras: Sequence[PinholeCamera] | None = None,
+    checks: Checks | None = None,
 ) -> np.ndarray:
     """Which grasps ``(B, K)`` are plausible (module docstring).
 
     ``centers`` ``(B, K, 2)`` (row, col) px, ``angles`` ``(B, K)`` rad, ``openings_px``
     ``(B, K)``, ``valid`` ``(B, K)`` (False for padding: a missing grasp, never plausible);
     ``masks`` ``(B, H, W)`` object masks (non-zero on any object), ``depth`` ``(B, H, W)``
-    z-depth metres, ``fx`` the focal length in pixels (a number or ``(B,)``).
+    z-depth metres, ``fx`` the focal length in pixels (a number or ``(B,)``); ``cameras``:
+    each frame's intrinsics, for the finger-footprint and antipodal rules (``None``: the
+    mask-only score, rules 1-3); ``checks``: the gripper and sampling of those rules.
     """
     centers = np.asarray(centers, dtype=np.float64)
     angles, openings = (np.asarray(a, dtype=np.float64) for a in (angles, openings_px))
@@ -104,7 +174,21 @@ def plausible_grasps(
     z = depth[np.arange(b)[:, None], r, c]
     opening_m = openings * z / np.broadcast_to(np.asarray(fx, dtype=np.float64), (b,))[:, None]
     fits = (opening_m >= min_opening_m) & (opening_m <= max_opening_m)
-    return np.asarray(valid, dtype=bool) & centre_on & jaws_off & fits
+    plausible = np.asarray(valid, dtype=bool) & centre_on & jaws_off & fits
+    if cameras is None:
+        return plausible
+    if len(cameras) != b:
+        raise ValueError(f"plausible_grasps: {len(cameras)} cameras for {b} frames")
+    checks = Checks() if checks is None else checks
+    safe_z = np.where(np.isfinite(z) & (z > 0), z, np.inf)
+    px_per_m = np.broadcast_to(np.asarray(fx, dtype=np.float64), (b,))[:, None] / safe_z
+    plausible &= _fingers_off_objects(masks, rows, cols, angles, openings, px_per_m, checks)
+    for i, camera in enumerate(cameras):
+        if plausible[i].any():
+            plausible[i] &= _antipodal(
+                centers[i], angles[i], openings[i], masks[i], depth[i], camera, checks
+            )
+    return plausible
 
 
 def plausibility_scores(plausible: np.ndarray, top: int = 5) -> dict[str, float]:

@@ -8,8 +8,8 @@ labeller (:func:`pegg.labeller.sample_grasps`) given the object mask (its connec
 as objects) and the same sensor depth, with the table depth from the fitted plane.
 
 Scores of a frame's best-first grasps (frame pixels): whether the best is plausible, the
-plausible share of the top :data:`TOP` (:mod:`pegg.plausibility`, judged on the true depth
-and mask) and whether the best passes the rectangle metric against the labels
+plausible share of the top :data:`TOP` (:mod:`pegg.plausibility` with its depth rules, judged
+on the true depth and mask) and whether the best passes the rectangle metric against the labels
 (:func:`pegg.metrics.score_grasps`).
 """
 
@@ -130,11 +130,18 @@ class FrameScore:
     correct: bool | None
 
 
-def score_frame(frame: SceneFrame, grasps: Grasps) -> FrameScore:
-    """The :class:`FrameScore` of best-first ``grasps`` (frame pixels) on ``frame``."""
+def score_frame(frame: SceneFrame, grasps: Grasps, depth_rules: bool = True) -> FrameScore:
+    """The :class:`FrameScore` of best-first ``grasps`` (frame pixels) on ``frame``; with
+    ``depth_rules`` the plausibility's finger-footprint and antipodal rules apply (the
+    frame's camera on the true depth), without them the mask-only score."""
     truth = frame.truth
+    cameras = [frame.camera] if depth_rules else None
     plausible = plausible_grasps(
-        *grasp_slots([grasps], TOP), truth.mask[None], truth.depth[None], truth.fx
+        *grasp_slots([grasps], TOP),
+        truth.mask[None],
+        truth.depth[None],
+        truth.fx,
+        cameras=cameras,
     )[0]
     correct = None
     if len(frame.rects):  # the protocol's rectangle metric scores the best grasp only
