@@ -16,6 +16,7 @@ from pegg.inference.jaws import JawCheck
 from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.plane import Plane
 from pegg.models import GraspMaps
+from pegg.plausibility import grasp_slots, plausible_grasps
 from pegg.scale import TrainingScale
 
 SIDE = 128
@@ -256,3 +257,26 @@ def test_a_rejected_grasp_is_counted_and_stays_in_the_unchecked_ranking() -> Non
     assert result.unchecked is not None and len(result.unchecked) == 1
     unchecked = metric_grasps(h, checks=None)
     assert len(unchecked.grasps) == 1 and unchecked.clearance_m is None
+
+
+def plausible(h: np.ndarray, g: Grasps, cameras: list | None) -> bool:
+    mask = (h > 0).astype(np.uint8)
+    centres, angles, openings, valid = grasp_slots([g], 1)
+    return bool(
+        plausible_grasps(
+            centres, angles, openings, valid, mask[None], frame(h)[None], CAMERA.fx,
+            cameras=cameras,
+        )[0, 0]
+    )  # fmt: skip
+
+
+def test_plausibility_depth_rules_reject_what_the_mask_only_score_passes() -> None:
+    assert plausible(isolated_box(), box_grasp(), None)
+    assert plausible(isolated_box(), box_grasp(), [CAMERA])
+    h = isolated_box()
+    box(h, (66, 70), (71, 78), 20.0)  # under the right finger, off the axis line
+    assert plausible(h, box_grasp(), None) and not plausible(h, box_grasp(), [CAMERA])
+    slope = grasp(63.0, 61.0, 0.0, 66.0, TABLE_M - 0.024)
+    assert plausible(prism(45.0), slope, None) and not plausible(prism(45.0), slope, [CAMERA])
+    steep = grasp(63.0, 61.0, 0.0, 30.0, TABLE_M - 0.024)
+    assert plausible(prism(80.0), steep, [CAMERA])
