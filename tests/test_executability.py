@@ -251,12 +251,24 @@ def test_objects_at_the_frame_edge_and_at_the_mask_edge_are_found() -> None:
 
 def test_a_rejected_grasp_is_counted_and_stays_in_the_unchecked_ranking() -> None:
     h = isolated_box()
-    box(h, (66, 70), (71, 78), 8.0)  # low (no peak of its own), under the right finger
+    box(h, (66, 70), (71, 78), 18.0)  # under the right finger: above half the box's 30 mm
+
+    def on_box(grasps: Grasps) -> bool:
+        return any(56 <= r < 71 and 59 <= c < 69 for r, c in np.rint(grasps.centers))
+
     result = metric_grasps(h)
-    assert result.counts["exec_finger_blocked"] >= 1 and len(result.grasps) == 0
-    assert result.unchecked is not None and len(result.unchecked) == 1
+    assert result.counts["exec_finger_blocked"] >= 1 and not on_box(result.grasps)
+    assert result.unchecked is not None and on_box(result.unchecked)
     unchecked = metric_grasps(h, checks=None)
-    assert len(unchecked.grasps) == 1 and unchecked.clearance_m is None
+    assert on_box(unchecked.grasps) and unchecked.clearance_m is None
+
+
+def test_a_finger_may_rest_on_something_lower_than_half_the_object() -> None:
+    h = isolated_box()
+    box(h, (66, 70), (71, 78), 8.0)  # a depth edge's smear or a low object under a finger
+    result = check_grasps(box_grasp(), frame(h), CAMERA, PLANE)
+    assert result.reasons() == ["ok"]
+    assert result.grasp_depth_m[0] == pytest.approx(0.03 - 0.008, abs=1e-6)  # it holds it up
 
 
 def plausible(h: np.ndarray, g: Grasps, cameras: list | None) -> bool:

@@ -13,9 +13,11 @@ Heights along the way (per candidate):
 
 - the object top ``top``: the highest valid point between the open fingers (the opening along
   the axis, the jaw width across);
-- the fingertips' height ``tip = max(top - (finger_length - margin), tip_clearance)``: the
-  fingers go down as far as they reach, the palm staying ``margin`` above the top, but never
-  closer to the table than ``tip_clearance``; the grasp depth ``top - tip`` is at most the
+- the highest point under the palm's footprint ``palm_top`` (``palm_length`` along the axis,
+  ``palm_width`` across, centred; at least ``top``);
+- the fingertips' height ``tip = max(palm_top - (finger_length - margin), tip_clearance)``:
+  the gripper goes down until its palm is ``margin`` above everything under it or its
+  fingertips ``tip_clearance`` above the table; the grasp depth ``top - tip`` is at most the
   finger length;
 - the palm's underside ``tip + finger_length``.
 
@@ -23,10 +25,14 @@ The rules, in the order a rejection is named (:data:`REASONS`):
 
 1. ``finger_blocked``: each finger's footprint at the open position (the jaw width across, the
    finger thickness outwards from ``opening / 2``) swept down to the fingertip must be free:
-   no valid depth point higher than ``tip`` in it. A neighbour under one finger (on or off the
-   axis line), a bin wall, the object's own corner or overhang are rejections;
-2. ``palm_blocked``: no point in the palm's footprint (``palm_length`` along the axis,
-   ``palm_width`` across, centred) is higher than the palm's underside less ``margin``;
+   no valid depth point higher than ``max(tip, free_fraction * top)`` in it (``free_fraction``
+   0.5, the jaw check's). A neighbour under one finger (on or off the axis line), a bin wall,
+   the object's own corner or overhang are rejections; something lower (a depth edge's smear,
+   a low object) holds the fingertips up on it, ``tip`` rising to its top, and is a rejection
+   only where the grasp depth left is less than ``min_grasp_depth``;
+2. ``palm_blocked``: something under the palm (a taller neighbour) holds the gripper up so
+   that the grasp depth is less than ``min_grasp_depth`` (or than the object's height above
+   the lowest fingertips, for a lower object);
 3. ``no_contact``: closing along the axis line from the open position, each finger meets
    something higher than ``tip`` before the centre;
 4. ``not_antipodal``: the surface normal at each contact lies within the friction cone
@@ -36,8 +42,9 @@ The rules, in the order a rejection is named (:data:`REASONS`):
    (less one pixel, the depth's quantisation), its tilt in the image plane from where the
    lines a quarter jaw either side of the axis meet it; the normal's angle to the closing
    direction is ``acos(sin(steepness) cos(tilt))``;
-5. ``clearance``: the nearest point higher than ``tip`` beside or behind a finger's footprint
-   (outwards along the axis and across the jaw, up to ``clearance_band``) is at least
+5. ``clearance``: the nearest point higher than ``max(tip, free_fraction * top)`` beside or
+   behind a finger's footprint (outwards along the axis and across the jaw, up to
+   ``clearance_band``) is at least
    ``margin`` away.
 
 Depth holes and points outside the frame are unknown, neither blocking nor touching (a
@@ -84,12 +91,14 @@ class GripperBody(Gripper):
     """The gripper (:class:`pegg.labeller.Gripper`: jaw width ``jaw_m``, finger thickness
     ``finger_m``, ``margin_m``, ``friction_deg``) with the sizes the executability checks also
     need, metres: how far the fingers reach below the palm (``finger_length_m``, a Robotiq
-    2F-85's are about 40 mm), the palm's footprint across the jaw (``palm_width_m``) and along
+    2F-85's are about 40 mm), the least depth they must reach down the object
+    (``min_grasp_depth_m``), the palm's footprint across the jaw (``palm_width_m``) and along
     the axis (``palm_length_m``; ``None``: the fingers' full travel plus both fingers,
     :attr:`palm_span_m`), and the lowest fingertip height above the table
     (``tip_clearance_m``)."""
 
     finger_length_m: float = 0.04
+    min_grasp_depth_m: float = 0.01
     palm_width_m: float = 0.04
     palm_length_m: float | None = None
     tip_clearance_m: float = 0.003
@@ -105,12 +114,15 @@ class GripperBody(Gripper):
 @dataclass(frozen=True)
 class Checks:
     """The executability rules' settings (module docstring), metres unless named otherwise:
-    the gripper, how far beside a finger clearance is measured (``clearance_band_m``, the
-    largest clearance reported), the rise over which a contact face's steepness is measured
-    (``face_rise_m``), the sample spacing of the footprints (``step_m``) and the samples of
-    the closing walk (``contact_steps``)."""
+    the gripper, the share of the object's top a finger may rest on (``free_fraction``, as
+    the jaw check's free points: lower than that is table, a depth edge's smear or a low
+    object the finger sits on), how far beside a finger clearance is measured
+    (``clearance_band_m``, the largest clearance reported), the rise over which a contact
+    face's steepness is measured (``face_rise_m``), the sample spacing of the footprints
+    (``step_m``) and the samples of the closing walk (``contact_steps``)."""
 
     gripper: GripperBody = field(default_factory=GripperBody)
+    free_fraction: float = 0.5
     clearance_band_m: float = 0.01
     face_rise_m: float = 0.005
     step_m: float = 0.002
@@ -122,10 +134,12 @@ class Checks:
             "jaw_m": g.jaw_m,
             "finger_m": g.finger_m,
             "finger_length_m": g.finger_length_m,
+            "min_grasp_depth_m": g.min_grasp_depth_m,
             "palm_width_m": g.palm_width_m,
             "palm_span_m": g.palm_span_m,
             "clearance_band_m": self.clearance_band_m,
             "face_rise_m": self.face_rise_m,
+            "free_fraction": self.free_fraction,
             "step_m": self.step_m,
         }
         bad = [f"{k}={v!r}" for k, v in values.items() if not (math.isfinite(v) and v > 0)]
@@ -293,16 +307,23 @@ def check_grasps(
     centre_h = sample_heights(depth, camera, plane, r0.astype(np.float64), c0.astype(np.float64))
     top = _nanmax(h_top, (1, 2), -np.inf)
     top = np.where(np.isfinite(top), top, np.nan_to_num(centre_h, nan=0.0))
-    tip = np.maximum(top - (g.finger_length_m - g.margin_m), g.tip_clearance_m)
-    palm = tip + g.finger_length_m
+    reach = g.finger_length_m - g.margin_m
+    palm_top = np.maximum(_nanmax(h_p, (1, 2), 0.0), top)
+    held = np.maximum(palm_top - reach, g.tip_clearance_m)  # where the palm lets them down
+    wanted = top - np.maximum(top - reach, g.tip_clearance_m)  # the depth without neighbours
+    limit = np.maximum(held, checks.free_fraction * top)  # what a finger may rest on
     distance = np.hypot(np.maximum(w - g.finger_m, 0)[:, None], np.maximum(np.abs(v) - half_jaw, 0))
-    blocked = h_f > tip[:, None, None, None]  # nan compares False: unknown is not blocked
     in_foot = distance <= 1e-9
-    finger_blocked = (blocked & in_foot).any(axis=(1, 2, 3))
+    foot_top = _nanmax(np.where(in_foot, h_f, np.nan), (1, 2, 3), 0.0)
+    tip = np.maximum(held, np.minimum(foot_top, limit))
+    palm = tip + g.finger_length_m
+    shallow = top - tip < np.minimum(wanted, g.min_grasp_depth_m) - 1e-9
+    finger_blocked = (foot_top > limit) | (shallow & (tip > held))
+    blocked = h_f > limit[:, None, None, None]  # nan compares False: unknown is not blocked
     near = np.where(blocked & ~in_foot, distance, np.inf).min(axis=(1, 2, 3))
     clearance = np.minimum(near, band)
-    palm_clearance = palm - _nanmax(h_p, (1, 2), 0.0)
-    palm_blocked = palm_clearance < g.margin_m - 1e-9
+    palm_clearance = palm - palm_top
+    palm_blocked = shallow
     rise = np.minimum(checks.face_rise_m, (top - tip) / 2)
     over_lo = h_c > tip[:, None, None, None]
     over_hi = h_c > (tip + rise)[:, None, None, None]

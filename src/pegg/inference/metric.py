@@ -60,7 +60,7 @@ from pegg.camera import PinholeCamera, robust_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_outputs
 from pegg.executability import Checks, GripperBody, check_grasps, object_labels, ranking_score
-from pegg.geometry import Grasps
+from pegg.geometry import Grasps, wrap_angle
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck, check_jaws
@@ -74,6 +74,7 @@ __all__ = [
     "METRIC_STAGES",
     "RANKING_WEIGHT",
     "SEPARATION_M",
+    "TURNS_DEG",
     "MetricPrediction",
     "check_frame",
     "check_intrinsics",
@@ -86,6 +87,11 @@ SEPARATION_M = GripperBody().jaw_m
 """The default spacing of grasps (metres): the gripper's jaw width."""
 RANKING_WEIGHT = 0.1
 """How far the geometric margins may reorder the network's quality (:func:`ranking_score`)."""
+TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0)
+"""With the executability checks, the turns (degrees) each candidate is also tried at."""
+TURN_PENALTY = 0.02
+"""Quality taken off a turned candidate's ranking per 15 degrees of turn: the network's own
+angle wins where both are executable."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, cutting and normalising the tiles, the network on the batch, decoding and
@@ -246,6 +252,32 @@ def _table_beyond_frame(
     return out
 
 
+def _turned(
+    cand: Grasps,
+    quality: np.ndarray,
+    z: np.ndarray,
+    centres: np.ndarray,
+    groups: np.ndarray,
+    turns_deg: tuple[float, ...],
+) -> tuple[Grasps, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The candidates once per turn (angles turned about their centres, wrapped), their
+    ranking prior (quality less :data:`TURN_PENALTY` per 15 degrees) and their depths,
+    camera-frame centres and object labels, block after block in the order of ``turns_deg``."""
+    turns = np.asarray(turns_deg, dtype=np.float64)
+    n = len(cand)
+
+    def tiled(values: np.ndarray) -> np.ndarray:
+        return np.concatenate([values] * len(turns))
+
+    angles = wrap_angle(tiled(cand.angles) + np.repeat(np.radians(turns), n))
+    quality_all = tiled(np.asarray(cand.quality))
+    turned = Grasps(
+        tiled(cand.centers), angles, tiled(cand.openings), tiled(cand.jaws), quality_all
+    )
+    prior = tiled(quality) - TURN_PENALTY * np.repeat(np.abs(turns) / 15.0, n)
+    return turned, prior, tiled(z), tiled(centres), tiled(groups)
+
+
 def _concat(found: list[Grasps]) -> Grasps:
     return Grasps(
         np.concatenate([g.centers for g in found]).reshape(-1, 2),
@@ -277,6 +309,7 @@ def predict_metric(
     checks: Checks | None = None,
     separation_m: float | None = SEPARATION_M,
     ranking_weight: float = RANKING_WEIGHT,
+    turns_deg: tuple[float, ...] = TURNS_DEG,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -289,7 +322,8 @@ def predict_metric(
     ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`); ``checks``: the
     executability checks (``None``: none); ``separation_m``: the spacing of grasps (module
     docstring; ``None``: ``min_distance`` input pixels); ``ranking_weight``: the geometry's
-    weight in the checked ranking.
+    weight in the checked ranking; ``turns_deg``: with the checks, each candidate is also
+    tried turned by these angles about its centre (module docstring).
     """
     if separation_m is not None and not (math.isfinite(separation_m) and separation_m > 0):
         raise InputError(f"separation_m={separation_m!r}: expected metres > 0 (or None)")
@@ -360,28 +394,31 @@ def predict_metric(
     z[in_hole] = plane.depth_at(camera, rows[keep][in_hole], cols[keep][in_hole])
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
     quality = found.quality[keep]
+    fields = found.__dataclass_fields__
+    cand = Grasps(*(np.array(getattr(found, f)[keep]) for f in fields))
     labels = object_labels(depth, camera, plane)
     groups = labels[r[keep], c[keep]]
     counts = {"tile_grasps": len(found), "outside_region": len(found) - len(keep)}
     unchecked = None
     margins: tuple[np.ndarray, np.ndarray] | None = None
-    fields = found.__dataclass_fields__
     if jaws is None and checks is None:
         chosen = suppress(centres, quality, radius, groups)
         counts["duplicates"] = len(keep) - len(chosen)
     else:
         first = suppress(centres, quality, radius, groups)[:k]
-        unchecked = Grasps(*(getattr(found, f)[keep[first]] for f in fields))
-        alive = np.arange(len(keep))  # positions in keep
+        unchecked = Grasps(*(getattr(cand, f)[first] for f in fields))
+        prior = quality
+        if checks is not None and len(turns_deg) > 1:
+            cand, prior, z, centres, groups = _turned(cand, quality, z, centres, groups, turns_deg)
+        alive = np.arange(len(cand))  # positions in cand
         if jaws is not None:
-            candidates_found = Grasps(*(getattr(found, f)[keep] for f in fields))
-            result = check_jaws(candidates_found, depth, camera, plane, jaws)
-            found.openings[keep[result.keep]] = result.openings_px
+            result = check_jaws(cand, depth, camera, plane, jaws)
+            cand.openings[result.keep] = result.openings_px
             alive = result.keep
             counts.update(jaws_not_raised=result.not_raised, jaws_blocked=result.blocked)
-        score = quality[alive]
+        score = prior[alive]
         if checks is not None:
-            survivors = Grasps(*(getattr(found, f)[keep[alive]] for f in fields))
+            survivors = Grasps(*(getattr(cand, f)[alive] for f in fields))
             executable = check_grasps(survivors, depth, camera, plane, checks)
             counts.update({f"exec_{n}": v for n, v in executable.counts().items()})
             score = ranking_score(score, executable, checks, ranking_weight)[executable.ok]
@@ -393,9 +430,8 @@ def predict_metric(
         if checks is not None:
             margins = clearance[best][:k], antipodal[best][:k]
         counts["duplicates"] = len(alive) - len(chosen)
-    index = chosen[:k]  # positions in keep
-    order = keep[index]
-    grasps = Grasps(*(getattr(found, f)[order] for f in found.__dataclass_fields__))
+    index = chosen[:k]  # positions in cand
+    grasps = Grasps(*(getattr(cand, f)[index] for f in fields))
     t5 = time.perf_counter()
     z = z[index]
     return MetricPrediction(
