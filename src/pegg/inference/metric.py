@@ -33,7 +33,11 @@ beside the object, and grasps that cannot be executed are dropped, so that the n
 their place. With ``checks`` (a :class:`pegg.executability.Checks`; :class:`GraspPredictor`
 passes the default one unless told not to) the survivors then pass the executability checks
 (:func:`pegg.executability.check_grasps`: finger footprints, palm, antipodal contacts,
-clearance), each rejection counted by its rule (``counts["exec_<reason>"]``), and are ranked
+clearance), each rejection counted by its rule (``counts["exec_<reason>"]``); each candidate
+is also tried turned about its centre by ``turns_deg`` (15 and 30 degrees either way: the
+network's angle is a regression, and a contact just outside the friction cone is often inside
+it a little further round), a turned one ranked :data:`TURN_PENALTY` lower per 15 degrees so
+that the network's own angle wins where both are executable. The executable ones are ranked
 by :func:`pegg.executability.ranking_score` (the network's quality, near ties ordered by the
 geometric margins, ``ranking_weight``). Each tile then gives ``max(4 k, k + 8)`` candidates
 instead of ``k``. The ranking without either check (the network's openings alone, from the
