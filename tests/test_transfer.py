@@ -29,10 +29,11 @@ SCENES = 2
 
 
 def _frame(rects: np.ndarray) -> SceneFrame:
-    """A 64 px frame at 0.5 m (fx 400 px: 1.25 mm per pixel) with one 12 x 12 px box object."""
+    """A 64 px frame at 0.5 m (fx 400 px: 1.25 mm per pixel) with one 12 x 12 px box object
+    30 mm tall."""
     mask = np.zeros((64, 64), bool)
     mask[26:38, 26:38] = True
-    depth = np.full((64, 64), 0.5, np.float32)
+    depth = np.where(mask, 0.47, 0.5).astype(np.float32)
     camera = PinholeCamera(64, 64, 400.0, 400.0, 31.5, 31.5)
     rgb = np.zeros((64, 64, 3), np.uint8)
     return SceneFrame("0_scene000000", rgb, depth, camera, rects, SceneTruth(mask, depth, 400.0))
@@ -130,7 +131,7 @@ def _direct_scores(
 ) -> dict[str, tuple[bool, float]]:
     """Per scene of a set: the best grasp plausible and the top-5 plausible share, computed from
     the files and the predictor alone (not through pegg.transfer), with or without the jaw
-    check."""
+    and executability checks, judged with the plausibility's depth rules."""
     camera = json.loads((root / "camera.json").read_text())
     scores = {}
     for label, scene in zip(jacquard_label_files(root), camera["scenes"], strict=True):
@@ -141,12 +142,16 @@ def _direct_scores(
         mask = cv2.imread(f"{prefix}_mask.png", cv2.IMREAD_GRAYSCALE) > 0
         side, fx = camera["width"], scene["fx"]
         intrinsics = PinholeCamera(side, side, fx, fx, camera["cx"], camera["cy"])
-        found = predictor.predict(rgb, depth, k=5, intrinsics=intrinsics, jaws=jaws).grasps
+        found = predictor.predict(
+            rgb, depth, k=5, intrinsics=intrinsics, jaws=jaws, checks=jaws
+        ).grasps
         n = len(found)
         centers, angles, openings = np.zeros((1, 5, 2)), np.zeros((1, 5)), np.zeros((1, 5))
         centers[0, :n], angles[0, :n], openings[0, :n] = found.centers, found.angles, found.openings
         valid = np.arange(5)[None] < n
-        plausible = plausible_grasps(centers, angles, openings, valid, mask[None], truth[None], fx)
+        plausible = plausible_grasps(
+            centers, angles, openings, valid, mask[None], truth[None], fx, cameras=[intrinsics]
+        )
         scores[Path(prefix).name] = (bool(plausible[0, 0]), float(plausible[0].mean()))
     return scores
 

@@ -96,6 +96,8 @@ TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0)
 TURN_PENALTY = 0.02
 """Quality taken off a turned candidate's ranking per 15 degrees of turn: the network's own
 angle wins where both are executable."""
+SLIDE_PENALTY = 0.05
+"""Quality taken off a slid candidate's ranking (:func:`predict_metric`'s ``slide_m``)."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, cutting and normalising the tiles, the network on the batch, decoding and
@@ -282,6 +284,48 @@ def _turned(
     return turned, prior, tiled(z), tiled(centres), tiled(groups)
 
 
+def _slid(
+    cand: Grasps,
+    prior: np.ndarray,
+    depth: np.ndarray,
+    camera: PinholeCamera,
+    plane: Plane,
+    labels: np.ndarray,
+    slide_m: float,
+    rest: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[Grasps, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The candidates, then each slid by ``slide_m`` either way along its jaw direction (a
+    parallel grasp beside it on the same object), ranked :data:`SLIDE_PENALTY` lower, with
+    their depths, camera-frame centres and object labels."""
+    z0, centres0, groups0 = rest
+    across = np.stack([np.cos(cand.angles), np.sin(cand.angles)], axis=1)
+    parts = [(cand.centers, prior, z0, centres0, groups0)]
+    height, width = depth.shape
+    for side in (1.0, -1.0):
+        moved = cand.centers + side * slide_m * (camera.fx / z0)[:, None] * across
+        rows, cols = moved[:, 0], moved[:, 1]
+        z = np.array([robust_depth(depth, r, c) for r, c in moved], dtype=np.float64)
+        hole = ~np.isfinite(z)
+        z[hole] = plane.depth_at(camera, rows[hole], cols[hole])
+        r = np.clip(np.rint(rows).astype(int), 0, height - 1)
+        c = np.clip(np.rint(cols).astype(int), 0, width - 1)
+        points = camera.back_project(rows, cols, z).reshape(-1, 3)
+        parts.append((moved, prior - SLIDE_PENALTY, z, points, labels[r, c]))
+    n = len(parts)
+
+    def tiled(values: np.ndarray) -> np.ndarray:
+        return np.concatenate([values] * n)
+
+    slid = Grasps(
+        np.concatenate([p[0] for p in parts]),
+        tiled(cand.angles),
+        tiled(cand.openings),
+        tiled(cand.jaws),
+        tiled(np.asarray(cand.quality)),
+    )
+    return slid, *(np.concatenate([p[i] for p in parts]) for i in range(1, 5))  # type: ignore[return-value]
+
+
 def _concat(found: list[Grasps]) -> Grasps:
     return Grasps(
         np.concatenate([g.centers for g in found]).reshape(-1, 2),
@@ -314,6 +358,7 @@ def predict_metric(
     separation_m: float | None = SEPARATION_M,
     ranking_weight: float = RANKING_WEIGHT,
     turns_deg: tuple[float, ...] = TURNS_DEG,
+    slide_m: float = 0.0,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -414,6 +459,10 @@ def predict_metric(
         prior = quality
         if checks is not None and len(turns_deg) > 1:
             cand, prior, z, centres, groups = _turned(cand, quality, z, centres, groups, turns_deg)
+        if checks is not None and slide_m > 0:
+            cand, prior, z, centres, groups = _slid(
+                cand, prior, depth, camera, plane, labels, slide_m, (z, centres, groups)
+            )
         alive = np.arange(len(cand))  # positions in cand
         if jaws is not None:
             result = check_jaws(cand, depth, camera, plane, jaws)
