@@ -38,6 +38,9 @@ VARIANTS = {
     "checks_w0.1": {"ranking_weight": 0.1},
     "checks_w0.5": {"ranking_weight": 0.5},
 }
+"""The rows (``predict_metric`` settings beside both checks at their defaults)."""
+DEFAULT_VARIANTS = ("jaws", "jaws_jaw_spacing", "checks_w0", "checks_w0.1")
+"""The rows run unless ``--variants`` says otherwise."""
 
 
 def main() -> None:
@@ -46,6 +49,7 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=10)
     parser.add_argument("--networks", nargs="+", default=["real_grconvnet_rgbd"])
     parser.add_argument("--sets", nargs="+", default=list(SETS))
+    parser.add_argument("--variants", nargs="+", default=list(DEFAULT_VARIANTS), choices=VARIANTS)
     args = parser.parse_args()
     torch.set_num_threads(1)
     frames = []
@@ -65,7 +69,8 @@ def main() -> None:
             return cache[key]
 
         options = {key: v for key, v in predictor.detection.items() if key != "k"}
-        for variant, settings in VARIANTS.items():
+        for variant in args.variants:
+            settings = VARIANTS[variant]
             slots = {"mask": [], "depth": []}
             for frame in frames:
                 run = {"jaws": JawCheck(), "checks": Checks(), **settings}

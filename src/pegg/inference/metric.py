@@ -37,7 +37,10 @@ clearance), each rejection counted by its rule (``counts["exec_<reason>"]``); ea
 is also tried turned about its centre by ``turns_deg`` (15 and 30 degrees either way: the
 network's angle is a regression, and a contact just outside the friction cone is often inside
 it a little further round), a turned one ranked :data:`TURN_PENALTY` lower per 15 degrees so
-that the network's own angle wins where both are executable. The executable ones are ranked
+that the network's own angle wins where both are executable; and slid by ``slide_m`` (25 mm)
+either way along its jaw direction (a parallel grasp beside it on a long object), ranked after
+every executable candidate at a centre the network proposed (:data:`SLIDE_PENALTY`), to fill
+the places of ``k`` distinct grasps the network's peaks leave. The executable ones are ranked
 by :func:`pegg.executability.ranking_score` (the network's quality, near ties ordered by the
 geometric margins, ``ranking_weight``). Each tile then gives ``max(4 k, k + 8)`` candidates
 instead of ``k``. The ranking without either check (the network's openings alone, from the
@@ -78,6 +81,7 @@ __all__ = [
     "METRIC_STAGES",
     "RANKING_WEIGHT",
     "SEPARATION_M",
+    "SLIDE_M",
     "TURNS_DEG",
     "MetricPrediction",
     "check_frame",
@@ -96,8 +100,12 @@ TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0)
 TURN_PENALTY = 0.02
 """Quality taken off a turned candidate's ranking per 15 degrees of turn: the network's own
 angle wins where both are executable."""
-SLIDE_PENALTY = 0.05
-"""Quality taken off a slid candidate's ranking (:func:`predict_metric`'s ``slide_m``)."""
+SLIDE_M = 1.25 * SEPARATION_M
+"""With the executability checks, how far each candidate is also slid along its jaw direction
+(metres): a parallel grasp beside it, just beyond the suppression distance."""
+SLIDE_PENALTY = 1.0
+"""Quality taken off a slid candidate's ranking: slid candidates only fill the places left
+after every executable candidate at a centre the network proposed."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, cutting and normalising the tiles, the network on the batch, decoding and
@@ -358,7 +366,7 @@ def predict_metric(
     separation_m: float | None = SEPARATION_M,
     ranking_weight: float = RANKING_WEIGHT,
     turns_deg: tuple[float, ...] = TURNS_DEG,
-    slide_m: float = 0.0,
+    slide_m: float = SLIDE_M,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -372,7 +380,8 @@ def predict_metric(
     executability checks (``None``: none); ``separation_m``: the spacing of grasps (module
     docstring; ``None``: ``min_distance`` input pixels); ``ranking_weight``: the geometry's
     weight in the checked ranking; ``turns_deg``: with the checks, each candidate is also
-    tried turned by these angles about its centre (module docstring).
+    tried turned by these angles about its centre, and ``slide_m`` slid either way along its
+    jaw direction (0: not; module docstring).
     """
     if separation_m is not None and not (math.isfinite(separation_m) and separation_m > 0):
         raise InputError(f"separation_m={separation_m!r}: expected metres > 0 (or None)")
