@@ -334,6 +334,90 @@ def _slid(
     return slid, *(np.concatenate([p[i] for p in parts]) for i in range(1, 5))  # type: ignore[return-value]
 
 
+def _tail(values: Any, start: int) -> Any:
+    """``values`` (a :class:`Grasps` or an array) from position ``start`` on."""
+    if isinstance(values, Grasps):
+        return Grasps(*(None if v is None else v[start:] for v in vars(values).values()))
+    return values[start:]
+
+
+@dataclass
+class _Pool:
+    """Candidates (frame pixels) with their ranking prior, depths, camera-frame centres and
+    object labels, and once checked (:meth:`check`) which are executable, their ranking
+    scores and margins."""
+
+    grasps: Grasps
+    prior: np.ndarray
+    z: np.ndarray
+    centres: np.ndarray
+    groups: np.ndarray
+    ok: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    score: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    antipodal: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def check(
+        self,
+        depth: np.ndarray,
+        camera: PinholeCamera,
+        plane: Plane,
+        jaws: JawCheck | None,
+        checks: Checks | None,
+        weight: float,
+    ) -> dict[str, int]:
+        """Run the jaw check (openings replaced by the checked ones) and the executability
+        checks; the rejections of each rule."""
+        n = len(self.grasps)
+        counts: dict[str, int] = {}
+        alive = np.arange(n)
+        if jaws is not None:
+            result = check_jaws(self.grasps, depth, camera, plane, jaws)
+            self.grasps.openings[result.keep] = result.openings_px
+            alive = result.keep
+            counts.update(jaws_not_raised=result.not_raised, jaws_blocked=result.blocked)
+        self.ok, self.score = np.zeros(n, bool), np.full(n, -np.inf)
+        self.clearance, self.antipodal = np.full(n, np.nan), np.full(n, np.nan)
+        if checks is None:
+            self.ok[alive], self.score[alive] = True, self.prior[alive]
+            return counts
+        fields = self.grasps.__dataclass_fields__
+        survivors = Grasps(*(getattr(self.grasps, f)[alive] for f in fields))
+        executable = check_grasps(survivors, depth, camera, plane, checks)
+        counts.update({f"exec_{name}": v for name, v in executable.counts().items()})
+        self.ok[alive] = executable.ok
+        self.score[alive] = ranking_score(self.prior[alive], executable, checks, weight)
+        self.clearance[alive], self.antipodal[alive] = (
+            executable.clearance_m,
+            executable.antipodal_deg,
+        )
+        return counts
+
+    def select(self, which: np.ndarray) -> Grasps:
+        """The candidates ``which`` (a boolean mask)."""
+        fields = self.grasps.__dataclass_fields__
+        return Grasps(*(getattr(self.grasps, f)[which] for f in fields))
+
+    def rest(self, which: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The depths, centres and object labels of the candidates ``which``."""
+        return self.z[which], self.centres[which], self.groups[which]
+
+    def join(self, other: _Pool) -> _Pool:
+        """This pool and ``other``'s checked candidates, in that order."""
+        fields = self.grasps.__dataclass_fields__
+        both = Grasps(
+            *(np.concatenate([getattr(self.grasps, f), getattr(other.grasps, f)]) for f in fields)
+        )
+        names = ("prior", "z", "centres", "groups", "ok", "score", "clearance", "antipodal")
+        parts = [np.concatenate([getattr(self, a), getattr(other, a)]) for a in names]
+        return _Pool(both, *parts)
+
+    def best(self, radius: float) -> np.ndarray:
+        """Positions of the executable candidates kept by the suppression, best first."""
+        alive = np.flatnonzero(self.ok)
+        return alive[suppress(self.centres[alive], self.score[alive], radius, self.groups[alive])]
+
+
 def _concat(found: list[Grasps]) -> Grasps:
     return Grasps(
         np.concatenate([g.centers for g in found]).reshape(-1, 2),
@@ -465,33 +549,27 @@ def predict_metric(
     else:
         first = suppress(centres, quality, radius, groups)[:k]
         unchecked = Grasps(*(getattr(cand, f)[first] for f in fields))
-        prior = quality
-        if checks is not None and len(turns_deg) > 1:
-            cand, prior, z, centres, groups = _turned(cand, quality, z, centres, groups, turns_deg)
-        if checks is not None and slide_m > 0:
-            cand, prior, z, centres, groups = _slid(
-                cand, prior, depth, camera, plane, labels, slide_m, (z, centres, groups)
-            )
-        alive = np.arange(len(cand))  # positions in cand
-        if jaws is not None:
-            result = check_jaws(cand, depth, camera, plane, jaws)
-            cand.openings[result.keep] = result.openings_px
-            alive = result.keep
-            counts.update(jaws_not_raised=result.not_raised, jaws_blocked=result.blocked)
-        score = prior[alive]
+        pool = _Pool(cand, quality, z, centres, groups)
+        checked = pool.check(depth, camera, plane, jaws, checks, ranking_weight)
+        counts.update(checked)  # the rejections of the network's own candidates
+        turns = tuple(t for t in turns_deg if t != 0)
+        if checks is not None and turns and not pool.ok.all():
+            again = ~pool.ok
+            extra = _Pool(*_turned(pool.select(again), quality[again], *pool.rest(again), turns))
+            extra.check(depth, camera, plane, jaws, checks, ranking_weight)
+            pool = pool.join(extra)
+        chosen = pool.best(radius)
+        if checks is not None and slide_m > 0 and len(chosen) < k:
+            first_n = len(cand)
+            slid = _slid(cand, quality, depth, camera, plane, labels, slide_m, (z, centres, groups))
+            extra = _Pool(*(_tail(part, first_n) for part in slid))
+            extra.check(depth, camera, plane, jaws, checks, ranking_weight)
+            pool = pool.join(extra)
+            chosen = pool.best(radius)
+        cand, z, centres = pool.grasps, pool.z, pool.centres
         if checks is not None:
-            survivors = Grasps(*(getattr(cand, f)[alive] for f in fields))
-            executable = check_grasps(survivors, depth, camera, plane, checks)
-            counts.update({f"exec_{n}": v for n, v in executable.counts().items()})
-            score = ranking_score(score, executable, checks, ranking_weight)[executable.ok]
-            clearance = executable.clearance_m[executable.ok]
-            antipodal = executable.antipodal_deg[executable.ok]
-            alive = alive[executable.ok]
-        best = suppress(centres[alive], score, radius, groups[alive])
-        chosen = alive[best]
-        if checks is not None:
-            margins = clearance[best][:k], antipodal[best][:k]
-        counts["duplicates"] = len(alive) - len(chosen)
+            margins = pool.clearance[chosen][:k], pool.antipodal[chosen][:k]
+        counts["duplicates"] = int(pool.ok.sum()) - len(chosen)
     index = chosen[:k]  # positions in cand
     grasps = Grasps(*(getattr(cand, f)[index] for f in fields))
     t5 = time.perf_counter()
