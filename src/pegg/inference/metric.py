@@ -103,6 +103,8 @@ angle wins where both are executable."""
 SLIDE_M = 1.25 * SEPARATION_M
 """With the executability checks, how far each candidate is also slid along its jaw direction
 (metres): a parallel grasp beside it, just beyond the suppression distance."""
+SLIDE_STEPS = (1.0, -1.0)
+"""The slides tried, in multiples of ``slide_m`` (either way along the jaw direction)."""
 SLIDE_PENALTY = 1.0
 """Quality taken off a slid candidate's ranking: slid candidates only fill the places left
 after every executable candidate at a centre the network proposed."""
@@ -309,7 +311,7 @@ def _slid(
     across = np.stack([np.cos(cand.angles), np.sin(cand.angles)], axis=1)
     parts = [(cand.centers, prior, z0, centres0, groups0)]
     height, width = depth.shape
-    for side in (1.0, -1.0):
+    for side in SLIDE_STEPS:
         moved = cand.centers + side * slide_m * (camera.fx / z0)[:, None] * across
         rows, cols = moved[:, 0], moved[:, 1]
         z = np.array([robust_depth(depth, r, c) for r, c in moved], dtype=np.float64)
