@@ -173,9 +173,9 @@ def test_ranking_orders_near_ties_by_the_geometry_only() -> None:
     )
     result = check_grasps(grasps, frame(h), CAMERA, PLANE)
     assert result.ok.all() and result.clearance_m[0] < result.clearance_m[1]
-    near_tie = ranking_score(np.array([0.805, 0.80]), result)
+    near_tie = ranking_score(np.array([0.805, 0.80]), result, weight=0.1)
     assert near_tie[1] > near_tie[0]  # the clearer grasp first
-    apart = ranking_score(np.array([0.95, 0.80]), result)
+    apart = ranking_score(np.array([0.95, 0.80]), result, weight=0.1)
     assert apart[0] > apart[1]  # the network's clear preference stands
     assert (ranking_score(np.array([0.805, 0.8]), result, weight=0.0) == [0.805, 0.8]).all()
 

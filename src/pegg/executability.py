@@ -72,6 +72,7 @@ if TYPE_CHECKING:  # pegg.inference imports this module (a stage before it)
     from pegg.inference.plane import Plane
 
 __all__ = [
+    "RANKING_WEIGHT",
     "REASONS",
     "Checks",
     "Executability",
@@ -82,6 +83,9 @@ __all__ = [
     "sample_heights",
 ]
 
+RANKING_WEIGHT = 0.5
+"""The geometry's weight in :func:`ranking_score` (on the transfer sets 0.5 put a plausible
+grasp first more often than 0.1 or 0, ``docs/scale.md``)."""
 REASONS = ("ok", "finger_blocked", "palm_blocked", "no_contact", "not_antipodal", "clearance")
 """What :attr:`Executability.reason` codes index: ``ok`` or the first rule a grasp fails."""
 
@@ -358,7 +362,10 @@ def check_grasps(
 
 
 def ranking_score(
-    quality: np.ndarray, result: Executability, checks: Checks | None = None, weight: float = 0.1
+    quality: np.ndarray,
+    result: Executability,
+    checks: Checks | None = None,
+    weight: float = RANKING_WEIGHT,
 ) -> np.ndarray:
     """The ranking of checked candidates: ``quality + weight * geometry`` (higher first), the
     geometry in [0, 1] the mean of the clearance over the band and one less the worse contact

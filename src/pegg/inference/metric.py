@@ -66,7 +66,14 @@ import numpy as np
 from pegg.camera import PinholeCamera, robust_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_outputs
-from pegg.executability import Checks, GripperBody, check_grasps, object_labels, ranking_score
+from pegg.executability import (
+    RANKING_WEIGHT,
+    Checks,
+    GripperBody,
+    check_grasps,
+    object_labels,
+    ranking_score,
+)
 from pegg.geometry import Grasps, wrap_angle
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import apply_depth_holes
@@ -79,7 +86,6 @@ from pegg.scale import TrainingScale
 __all__ = [
     "DEPTH_INPUTS",
     "METRIC_STAGES",
-    "RANKING_WEIGHT",
     "SEPARATION_M",
     "SLIDE_M",
     "TURNS_DEG",
@@ -93,8 +99,6 @@ DEPTH_INPUTS = ("depth", "height")
 """What the depth channel holds: the z-depth (as in training) or the height above the plane."""
 SEPARATION_M = GripperBody().jaw_m
 """The default spacing of grasps (metres): the gripper's jaw width."""
-RANKING_WEIGHT = 0.1
-"""How far the geometric margins may reorder the network's quality (:func:`ranking_score`)."""
 TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0)
 """With the executability checks, the turns (degrees) each candidate is also tried at."""
 TURN_PENALTY = 0.02
