@@ -15,6 +15,7 @@ from pegg.geometry import Grasps
 from pegg.inference.jaws import JawCheck
 from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.plane import Plane
+from pegg.inference.shortfall import EXECUTABILITY_NOTES, shortfall_line
 from pegg.models import GraspMaps
 from pegg.plausibility import grasp_slots, plausible_grasps
 from pegg.scale import TrainingScale
@@ -292,3 +293,14 @@ def test_plausibility_depth_rules_reject_what_the_mask_only_score_passes() -> No
     assert plausible(prism(45.0), slope, None) and not plausible(prism(45.0), slope, [CAMERA])
     steep = grasp(63.0, 61.0, 0.0, 30.0, TABLE_M - 0.024)
     assert plausible(prism(80.0), steep, [CAMERA])
+
+
+def test_the_shortfall_note_names_each_executability_rejection() -> None:
+    census = {"peaks": 9, "exec_finger_blocked": 3, "exec_not_antipodal": 2, "exec_clearance": 0}
+    settings = {"threshold": "0.2", "min_distance": "5 px", "max_opening": "", "duplicates": "x"}
+    line = shortfall_line("d", 1, 5, census, settings)
+    assert line is not None
+    assert "3 with something under a finger's footprint" in line
+    assert "2 with a contact's surface normal outside the friction cone" in line
+    assert "clearance margin" not in line  # a rule that removed none is not named
+    assert set(EXECUTABILITY_NOTES) == set(REASONS) - {"ok"}
