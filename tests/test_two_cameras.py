@@ -2,8 +2,9 @@
 lengths gives the same grasps in metres through ``pegg-predict --intrinsics`` with the shipped
 ``pretrained:sim_pegg_rgbd`` network (top-down cameras: camera-frame grasps compared in the
 world frame, each of the far camera's grasps matched to the nearest of the near camera's).
-The jaw check is off (``--no-jaw-check``): this measures the network's own scale, and the check
-would replace its openings by ones read from each camera's depth."""
+The jaw check and the executability checks are off (``--no-jaw-check --no-checks``): this
+measures the network's own scale, and the checks would replace its openings by ones read from
+each camera's depth and re-rank its grasps."""
 
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ def grasps(tmp_path_factory):
             str(out),
             "--quiet",
             "--no-jaw-check",
+            "--no-checks",
         ]
         assert main(argv) == 0
         with open(out / "grasps.csv") as f:
