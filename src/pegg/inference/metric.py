@@ -566,9 +566,12 @@ def predict_metric(
             pool = pool.join(extra)
         chosen = pool.best(radius)
         if checks is not None and slide_m > 0 and len(chosen) < k:
-            first_n = len(cand)
-            slid = _slid(cand, quality, depth, camera, plane, labels, slide_m, (z, centres, groups))
-            extra = _Pool(*(_tail(part, first_n) for part in slid))
+            every = np.ones(len(pool.grasps), bool)  # at the network's angle and turned
+            slid = _slid(
+                pool.select(every), pool.prior, depth, camera, plane, labels, slide_m,
+                pool.rest(every),
+            )  # fmt: skip
+            extra = _Pool(*(_tail(part, len(pool.grasps)) for part in slid))
             extra.check(depth, camera, plane, jaws, checks, ranking_weight)
             pool = pool.join(extra)
             chosen = pool.best(radius)
