@@ -17,15 +17,36 @@ Given the frame's intrinsics, :func:`predict_metric`
    (the exact inverse of step 2), keeps those centred in the region, gives each its camera-frame
    centre (the median depth of the 5 x 5 window, :func:`pegg.camera.robust_depth`) and its
    opening and jaw size in metres (``px * depth / fx``), and suppresses grasps closer than
-   ``min_distance`` input pixels in metres (greedily, best first).
+   ``separation_m`` on the same object (greedily, best first; objects are the connected
+   components of the height map, :func:`pegg.executability.object_labels`, so grasps on two
+   objects that separate in the depth never suppress each other).
+
+Grasps are spaced by ``separation_m`` (default the gripper's jaw width, 20 mm): peaks of a
+tile at least that far apart in input pixels (``round(separation_m / m_per_px)``, at least 1),
+and the same in metres across tiles; ``separation_m=None`` spaces them by ``min_distance``
+input pixels instead. A peak may not lie within that spacing of a tile's border, so the
+canvas is padded by it on every side (:meth:`pegg.inference.tiling.Tiling.plan`): the search
+covers the region up to its edges, the frame's and the workspace mask's.
 
 With ``jaws`` (a :class:`pegg.inference.jaws.JawCheck`; :class:`GraspPredictor` passes the
 default one unless told not to) step 4 first checks every candidate's fingers against the depth
 frame (:func:`pegg.inference.jaws.check_jaws`): openings widen until both fingers come down
 beside the object, and grasps that cannot be executed are dropped, so that the next peak takes
-their place. Each tile then gives ``max(4 k, k + 8)`` candidates instead of ``k``. The ranking
-without the check (the network's openings alone, from the same candidates) is kept beside it
-(:attr:`MetricPrediction.unchecked`).
+their place. With ``checks`` (a :class:`pegg.executability.Checks`; :class:`GraspPredictor`
+passes the default one unless told not to) the survivors then pass the executability checks
+(:func:`pegg.executability.check_grasps`: finger footprints, palm, antipodal contacts,
+clearance), each rejection counted by its rule (``counts["exec_<reason>"]``); each candidate
+is also tried turned about its centre by ``turns_deg`` (15 and 30 degrees either way: the
+network's angle is a regression, and a contact just outside the friction cone is often inside
+it a little further round), a turned one ranked :data:`TURN_PENALTY` lower per 15 degrees so
+that the network's own angle wins where both are executable; and slid by ``slide_m`` (25 mm)
+either way along its jaw direction (a parallel grasp beside it on a long object), ranked after
+every executable candidate at a centre the network proposed (:data:`SLIDE_PENALTY`), to fill
+the places of ``k`` distinct grasps the network's peaks leave. The executable ones are ranked
+by :func:`pegg.executability.ranking_score` (the network's quality, near ties ordered by the
+geometric margins, ``ranking_weight``). Each tile then gives ``max(4 k, k + 8)`` candidates
+instead of ``k``. The ranking without either check (the network's openings alone, from the
+same candidates) is kept beside it (:attr:`MetricPrediction.unchecked`).
 
 ``depth_input="height"`` gives the network, instead of the z-depth, each point's distance
 from the camera along the plane's normal (its height above the plane, up to a constant that
@@ -47,7 +68,15 @@ import numpy as np
 from pegg.camera import PinholeCamera, robust_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_outputs
-from pegg.geometry import Grasps
+from pegg.executability import (
+    RANKING_WEIGHT,
+    Checks,
+    GripperBody,
+    check_grasps,
+    object_labels,
+    ranking_score,
+)
+from pegg.geometry import Grasps, wrap_angle
 from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
 from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck, check_jaws
@@ -68,12 +97,30 @@ from pegg.scale import TrainingScale
 __all__ = [
     "DEPTH_INPUTS",
     "METRIC_STAGES",
+    "SEPARATION_M",
+    "SLIDE_M",
+    "TURNS_DEG",
     "MetricPrediction",
     "check_frame",
     "check_intrinsics",
     "predict_metric",
 ]
 
+SEPARATION_M = GripperBody().jaw_m
+"""The default spacing of grasps (metres): the gripper's jaw width."""
+TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0)
+"""With the executability checks, the turns (degrees) each candidate is also tried at."""
+TURN_PENALTY = 0.02
+"""Quality taken off a turned candidate's ranking per 15 degrees of turn: the network's own
+angle wins where both are executable."""
+SLIDE_M = 1.25 * SEPARATION_M
+"""With the executability checks, how far each candidate is also slid along its jaw direction
+(metres): a parallel grasp beside it, just beyond the suppression distance."""
+SLIDE_STEPS = (1.0, -1.0)
+"""The slides tried, in multiples of ``slide_m`` (either way along the jaw direction)."""
+SLIDE_PENALTY = 1.0
+"""Quality taken off a slid candidate's ranking: slid candidates only fill the places left
+after every executable candidate at a centre the network proposed."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, normalising the canvas and cutting its passes (one, or tiles), the network,
@@ -122,7 +169,11 @@ class MetricPrediction:
     post-processed quality maps ``(T, h, w)`` (``T = 1``: the whole canvas, unless tiled);
     ``counts``: the passes' grasps (``tile_grasps``), those centred outside the region
     (``outside_region``) and those closer than the suppression distance to a better one
-    (``duplicates``).
+    (``duplicates``), and with the checks the rejections of each rule (``jaws_*``,
+    ``exec_*``); ``unchecked``: the same candidates ranked without the checks;
+    ``clearance_m`` and ``antipodal_deg``: each grasp's margins
+    (:class:`pegg.executability.Executability`) where the executability checks ran;
+    ``peak_distance_px``: the peaks' spacing and border band in input pixels.
     """
 
     grasps: Grasps
@@ -138,10 +189,18 @@ class MetricPrediction:
     quality: np.ndarray | None = None
     counts: dict[str, int] = field(default_factory=dict)
     unchecked: Grasps | None = None
+    clearance_m: np.ndarray | None = None
+    antipodal_deg: np.ndarray | None = None
+    peak_distance_px: int | None = None
 
     def records(self) -> list[dict[str, Any]]:
         """One dict per grasp: rank, frame pixels, degrees and metres (``pegg-predict``'s)."""
         g = self.grasps
+        margins = (
+            {}
+            if self.clearance_m is None or self.antipodal_deg is None
+            else {"clearance_m": self.clearance_m, "antipodal_deg": self.antipodal_deg}
+        )
         return [
             {
                 "rank": i + 1,
@@ -158,6 +217,7 @@ class MetricPrediction:
                 "z_m": float(self.centres_m[i, 2]),
                 "opening_m": float(self.openings_m[i]),
                 "jaw_m": float(self.jaws_m[i]),
+                **{name: float(values[i]) for name, values in margins.items()},
             }
             for i in range(len(g))
         ]
@@ -193,10 +253,185 @@ def _depth_canvas(
         summed, weight = cv2.split(resample(weighted, tiling, True))
         canvas = np.where(weight > 0.5, summed / np.maximum(weight, 1e-6), 0.0)
         canvas = apply_depth_holes(canvas.astype(np.float32), holes)
-        if holes == "keep" and kind == "height":  # a hole has no height: zero, as its depth
-            height = _network_depth(canvas, tiling.camera(camera), plane, kind)
-            return np.where(canvas > 0, height, 0.0).astype(np.float32)
+    canvas = _table_beyond_frame(canvas, depth.shape, camera, plane, tiling)
+    if holes == "keep" and kind == "height" and not valid.all():  # a hole has no height
+        height = _network_depth(canvas, tiling.camera(camera), plane, kind)
+        return np.where(canvas > 0, height, 0.0).astype(np.float32)
     return _network_depth(canvas, tiling.camera(camera), plane, kind)
+
+
+def _table_beyond_frame(
+    canvas: np.ndarray,
+    shape: tuple[int, ...],
+    camera: PinholeCamera,
+    plane: Plane,
+    tiling: Tiling,
+) -> np.ndarray:
+    """The depth canvas with its pixels beyond the frame (the pad around a region at the
+    frame's edge) set to the table plane's depth: the network sees empty table there, not
+    the frame's border smeared outwards (an object cut by the edge keeps its extent)."""
+    grid = np.indices(canvas.shape[:2])
+    v, u = grid[0], grid[1]
+    rows, cols = tiling.to_frame(v, u)
+    beyond = (rows < -0.5) | (rows > shape[0] - 0.5) | (cols < -0.5) | (cols > shape[1] - 0.5)
+    if not beyond.any():
+        return canvas
+    table = np.asarray(plane.depth_at(tiling.camera(camera), v[beyond], u[beyond]))
+    out = canvas.copy()
+    out[beyond] = table.astype(out.dtype)
+    return out
+
+
+def _turned(
+    cand: Grasps,
+    quality: np.ndarray,
+    z: np.ndarray,
+    centres: np.ndarray,
+    groups: np.ndarray,
+    turns_deg: tuple[float, ...],
+) -> tuple[Grasps, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The candidates once per turn (angles turned about their centres, wrapped), their
+    ranking prior (quality less :data:`TURN_PENALTY` per 15 degrees) and their depths,
+    camera-frame centres and object labels, block after block in the order of ``turns_deg``."""
+    turns = np.asarray(turns_deg, dtype=np.float64)
+    n = len(cand)
+
+    def tiled(values: np.ndarray) -> np.ndarray:
+        return np.concatenate([values] * len(turns))
+
+    angles = wrap_angle(tiled(cand.angles) + np.repeat(np.radians(turns), n))
+    quality_all = tiled(np.asarray(cand.quality))
+    turned = Grasps(
+        tiled(cand.centers), angles, tiled(cand.openings), tiled(cand.jaws), quality_all
+    )
+    prior = tiled(quality) - TURN_PENALTY * np.repeat(np.abs(turns) / 15.0, n)
+    return turned, prior, tiled(z), tiled(centres), tiled(groups)
+
+
+def _slid(
+    cand: Grasps,
+    prior: np.ndarray,
+    depth: np.ndarray,
+    camera: PinholeCamera,
+    plane: Plane,
+    labels: np.ndarray,
+    slide_m: float,
+    rest: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[Grasps, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The candidates, then each slid by ``slide_m`` either way along its jaw direction (a
+    parallel grasp beside it on the same object), ranked :data:`SLIDE_PENALTY` lower, with
+    their depths, camera-frame centres and object labels."""
+    z0, centres0, groups0 = rest
+    across = np.stack([np.cos(cand.angles), np.sin(cand.angles)], axis=1)
+    parts = [(cand.centers, prior, z0, centres0, groups0)]
+    height, width = depth.shape
+    for side in SLIDE_STEPS:
+        moved = cand.centers + side * slide_m * (camera.fx / z0)[:, None] * across
+        rows, cols = moved[:, 0], moved[:, 1]
+        z = np.array([robust_depth(depth, r, c) for r, c in moved], dtype=np.float64)
+        hole = ~np.isfinite(z)
+        z[hole] = plane.depth_at(camera, rows[hole], cols[hole])
+        r = np.clip(np.rint(rows).astype(int), 0, height - 1)
+        c = np.clip(np.rint(cols).astype(int), 0, width - 1)
+        points = camera.back_project(rows, cols, z).reshape(-1, 3)
+        parts.append((moved, prior - SLIDE_PENALTY, z, points, labels[r, c]))
+    n = len(parts)
+
+    def tiled(values: np.ndarray) -> np.ndarray:
+        return np.concatenate([values] * n)
+
+    slid = Grasps(
+        np.concatenate([p[0] for p in parts]),
+        tiled(cand.angles),
+        tiled(cand.openings),
+        tiled(cand.jaws),
+        tiled(np.asarray(cand.quality)),
+    )
+    return slid, *(np.concatenate([p[i] for p in parts]) for i in range(1, 5))  # type: ignore[return-value]
+
+
+def _tail(values: Any, start: int) -> Any:
+    """``values`` (a :class:`Grasps` or an array) from position ``start`` on."""
+    if isinstance(values, Grasps):
+        return Grasps(*(None if v is None else v[start:] for v in vars(values).values()))
+    return values[start:]
+
+
+@dataclass
+class _Pool:
+    """Candidates (frame pixels) with their ranking prior, depths, camera-frame centres and
+    object labels, and once checked (:meth:`check`) which are executable, their ranking
+    scores and margins."""
+
+    grasps: Grasps
+    prior: np.ndarray
+    z: np.ndarray
+    centres: np.ndarray
+    groups: np.ndarray
+    ok: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    score: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    antipodal: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def check(
+        self,
+        depth: np.ndarray,
+        camera: PinholeCamera,
+        plane: Plane,
+        jaws: JawCheck | None,
+        checks: Checks | None,
+        weight: float,
+    ) -> dict[str, int]:
+        """Run the jaw check (openings replaced by the checked ones) and the executability
+        checks; the rejections of each rule."""
+        n = len(self.grasps)
+        counts: dict[str, int] = {}
+        alive = np.arange(n)
+        if jaws is not None:
+            result = check_jaws(self.grasps, depth, camera, plane, jaws)
+            self.grasps.openings[result.keep] = result.openings_px
+            alive = result.keep
+            counts.update(jaws_not_raised=result.not_raised, jaws_blocked=result.blocked)
+        self.ok, self.score = np.zeros(n, bool), np.full(n, -np.inf)
+        self.clearance, self.antipodal = np.full(n, np.nan), np.full(n, np.nan)
+        if checks is None:
+            self.ok[alive], self.score[alive] = True, self.prior[alive]
+            return counts
+        fields = self.grasps.__dataclass_fields__
+        survivors = Grasps(*(getattr(self.grasps, f)[alive] for f in fields))
+        executable = check_grasps(survivors, depth, camera, plane, checks)
+        counts.update({f"exec_{name}": v for name, v in executable.counts().items()})
+        self.ok[alive] = executable.ok
+        self.score[alive] = ranking_score(self.prior[alive], executable, checks, weight)
+        self.clearance[alive], self.antipodal[alive] = (
+            executable.clearance_m,
+            executable.antipodal_deg,
+        )
+        return counts
+
+    def select(self, which: np.ndarray) -> Grasps:
+        """The candidates ``which`` (a boolean mask)."""
+        fields = self.grasps.__dataclass_fields__
+        return Grasps(*(getattr(self.grasps, f)[which] for f in fields))
+
+    def rest(self, which: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The depths, centres and object labels of the candidates ``which``."""
+        return self.z[which], self.centres[which], self.groups[which]
+
+    def join(self, other: _Pool) -> _Pool:
+        """This pool and ``other``'s checked candidates, in that order."""
+        fields = self.grasps.__dataclass_fields__
+        both = Grasps(
+            *(np.concatenate([getattr(self.grasps, f), getattr(other.grasps, f)]) for f in fields)
+        )
+        names = ("prior", "z", "centres", "groups", "ok", "score", "clearance", "antipodal")
+        parts = [np.concatenate([getattr(self, a), getattr(other, a)]) for a in names]
+        return _Pool(both, *parts)
+
+    def best(self, radius: float) -> np.ndarray:
+        """Positions of the executable candidates kept by the suppression, best first."""
+        alive = np.flatnonzero(self.ok)
+        return alive[suppress(self.centres[alive], self.score[alive], radius, self.groups[alive])]
 
 
 def _concat(found: list[Grasps]) -> Grasps:
@@ -229,6 +464,11 @@ def predict_metric(
     holes: str = "fill",
     multiple: int = 1,
     pass_pixels: int = MAX_PASS_PIXELS,
+    checks: Checks | None = None,
+    separation_m: float | None = SEPARATION_M,
+    ranking_weight: float = RANKING_WEIGHT,
+    turns_deg: tuple[float, ...] = TURNS_DEG,
+    slide_m: float = SLIDE_M,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -240,8 +480,16 @@ def predict_metric(
     ``jaws``: the jaw clearance check (module docstring), ``None`` for the network's openings;
     ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`); ``multiple``: the
     network's input sides are multiples of it; ``pass_pixels``: the most input pixels of one
-    run of the network (a larger canvas is tiled: :class:`~pegg.inference.tiling.Tiling`).
+    run of the network (a larger canvas is tiled: :class:`~pegg.inference.tiling.Tiling`);
+    ``checks``: the
+    executability checks (``None``: none); ``separation_m``: the spacing of grasps (module
+    docstring; ``None``: ``min_distance`` input pixels); ``ranking_weight``: the geometry's
+    weight in the checked ranking; ``turns_deg``: with the checks, each candidate is also
+    tried turned by these angles about its centre, and ``slide_m`` slid either way along its
+    jaw direction (0: not; module docstring).
     """
+    if separation_m is not None and not (math.isfinite(separation_m) and separation_m > 0):
+        raise InputError(f"separation_m={separation_m!r}: expected metres > 0 (or None)")
     if depth is None:
         raise InputError("depth=: metric-scale prediction needs the depth image (the plane)")
     if depth_input not in DEPTH_INPUTS:
@@ -259,10 +507,13 @@ def predict_metric(
     plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
     centre = (box[0] + (box[2] - 1) / 2, box[1] + (box[3] - 1) / 2)
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
-    stride = max(input_size - 2 * min_distance, input_size // 4)
-    tiling = Tiling.plan(
-        box, frame_m_per_px / scale.m_per_px, input_size, stride, multiple, pass_pixels
-    )
+    if separation_m is None:
+        peak_px, radius = min_distance, min_distance * scale.m_per_px
+    else:
+        peak_px, radius = max(1, round(separation_m / scale.m_per_px)), separation_m
+    stride = max(input_size - 2 * peak_px, input_size // 4)
+    factor = frame_m_per_px / scale.m_per_px
+    tiling = Tiling.plan(box, factor, input_size, stride, multiple, pass_pixels, pad=peak_px)
     check_canvas(*tiling.canvas, len(tiling.starts), tiling.factor, frame_m_per_px)
     t1 = time.perf_counter()
     d_canvas = (
@@ -276,11 +527,11 @@ def predict_metric(
     t3 = time.perf_counter()
     raw = run_passes(maps, x, pass_pixels)
     t4 = time.perf_counter()
-    candidates = k if jaws is None else max(4 * k, k + 8)
+    candidates = k if jaws is None and checks is None else max(4 * k, k + 8)
     detection = detect_outputs(
         raw,
         k=candidates,
-        min_distance=min_distance,
+        min_distance=peak_px,
         threshold=threshold,
         tie_tolerance=tie_tolerance,
     )
@@ -297,27 +548,45 @@ def predict_metric(
     z[in_hole] = plane.depth_at(camera, rows[keep][in_hole], cols[keep][in_hole])
     centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
     quality = found.quality[keep]
-    radius = min_distance * scale.m_per_px
+    fields = found.__dataclass_fields__
+    cand = Grasps(*(np.array(getattr(found, f)[keep]) for f in fields))
+    labels = object_labels(depth, camera, plane)
+    groups = labels[r[keep], c[keep]]
     counts = {"tile_grasps": len(found), "outside_region": len(found) - len(keep)}
     unchecked = None
-    if jaws is None:
-        chosen = suppress(centres, quality, radius)
+    margins: tuple[np.ndarray, np.ndarray] | None = None
+    if jaws is None and checks is None:
+        chosen = suppress(centres, quality, radius, groups)
         counts["duplicates"] = len(keep) - len(chosen)
     else:
-        first = suppress(centres, quality, radius)[:k]
-        unchecked = Grasps(*(getattr(found, f)[keep[first]] for f in found.__dataclass_fields__))
-        candidates_found = Grasps(*(getattr(found, f)[keep] for f in found.__dataclass_fields__))
-        result = check_jaws(candidates_found, depth, camera, plane, jaws)
-        found.openings[keep[result.keep]] = result.openings_px
-        chosen = result.keep[suppress(centres[result.keep], quality[result.keep], radius)]
-        counts.update(
-            duplicates=len(result.keep) - len(chosen),
-            jaws_not_raised=result.not_raised,
-            jaws_blocked=result.blocked,
-        )
-    index = chosen[:k]  # positions in keep
-    order = keep[index]
-    grasps = Grasps(*(getattr(found, f)[order] for f in found.__dataclass_fields__))
+        first = suppress(centres, quality, radius, groups)[:k]
+        unchecked = Grasps(*(getattr(cand, f)[first] for f in fields))
+        pool = _Pool(cand, quality, z, centres, groups)
+        checked = pool.check(depth, camera, plane, jaws, checks, ranking_weight)
+        counts.update(checked)  # the rejections of the network's own candidates
+        turns = tuple(t for t in turns_deg if t != 0)
+        if checks is not None and turns and not pool.ok.all():
+            again = ~pool.ok
+            extra = _Pool(*_turned(pool.select(again), quality[again], *pool.rest(again), turns))
+            extra.check(depth, camera, plane, jaws, checks, ranking_weight)
+            pool = pool.join(extra)
+        chosen = pool.best(radius)
+        if checks is not None and slide_m > 0 and len(chosen) < k:
+            every = np.ones(len(pool.grasps), bool)  # at the network's angle and turned
+            slid = _slid(
+                pool.select(every), pool.prior, depth, camera, plane, labels, slide_m,
+                pool.rest(every),
+            )  # fmt: skip
+            extra = _Pool(*(_tail(part, len(pool.grasps)) for part in slid))
+            extra.check(depth, camera, plane, jaws, checks, ranking_weight)
+            pool = pool.join(extra)
+            chosen = pool.best(radius)
+        cand, z, centres = pool.grasps, pool.z, pool.centres
+        if checks is not None:
+            margins = pool.clearance[chosen][:k], pool.antipodal[chosen][:k]
+        counts["duplicates"] = int(pool.ok.sum()) - len(chosen)
+    index = chosen[:k]  # positions in cand
+    grasps = Grasps(*(getattr(cand, f)[index] for f in fields))
     t5 = time.perf_counter()
     z = z[index]
     return MetricPrediction(
@@ -334,4 +603,7 @@ def predict_metric(
         detection.quality.detach().cpu().numpy(),
         counts,
         unchecked,
+        None if margins is None else margins[0],
+        None if margins is None else margins[1],
+        peak_px,
     )

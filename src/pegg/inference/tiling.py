@@ -4,16 +4,17 @@
   row, width, height) or a boolean workspace mask, and their bounding box;
 - :class:`Tiling`: the region resampled by ``factor`` (network-input pixels per frame pixel,
   isotropic), ``resampled = factor * (frame - box corner)`` with pixel centres at integer
-  coordinates (:func:`resample` is this map through ``cv2.warpAffine``), on a canvas whose
-  sides are multiples of the network's stride (filled from the frame around the box). The
-  networks are fully convolutional, so the whole canvas runs as **one pass** of the network;
+  coordinates (:func:`resample` is this map through ``cv2.warpAffine``), on a canvas padded on
+  every side (so that the search reaches the region's edges) whose sides are multiples of the
+  network's stride (filled from the frame around the box). The networks are fully convolutional, so the whole canvas runs as **one pass** of the network;
   only a canvas of more than ``max_pixels`` (:data:`MAX_PASS_PIXELS` by default: the memory a
   pass may take) is covered by overlapping square tiles of the input side instead, run in
   batches of at most ``max_pixels`` (:func:`run_passes`). Tiles are cut from the canvas
   normalised as a whole, so a tile sees the values the one pass sees and the two agree away
   from the tiles' borders. :meth:`Tiling.grasps_to_frame` is the exact inverse for grasps
   (centres, openings and jaw sizes; angles are unchanged);
-- :func:`suppress`: greedy suppression of grasps closer than a distance in metres.
+- :func:`suppress`: greedy suppression of grasps closer than a distance in metres (within
+  one group, e.g. one object).
 """
 
 from __future__ import annotations
@@ -130,13 +131,13 @@ def resample(image: np.ndarray, tiling: Tiling, depth: bool = False) -> np.ndarr
 
 @dataclass(frozen=True)
 class Tiling:
-    """The region box ``(top, left)`` (frame pixels) resampled by ``factor`` onto a canvas of
-    ``canvas`` ``(H, W)`` pixels, run by the network (input side ``size``) in passes of
-    ``shape`` ``(h, w)`` at ``starts`` ``(row, col)`` (canvas pixels): one pass of the whole
-    canvas, or tiles of side ``size``."""
+    """The region box's corner ``(top, left)`` (frame pixels, less any pad) resampled by
+    ``factor`` onto a canvas of ``canvas`` ``(H, W)`` pixels, run by the network (input side
+    ``size``) in passes of ``shape`` ``(h, w)`` at ``starts`` ``(row, col)`` (canvas pixels):
+    one pass of the whole canvas, or tiles of side ``size``."""
 
-    top: int
-    left: int
+    top: float
+    left: float
     factor: float
     canvas: tuple[int, int]
     size: int
@@ -157,21 +158,29 @@ class Tiling:
         stride: int,
         multiple: int = 1,
         max_pixels: int = MAX_PASS_PIXELS,
+        pad: int = 0,
     ) -> Tiling:
         """The region ``box`` ``(top, left, height, width)`` (frame pixels) resampled by
-        ``factor`` onto a canvas of at least one input side ``size`` each way, its sides
-        rounded up to multiples of ``multiple`` (the network's stride; the extra pixels are
-        filled from the frame around the box); run in one pass when it has at most
-        ``max_pixels`` pixels, else in tiles of side ``size`` every ``stride`` pixels."""
+        ``factor`` and padded by ``pad`` canvas pixels on every side (a peak may not lie within
+        the network's border band, so a pad of that band lets the search reach the region's
+        edges; beyond the frame the resampling replicates its border), onto a canvas of at
+        least one input side ``size`` each way, its sides rounded up to multiples of
+        ``multiple`` (the network's stride; the extra pixels are filled from the frame around
+        the box); run in one pass when it has at most ``max_pixels`` pixels, else in tiles of
+        side ``size`` every ``stride`` pixels."""
         top, left, height, width = box
-        sides = (max(math.ceil(height * factor), size), max(math.ceil(width * factor), size))
+        sides = (
+            max(math.ceil(height * factor) + 2 * pad, size),
+            max(math.ceil(width * factor) + 2 * pad, size),
+        )
         m = max(int(multiple), 1)
         canvas = (-(-sides[0] // m) * m, -(-sides[1] // m) * m)
+        corner = (top - pad / factor, left - pad / factor)
         if canvas[0] * canvas[1] <= max_pixels:
-            return cls(top, left, float(factor), canvas, size, ((0, 0),), canvas)
+            return cls(*corner, float(factor), canvas, size, ((0, 0),), canvas)
         rows, cols = (tile_starts(n, size, stride) for n in canvas)
         starts = tuple((r, c) for r in rows for c in cols)
-        return cls(top, left, float(factor), canvas, size, starts, (size, size))
+        return cls(*corner, float(factor), canvas, size, starts, (size, size))
 
     def camera(self, frame_camera: PinholeCamera) -> PinholeCamera:
         """The intrinsics of the canvas: the frame's camera scaled by ``factor`` about the
@@ -233,12 +242,21 @@ def run_passes(
     return GraspMaps(*(torch.cat(list(m)) for m in zip(*parts, strict=True)))
 
 
-def suppress(centres_m: np.ndarray, quality: np.ndarray, min_separation_m: float) -> np.ndarray:
+def suppress(
+    centres_m: np.ndarray,
+    quality: np.ndarray,
+    min_separation_m: float,
+    groups: np.ndarray | None = None,
+) -> np.ndarray:
     """Indices of the grasps kept, best first: greedily by ``quality``, each kept grasp drops
-    the later ones whose centre ``(N, 3)`` (metres) lies within ``min_separation_m``."""
+    the later ones whose centre ``(N, 3)`` (metres) lies within ``min_separation_m`` and, with
+    ``groups`` ``(N,)`` (e.g. the object under each centre), in the same group."""
     order = np.argsort(-np.asarray(quality, dtype=np.float64), kind="stable")
     points = np.asarray(centres_m, dtype=np.float64).reshape(-1, 3)[order]
     near = np.linalg.norm(points[:, None] - points[None], axis=2) < min_separation_m
+    if groups is not None:
+        group = np.asarray(groups).reshape(-1)[order]
+        near &= group[:, None] == group[None, :]
     alive = np.ones(len(order), dtype=bool)
     kept: list[int] = []
     for i in range(len(order)):
