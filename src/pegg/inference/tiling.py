@@ -7,12 +7,13 @@
   coordinates (:func:`resample` is this map through ``cv2.warpAffine``), on a canvas padded on
   every side (so that the search reaches the region's edges) whose sides are multiples of the
   network's stride (filled from the frame around the box). The networks are fully
-  convolutional, so the whole canvas runs as **one pass** of the network; only a canvas of more than ``max_pixels`` (:data:`MAX_PASS_PIXELS` by default: the memory a
-  pass may take) is covered by overlapping square tiles of the input side instead, run in
-  batches of at most ``max_pixels`` (:func:`run_passes`). Tiles are cut from the canvas
-  normalised as a whole, so a tile sees the values the one pass sees and the two agree away
-  from the tiles' borders. :meth:`Tiling.grasps_to_frame` is the exact inverse for grasps
-  (centres, openings and jaw sizes; angles are unchanged);
+  convolutional, so the whole canvas runs as **one pass** of the network; only a canvas of more
+  than ``max_pixels`` (:data:`MAX_PASS_PIXELS` by default: the memory a pass may take) is
+  covered by overlapping square tiles of the input side instead, run in batches of at most
+  ``max_pixels`` (:func:`run_passes`). Tiles are cut from the canvas normalised as a whole, so
+  a tile sees the values the one pass sees and the two agree away from the tiles' borders.
+  :meth:`Tiling.grasps_to_frame` is the exact inverse for grasps (centres, openings and jaw
+  sizes; angles are unchanged);
 - :func:`suppress`: greedy suppression of grasps closer than a distance in metres (within
   one group, e.g. one object).
 """
