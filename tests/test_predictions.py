@@ -72,7 +72,8 @@ def test_intrinsics_name_what_is_missing_and_a_size_that_is_not_the_images(tmp_p
     with pytest.raises(InputError, match=r"camera.json: needs numbers .* missing fy, cx"):
         read_intrinsics(path)
     path.write_text(json.dumps({"fx": 500, "fy": 500, "cx": 30, "cy": 40, "width": 64}))
-    with pytest.raises(InputError, match=r"a_depth.tiff: image is 32x80 but .* describe 64x80"):
+    # the intrinsics file is named first: it is what to change
+    with pytest.raises(InputError, match=r"camera.json .*: describe a 64x80 image but a_depth"):
         image_camera(read_intrinsics(path), (80, 32), Path("a_depth.tiff"))
 
 

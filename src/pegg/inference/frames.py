@@ -1,35 +1,35 @@
 """A user's frame for prediction: its colour, its depth in metres and, with the camera's
 intrinsics, its camera.
 
-Intrinsics come from a JSON file with ``fx``, ``fy``, ``cx``, ``cy`` in pixels of the images
-(e.g. the synthetic data's ``camera.json``) and, optionally, the image ``width`` and ``height``,
-which must then be the frame's. The files of a frame and their units: :mod:`pegg.inference.images`.
+Intrinsics come from a file in any format :func:`pegg.inference.intrinsics.read_intrinsics`
+reads (``fx, fy, cx, cy`` JSON, a 3x3 ``K``, RealSense's, ROS's, Open3D's, GraspNet's
+``meta.mat``); a size the file states must be the frame's. The files of a frame and their
+units: :mod:`pegg.inference.images`.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from pegg.camera import PinholeCamera
-from pegg.inference.errors import InputError
+from pegg.inference.errors import IntrinsicsError
 from pegg.inference.images import ImagePair, read_pair
+from pegg.inference.intrinsics import Intrinsics, read_intrinsics
+from pegg.inference.metric import check_intrinsics
 
-__all__ = ["Frame", "Intrinsics", "image_camera", "read_frame", "read_intrinsics"]
+__all__ = [
+    "Frame",
+    "Intrinsics",
+    "frame_depth_scale",
+    "image_camera",
+    "read_frame",
+    "read_intrinsics",
+]
 
 FOCAL_AND_CENTRE = ("fx", "fy", "cx", "cy")
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics read from ``source``: ``values`` holds ``fx``, ``fy``, ``cx``, ``cy``
-    (pixels) and, where the file states them, ``width`` and ``height``."""
-
-    values: dict[str, float]
-    source: Path
 
 
 @dataclass(frozen=True)
@@ -44,45 +44,47 @@ class Frame:
     camera: PinholeCamera | None
 
 
-def read_intrinsics(path: Path) -> Intrinsics:
-    """The intrinsics in the JSON file ``path`` (other keys are ignored); a file that is not
-    JSON or lacks a number is an :class:`InputError` naming it."""
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as error:
-        raise InputError(f"--intrinsics {path}: not a readable JSON file ({error})") from error
-    if not isinstance(data, dict):
-        raise InputError(f"--intrinsics {path}: expected a JSON object with fx, fy, cx, cy")
-    missing = [k for k in FOCAL_AND_CENTRE if not isinstance(data.get(k), (int, float))]
-    if missing:
-        raise InputError(
-            f"--intrinsics {path}: needs numbers fx, fy, cx, cy (pixels); missing "
-            f"{', '.join(missing)}"
-        )
-    values = {k: data[k] for k in (*FOCAL_AND_CENTRE, "width", "height") if k in data}
-    return Intrinsics(values, path)
-
-
 def image_camera(intrinsics: Intrinsics, shape: tuple[int, ...], image: Path) -> PinholeCamera:
-    """The camera of ``image``, of ``shape`` ``(H, W, ...)``; a size the intrinsics state must
-    be the image's."""
+    """The camera of ``image``, of ``shape`` ``(H, W, ...)``: a size the intrinsics state must
+    be the image's, the principal point inside it (:func:`pegg.inference.metric.
+    check_intrinsics`); a refusal names the intrinsics file first, then the image."""
     height, width = int(shape[0]), int(shape[1])
     stated = (intrinsics.values.get("height", height), intrinsics.values.get("width", width))
     if tuple(int(v) for v in stated) != (height, width):
-        raise InputError(
-            f"{image}: image is {width}x{height} but --intrinsics {intrinsics.source} describe "
-            f"{int(stated[1])}x{int(stated[0])}"
+        raise IntrinsicsError(
+            f"--intrinsics {intrinsics.describe()}: describe a {int(stated[1])}x{int(stated[0])} "
+            f"image but {image} is {width}x{height}; give the intrinsics of this resolution"
         )
     values = {k: float(intrinsics.values[k]) for k in FOCAL_AND_CENTRE}
-    return PinholeCamera(width=width, height=height, **values)
+    camera = PinholeCamera(width=width, height=height, **values)
+    try:
+        return check_intrinsics(camera, (height, width))
+    except IntrinsicsError as error:
+        raise IntrinsicsError(f"--intrinsics {intrinsics.source}: {error} ({image})") from None
+
+
+def frame_depth_scale(depth_scale: float | None, intrinsics: Intrinsics | None) -> float | None:
+    """The depth scale of a frame: the user's ``depth_scale``, else the one the intrinsics
+    file states (GraspNet's ``factor_depth``); both given and different is an
+    :class:`IntrinsicsError`."""
+    stated = None if intrinsics is None else intrinsics.depth_scale
+    if stated is None:
+        return depth_scale
+    if depth_scale is not None and not np.isclose(depth_scale, stated, rtol=1e-6):
+        raise IntrinsicsError(
+            f"--depth-scale {depth_scale:g} but --intrinsics {intrinsics.describe()} states "
+            f"{stated:g} metres per depth unit; give one of them"
+        )
+    return stated
 
 
 def read_frame(
     pair: ImagePair, depth_scale: float | None = None, intrinsics: Intrinsics | None = None
 ) -> Frame:
     """The frame of ``pair`` (``depth_scale``: metres per depth unit, see
-    :func:`~pegg.inference.images.read_depth_metres`), with its camera given ``intrinsics``."""
-    rgb, depth = read_pair(pair, depth_scale, fill=False)
+    :func:`~pegg.inference.images.read_depth_metres`, or the intrinsics file's,
+    :func:`frame_depth_scale`), with its camera given ``intrinsics``."""
+    rgb, depth = read_pair(pair, frame_depth_scale(depth_scale, intrinsics), fill=False)
     if intrinsics is None:
         return Frame(pair, rgb, depth, None)
     image = depth if depth is not None else rgb

@@ -7,14 +7,21 @@ depth holes.
   ``depth_scale`` multiplies any depth. Holes (zero, negative, NaN, inf) are filled by the
   rule the training loaders use too (:mod:`pegg.data.holes`).
 - Pairs in a folder are matched by name: ``NAME.png`` (or ``.jpg``, ``.jpeg``, or
-  ``NAME_color`` / ``_colour`` / ``_rgb`` with those suffixes) with ``NAME_depth.tiff`` (or
-  ``.tif``, ``.npy``, ``.png``); a RealSense-style dump ``color.png`` + ``depth.png`` is the
-  frame named after its folder. :func:`explicit_pair` pairs a colour image with any depth file.
-  A depth-only network needs only the depth files, a colour-only one only the colour files.
+  ``NAME_color`` / ``_colour`` / ``_rgb``, or ``rgb_NAME`` / ``color_NAME``) with
+  ``NAME_depth`` or ``depth_NAME`` (``.tiff``, ``.tif``, ``.npy``, ``.png``); a RealSense or
+  GraspNet dump ``color.png`` + ``depth.png`` is the frame named after its folder; a folder
+  with ``color/`` (or ``colour/``, ``rgb/``) and ``depth/`` sub-folders pairs their files by
+  name. Masks (a word ``mask`` in the name: ``workspace_mask.png``, ``NAME_mask.png``) and
+  camera metadata (``meta.mat``, ``NAME_meta.mat``, ``meta/NAME.mat``, ``camera_info.yaml``,
+  ``intrinsics.json``, ``camera.json``) are never taken for images: they are recorded with
+  the frame they belong to (:class:`ImagePair`), a folder's own ones with each of its frames.
+  :func:`explicit_pair` pairs a colour image with any depth file. A depth-only network needs
+  only the depth files, a colour-only one only the colour files.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +42,7 @@ __all__ = [
     "apply_depth_holes",
     "fill_depth_holes",
     "find_pairs",
+    "is_mask_name",
     "read_colour",
     "read_depth_metres",
     "read_pair",
@@ -47,17 +55,25 @@ DEPTH_TAGS = ("depth",)
 """Names of depth files: ``depth.*`` or ``NAME_depth.*`` (any case)."""
 COLOUR_TAGS = ("color", "colour", "rgb")
 """Tags a colour image's name may carry: ``color.png``, ``NAME_rgb.png`` (any case)."""
+SHARED_MASKS = ("workspace_mask", "mask", "workspace-mask")
+"""Masks of every frame of their folder (GraspNet's ``workspace_mask.png``)."""
+META_STEMS = ("meta", "camera_info", "intrinsics", "camera", "camera_intrinsics")
+"""Camera metadata beside frames: GraspNet's ``meta.mat``, a ROS ``camera_info.yaml``, ..."""
+META_SUFFIXES = (".mat", ".json", ".yaml", ".yml")
 MAX_METRES = 20.0  # a float depth whose median is larger is not in metres
 
 
 @dataclass(frozen=True)
 class ImagePair:
     """One frame's files: ``name`` (the colour stem), ``rgb`` and ``depth`` paths (either
-    ``None`` when the modality does not use it)."""
+    ``None`` when the modality does not use it) and, where found beside them, its ``mask``
+    (nonzero = workspace) and its camera metadata ``meta`` (an intrinsics file)."""
 
     name: str
     rgb: Path | None
     depth: Path | None
+    mask: Path | None = None
+    meta: Path | None = None
 
 
 def read_colour(path: Path) -> np.ndarray:
@@ -158,39 +174,88 @@ def read_pair(
     return rgb, depth
 
 
-def _untagged(stem: str, tags: tuple[str, ...]) -> str | None:
-    """``stem`` without a trailing tag (``depth`` -> ``""``, ``a_Depth`` -> ``a``); ``None``
-    if it carries none of ``tags``."""
+def _base(stem: str, tags: tuple[str, ...]) -> str | None:
+    """``stem`` without a tag of ``tags`` as its whole, its suffix or its prefix (``depth`` ->
+    ``""``, ``a_Depth`` -> ``a``, ``rgb_0001`` -> ``0001``); ``None`` if it carries none."""
     low = stem.lower()
     for tag in tags:
         if low == tag:
             return ""
         if low.endswith("_" + tag):
             return stem[: -len(tag) - 1]
+        if low.startswith(tag + "_"):
+            return stem[len(tag) + 1 :]
     return None
+
+
+def is_mask_name(path: Path) -> bool:
+    """Whether ``path`` names a mask (a word ``mask``: ``workspace_mask.png``, ``a_mask.png``,
+    ``mask_0001.png``), which is never a colour or depth image."""
+    return "mask" in re.split(r"[_\-. ]+", path.stem.lower())
+
+
+def _is_meta_name(path: Path) -> bool:
+    if path.suffix.lower() not in META_SUFFIXES:
+        return False
+    low = path.stem.lower()
+    return any(low == m or low.endswith("_" + m) for m in META_STEMS)
+
+
+def _find(files: dict[str, Path], stems: list[str], suffixes: tuple[str, ...]) -> list[Path]:
+    """The files among ``files`` (lower-case name -> path) named a stem with a suffix."""
+    names = dict.fromkeys((t + s).lower() for t in stems for s in suffixes)
+    return [files[n] for n in names if n in files]
 
 
 def _partner(folder: Path, stems: list[str], suffixes: tuple[str, ...]) -> Path | None:
     """The one file of ``folder`` named a stem of ``stems`` with a suffix of ``suffixes``
     (any case)."""
-    names = {(t + s).lower() for t in stems for s in suffixes}
-    found = sorted(p for p in folder.iterdir() if p.name.lower() in names and p.is_file())
+    files = {p.name.lower(): p for p in folder.iterdir() if p.is_file()}
+    found = sorted(set(_find(files, stems, suffixes)))
     if len(found) > 1:
-        raise InputError(f"{folder}: {', '.join(p.name for p in found)} are all candidates")
+        raise InputError(
+            f"{folder}: {', '.join(p.name for p in found)} are all candidates for one frame; "
+            "keep one, or give the pair with --depth"
+        )
     return found[0] if found else None
 
 
 def _is_depth_name(path: Path) -> bool:
-    return path.suffix.lower() in DEPTH_SUFFIXES and _untagged(path.stem, DEPTH_TAGS) is not None
+    return (
+        path.suffix.lower() in DEPTH_SUFFIXES
+        and not is_mask_name(path)
+        and _base(path.stem, DEPTH_TAGS) is not None
+    )
 
 
-def _tagged(base: str, tag: str) -> str:
-    return f"{base}_{tag}" if base else tag
+def _tagged(base: str, tag: str) -> list[str]:
+    """The stems of a file tagged ``tag`` of frame ``base``: ``base_tag``, ``tag_base``, or
+    ``tag`` for the frame named after its folder."""
+    return [f"{base}_{tag}", f"{tag}_{base}"] if base else [tag]
 
 
 def _frame_name(path: Path, base: str) -> str:
     """A frame's name: its files' common stem, or their folder's name for ``color.png``."""
     return base or path.resolve().parent.name or "frame"
+
+
+def _beside(folder: Path, base: str) -> tuple[Path | None, Path | None]:
+    """The mask and the camera metadata of frame ``base`` in ``folder``: its own
+    (``base_mask.png``, ``mask_base.png``, ``base_meta.mat``, ``meta/base.mat``), else the
+    folder's (``workspace_mask.png``, ``mask.png``; ``meta.mat``, ``camera_info.yaml``,
+    ``intrinsics.json``, ``camera.json``)."""
+    files = {p.name.lower(): p for p in folder.iterdir() if p.is_file()}
+    masks: list[Path] = []
+    metas: list[Path] = []
+    if base:
+        masks = _find(files, [*_tagged(base, "mask"), f"{base}_workspace_mask"], COLOUR_SUFFIXES)
+        metas = _find(files, [s for m in META_STEMS for s in _tagged(base, m)], META_SUFFIXES)
+        sub = folder / "meta"
+        if not metas and sub.is_dir():
+            metas = _find({p.name.lower(): p for p in sub.iterdir()}, [base], META_SUFFIXES)
+    masks = masks or _find(files, list(SHARED_MASKS), COLOUR_SUFFIXES)
+    metas = metas or _find(files, list(META_STEMS), META_SUFFIXES)
+    return (masks[0] if masks else None), (metas[0] if metas else None)
 
 
 def explicit_pair(rgb: Path, depth: Path, modality: str) -> ImagePair:
@@ -203,55 +268,137 @@ def explicit_pair(rgb: Path, depth: Path, modality: str) -> ImagePair:
         raise InputError(f"{rgb}: not a colour image ({', '.join(COLOUR_SUFFIXES)})")
     if depth.suffix.lower() not in DEPTH_SUFFIXES:
         raise InputError(f"--depth {depth}: not a depth file ({', '.join(DEPTH_SUFFIXES)})")
-    base = _untagged(rgb.stem, COLOUR_TAGS)
+    base = _base(rgb.stem, COLOUR_TAGS)
     name = _frame_name(rgb, rgb.stem if base is None else base)
+    mask, meta = _beside(rgb.parent, rgb.stem if base is None else base)
     return ImagePair(
-        name, rgb if needs_rgb(modality) else None, depth if needs_depth(modality) else None
+        name,
+        rgb if needs_rgb(modality) else None,
+        depth if needs_depth(modality) else None,
+        mask,
+        meta,
+    )
+
+
+def _not_an_image(path: Path) -> InputError:
+    if is_mask_name(path):
+        return InputError(
+            f"{path}: a mask, not a colour or depth image; give it with --workspace-mask and "
+            "the colour image or folder as the input"
+        )
+    if _is_meta_name(path) or path.suffix.lower() in META_SUFFIXES:
+        return InputError(
+            f"{path}: camera metadata, not an image; give it with --intrinsics and the colour "
+            "image or folder as the input"
+        )
+    return InputError(
+        f"{path}: not a colour image ({', '.join(COLOUR_SUFFIXES)}) or a NAME{DEPTH_TAG} / "
+        f"depth_NAME depth file ({', '.join(DEPTH_SUFFIXES)})"
     )
 
 
 def _pair_of(path: Path, modality: str) -> ImagePair:
-    """The pair a colour or depth file belongs to."""
+    """The pair a colour or depth file belongs to, with the mask and metadata beside it."""
+    if is_mask_name(path) or _is_meta_name(path):
+        raise _not_an_image(path)
     if _is_depth_name(path):
-        base = _untagged(path.stem, DEPTH_TAGS) or ""
-        stems = [_tagged(base, t) for t in COLOUR_TAGS] + ([base] if base else [])
+        base = _base(path.stem, DEPTH_TAGS) or ""
+        stems = [s for t in COLOUR_TAGS for s in _tagged(base, t)] + ([base] if base else [])
         rgb = _partner(path.parent, stems, COLOUR_SUFFIXES) if needs_rgb(modality) else None
         depth: Path | None = path
-        wanted = f"{_tagged(base, 'color')}.png or {base or 'color'}.jpg"
+        colour = _tagged(base, "color")
+        wanted = f"{' or '.join(c + '.png' for c in colour)} (or .jpg, or {base or 'rgb'}.png)"
     elif path.suffix.lower() in COLOUR_SUFFIXES:
-        untagged = _untagged(path.stem, COLOUR_TAGS)
+        untagged = _base(path.stem, COLOUR_TAGS)
         base, rgb = path.stem if untagged is None else untagged, path
-        depth = (
-            _partner(path.parent, [_tagged(base, "depth")], DEPTH_SUFFIXES)
-            if needs_depth(modality)
-            else None
-        )
-        wanted = f"{_tagged(base, 'depth')}.tiff/.npy/.png"
+        stems = _tagged(base, "depth")
+        if untagged is not None and untagged != "":
+            stems.append(f"{path.stem}_depth")
+        depth = _partner(path.parent, stems, DEPTH_SUFFIXES) if needs_depth(modality) else None
+        wanted = f"{stems[0]}.tiff/.npy/.png"
     else:
-        raise InputError(
-            f"{path}: not a colour image ({', '.join(COLOUR_SUFFIXES)}) or a NAME{DEPTH_TAG} "
-            f"depth file ({', '.join(DEPTH_SUFFIXES)})"
-        )
+        raise _not_an_image(path)
     if needs_rgb(modality) and rgb is None:
-        raise InputError(f"{path}: no colour image {wanted} beside it (modality {modality})")
+        raise InputError(
+            f"{path}: no colour image {wanted} beside it (modality {modality}); rename the "
+            "colour image so, or give COLOUR --depth DEPTH"
+        )
     if needs_depth(modality) and depth is None:
         raise InputError(
-            f"{path}: no depth file {wanted} beside it (modality {modality}); or name it "
-            "with --depth"
+            f"{path}: no depth file {wanted} beside it (modality {modality}); rename the depth "
+            "file so, or give it with --depth FILE"
         )
+    mask, meta = _beside(path.parent, base)
     return ImagePair(
         _frame_name(path, base),
         rgb if needs_rgb(modality) else None,
         depth if needs_depth(modality) else None,
+        mask,
+        meta,
     )
 
 
 def _leads(path: Path, modality: str) -> bool:
     """Whether ``path`` names a frame in a folder: its colour image, or for a depth-only
-    network its depth file."""
+    network its depth file; masks and metadata never do."""
+    if is_mask_name(path):
+        return False
     if needs_rgb(modality):
         return path.suffix.lower() in COLOUR_SUFFIXES and not _is_depth_name(path)
     return _is_depth_name(path)
+
+
+def _sub_folder(folder: Path, names: tuple[str, ...]) -> Path | None:
+    found = [p for p in folder.iterdir() if p.is_dir() and p.name.lower() in names]
+    return found[0] if len(found) == 1 else None
+
+
+def _sub_folder_pairs(folder: Path, modality: str) -> list[ImagePair] | None:
+    """The frames of ``folder/color`` (or ``colour``, ``rgb``) and ``folder/depth`` paired by
+    stem (``color/0001.png`` with ``depth/0001.png``), with ``meta/0001.mat`` and the folder's
+    mask; ``None`` without such sub-folders."""
+    colour_dir, depth_dir = _sub_folder(folder, COLOUR_TAGS), _sub_folder(folder, DEPTH_TAGS)
+    if depth_dir is None or (colour_dir is None and needs_rgb(modality)):
+        return None
+    depths = {p.stem: p for p in sorted(depth_dir.iterdir()) if p.suffix.lower() in DEPTH_SUFFIXES}
+    colours = {}
+    if colour_dir is not None:
+        colours = {
+            p.stem: p for p in sorted(colour_dir.iterdir()) if p.suffix.lower() in COLOUR_SUFFIXES
+        }
+    lead = colours if needs_rgb(modality) else depths
+    pairs = []
+    for stem in sorted(lead):
+        if needs_depth(modality) and stem not in depths:
+            raise InputError(
+                f"{lead[stem]}: no depth file {depth_dir / stem}.tiff/.npy/.png; sub-folders "
+                f"{colour_dir.name if colour_dir else 'color'}/ and {depth_dir.name}/ pair files "
+                "by name"
+            )
+        if needs_rgb(modality) and stem not in colours:
+            raise InputError(f"{lead[stem]}: no colour image {stem}.png in {colour_dir}")
+        mask, meta = _beside(folder, stem)
+        pairs.append(
+            ImagePair(
+                stem,
+                colours.get(stem) if needs_rgb(modality) else None,
+                depths.get(stem) if needs_depth(modality) else None,
+                mask,
+                meta,
+            )
+        )
+    return pairs
+
+
+def _no_frames(folder: Path, modality: str) -> InputError:
+    files = sorted(p.name for p in folder.iterdir())
+    seen = ", ".join(files[:6]) + (" ..." if len(files) > 6 else "") if files else "nothing"
+    want = "depth files" if not needs_rgb(modality) else "colour images"
+    return InputError(
+        f"{folder}: no {want} for modality {modality} in this folder (it holds {seen}); name "
+        "frames NAME.png + NAME_depth.png, color.png + depth.png or rgb_N.png + depth_N.png, "
+        "or put them in color/ and depth/ sub-folders"
+    )
 
 
 def find_pairs(inputs: list[Path], modality: str) -> list[ImagePair]:
@@ -262,9 +409,13 @@ def find_pairs(inputs: list[Path], modality: str) -> list[ImagePair]:
         if item.is_dir():
             files = sorted(p for p in item.iterdir() if p.is_file())
             lead = [p for p in files if _leads(p, modality)]
-            if not lead:
-                raise InputError(f"{item}: no images for modality {modality} in this folder")
-            found = [_pair_of(p, modality) for p in lead]
+            if lead:
+                found = [_pair_of(p, modality) for p in lead]
+            else:
+                sub = _sub_folder_pairs(item, modality)
+                if not sub:
+                    raise _no_frames(item, modality)
+                found = sub
         elif item.is_file():
             found = [_pair_of(item, modality)]
         else:
