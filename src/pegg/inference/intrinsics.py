@@ -182,7 +182,7 @@ def _from_mapping(data: Mapping[str, Any], path: Path, where: str) -> Intrinsics
     for key in MATRIX_KEYS:
         if key in data:
             matrix = _matrix(data[key], key, where)
-            ros = key in ("K", "k") or "camera_name" in data or "image_width" in data
+            ros = key in ("K", "k") or "camera_name" in data or "distortion_model" in data
             format = FORMATS[3] if ros else FORMATS[2]
             return _from_matrix(matrix, size, path, format, where)
     if all(k in data for k in ("fx", "fy", "ppx", "ppy")):
