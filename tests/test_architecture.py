@@ -1,8 +1,8 @@
 """The dependency rule: a stage of the package never imports a later one.
 
-base -> data -> models -> metric -> training -> inference -> control -> sim -> cli. Imports are
-read from the source with ``ast`` (module level and inside functions alike), so a lazy import
-that would break the rule at run time breaks it here too.
+base -> data -> models -> metric -> training -> inference -> control -> deployment -> sim ->
+cli. Imports are read from the source with ``ast`` (module level and inside functions alike),
+so a lazy import that would break the rule at run time breaks it here too.
 
 One exemption, and only one: a ``__main__`` module that is a pure shim (a docstring,
 ``import sys``, ``from pegg.cli.<command> import main`` and ``sys.exit(main())``, nothing else)
@@ -46,6 +46,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
     ("training", ("pegg.training", "pegg.sweeps", "pegg.conf")),
     ("inference", ("pegg.inference", "pegg.evaluation", "pegg.transfer")),
     ("control", ("pegg.control",)),
+    ("deployment", ("pegg.sources", "pegg.outputs", "pegg.streaming", "pegg.ros")),
     ("sim", ("pegg.sim",)),
     ("cli", ("pegg.cli",)),
 ]

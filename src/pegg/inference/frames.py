@@ -52,7 +52,7 @@ def image_camera(intrinsics: Intrinsics, shape: tuple[int, ...], image: Path) ->
     stated = (intrinsics.values.get("height", height), intrinsics.values.get("width", width))
     if tuple(int(v) for v in stated) != (height, width):
         raise IntrinsicsError(
-            f"--intrinsics {intrinsics.describe()}: describe a {int(stated[1])}x{int(stated[0])} "
+            f"{intrinsics.describe()}: describe a {int(stated[1])}x{int(stated[0])} "
             f"image but {image} is {width}x{height}; give the intrinsics of this resolution"
         )
     values = {k: float(intrinsics.values[k]) for k in FOCAL_AND_CENTRE}
@@ -60,19 +60,20 @@ def image_camera(intrinsics: Intrinsics, shape: tuple[int, ...], image: Path) ->
     try:
         return check_intrinsics(camera, (height, width))
     except IntrinsicsError as error:
-        raise IntrinsicsError(f"--intrinsics {intrinsics.source}: {error} ({image})") from None
+        where = intrinsics.origin or f"--intrinsics {intrinsics.source}"
+        raise IntrinsicsError(f"{where}: {error} ({image})") from None
 
 
 def frame_depth_scale(depth_scale: float | None, intrinsics: Intrinsics | None) -> float | None:
     """The depth scale of a frame: the user's ``depth_scale``, else the one the intrinsics
     file states (GraspNet's ``factor_depth``); both given and different is an
     :class:`IntrinsicsError`."""
-    stated = None if intrinsics is None else intrinsics.depth_scale
-    if stated is None:
+    if intrinsics is None or intrinsics.depth_scale is None:
         return depth_scale
+    stated = intrinsics.depth_scale
     if depth_scale is not None and not np.isclose(depth_scale, stated, rtol=1e-6):
         raise IntrinsicsError(
-            f"--depth-scale {depth_scale:g} but --intrinsics {intrinsics.describe()} states "
+            f"--depth-scale {depth_scale:g} but {intrinsics.describe()} states "
             f"{stated:g} metres per depth unit; give one of them"
         )
     return stated

@@ -71,10 +71,12 @@ class Intrinsics:
     source: Path
     format: str = FORMATS[0]
     depth_scale: float | None = None
+    origin: str | None = None
 
     def describe(self) -> str:
-        """``FILE (FORMAT)`` for messages."""
-        return f"{self.source} ({self.format})"
+        """Where the intrinsics came from, for messages: ``--intrinsics FILE (FORMAT)``, or
+        ``origin`` (e.g. a bag's CameraInfo topic) where they came from no file."""
+        return self.origin or f"--intrinsics {self.source} ({self.format})"
 
 
 def _refuse(where: str, message: str) -> IntrinsicsError:
@@ -97,6 +99,7 @@ def intrinsics_from_values(
     format: str,
     where: str | None = None,
     depth_scale: float | None = None,
+    origin: str | None = None,
 ) -> Intrinsics:
     """Checked :class:`Intrinsics` of ``fx, fy, cx, cy`` (and optional ``width``, ``height``)
     in ``values``; ``where`` names the origin in messages (default ``--intrinsics SOURCE``)."""
@@ -117,7 +120,7 @@ def intrinsics_from_values(
             if size != int(size) or size < 1:
                 raise _refuse(where, f"{key} is {size:g}; expected a whole number of pixels >= 1")
             checked[key] = int(size)
-    return Intrinsics(checked, source, format, depth_scale)
+    return Intrinsics(checked, source, format, depth_scale, origin)
 
 
 def _size(data: Mapping[str, Any]) -> dict[str, Any]:
@@ -292,4 +295,4 @@ def intrinsics_from_message(message: Any, where: str = "CameraInfo") -> Intrinsi
         )
     matrix = _matrix(values, matrix_field, where)
     size = {"width": int(message.width), "height": int(message.height)}
-    return _from_matrix(matrix, size, Path(where), "ROS CameraInfo message", where)
+    return _from_matrix(matrix, size, Path(where), "ROS CameraInfo message", where, origin=where)

@@ -44,7 +44,17 @@ from pegg.inference.shortfall import border_share, peak_census, shortfall_line
 from pegg.inference.tiling import check_region
 from pegg.viz import save_png
 
-__all__ = ["DETECT_MANY", "PredictionRequest", "PredictionSummary", "frame_record", "predict_files"]
+__all__ = [
+    "DETECT_MANY",
+    "FrameSearch",
+    "PredictionRequest",
+    "PredictionSummary",
+    "frame_record",
+    "predict_files",
+    "read_workspace_mask",
+    "request_predictor",
+    "write_frame",
+]
 
 DETECT_MANY = 100  # peaks considered before max_opening keeps the top_k that fit
 UNITS = (
@@ -141,7 +151,8 @@ class PredictionSummary:
     notes: list[str] = field(default_factory=list)
 
 
-def _predictor(request: PredictionRequest) -> GraspPredictor:
+def request_predictor(request: PredictionRequest) -> GraspPredictor:
+    """The predictor ``request`` asks for (its network, runtime and detection settings)."""
     return GraspPredictor(
         request.model,
         backend=request.backend,
@@ -180,7 +191,7 @@ def read_workspace_mask(path: Path) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class _Search:
+class FrameSearch:
     """The frames' shared settings, read once: the intrinsics and the region to search."""
 
     intrinsics: Intrinsics | None
@@ -188,7 +199,7 @@ class _Search:
     mask: np.ndarray | None
 
 
-def _check_frame(frame: Frame, search: _Search) -> None:
+def _check_frame(frame: Frame, search: FrameSearch) -> None:
     """Refuse a frame the metric path cannot take before anything is written."""
     if frame.camera is None or frame.depth is None:
         return
@@ -291,7 +302,7 @@ def _shortfall(
 
 
 def _predict_frame(
-    frame: Frame, predictor: GraspPredictor, request: PredictionRequest, search: _Search
+    frame: Frame, predictor: GraspPredictor, request: PredictionRequest, search: FrameSearch
 ) -> Prediction | MetricPrediction:
     if frame.camera is None:
         with warnings.catch_warnings():
@@ -317,15 +328,16 @@ def _jaws(request: PredictionRequest) -> bool | JawCheck:
     return JawCheck(max_opening_m=limit.value) if limit is not None and limit.metric else True
 
 
-def _write_frame(
+def write_frame(
     staging: Path,
     frame: Frame,
     predictor: GraspPredictor,
     request: PredictionRequest,
-    search: _Search,
+    search: FrameSearch,
     note: Callable[[str], None],
-) -> list[dict[str, Any]]:
-    """Predict ``frame``, write its JSON and picture into ``staging``; its kept records."""
+) -> tuple[list[dict[str, Any]], Prediction | MetricPrediction]:
+    """Predict ``frame``, write its JSON and picture into ``staging``; its kept records and
+    the prediction."""
     result = _predict_frame(frame, predictor, request, search)
     if isinstance(result, MetricPrediction):
         found = result.records()
@@ -351,7 +363,7 @@ def _write_frame(
     assert background is not None
     picture = prediction_picture(background, rows, tiles, search.roi, search.mask, legend)
     save_png(picture, staging / f"{frame.pair.name}.png")
-    return rows
+    return rows, result
 
 
 def _write_csv(path: Path, table: list[dict[str, Any]]) -> None:
@@ -361,10 +373,10 @@ def _write_csv(path: Path, table: list[dict[str, Any]]) -> None:
         writer.writerows(table)
 
 
-def _search(request: PredictionRequest) -> _Search:
+def _search(request: PredictionRequest) -> FrameSearch:
     intrinsics = read_intrinsics(request.intrinsics) if request.intrinsics else None
     mask = read_workspace_mask(request.workspace_mask) if request.workspace_mask else None
-    return _Search(intrinsics, request.roi, mask)
+    return FrameSearch(intrinsics, request.roi, mask)
 
 
 def predict_files(request: PredictionRequest, progress: bool = True) -> PredictionSummary:
@@ -372,7 +384,7 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
     input is an ``InputError`` (or another ``pegg.errors.UserError``) before anything is
     written."""
     request.check()
-    predictor = _predictor(request)
+    predictor = request_predictor(request)
     search = _search(request)
     if search.intrinsics is not None and predictor.scale is None:
         raise InputError(
@@ -392,7 +404,7 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
     with staged_folder(request.out, [*outputs, "grasps.csv"], request.force) as staging:
         for pair in tqdm(pairs, desc="predicting", unit="image", disable=not progress):
             frame = read_frame(pair, request.depth_scale, search.intrinsics)
-            rows = _write_frame(staging, frame, predictor, request, search, summary.notes.append)
+            rows, _ = write_frame(staging, frame, predictor, request, search, summary.notes.append)
             table += [
                 {"image": pair.name, **{k: r.get(k, "") for k in CSV_FIELDS[1:]}} for r in rows
             ]

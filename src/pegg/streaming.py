@@ -1,0 +1,158 @@
+"""Grasps on a stream of frames (a bag, a live camera, files), written as each frame arrives.
+
+:func:`predict_stream` runs the predictor of a :class:`~pegg.inference.predictions.
+PredictionRequest` on every :class:`~pegg.sources.frame.CameraFrame` of a source and writes
+into the output folder, frame by frame: ``NAME.json`` and ``NAME.png`` (as ``pegg-predict``
+writes them for files: :func:`~pegg.inference.predictions.write_frame`), with ``graspnet``
+``NAME.npy`` (graspnetAPI's ``GraspGroup`` array, :mod:`pegg.outputs`); at the end (also
+after Ctrl-C or an error) ``grasps.csv`` and, with ``poses``, ``poses.json`` (every grasp's
+``PoseStamped``-shaped pose in the camera's ``frame_id``, with the frame's name and stamp).
+A stream is not staged: a live camera has no end to wait for, so what was written stays.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from pegg.inference.errors import InputError
+from pegg.inference.grasp_records import CSV_FIELDS
+from pegg.inference.metric import MetricPrediction
+from pegg.inference.predictions import (
+    FrameSearch,
+    PredictionRequest,
+    PredictionSummary,
+    read_workspace_mask,
+    request_predictor,
+    write_frame,
+)
+from pegg.inference.predictor import GraspPredictor
+from pegg.outputs import APPROACHES, grasp_poses, graspnet_array, pose_messages, save_graspnet
+from pegg.sources.frame import CameraFrame
+
+__all__ = ["STREAM_FORMATS", "StreamSummary", "predict_stream", "stream_outputs"]
+
+STREAM_FORMATS = ("graspnet", "poses")
+"""Outputs besides each frame's JSON and picture and ``grasps.csv``."""
+
+
+@dataclass
+class StreamSummary(PredictionSummary):
+    """:class:`PredictionSummary` of a stream, with its ``seconds`` of wall time (frames per
+    second: ``frames / seconds``)."""
+
+    seconds: float = 0.0
+
+
+def _out_folder(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file; give a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise InputError(f"--out {out}: not empty; give a new folder or --force")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError(f"--out {out}: cannot create it ({error.strerror})") from None
+
+
+def stream_outputs(
+    frame: CameraFrame,
+    rows: list[dict[str, Any]],
+    result: Any,
+    formats: tuple[str, ...],
+    approach: str,
+) -> tuple[np.ndarray | None, list[dict[str, Any]]]:
+    """A frame's graspnetAPI array (with ``graspnet``) and pose dicts (with ``poses``), in
+    the camera frame; the approach is the optical axis or (``normal``) the table's normal."""
+    if not formats or frame.camera is None or frame.depth is None:
+        return None, []
+    normal = None
+    if approach == "normal" and isinstance(result, MetricPrediction):
+        normal = np.asarray(result.plane.normal, dtype=np.float64)
+    poses = grasp_poses(rows, frame.camera, normal)
+    array = graspnet_array(rows, poses) if "graspnet" in formats else None
+    messages = pose_messages(rows, poses, frame.frame_id, frame.stamp_ns)
+    return array, [{"image": frame.name, **m} for m in messages] if "poses" in formats else []
+
+
+def _check_settings(formats: tuple[str, ...], approach: str) -> None:
+    unknown = [f for f in formats if f not in STREAM_FORMATS]
+    if unknown:
+        raise InputError(f"--format {unknown[0]}: expected one of {', '.join(STREAM_FORMATS)}")
+    if approach not in APPROACHES:
+        raise InputError(f"--approach {approach}: expected one of {', '.join(APPROACHES)}")
+
+
+def _check_frame(frame: CameraFrame, formats: tuple[str, ...], predictor: GraspPredictor) -> None:
+    if frame.camera is None and formats:
+        raise InputError(
+            f"{frame.name}: --format {formats[0]} needs the camera's intrinsics (a CameraInfo "
+            "topic, the device, or --intrinsics FILE)"
+        )
+    if frame.camera is not None and predictor.scale is None:
+        raise InputError(
+            f"{predictor.source}: records no training scale (metres per input pixel), which "
+            "metric-scale prediction needs; give --scale M_PER_PX"
+        )
+
+
+def predict_stream(
+    source: Iterable[CameraFrame],
+    request: PredictionRequest,
+    formats: tuple[str, ...] = (),
+    approach: str = "camera",
+    progress: bool = True,
+    total: int | None = None,
+    predictor: GraspPredictor | None = None,
+) -> StreamSummary:
+    """Predict and write every frame of ``source`` (module docstring) with the settings of
+    ``request`` (its ``inputs``, ``depth`` and ``intrinsics`` are the source's business and
+    unused); ``formats``: of :data:`STREAM_FORMATS`; ``total``: the number of frames for the
+    progress bar, where known; ``predictor``: one already built for ``request``."""
+    _check_settings(formats, approach)
+    request = replace(request, inputs=(), depth=())
+    # the source gives each frame its camera: check the settings as if intrinsics were given
+    replace(request, intrinsics=request.intrinsics or Path("the source's camera")).check()
+    predictor = predictor or request_predictor(request)
+    _out_folder(request.out, request.force)
+    shared_mask = read_workspace_mask(request.workspace_mask) if request.workspace_mask else None
+    summary = StreamSummary(request.out, 0, 0)
+    table: list[dict[str, Any]] = []
+    poses: list[dict[str, Any]] = []
+    start = time.perf_counter()
+    frames = tqdm(source, total=total, desc="predicting", unit="frame", disable=not progress)
+    try:
+        for frame in frames:
+            _check_frame(frame, formats, predictor)
+            mask = shared_mask if shared_mask is not None else frame.mask
+            search = FrameSearch(None, request.roi, mask if frame.camera is not None else None)
+            as_frame = frame.as_frame()
+            rows, result = write_frame(
+                request.out, as_frame, predictor, request, search, summary.notes.append
+            )
+            array, messages = stream_outputs(frame, rows, result, formats, approach)
+            if array is not None:
+                save_graspnet(request.out / f"{frame.name}.npy", array)
+            poses += messages
+            table += [
+                {"image": frame.name, **{k: r.get(k, "") for k in CSV_FIELDS[1:]}} for r in rows
+            ]
+            summary.frames += 1
+    finally:
+        summary.seconds = time.perf_counter() - start
+        summary.grasps = len(table)
+        with open(request.out / "grasps.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+            writer.writeheader()
+            writer.writerows(table)
+        if "poses" in formats:
+            (request.out / "poses.json").write_text(json.dumps(poses, indent=1) + "\n")
+    return summary
