@@ -84,3 +84,32 @@ def compressed_depth(types, depth_mm: np.ndarray, stamp_ns: int = 0):
     return types["sensor_msgs/msg/CompressedImage"](
         header=header(types, stamp_ns), format="16UC1; compressedDepth png", data=payload
     )
+
+
+def typestore(ros: int):
+    """rosbags' type store of ROS 1 Noetic (``ros=1``) or ROS 2 Humble (``ros=2``)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS1_NOETIC if ros == 1 else Stores.ROS2_HUMBLE)
+
+
+def write_bag(path, ros: int, messages) -> None:
+    """A ROS 1 ``.bag`` (``ros=1``) or ROS 2 bag folder of ``messages``: ``(topic, msgtype,
+    stamp_ns, message)`` in order, written with rosbags' writers."""
+    store = typestore(ros)
+    if ros == 1:
+        from rosbags.rosbag1 import Writer as Writer1
+
+        writer = Writer1(path)
+        serialise = store.serialize_ros1
+    else:
+        from rosbags.rosbag2 import Writer as Writer2
+
+        writer = Writer2(path, version=9)
+        serialise = store.serialize_cdr
+    connections = {}
+    with writer:
+        for topic, msgtype, stamp, message in messages:
+            if topic not in connections:
+                connections[topic] = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(connections[topic], stamp, serialise(message, msgtype))

@@ -7,17 +7,28 @@ Examples::
         --intrinsics intrinsics.json --top-k 5 --max-opening 8cm --out predictions
 
 Each ``INPUT`` is a colour image, a depth file or a folder of them; pairs are matched by name
-(``NAME.png`` / ``.jpg`` with ``NAME_depth.tiff`` / ``.tif`` / ``.npy`` / ``.png``, and a
-RealSense-style ``color.png`` with ``depth.png``; see :mod:`pegg.inference.images` for the
-units), or given with one ``--depth FILE`` per colour image. With ``--intrinsics`` (a JSON with
-``fx``, ``fy``, ``cx``, ``cy`` in pixels of these images and optionally ``width``, ``height``,
-e.g. the synthetic data's ``camera.json``) the frame is resampled to the network's training
-scale and searched in tiles (``--roi x,y,w,h``, ``--workspace-mask FILE`` limit the search),
-and grasps get their camera-frame position and opening in metres; without, the largest centred
-square is used and a warning says what is lost. Writes into ``--out``: ``NAME.json`` (the
-grasps, best first, and how they were found), ``NAME.png`` (the grasps with their ranks, the
-tiles and region, a legend) per frame and ``grasps.csv`` (every grasp of every frame). The work
-is :func:`pegg.inference.predictions.predict_files`.
+(``NAME.png`` with ``NAME_depth.png``, ``rgb_N.png`` with ``depth_N.png``, ``color.png`` with
+``depth.png``, ``color/`` and ``depth/`` sub-folders; masks and metadata beside them are not
+taken for images; see :mod:`pegg.inference.images` for the units), or given with one
+``--depth FILE`` per colour image. With ``--intrinsics`` (any format of
+:mod:`pegg.inference.intrinsics`: ``fx fy cx cy`` JSON, a 3x3 ``K``, RealSense's, a ROS
+``camera_info.yaml``, Open3D's, GraspNet's ``meta.mat``) the frame is resampled to the
+network's training scale and searched in tiles (``--roi x,y,w,h``, ``--workspace-mask FILE``
+limit the search), and grasps get their camera-frame position and opening in metres; without,
+the largest centred square is used and a warning says what is lost. Writes into ``--out``:
+``NAME.json`` (the grasps, best first, and how they were found), ``NAME.png`` (the grasps
+with their ranks, the tiles and region, a legend) per frame and ``grasps.csv`` (every grasp of
+every frame), all at once after every input was checked
+(:func:`pegg.inference.predictions.predict_files`).
+
+Camera sources are streamed instead, each frame written as it is done
+(:func:`pegg.streaming.predict_stream`): ``--bag FILE`` (a ROS 1 or ROS 2 bag; ``--colour-topic``,
+``--depth-topic``, ``--info-topic`` where the bag has several), ``--realsense`` (a live camera),
+and files given with ``--format graspnet`` (graspnetAPI's ``NAME.npy``) or ``--format poses``
+(``poses.json``: ``PoseStamped``-shaped camera-frame grasp poses)::
+
+    pegg-predict pretrained:real_pegg_rgbd --bag run.bag --format poses --backend openvino \
+        --top-k 5 --max-opening 8cm --out grasps
 """
 
 from __future__ import annotations
@@ -25,8 +36,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from pegg.errors import one_line_errors
+from pegg.inference.errors import InputError
 from pegg.inference.grasp_records import MaxOpening, parse_max_opening
 from pegg.inference.metric import DEPTH_INPUTS
 from pegg.inference.predictions import PredictionRequest, predict_files
@@ -61,7 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Detect grasps on your own RGB-D images (JSON, CSV and a picture each).",
     )
     parser.add_argument("model", help="a GraspModule checkpoint or an exported model (pegg-export)")
-    parser.add_argument("inputs", nargs="+", type=Path, help="colour/depth files or folders")
+    parser.add_argument(
+        "inputs", nargs="*", type=Path, help="colour/depth files or folders (or a source below)"
+    )
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     parser.add_argument(
         "--depth-scale",
@@ -132,9 +147,123 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--precision", choices=PRECISIONS, default=None)
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=None, help="CPU threads of the runtime")
+    source = parser.add_argument_group("camera sources (instead of INPUT files; streamed)")
+    source.add_argument("--bag", type=Path, help="a ROS 1 .bag file or ROS 2 bag folder")
+    source.add_argument("--colour-topic", help="the bag's colour Image/CompressedImage topic")
+    source.add_argument("--depth-topic", help="the bag's depth topic, registered to colour")
+    source.add_argument("--info-topic", help="the colour camera's CameraInfo topic")
+    source.add_argument(
+        "--sync-tolerance",
+        type=float,
+        default=0.02,
+        help="largest colour-depth time difference of a frame, seconds (default 0.02)",
+    )
+    source.add_argument(
+        "--realsense", action="store_true", help="a live RealSense camera (pyrealsense2)"
+    )
+    source.add_argument(
+        "--realsense-size",
+        default="640x480",
+        help="the RealSense streams' WIDTHxHEIGHT (default 640x480)",
+    )
+    source.add_argument("--frames", type=int, default=None, help="stop after N frames")
+    parser.add_argument(
+        "--format",
+        dest="formats",
+        action="append",
+        choices=("graspnet", "poses"),
+        default=[],
+        help="also write graspnetAPI arrays (NAME.npy) and/or PoseStamped-shaped poses "
+        "(poses.json); streams the frames (repeatable)",
+    )
+    parser.add_argument(
+        "--approach",
+        choices=("camera", "normal"),
+        default="camera",
+        help="poses' approach axis: the camera's optical axis or the table's normal",
+    )
     parser.add_argument("--force", action="store_true", help="replace existing outputs")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputError(f"--realsense-size {text}: expected WIDTHxHEIGHT, e.g. 640x480") from None
+    return width, height
+
+
+def _stream(settings: dict, progress: bool) -> int:
+    """``pegg-predict`` on a bag, a RealSense or files with extra formats (module docstring)."""
+    from pegg.inference.frames import read_intrinsics
+    from pegg.inference.predictions import request_predictor
+    from pegg.streaming import predict_stream
+
+    source_keys = ("bag", "colour_topic", "depth_topic", "info_topic", "sync_tolerance")
+    options = {k: settings.pop(k) for k in (*source_keys, "realsense", "realsense_size")}
+    formats, approach = tuple(dict.fromkeys(settings.pop("formats"))), settings.pop("approach")
+    frames = settings.pop("frames")
+    if frames is not None and frames < 1:
+        raise InputError(f"--frames {frames}: expected at least 1")
+    request = PredictionRequest(**settings)
+    if options["bag"] is not None and options["realsense"]:
+        raise InputError("--bag and --realsense: give one source")
+    if (options["bag"] is not None or options["realsense"]) and request.inputs:
+        raise InputError("INPUT files and --bag/--realsense: give one source")
+    intrinsics = read_intrinsics(request.intrinsics) if request.intrinsics else None
+    predictor = request_predictor(request)
+    if options["bag"] is not None:
+        from pegg.sources.bag import BagSource
+
+        source: Any = BagSource(
+            options["bag"],
+            options["colour_topic"],
+            options["depth_topic"],
+            options["info_topic"],
+            intrinsics,
+            request.depth_scale,
+            options["sync_tolerance"],
+            frames,
+        )
+    elif options["realsense"]:
+        from pegg.sources.realsense import open_realsense
+
+        width, height = _size(options["realsense_size"])
+        source = open_realsense(width, height, max_frames=frames)
+    else:
+        from pegg.sources.folder import FolderSource
+
+        if not request.inputs:
+            raise InputError("no INPUT: give colour/depth files or folders, --bag or --realsense")
+        source = FolderSource(
+            request.inputs, predictor.modality, request.depth_scale, intrinsics, request.depth
+        )
+    total = source.count if frames is None or source.count is None else min(frames, source.count)
+    try:
+        summary = predict_stream(
+            source, request, formats, approach, progress, total, predictor=predictor
+        )
+    finally:
+        if options["realsense"]:
+            source.stop()
+    for note in summary.notes:
+        print(f"pegg: {note}", file=sys.stderr)
+    if getattr(source, "skipped", 0):
+        print(
+            f"pegg: note: {source.skipped} colour image(s) had no depth within "
+            f"--sync-tolerance {options['sync_tolerance']:g} s and were skipped",
+            file=sys.stderr,
+        )
+    rate = summary.frames / summary.seconds if summary.seconds > 0 else float("nan")
+    written = ", ".join(["NAME.json", "NAME.png", *(["NAME.npy"] if "graspnet" in formats else [])])
+    extra = ", poses.json" if "poses" in formats else ""
+    print(
+        f"{summary.frames} frame(s), {summary.grasps} grasp(s) in {summary.seconds:.1f} s "
+        f"({rate:.1f} frames/s) -> {summary.out} ({written}, grasps.csv{extra})"
+    )
+    return 0
 
 
 @one_line_errors
@@ -142,6 +271,15 @@ def main(argv: list[str] | None = None) -> int:
     """Bad input ends with one line naming the file or flag, ``pegg: <kind>: ...``, status 2."""
     settings = vars(build_parser().parse_args(argv))
     quiet = settings.pop("quiet")
+    streamed = settings["bag"] is not None or settings["realsense"] or settings["formats"]
+    if streamed:
+        return _stream(settings, progress=not quiet)
+    for key in ("bag", "colour_topic", "depth_topic", "info_topic", "sync_tolerance"):
+        settings.pop(key)
+    for key in ("realsense", "realsense_size", "formats", "approach", "frames"):
+        settings.pop(key)
+    if not settings["inputs"]:
+        raise InputError("no INPUT: give colour/depth files or folders, --bag or --realsense")
     summary = predict_files(PredictionRequest(**settings), progress=not quiet)
     for note in summary.notes:
         print(f"pegg: {note}", file=sys.stderr)

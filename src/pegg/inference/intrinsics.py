@@ -27,7 +27,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -257,9 +257,14 @@ def read_intrinsics(path: Path, where: str | None = None) -> Intrinsics:
     other keys are ignored). Anything else (unreadable, binary, in none of the formats, a
     boolean or non-finite number, a focal length below 1 px) is one
     :class:`~pegg.inference.errors.IntrinsicsError` naming the file and the field; ``where``
-    names the file in messages (default ``--intrinsics PATH``)."""
+    names the file in messages (default ``--intrinsics PATH``; e.g. a file found beside the
+    frames), then in :meth:`Intrinsics.describe`."""
     path = Path(path)
-    where = where or f"--intrinsics {path}"
+    found = _read_file(path, where or f"--intrinsics {path}")
+    return found if where is None else replace(found, origin=f"{where} ({found.format})")
+
+
+def _read_file(path: Path, where: str) -> Intrinsics:
     try:
         if path.stat().st_size > MAX_INTRINSICS_BYTES:
             raise _refuse(where, f"{path.stat().st_size} bytes; an intrinsics file is a few kB")
