@@ -94,7 +94,7 @@ class GraspAdapter:
             model,
             backend=backend,
             threads=threads,
-            k=DETECT_MANY if max_opening is not None else top_k,
+            k=top_k,
             threshold=threshold,
         )
         return cls(predictor, top_k, max_opening, **kw)
@@ -115,7 +115,8 @@ class GraspAdapter:
                 f"{rgb.shape[1]}x{rgb.shape[0]}; subscribe to the depth aligned to colour"
             )
         camera = image_camera(self.intrinsics, rgb.shape, Path("colour image"))
-        result = self.predictor.predict(rgb, metres, intrinsics=camera, jaws=self.jaws)
+        k = DETECT_MANY if self.max_opening is not None else self.top_k  # room to skip wide ones
+        result = self.predictor.predict(rgb, metres, k=k, intrinsics=camera, jaws=self.jaws)
         records = keep_fitting(result.records(), self.max_opening, self.top_k)
         normal = np.asarray(result.plane.normal) if self.approach == "normal" else None
         poses = grasp_poses(records, camera, normal)
