@@ -3,7 +3,8 @@
 :func:`predict_stream` runs the predictor of a :class:`~pegg.inference.predictions.
 PredictionRequest` on every :class:`~pegg.sources.frame.CameraFrame` of a source and writes
 into the output folder, frame by frame: ``NAME.json`` and ``NAME.png`` (as ``pegg-predict``
-writes them for files: :func:`~pegg.inference.predictions.write_frame`), with ``graspnet``
+writes them for files: :func:`~pegg.inference.predictions.write_frame`; the picture is
+optional), with ``graspnet``
 ``NAME.npy`` (graspnetAPI's ``GraspGroup`` array, :mod:`pegg.outputs`); at the end (also
 after Ctrl-C or an error) ``grasps.csv`` and, with ``poses``, ``poses.json`` (every grasp's
 ``PoseStamped``-shaped pose in the camera's ``frame_id``, with the frame's name and stamp).
@@ -112,11 +113,14 @@ def predict_stream(
     progress: bool = True,
     total: int | None = None,
     predictor: GraspPredictor | None = None,
+    pictures: bool = True,
 ) -> StreamSummary:
     """Predict and write every frame of ``source`` (module docstring) with the settings of
     ``request`` (its ``inputs``, ``depth`` and ``intrinsics`` are the source's business and
     unused); ``formats``: of :data:`STREAM_FORMATS`; ``total``: the number of frames for the
-    progress bar, where known; ``predictor``: one already built for ``request``."""
+    progress bar, where known; ``predictor``: one already built for ``request``;
+    ``pictures``: write each frame's picture. Why a frame gave fewer than ``top_k`` grasps is
+    worked out for the first such frame only (a note), the others are counted."""
     _check_settings(formats, approach)
     request = replace(request, inputs=(), depth=())
     # the source gives each frame its camera: check the settings as if intrinsics were given
@@ -127,6 +131,7 @@ def predict_stream(
     summary = StreamSummary(request.out, 0, 0)
     table: list[dict[str, Any]] = []
     poses: list[dict[str, Any]] = []
+    short = 0
     start = time.perf_counter()
     frames = tqdm(source, total=total, desc="predicting", unit="frame", disable=not progress)
     try:
@@ -135,9 +140,11 @@ def predict_stream(
             mask = shared_mask if shared_mask is not None else frame.mask
             search = FrameSearch(None, request.roi, mask if frame.camera is not None else None)
             as_frame = frame.as_frame()
+            explain = summary.notes.append if not short else None
             rows, result = write_frame(
-                request.out, as_frame, predictor, request, search, summary.notes.append
+                request.out, as_frame, predictor, request, search, explain, pictures
             )
+            short += len(rows) < request.top_k
             array, messages = stream_outputs(frame, rows, result, formats, approach)
             if array is not None:
                 save_graspnet(request.out / f"{frame.name}.npy", array)
@@ -149,6 +156,11 @@ def predict_stream(
     finally:
         summary.seconds = time.perf_counter() - start
         summary.grasps = len(table)
+        if short > 1:
+            summary.notes.append(
+                f"note: {short} of {summary.frames} frame(s) gave fewer than --top-k "
+                f"{request.top_k} grasps (the first one's reasons above)"
+            )
         with open(request.out / "grasps.csv", "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
             writer.writeheader()

@@ -182,6 +182,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="camera",
         help="poses' approach axis: the camera's optical axis or the table's normal",
     )
+    parser.add_argument(
+        "--no-pictures",
+        dest="pictures",
+        action="store_false",
+        help="streamed sources: no NAME.png per frame (faster)",
+    )
     parser.add_argument("--force", action="store_true", help="replace existing outputs")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
@@ -204,7 +210,7 @@ def _stream(settings: dict, progress: bool) -> int:
     source_keys = ("bag", "colour_topic", "depth_topic", "info_topic", "sync_tolerance")
     options = {k: settings.pop(k) for k in (*source_keys, "realsense", "realsense_size")}
     formats, approach = tuple(dict.fromkeys(settings.pop("formats"))), settings.pop("approach")
-    frames = settings.pop("frames")
+    frames, pictures = settings.pop("frames"), settings.pop("pictures")
     if frames is not None and frames < 1:
         raise InputError(f"--frames {frames}: expected at least 1")
     request = PredictionRequest(**settings)
@@ -243,7 +249,7 @@ def _stream(settings: dict, progress: bool) -> int:
     total = source.count if frames is None or source.count is None else min(frames, source.count)
     try:
         summary = predict_stream(
-            source, request, formats, approach, progress, total, predictor=predictor
+            source, request, formats, approach, progress, total, predictor, pictures
         )
     finally:
         if options["realsense"]:
@@ -257,7 +263,8 @@ def _stream(settings: dict, progress: bool) -> int:
             file=sys.stderr,
         )
     rate = summary.frames / summary.seconds if summary.seconds > 0 else float("nan")
-    written = ", ".join(["NAME.json", "NAME.png", *(["NAME.npy"] if "graspnet" in formats else [])])
+    names = ["NAME.json", *(["NAME.png"] if pictures else [])]
+    written = ", ".join([*names, *(["NAME.npy"] if "graspnet" in formats else [])])
     extra = ", poses.json" if "poses" in formats else ""
     print(
         f"{summary.frames} frame(s), {summary.grasps} grasp(s) in {summary.seconds:.1f} s "
@@ -278,6 +285,10 @@ def main(argv: list[str] | None = None) -> int:
         settings.pop(key)
     for key in ("realsense", "realsense_size", "formats", "approach", "frames"):
         settings.pop(key)
+    if not settings.pop("pictures"):
+        raise InputError(
+            "--no-pictures: applies to streamed sources (--bag, --realsense, --format)"
+        )
     if not settings["inputs"]:
         raise InputError("no INPUT: give colour/depth files or folders, --bag or --realsense")
     summary = predict_files(PredictionRequest(**settings), progress=not quiet)

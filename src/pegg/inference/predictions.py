@@ -334,10 +334,12 @@ def write_frame(
     predictor: GraspPredictor,
     request: PredictionRequest,
     search: FrameSearch,
-    note: Callable[[str], None],
+    note: Callable[[str], None] | None,
+    picture: bool = True,
 ) -> tuple[list[dict[str, Any]], Prediction | MetricPrediction]:
-    """Predict ``frame``, write its JSON and picture into ``staging``; its kept records and
-    the prediction."""
+    """Predict ``frame``, write its JSON and (with ``picture``) its picture into ``staging``;
+    its kept records and the prediction. ``note`` is told why fewer than ``top_k`` grasps
+    came back (``None``: not worked out; a stream counts them instead)."""
     result = _predict_frame(frame, predictor, request, search)
     if isinstance(result, MetricPrediction):
         found = result.records()
@@ -354,15 +356,17 @@ def write_frame(
         found = grasp_rows(result.grasps, frame.depth, frame.camera)
         tiles, legend = None, ["centred crop: no metric scale"]
     rows = keep_fitting(found, request.max_opening, request.top_k)
-    short = _shortfall(frame, predictor, result, request, len(found), len(rows))
-    if short:
-        note(f"note: {short}")
+    if note is not None:
+        short = _shortfall(frame, predictor, result, request, len(found), len(rows))
+        if short:
+            note(f"note: {short}")
     record = frame_record(frame, predictor, result, request, rows)
     (staging / f"{frame.pair.name}.json").write_text(json.dumps(record, indent=2) + "\n")
-    background = frame.rgb if frame.rgb is not None else frame.depth
-    assert background is not None
-    picture = prediction_picture(background, rows, tiles, search.roi, search.mask, legend)
-    save_png(picture, staging / f"{frame.pair.name}.png")
+    if picture:
+        background = frame.rgb if frame.rgb is not None else frame.depth
+        assert background is not None
+        drawn = prediction_picture(background, rows, tiles, search.roi, search.mask, legend)
+        save_png(drawn, staging / f"{frame.pair.name}.png")
     return rows, result
 
 
