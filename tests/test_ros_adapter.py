@@ -98,3 +98,21 @@ def test_a_picture_becomes_the_fields_of_an_rgb8_image_that_reads_back():
     message = types["sensor_msgs/msg/Image"](header=image(types, rgb, "rgb8").header, **fields)
     assert (fields["encoding"], fields["step"]) == ("rgb8", 3 * W)
     assert np.array_equal(colour_rgb(message), rgb)
+
+
+def test_the_node_without_a_ros_installation_says_what_to_source(capsys, monkeypatch):
+    pytest.importorskip("pegg.ros.node")
+    try:
+        import rclpy  # noqa: F401
+
+        pytest.skip("this machine has rclpy")
+    except ImportError:
+        pass
+    from pegg.ros.node import main
+
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    with pytest.raises(SystemExit) as code:
+        main(["--model", "pretrained:real_pegg_rgbd"])
+    assert code.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pegg: missing backend: the ROS 2 node needs rclpy") and "\n" not in err
