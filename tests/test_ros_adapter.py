@@ -101,7 +101,6 @@ def test_a_picture_becomes_the_fields_of_an_rgb8_image_that_reads_back():
 
 
 def test_the_node_without_a_ros_installation_says_what_to_source(capsys, monkeypatch):
-    pytest.importorskip("pegg.ros.node")
     try:
         import rclpy  # noqa: F401
 
