@@ -116,6 +116,15 @@ def test_graspnet_meta_mat_gives_the_matrix_and_the_depth_scale(tmp_path):
     assert intrinsics.depth_scale == pytest.approx(0.001)
 
 
+def test_a_graspnet_camk_npy_is_its_camera_matrix(tmp_path):
+    np.save(tmp_path / "camK.npy", np.array(K))
+    intrinsics = read_intrinsics(tmp_path / "camK.npy")
+    assert intrinsics.values == {"fx": FX, "fy": FY, "cx": CX, "cy": CY}
+    np.save(tmp_path / "camK.npy", np.zeros(4))
+    with pytest.raises(IntrinsicsError, match=r"camK.npy: an array of float64 \(4,\); expected"):
+        read_intrinsics(tmp_path / "camK.npy")
+
+
 def test_a_graspnet_meta_mat_without_a_matrix_names_what_it_holds(tmp_path):
     path = tmp_path / "meta.mat"
     savemat(path, {"poses": np.zeros((3, 4, 1))})
@@ -236,3 +245,49 @@ def test_a_file_in_no_format_names_every_format_read(tmp_path):
         read_intrinsics(path)
     for name in FORMATS:
         assert name in str(error.value)
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory):
+    import torch
+    from test_export import write_checkpoint
+
+    path = tmp_path_factory.mktemp("model") / "tiny.ckpt"
+    torch.manual_seed(0)
+    write_checkpoint(path, name="ggcnn2", modality="rgbd", size=32)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("intrinsics", "message"),
+    [
+        (
+            {"fx": True, "fy": 100, "cx": 47.5, "cy": 35.5},
+            "intr.json: fx is true; expected a number",
+        ),
+        (
+            {"fx": 100, "fy": 100, "cx": 47.5, "cy": 35.5, "width": 640, "height": 480},
+            "intr.json (fx/fy/cx/cy JSON or YAML): describe a 640x480 image but",
+        ),
+        ({"fx": 1e-300, "fy": 100, "cx": 47.5, "cy": 35.5}, "intr.json: fx 1e-300, fy 100: focal"),
+    ],
+    ids=["boolean", "resolution", "tiny_focal"],
+)
+def test_pegg_predict_names_the_intrinsics_file_in_one_line_and_writes_nothing(
+    model, tmp_path, capsys, monkeypatch, intrinsics, message
+):
+    import cv2
+
+    from pegg.cli.predict import main
+
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    cv2.imwrite(str(tmp_path / "color.png"), np.zeros((72, 96, 3), np.uint8))
+    cv2.imwrite(str(tmp_path / "depth.png"), np.full((72, 96), 500, np.uint16))
+    (tmp_path / "intr.json").write_text(json.dumps(intrinsics))
+    argv = [str(model), str(tmp_path), "--depth-scale", "0.001", "--scale", "0.004", "--quiet"]
+    with pytest.raises(SystemExit) as code:
+        main([*argv, "--intrinsics", str(tmp_path / "intr.json"), "--out", str(tmp_path / "o")])
+    assert code.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pegg: intrinsics error: --intrinsics ") and message in err, err
+    assert "\n" not in err and not (tmp_path / "o").exists()

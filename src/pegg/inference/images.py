@@ -57,9 +57,9 @@ COLOUR_TAGS = ("color", "colour", "rgb")
 """Tags a colour image's name may carry: ``color.png``, ``NAME_rgb.png`` (any case)."""
 SHARED_MASKS = ("workspace_mask", "mask", "workspace-mask")
 """Masks of every frame of their folder (GraspNet's ``workspace_mask.png``)."""
-META_STEMS = ("meta", "camera_info", "intrinsics", "camera", "camera_intrinsics")
+META_STEMS = ("meta", "camera_info", "intrinsics", "camera", "camera_intrinsics", "camk")
 """Camera metadata beside frames: GraspNet's ``meta.mat``, a ROS ``camera_info.yaml``, ..."""
-META_SUFFIXES = (".mat", ".json", ".yaml", ".yml")
+META_SUFFIXES = (".mat", ".json", ".yaml", ".yml", ".npy")
 MAX_METRES = 20.0  # a float depth whose median is larger is not in metres
 
 

@@ -14,7 +14,8 @@
 - Open3D's ``PinholeCameraIntrinsic`` JSON (``intrinsic_matrix``: nine numbers, column-major,
   with ``width`` and ``height``);
 - GraspNet-1Billion's ``meta.mat`` (MATLAB: ``intrinsic_matrix`` 3x3 and ``factor_depth``,
-  depth units per metre, read with ``scipy.io.loadmat``).
+  depth units per metre, read with ``scipy.io.loadmat``) and its scenes' ``camK.npy`` (a 3x3
+  matrix saved with ``np.save``).
 
 A camera matrix must be one (zero skew terms below the diagonal, last row ``0 0 1``): a
 column-major matrix read row-major, or the reverse, is refused rather than used. Every number
@@ -51,6 +52,7 @@ FORMATS = (
     "ROS CameraInfo YAML (camera_calibration's or the message's K/k)",
     "Open3D PinholeCameraIntrinsic JSON",
     "GraspNet meta.mat",
+    "3x3 K as .npy (GraspNet camK.npy)",
 )
 """The formats :func:`read_intrinsics` reads, as its refusal names them."""
 MAX_INTRINSICS_BYTES = 16 * 2**20  # an intrinsics file is a few kB; a meta.mat tens of kB
@@ -223,6 +225,17 @@ def _read_mat(path: Path, where: str) -> Intrinsics:
     return _from_matrix(matrix, {}, path, FORMATS[5], where, depth_scale=depth_scale)
 
 
+def _read_npy(path: Path, where: str) -> Intrinsics:
+    """A 3x3 camera matrix saved with ``np.save`` (GraspNet's per-scene ``camK.npy``)."""
+    try:
+        matrix = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise _refuse(where, f"not a readable NPY array ({error})") from None
+    if matrix.shape != (3, 3) or not np.issubdtype(matrix.dtype, np.number):
+        raise _refuse(where, f"an array of {matrix.dtype} {matrix.shape}; expected a 3x3 K")
+    return _from_matrix(_matrix(matrix, "K", where), {}, path, FORMATS[6], where)
+
+
 def _parse_text(text: str, where: str) -> Any:
     """JSON, or YAML (OpenCV's ``%YAML:1.0`` header and ``!!opencv-matrix`` tags included)."""
     stripped = text.lstrip()
@@ -273,6 +286,8 @@ def _read_file(path: Path, where: str) -> Intrinsics:
         raise _refuse(where, f"cannot read the file ({error.strerror or error})") from None
     if path.suffix.lower() == ".mat" or raw.startswith(b"MATLAB"):
         return _read_mat(path, where)
+    if path.suffix.lower() == ".npy":
+        return _read_npy(path, where)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
