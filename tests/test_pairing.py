@@ -141,3 +141,30 @@ def test_a_colour_image_without_depth_suggests_renaming_or_depth_flag(tmp_path):
 )
 def test_mask_names_are_the_word_mask(name, mask):
     assert is_mask_name(Path(name)) is mask
+
+
+def test_pegg_predict_names_the_metadata_and_mask_it_found_and_uses_neither_unasked(
+    tmp_path, capsys
+):
+    import json
+
+    import torch
+    from test_export import write_checkpoint
+
+    from pegg.cli.predict import main
+
+    folder = tmp_path / "scene"
+    folder.mkdir()
+    cv2.imwrite(str(folder / "color.png"), np.zeros((64, 64, 3), np.uint8))
+    cv2.imwrite(str(folder / "depth.png"), np.full((64, 64), 500, np.uint16))
+    cv2.imwrite(str(folder / "workspace_mask.png"), np.full((64, 64), 255, np.uint8))
+    (folder / "camera_info.json").write_text(json.dumps({"fx": 80, "fy": 80, "cx": 31, "cy": 31}))
+    torch.manual_seed(0)
+    write_checkpoint(tmp_path / "tiny.ckpt", name="ggcnn2", modality="rgbd", size=32)
+    argv = [str(tmp_path / "tiny.ckpt"), str(folder), "--depth-scale", "0.001", "--quiet"]
+    assert main([*argv, "--threshold", "-100", "--out", str(tmp_path / "o")]) == 0
+    err = capsys.readouterr().err
+    assert f"found camera metadata {folder / 'camera_info.json'} beside the frames: give " in err
+    assert f"give --workspace-mask {folder / 'workspace_mask.png'} to search only" in err
+    record = json.loads((tmp_path / "o" / "scene.json").read_text())
+    assert record["intrinsics"] is None  # the centred crop: the metadata was not used unasked

@@ -284,17 +284,17 @@ def test_a_graspnet_folder_gives_its_meta_camera_depth_scale_and_mask(tmp_path):
     cv2.imwrite(str(folder / "workspace_mask.png"), mask)
     matrix = [[CAMERA.fx, 0, CAMERA.cx], [0, CAMERA.fy, CAMERA.cy], [0, 0, 1]]
     savemat(folder / "meta.mat", {"intrinsic_matrix": np.array(matrix), "factor_depth": 1000.0})
-    (frame,) = FolderSource([folder])
+    (frame,) = FolderSource([folder], found_metadata=True)
     assert frame.name == "scene_0000" and frame.camera == CAMERA
     assert np.allclose(frame.depth, millimetres / 1000.0, atol=1e-6)
     assert np.array_equal(frame.rgb, rgb)
     assert np.array_equal(frame.mask, mask > 0)
-    (plain,) = FolderSource([folder], found_metadata=False, depth_scale=0.001)
+    (plain,) = FolderSource([folder], depth_scale=0.001)  # nothing used unasked
     assert plain.camera is None and plain.mask is None
     with pytest.raises(
         IntrinsicsError, match=r"--depth-scale 0.01 but \S*meta.mat \(GraspNet meta.mat\) states"
     ):
-        list(FolderSource([folder], depth_scale=0.01))
+        list(FolderSource([folder], depth_scale=0.01, found_metadata=True))
 
 
 # --- pegg-predict on a bag -----------------------------------------------------------------------

@@ -243,9 +243,13 @@ def _stream(settings: dict, progress: bool) -> int:
 
         if not request.inputs:
             raise InputError("no INPUT: give colour/depth files or folders, --bag or --realsense")
+        from pegg.inference.predictions import found_beside
+
         source = FolderSource(
             request.inputs, predictor.modality, request.depth_scale, intrinsics, request.depth
         )
+        for note in found_beside(source.pairs, intrinsics is None, request.workspace_mask is None):
+            print(f"pegg: {note}", file=sys.stderr)
     total = source.count if frames is None or source.count is None else min(frames, source.count)
     try:
         summary = predict_stream(

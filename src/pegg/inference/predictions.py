@@ -49,6 +49,7 @@ __all__ = [
     "FrameSearch",
     "PredictionRequest",
     "PredictionSummary",
+    "found_beside",
     "frame_record",
     "predict_files",
     "read_workspace_mask",
@@ -383,6 +384,28 @@ def _search(request: PredictionRequest) -> FrameSearch:
     return FrameSearch(intrinsics, request.roi, mask)
 
 
+def found_beside(pairs: Sequence[ImagePair], intrinsics: bool, mask: bool) -> list[str]:
+    """Notes naming the camera metadata (with ``intrinsics``: none was given) and the mask
+    (with ``mask``) found beside the frames, and the flag that uses them (they are never used
+    unasked)."""
+    notes = []
+    metas = sorted({p.meta for p in pairs if p.meta is not None})
+    masks = sorted({p.mask for p in pairs if p.mask is not None})
+    if intrinsics and metas:
+        more = f" (and {len(metas) - 1} more)" if len(metas) > 1 else ""
+        notes.append(
+            f"note: found camera metadata {metas[0]}{more} beside the frames: give "
+            f"--intrinsics {metas[0]} for metric-scale grasps"
+        )
+    if mask and masks:
+        more = f" (and {len(masks) - 1} more)" if len(masks) > 1 else ""
+        notes.append(
+            f"note: found the mask {masks[0]}{more} beside the frames: give --workspace-mask "
+            f"{masks[0]} to search only its pixels"
+        )
+    return notes
+
+
 def predict_files(request: PredictionRequest, progress: bool = True) -> PredictionSummary:
     """Predict every frame of ``request`` into its output folder (module docstring). Bad
     input is an ``InputError`` (or another ``pegg.errors.UserError``) before anything is
@@ -403,6 +426,7 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
     summary = PredictionSummary(request.out, len(pairs), 0)
     if search.intrinsics is None:
         summary.notes.append("warning: " + NO_SCALE.replace("intrinsics=", "--intrinsics"))
+    summary.notes += found_beside(pairs, search.intrinsics is None, request.workspace_mask is None)
     outputs = [f"{p.name}{suffix}" for p in pairs for suffix in (".json", ".png")]
     table: list[dict[str, Any]] = []
     with staged_folder(request.out, [*outputs, "grasps.csv"], request.force) as staging:

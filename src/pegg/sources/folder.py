@@ -19,10 +19,11 @@ class FolderSource:
     colour input instead of pairing by name), for a network of ``modality``.
 
     ``depth_scale``: metres per integer depth unit; ``intrinsics``: the camera of every frame.
-    With ``found_metadata`` a frame without ``intrinsics`` takes the camera metadata found
-    beside it (GraspNet's ``meta.mat``, a ``camera_info.yaml``: :class:`ImagePair`'s ``meta``,
-    with its depth scale where it states one) and a frame its mask (``workspace_mask.png``).
-    A frame's ``stamp_ns`` is its depth (or colour) file's modification time."""
+    With ``found_metadata`` (off by default, as in ``pegg-predict``: nothing is used unasked)
+    a frame without ``intrinsics`` takes the camera metadata found beside it (GraspNet's
+    ``meta.mat``, a ``camera_info.yaml``: :class:`ImagePair`'s ``meta``, with its depth scale
+    where it states one) and its mask (``workspace_mask.png``). A frame's ``stamp_ns`` is its
+    depth (or colour) file's modification time."""
 
     def __init__(
         self,
@@ -31,7 +32,7 @@ class FolderSource:
         depth_scale: float | None = None,
         intrinsics: Intrinsics | None = None,
         depth: Sequence[Path] = (),
-        found_metadata: bool = True,
+        found_metadata: bool = False,
         frame_id: str = "camera",
     ) -> None:
         if depth:
