@@ -370,3 +370,34 @@ def test_pegg_predict_refuses_two_sources_and_a_stream_without_camera_for_poses(
         main([str(model), str(tmp_path / "a.png"), "--depth-scale", "0.001", "--format", "poses",
               *ARGS, "--out", str(tmp_path / "o2")])  # fmt: skip
     assert "--format poses needs the camera's intrinsics" in capsys.readouterr().err
+
+
+def test_ctrl_c_ends_a_stream_as_its_last_frame_does(model, tmp_path):
+    from pegg.inference.predictions import PredictionRequest
+    from pegg.sources.frame import CameraFrame
+    from pegg.streaming import predict_stream
+
+    def camera():
+        for i in range(3):
+            if i == 2:
+                raise KeyboardInterrupt
+            rgb, millimetres = scene(i)
+            yield CameraFrame(f"{i:06d}", rgb, millimetres / 1000.0, CAMERA, T0 + i, "cam")
+
+    request = PredictionRequest(
+        model,
+        (),
+        tmp_path / "out",
+        scale=0.004,
+        threshold=-100,
+        min_distance=4,
+        top_k=2,
+        jaw_check=False,
+    )
+    summary = predict_stream(camera(), request, ("poses",), progress=False, pictures=False)
+    assert summary.frames == 2 and "note: stopped by Ctrl-C after 2 frame(s)" in summary.notes
+    poses = json.loads((tmp_path / "out" / "poses.json").read_text())
+    assert [p["image"] for p in poses] == ["000000", "000000", "000001", "000001"]
+    rows = (tmp_path / "out" / "grasps.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4
+    assert not (tmp_path / "out" / "000000.png").exists()

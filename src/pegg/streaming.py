@@ -8,7 +8,8 @@ optional), with ``graspnet``
 ``NAME.npy`` (graspnetAPI's ``GraspGroup`` array, :mod:`pegg.outputs`); at the end (also
 after Ctrl-C or an error) ``grasps.csv`` and, with ``poses``, ``poses.json`` (every grasp's
 ``PoseStamped``-shaped pose in the camera's ``frame_id``, with the frame's name and stamp).
-A stream is not staged: a live camera has no end to wait for, so what was written stays.
+A stream is not staged: a live camera has no end to wait for, so what was written stays;
+Ctrl-C ends a stream as its last frame does (the files above are written, with a note).
 """
 
 from __future__ import annotations
@@ -153,6 +154,8 @@ def predict_stream(
                 {"image": frame.name, **{k: r.get(k, "") for k in CSV_FIELDS[1:]}} for r in rows
             ]
             summary.frames += 1
+    except KeyboardInterrupt:  # how a live camera's stream ends
+        summary.notes.append(f"note: stopped by Ctrl-C after {summary.frames} frame(s)")
     finally:
         summary.seconds = time.perf_counter() - start
         summary.grasps = len(table)
