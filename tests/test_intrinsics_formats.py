@@ -68,6 +68,16 @@ TEXT_FORMATS = {
         FORMATS[1],
         (W, H),
     ),
+    "realsense_streams.json": (
+        json.dumps(
+            {
+                "depth": {"fx": 380.0, "fy": 380.0, "ppx": 320.0, "ppy": 240.0},
+                "color": {"width": W, "height": H, "ppx": CX, "ppy": CY, "fx": FX, "fy": FY},
+            }
+        ),
+        FORMATS[1],
+        (W, H),
+    ),
     "k_nested.json": (json.dumps({"K": K, "width": W, "height": H}), FORMATS[3], (W, H)),
     "camera_matrix.json": (json.dumps({"camera_matrix": K}), FORMATS[2], None),
     "opencv.yaml": (OPENCV_YAML, FORMATS[2], (W, H)),

@@ -17,7 +17,9 @@
   depth units per metre, read with ``scipy.io.loadmat``) and its scenes' ``camK.npy`` (a 3x3
   matrix saved with ``np.save``).
 
-A camera matrix must be one (zero skew terms below the diagonal, last row ``0 0 1``): a
+A JSON or YAML file may hold its mapping one level down, under ``color`` (``colour``, ``rgb``,
+``intrinsics``, ``color_intrinsics``, ``camera``: the first present), as per-stream exports
+write them. A camera matrix must be one (zero skew terms below the diagonal, last row ``0 0 1``): a
 column-major matrix read row-major, or the reverse, is refused rather than used. Every number
 must be finite, focal lengths at least 1 px. A ROS ``CameraInfo`` message (any object with
 ``k`` or ``K``, ``width``, ``height``) is read by :func:`intrinsics_from_message`.
@@ -59,6 +61,8 @@ MAX_INTRINSICS_BYTES = 16 * 2**20  # an intrinsics file is a few kB; a meta.mat 
 MIN_FOCAL_PX = 1.0  # below, the field of view of any image approaches 180 degrees
 MATRIX_KEYS = ("K", "k", "camera_matrix", "intrinsic_matrix", "cameraMatrix")
 WIDTH_KEYS = ("width", "image_width")
+NESTED_KEYS = ("color", "colour", "rgb", "intrinsics", "color_intrinsics", "camera")
+"""Keys a file may hold its (colour camera's) intrinsics under, in this order."""
 HEIGHT_KEYS = ("height", "image_height")
 
 
@@ -297,6 +301,9 @@ def _read_file(path: Path, where: str) -> Intrinsics:
         raise _refuse(where, f"{kind}, not intrinsics; formats read: {'; '.join(FORMATS)}")
     data = _parse_text(text, where)
     found = _from_mapping(data, path, where) if isinstance(data, Mapping) else None
+    if found is None and isinstance(data, Mapping):  # per-stream exports: {"color": {...}}
+        nested = [data[k] for k in NESTED_KEYS if isinstance(data.get(k), Mapping)]
+        found = _from_mapping(nested[0], path, where) if nested else None
     if found is None:
         raise _refuse(where, f"intrinsics in none of the formats read: {'; '.join(FORMATS)}")
     return found
