@@ -9,13 +9,16 @@ RealSense D435-like colour camera, vertical field of view 42.5 deg, 0.5 m above 
 with the ``active_stereo`` sensor's depth (holes included) as ``16UC1`` millimetres on an
 ``aligned_depth_to_color`` topic, ``bgr8`` colour and a ``CameraInfo`` per frame at 30 Hz.
 Then ``pegg-predict MODEL --bag BAG --format poses --format graspnet`` runs in this process
-(``pegg.cli.predict.main``), and its own frames-per-second line is printed with the wall time
-of the whole command (network loading included).
+(``pegg.cli.predict.main``), on one frame (twice) and on all: its own frames-per-second line
+is printed, with the wall time of the whole command (network loading included) and the CPU
+time per frame beyond the one-frame run's (on a machine others load, the CPU time says what a
+quiet one would reach better than the wall time).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import tempfile
@@ -87,9 +90,22 @@ def main(argv: list[str] | None = None) -> None:
         command += ["--backend", args.backend, "--top-k", "5", "--max-opening", "8cm", "--quiet"]
         command += [*(["--threads", str(args.threads)] if args.threads else []), *args.extra]
         print(f"pegg-predict {' '.join(command)} --out OUT")
-        start = time.perf_counter()
-        predict([*command, "--out", str(folder / "out")])
-        print(f"whole command {time.perf_counter() - start:.1f} s for {args.frames} frames")
+        cpu = {}
+        # a first run imports what the command needs; then the one-frame run's CPU time is
+        # the fixed cost (loading the network) of the run on all frames
+        for run, frames in enumerate((1, 1, args.frames)):
+            start, before = time.perf_counter(), os.times()
+            out = folder / f"out{run}"
+            predict([*command, "--frames", str(frames), "--out", str(out)])
+            after = os.times()
+            cpu[frames] = after.user + after.system - before.user - before.system
+            wall = time.perf_counter() - start
+        per_frame = (cpu[args.frames] - cpu[1]) / (args.frames - 1)
+        print(
+            f"whole command {wall:.1f} s for {args.frames} frames; CPU {per_frame:.3f} s per "
+            f"frame beyond a fixed {cpu[1]:.1f} s (load average {os.getloadavg()[0]:.1f} on "
+            f"{os.cpu_count()} cores)"
+        )
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
