@@ -2,14 +2,14 @@
 >= 10 frames/s on a 2-core CPU with the fastest backend).
 
     python bench/bench_bag.py --frames 60 --backend openvino
-    python bench/bench_bag.py --ros 1 --model pretrained:real_ggcnn2_rgbd
+    python bench/bench_bag.py --ros 1 --model pretrained:real_ggcnn2_rgbd --pictures
 
 The bag is written here with ``rosbags``: rendered tabletop scenes (pybullet, 640x480, a
 RealSense D435-like colour camera, vertical field of view 42.5 deg, 0.5 m above the table)
 with the ``active_stereo`` sensor's depth (holes included) as ``16UC1`` millimetres on an
 ``aligned_depth_to_color`` topic, ``bgr8`` colour and a ``CameraInfo`` per frame at 30 Hz.
-Then ``pegg-predict MODEL --bag BAG --format poses --format graspnet`` runs in this process
-(``pegg.cli.predict.main``), on one frame (twice) and on all: its own frames-per-second line
+Then ``pegg-predict MODEL --bag BAG --format poses --format graspnet --no-pictures`` runs in
+this process (``pegg.cli.predict.main``), on one frame (twice) and on all: its own frames-per-second line
 is printed, with the wall time of the whole command (network loading included) and the CPU
 time per frame beyond the one-frame run's (on a machine others load, the CPU time says what a
 quiet one would reach better than the wall time).
@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scenes", type=int, default=4)
     parser.add_argument("--ros", type=int, choices=(1, 2), default=2)
     parser.add_argument("--threads", type=int, default=None)
-    parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[], help="pegg-predict flags")
+    parser.add_argument("--precision", default="fp32", help="fp32 or bf16")
+    parser.add_argument("--pictures", action="store_true", help="also write NAME.png per frame")
     args = parser.parse_args(argv)
     folder = Path(tempfile.mkdtemp(prefix="bench_bag_"))
     try:
@@ -88,7 +89,8 @@ def main(argv: list[str] | None = None) -> None:
         write_scene_bag(bag, args.ros, args.frames, rendered_scenes(args.scenes))
         command = [args.model, "--bag", str(bag), "--format", "poses", "--format", "graspnet"]
         command += ["--backend", args.backend, "--top-k", "5", "--max-opening", "8cm", "--quiet"]
-        command += [*(["--threads", str(args.threads)] if args.threads else []), *args.extra]
+        command += ["--precision", args.precision, *([] if args.pictures else ["--no-pictures"])]
+        command += ["--threads", str(args.threads)] if args.threads else []
         print(f"pegg-predict {' '.join(command)} --out OUT")
         cpu = {}
         # a first run imports what the command needs; then the one-frame run's CPU time is
