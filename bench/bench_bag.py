@@ -9,10 +9,10 @@ RealSense D435-like colour camera, vertical field of view 42.5 deg, 0.5 m above 
 with the ``active_stereo`` sensor's depth (holes included) as ``16UC1`` millimetres on an
 ``aligned_depth_to_color`` topic, ``bgr8`` colour and a ``CameraInfo`` per frame at 30 Hz.
 Then ``pegg-predict MODEL --bag BAG --format poses --format graspnet --no-pictures`` runs in
-this process (``pegg.cli.predict.main``), on one frame (twice) and on all: its own frames-per-second line
-is printed, with the wall time of the whole command (network loading included) and the CPU
-time per frame beyond the one-frame run's (on a machine others load, the CPU time says what a
-quiet one would reach better than the wall time).
+this process (``pegg.cli.predict.main``), on one frame (twice) and on all: its own
+frames-per-second line is printed, with the wall time of the whole command (network loading
+included) and the CPU time per frame beyond the one-frame run's (on a machine others load, the
+CPU time says what a quiet one would reach better than the wall time).
 """
 
 from __future__ import annotations
