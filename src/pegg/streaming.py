@@ -93,11 +93,23 @@ def _check_settings(formats: tuple[str, ...], approach: str) -> None:
         raise InputError(f"--approach {approach}: expected one of {', '.join(APPROACHES)}")
 
 
-def _check_frame(frame: CameraFrame, formats: tuple[str, ...], predictor: GraspPredictor) -> None:
-    if frame.camera is None and formats:
+def _check_frame(
+    frame: CameraFrame,
+    formats: tuple[str, ...],
+    predictor: GraspPredictor,
+    request: PredictionRequest,
+) -> None:
+    """Refuse a frame without a camera where the settings need one, and a network without
+    a training scale where the frame has one."""
+    metric = request.max_opening is not None and request.max_opening.metric
+    needs = [f"--format {f}" for f in formats] + ["--max-opening in metres"] * metric
+    region = {"--roi": request.roi, "--workspace-mask": request.workspace_mask}
+    needs += [flag for flag, value in region.items() if value is not None]
+    needs += ["--depth-input height"] * (request.depth_input != "depth")
+    if frame.camera is None and needs:
         raise InputError(
-            f"{frame.name}: --format {formats[0]} needs the camera's intrinsics (a CameraInfo "
-            "topic, the device, or --intrinsics FILE)"
+            f"{frame.name}: {needs[0]} needs the camera's intrinsics (a CameraInfo topic, the "
+            "device, or --intrinsics FILE)"
         )
     if frame.camera is not None and predictor.scale is None:
         raise InputError(
@@ -137,7 +149,7 @@ def predict_stream(
     frames = tqdm(source, total=total, desc="predicting", unit="frame", disable=not progress)
     try:
         for frame in frames:
-            _check_frame(frame, formats, predictor)
+            _check_frame(frame, formats, predictor, request)
             mask = shared_mask if shared_mask is not None else frame.mask
             search = FrameSearch(None, request.roi, mask if frame.camera is not None else None)
             as_frame = frame.as_frame()
