@@ -369,7 +369,8 @@ def test_pegg_predict_refuses_two_sources_and_a_stream_without_camera_for_poses(
     with pytest.raises(SystemExit):
         main([str(model), str(tmp_path / "a.png"), "--depth-scale", "0.001", "--format", "poses",
               *ARGS, "--out", str(tmp_path / "o2")])  # fmt: skip
-    assert "--format poses needs the camera's intrinsics" in capsys.readouterr().err
+    assert "a: --format poses needs the camera's intrinsics" in capsys.readouterr().err
+    assert not (tmp_path / "o2").exists()  # refused at the first frame: nothing stays
 
 
 def test_ctrl_c_ends_a_stream_as_its_last_frame_does(model, tmp_path):

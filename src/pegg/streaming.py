@@ -8,14 +8,16 @@ optional), with ``graspnet``
 ``NAME.npy`` (graspnetAPI's ``GraspGroup`` array, :mod:`pegg.outputs`); at the end (also
 after Ctrl-C or an error) ``grasps.csv`` and, with ``poses``, ``poses.json`` (every grasp's
 ``PoseStamped``-shaped pose in the camera's ``frame_id``, with the frame's name and stamp).
-A stream is not staged: a live camera has no end to wait for, so what was written stays;
-Ctrl-C ends a stream as its last frame does (the files above are written, with a note).
+A stream is not staged: a live camera has no end to wait for, so what was written stays
+(an error at the first frame leaves nothing); Ctrl-C ends a stream as its last frame does
+(the files above are written, with a note).
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import shutil
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass, replace
@@ -54,7 +56,10 @@ class StreamSummary(PredictionSummary):
     seconds: float = 0.0
 
 
-def _out_folder(out: Path, force: bool) -> None:
+def _out_folder(out: Path, force: bool) -> bool:
+    """Make the output folder (refusing a file, or a folder with files unless ``force``);
+    whether it was made here."""
+    made = not out.exists()
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; give a folder")
     if out.is_dir() and any(out.iterdir()) and not force:
@@ -63,6 +68,7 @@ def _out_folder(out: Path, force: bool) -> None:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise InputError(f"--out {out}: cannot create it ({error.strerror})") from None
+    return made
 
 
 def stream_outputs(
@@ -139,7 +145,7 @@ def predict_stream(
     # the source gives each frame its camera: check the settings as if intrinsics were given
     replace(request, intrinsics=request.intrinsics or Path("the source's camera")).check()
     predictor = predictor or request_predictor(request)
-    _out_folder(request.out, request.force)
+    made = _out_folder(request.out, request.force)
     shared_mask = read_workspace_mask(request.workspace_mask) if request.workspace_mask else None
     summary = StreamSummary(request.out, 0, 0)
     table: list[dict[str, Any]] = []
@@ -147,6 +153,7 @@ def predict_stream(
     short = 0
     start = time.perf_counter()
     frames = tqdm(source, total=total, desc="predicting", unit="frame", disable=not progress)
+    ended = False
     try:
         for frame in frames:
             _check_frame(frame, formats, predictor, request)
@@ -166,20 +173,26 @@ def predict_stream(
                 {"image": frame.name, **{k: r.get(k, "") for k in CSV_FIELDS[1:]}} for r in rows
             ]
             summary.frames += 1
+        ended = True
     except KeyboardInterrupt:  # how a live camera's stream ends
         summary.notes.append(f"note: stopped by Ctrl-C after {summary.frames} frame(s)")
+        ended = True
     finally:
         summary.seconds = time.perf_counter() - start
-        summary.grasps = len(table)
-        if short > 1:
-            summary.notes.append(
-                f"note: {short} of {summary.frames} frame(s) gave fewer than --top-k "
-                f"{request.top_k} grasps (the first one's reasons above)"
-            )
-        with open(request.out / "grasps.csv", "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
-            writer.writeheader()
-            writer.writerows(table)
-        if "poses" in formats:
-            (request.out / "poses.json").write_text(json.dumps(poses, indent=1) + "\n")
+        if not ended and summary.frames == 0:  # refused at the first frame: nothing stays
+            if made:
+                shutil.rmtree(request.out, ignore_errors=True)
+        else:
+            summary.grasps = len(table)
+            if short > 1:
+                summary.notes.append(
+                    f"note: {short} of {summary.frames} frame(s) gave fewer than --top-k "
+                    f"{request.top_k} grasps (the first one's reasons above)"
+                )
+            with open(request.out / "grasps.csv", "w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+                writer.writeheader()
+                writer.writerows(table)
+            if "poses" in formats:
+                (request.out / "poses.json").write_text(json.dumps(poses, indent=1) + "\n")
     return summary
