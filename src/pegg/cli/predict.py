@@ -41,6 +41,7 @@ from typing import Any
 from pegg.errors import one_line_errors
 from pegg.inference.errors import InputError
 from pegg.inference.grasp_records import MaxOpening, parse_max_opening
+from pegg.inference.limits import set_max_megapixels
 from pegg.inference.metric import DEPTH_INPUTS
 from pegg.inference.predictions import PredictionRequest, predict_files
 from pegg.inference.runtimes import BACKENDS, PRECISIONS
@@ -188,6 +189,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_false",
         help="streamed sources: no NAME.png per frame (faster)",
     )
+    parser.add_argument(
+        "--max-megapixels",
+        type=float,
+        default=None,
+        help="the largest frame and resampled frame taken (default 64; about 20 bytes a pixel)",
+    )
     parser.add_argument("--force", action="store_true", help="replace existing outputs")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
@@ -282,6 +289,9 @@ def main(argv: list[str] | None = None) -> int:
     """Bad input ends with one line naming the file or flag, ``pegg: <kind>: ...``, status 2."""
     settings = vars(build_parser().parse_args(argv))
     quiet = settings.pop("quiet")
+    megapixels = settings.pop("max_megapixels")
+    if megapixels is not None:
+        set_max_megapixels(megapixels)
     streamed = settings["bag"] is not None or settings["realsense"] or settings["formats"]
     if streamed:
         return _stream(settings, progress=not quiet)

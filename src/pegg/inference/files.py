@@ -21,7 +21,7 @@ from pathlib import Path
 from pegg import atomic
 from pegg.inference.errors import InputError
 
-__all__ = ["check_free", "staged_folder"]
+__all__ = ["STAGING_OWNER", "check_free", "remove_stale_staging", "staged_folder"]
 
 _UNWRITABLE = {
     errno.EROFS: "is on a read-only file system",
@@ -48,6 +48,38 @@ def check_free(out: Path, names: Sequence[str], force: bool, flag: str = "--out"
         )
 
 
+#: The file in a staging folder naming the process that stages into it.
+STAGING_OWNER = ".pegg-staging-pid"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def remove_stale_staging(out: Path) -> list[Path]:
+    """Remove the staging folders of ``out`` (beside it, or inside it) whose process has ended
+    without cleaning up (``kill -9``, a power cut); returns them. A folder whose owner runs, or
+    that names no owner, is kept."""
+    removed = []
+    places = [out.parent] + ([out] if out.is_dir() else [])
+    for place in places:
+        for folder in place.glob(f".{out.name}.*"):
+            try:
+                pid = int((folder / STAGING_OWNER).read_text().strip())
+            except (OSError, ValueError):
+                continue
+            if not _alive(pid):
+                shutil.rmtree(folder, ignore_errors=True)
+                removed.append(folder)
+    return removed
+
+
 def _unwritable(flag: str, out: Path, error: OSError) -> InputError:
     why = _UNWRITABLE.get(error.errno or 0, f"cannot be written ({error.strerror or error})")
     return InputError(f"{flag} {out}: {why}; choose another folder")
@@ -57,6 +89,25 @@ def _disk_full(staging: Path, out: Path, error: OSError) -> Exception:
     written = sum(p.stat().st_size for p in staging.rglob("*") if p.is_file())
     written += error.needed if isinstance(error, atomic.DiskFull) else 0  # the file that failed
     return atomic.disk_full_error(out.parent, out.name, written, at_least=True)
+
+
+def _taken_meanwhile(staging: Path, shown: Path, out: Path, flag: str) -> InputError:
+    """Another process created ``out`` while this one staged its files: they move to the first
+    free ``<out>-2``, ``<out>-3``, ... instead of being lost, and the error says where."""
+    for n in range(2, 1000):
+        kept = out.with_name(f"{out.name}-{n}")
+        try:
+            os.rename(staging, kept)
+        except OSError as error:
+            if error.errno in (errno.EEXIST, errno.ENOTEMPTY):
+                continue
+            raise
+        atomic.fsync_folder(out.parent)
+        return InputError(
+            f"{flag} {shown}: another run created it while this one ran; this run's files "
+            f"were kept in {kept} (one --out per run)"
+        )
+    return InputError(f"{flag} {shown}: another run created it while this one ran")
 
 
 @contextmanager
@@ -76,8 +127,10 @@ def staged_folder(
     fresh = not out.exists()
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_staging(out)
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent if fresh else out))
         os.chmod(staging, atomic.folder_mode())  # a new ``out`` gets the umask's mode, not 700
+        (staging / STAGING_OWNER).write_text(f"{os.getpid()}\n")
     except OSError as error:
         raise _unwritable(flag, shown, error) from error
     try:
@@ -89,6 +142,7 @@ def staged_folder(
             if error.errno not in _UNWRITABLE:
                 raise
             raise _unwritable(flag, shown, error) from error
+        (staging / STAGING_OWNER).unlink()
         missing = [n for n in names if not (staging / n).exists()]
         if missing:
             raise RuntimeError(f"staged output lacks {', '.join(missing)}")
@@ -98,7 +152,12 @@ def staged_folder(
                     atomic.fsync_file(path)
             atomic.fsync_folder(staging)
             if fresh:
-                os.rename(staging, out)
+                try:
+                    os.rename(staging, out)
+                except OSError as error:
+                    if error.errno not in (errno.EEXIST, errno.ENOTEMPTY):
+                        raise
+                    raise _taken_meanwhile(staging, shown, out, flag) from None
             else:
                 for name in names:
                     os.replace(staging / name, out / name)

@@ -21,6 +21,7 @@ depth holes.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,7 @@ from pegg.data.files import imread_quietly
 from pegg.data.holes import apply_hole_rule, check_hole_rule
 from pegg.data.normalise import needs_depth, needs_rgb
 from pegg.inference.errors import InputError
+from pegg.inference.limits import check_image_file
 
 __all__ = [
     "COLOUR_SUFFIXES",
@@ -78,6 +80,7 @@ class ImagePair:
 
 def read_colour(path: Path) -> np.ndarray:
     """A colour image ``(H, W, 3)`` uint8 RGB (8- or 16-bit files; grey images are repeated)."""
+    check_image_file(path)
     image = imread_quietly(path, cv2.IMREAD_UNCHANGED)
     if image is None:
         state = "is missing" if not path.exists() else "is corrupt or not an image"
@@ -94,6 +97,7 @@ def read_colour(path: Path) -> np.ndarray:
 
 
 def _read_depth_raw(path: Path) -> np.ndarray:
+    check_image_file(path)
     if path.suffix.lower() == ".npy":
         try:
             depth = np.load(path, allow_pickle=False)
@@ -134,8 +138,11 @@ def read_depth_metres(
     docstring; ``fill=False``: holes kept, for a predictor that fills them itself); integer
     files need ``depth_scale`` (metres per unit)."""
     raw = _read_depth_raw(path)
-    if depth_scale is not None and not depth_scale > 0:
-        raise InputError(f"--depth-scale {depth_scale}: expected metres per unit > 0")
+    if depth_scale is not None and not (math.isfinite(depth_scale) and depth_scale > 0):
+        raise InputError(
+            f"--depth-scale {depth_scale}: expected a finite number of metres per unit > 0 "
+            "(0.001 for millimetres)"
+        )
     if np.issubdtype(raw.dtype, np.integer) or raw.dtype == np.bool_:
         if depth_scale is None:
             raise InputError(

@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from pegg.inference.errors import InputError
+from pegg.inference.limits import check_frame_pixels
 
 __all__ = [
     "COLOUR_ENCODINGS",
@@ -63,6 +64,7 @@ def _pixels(message: Any, dtype: Any, channels: int, where: str) -> np.ndarray:
     """The ``(H, W[, C])`` array of a ``sensor_msgs/Image`` (row padding dropped, byte order
     made native)."""
     height, width, step = int(message.height), int(message.width), int(message.step)
+    check_frame_pixels(height, width, where)
     itemsize = np.dtype(dtype).itemsize
     row_bytes = width * channels * itemsize
     data = np.frombuffer(memoryview(message.data), dtype=np.uint8)
