@@ -36,19 +36,19 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pegg.errors import one_line_errors
-from pegg.inference.errors import InputError
-from pegg.inference.grasp_records import MaxOpening, parse_max_opening
-from pegg.inference.limits import set_max_megapixels
-from pegg.inference.metric import DEPTH_INPUTS
-from pegg.inference.predictions import PredictionRequest, predict_files
-from pegg.inference.runtimes import BACKENDS, PRECISIONS
+from pegg.inference.options import BACKENDS, DEPTH_INPUTS, PRECISIONS
+
+if TYPE_CHECKING:
+    from pegg.inference.grasp_records import MaxOpening
 
 
 def max_opening(text: str) -> MaxOpening:
     """``--max-opening``: :func:`~pegg.inference.grasp_records.parse_max_opening` for argparse."""
+    from pegg.inference.grasp_records import parse_max_opening
+
     try:
         return parse_max_opening(text)
     except ValueError as error:
@@ -201,6 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _size(text: str) -> tuple[int, int]:
+    from pegg.inference.errors import InputError
+
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
@@ -210,8 +212,9 @@ def _size(text: str) -> tuple[int, int]:
 
 def _stream(settings: dict, progress: bool) -> int:
     """``pegg-predict`` on a bag, a RealSense or files with extra formats (module docstring)."""
+    from pegg.inference.errors import InputError
     from pegg.inference.frames import read_intrinsics
-    from pegg.inference.predictions import request_predictor
+    from pegg.inference.predictions import PredictionRequest, request_predictor
     from pegg.streaming import predict_stream
 
     source_keys = ("bag", "colour_topic", "depth_topic", "info_topic", "sync_tolerance")
@@ -288,6 +291,10 @@ def _stream(settings: dict, progress: bool) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Bad input ends with one line naming the file or flag, ``pegg: <kind>: ...``, status 2."""
     settings = vars(build_parser().parse_args(argv))
+    from pegg.inference.errors import InputError
+    from pegg.inference.limits import set_max_megapixels
+    from pegg.inference.predictions import PredictionRequest, predict_files
+
     quiet = settings.pop("quiet")
     megapixels = settings.pop("max_megapixels")
     if megapixels is not None:
