@@ -23,10 +23,6 @@ import sys
 from typing import Any
 
 from pegg.errors import one_line_errors
-from pegg.inference.errors import BackendUnavailable, InputError
-from pegg.inference.grasp_records import parse_max_opening
-from pegg.ros.adapter import AdapterResult, GraspAdapter
-from pegg.sources.messages import image_fields
 
 __all__ = ["main"]
 
@@ -61,6 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run the node until shut down (module docstring)."""
     options, ros_args = build_parser().parse_known_args(argv)
+    # after parsing, so that --help and a bad flag load neither torch nor ROS
+    from pegg.inference.errors import BackendUnavailable, InputError
+    from pegg.inference.grasp_records import parse_max_opening
+    from pegg.ros.adapter import AdapterResult, GraspAdapter
+    from pegg.sources.messages import image_fields
+
     try:
         import message_filters
         import rclpy
