@@ -44,7 +44,18 @@ from pegg.inference.shortfall import border_share, peak_census, shortfall_line
 from pegg.inference.tiling import check_region
 from pegg.viz import save_png
 
-__all__ = ["DETECT_MANY", "PredictionRequest", "PredictionSummary", "frame_record", "predict_files"]
+__all__ = [
+    "DETECT_MANY",
+    "FrameSearch",
+    "PredictionRequest",
+    "PredictionSummary",
+    "found_beside",
+    "frame_record",
+    "predict_files",
+    "read_workspace_mask",
+    "request_predictor",
+    "write_frame",
+]
 
 DETECT_MANY = 100  # peaks considered before max_opening keeps the top_k that fit
 UNITS = (
@@ -144,7 +155,8 @@ class PredictionSummary:
     notes: list[str] = field(default_factory=list)
 
 
-def _predictor(request: PredictionRequest) -> GraspPredictor:
+def request_predictor(request: PredictionRequest) -> GraspPredictor:
+    """The predictor ``request`` asks for (its network, runtime and detection settings)."""
     return GraspPredictor(
         request.model,
         backend=request.backend,
@@ -183,7 +195,7 @@ def read_workspace_mask(path: Path) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class _Search:
+class FrameSearch:
     """The frames' shared settings, read once: the intrinsics and the region to search."""
 
     intrinsics: Intrinsics | None
@@ -191,7 +203,7 @@ class _Search:
     mask: np.ndarray | None
 
 
-def _check_frame(frame: Frame, search: _Search) -> None:
+def _check_frame(frame: Frame, search: FrameSearch) -> None:
     """Refuse a frame the metric path cannot take before anything is written."""
     if frame.camera is None or frame.depth is None:
         return
@@ -296,7 +308,7 @@ def _shortfall(
 
 
 def _predict_frame(
-    frame: Frame, predictor: GraspPredictor, request: PredictionRequest, search: _Search
+    frame: Frame, predictor: GraspPredictor, request: PredictionRequest, search: FrameSearch
 ) -> Prediction | MetricPrediction:
     if frame.camera is None:
         with warnings.catch_warnings():
@@ -323,15 +335,18 @@ def _jaws(request: PredictionRequest) -> bool | JawCheck:
     return JawCheck(max_opening_m=limit.value) if limit is not None and limit.metric else True
 
 
-def _write_frame(
+def write_frame(
     staging: Path,
     frame: Frame,
     predictor: GraspPredictor,
     request: PredictionRequest,
-    search: _Search,
-    note: Callable[[str], None],
-) -> list[dict[str, Any]]:
-    """Predict ``frame``, write its JSON and picture into ``staging``; its kept records."""
+    search: FrameSearch,
+    note: Callable[[str], None] | None,
+    picture: bool = True,
+) -> tuple[list[dict[str, Any]], Prediction | MetricPrediction]:
+    """Predict ``frame``, write its JSON and (with ``picture``) its picture into ``staging``;
+    its kept records and the prediction. ``note`` is told why fewer than ``top_k`` grasps
+    came back (``None``: not worked out; a stream counts them instead)."""
     result = _predict_frame(frame, predictor, request, search)
     if isinstance(result, MetricPrediction):
         found = result.records()
@@ -348,16 +363,18 @@ def _write_frame(
         found = grasp_rows(result.grasps, frame.depth, frame.camera)
         tiles, legend = None, ["centred crop: no metric scale"]
     rows = keep_fitting(found, request.max_opening, request.top_k)
-    short = _shortfall(frame, predictor, result, request, len(found), len(rows))
-    if short:
-        note(f"note: {short}")
+    if note is not None:
+        short = _shortfall(frame, predictor, result, request, len(found), len(rows))
+        if short:
+            note(f"note: {short}")
     record = frame_record(frame, predictor, result, request, rows)
     (staging / f"{frame.pair.name}.json").write_text(json.dumps(record, indent=2) + "\n")
-    background = frame.rgb if frame.rgb is not None else frame.depth
-    assert background is not None
-    picture = prediction_picture(background, rows, tiles, search.roi, search.mask, legend)
-    save_png(picture, staging / f"{frame.pair.name}.png")
-    return rows
+    if picture:
+        background = frame.rgb if frame.rgb is not None else frame.depth
+        assert background is not None
+        drawn = prediction_picture(background, rows, tiles, search.roi, search.mask, legend)
+        save_png(drawn, staging / f"{frame.pair.name}.png")
+    return rows, result
 
 
 def _write_csv(path: Path, table: list[dict[str, Any]]) -> None:
@@ -367,10 +384,32 @@ def _write_csv(path: Path, table: list[dict[str, Any]]) -> None:
         writer.writerows(table)
 
 
-def _search(request: PredictionRequest) -> _Search:
+def _search(request: PredictionRequest) -> FrameSearch:
     intrinsics = read_intrinsics(request.intrinsics) if request.intrinsics else None
     mask = read_workspace_mask(request.workspace_mask) if request.workspace_mask else None
-    return _Search(intrinsics, request.roi, mask)
+    return FrameSearch(intrinsics, request.roi, mask)
+
+
+def found_beside(pairs: Sequence[ImagePair], intrinsics: bool, mask: bool) -> list[str]:
+    """Notes naming the camera metadata (with ``intrinsics``: none was given) and the mask
+    (with ``mask``) found beside the frames, and the flag that uses them (they are never used
+    unasked)."""
+    notes = []
+    metas = sorted({p.meta for p in pairs if p.meta is not None})
+    masks = sorted({p.mask for p in pairs if p.mask is not None})
+    if intrinsics and metas:
+        more = f" (and {len(metas) - 1} more)" if len(metas) > 1 else ""
+        notes.append(
+            f"note: found camera metadata {metas[0]}{more} beside the frames: give "
+            f"--intrinsics {metas[0]} for metric-scale grasps"
+        )
+    if mask and masks:
+        more = f" (and {len(masks) - 1} more)" if len(masks) > 1 else ""
+        notes.append(
+            f"note: found the mask {masks[0]}{more} beside the frames: give --workspace-mask "
+            f"{masks[0]} to search only its pixels"
+        )
+    return notes
 
 
 def predict_files(request: PredictionRequest, progress: bool = True) -> PredictionSummary:
@@ -378,7 +417,7 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
     input is an ``InputError`` (or another ``pegg.errors.UserError``) before anything is
     written."""
     request.check()
-    predictor = _predictor(request)
+    predictor = request_predictor(request)
     search = _search(request)
     if search.intrinsics is not None and predictor.scale is None:
         raise InputError(
@@ -393,12 +432,13 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
     summary = PredictionSummary(request.out, len(pairs), 0)
     if search.intrinsics is None:
         summary.notes.append("warning: " + NO_SCALE.replace("intrinsics=", "--intrinsics"))
+    summary.notes += found_beside(pairs, search.intrinsics is None, request.workspace_mask is None)
     outputs = [f"{p.name}{suffix}" for p in pairs for suffix in (".json", ".png")]
     table: list[dict[str, Any]] = []
     with staged_folder(request.out, [*outputs, "grasps.csv"], request.force) as staging:
         for pair in tqdm(pairs, desc="predicting", unit="image", disable=not progress):
             frame = read_frame(pair, request.depth_scale, search.intrinsics)
-            rows = _write_frame(staging, frame, predictor, request, search, summary.notes.append)
+            rows, _ = write_frame(staging, frame, predictor, request, search, summary.notes.append)
             table += [
                 {"image": pair.name, **{k: r.get(k, "") for k in CSV_FIELDS[1:]}} for r in rows
             ]
