@@ -43,7 +43,7 @@ from pegg.data.dataset import read_depth, read_rgb
 from pegg.detection import detect_grasps
 from pegg.geometry import angle_difference
 from pegg.inference import PREDICTION_STAGES, GraspPredictor, InputError, runtimes
-from pegg.inference.network import DEPTHS, choose_depth
+from pegg.inference.cards import DEPTH_CHOICES, choose_depth, read_network_card
 from pegg.models import available_models, build_model
 
 RUNS = ("torch:fp32", "torch:bf16", "onnxruntime:fp32", "openvino:fp32", "openvino:bf16")
@@ -67,7 +67,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--agreement-images", type=int, default=200, help="at most this many")
     parser.add_argument(
         "--depth",
-        choices=("auto", *DEPTHS),
+        choices=DEPTH_CHOICES,
         default="auto",
         help="depth image of the held-out frames (auto: the one --ckpt was trained on)",
     )
@@ -194,9 +194,9 @@ def empty_calls(sizes: list[int], runs: list[str], args) -> None:
 
 def same_grasp(a, b) -> bool:
     """Both found nothing, or the best grasps are within 2 px and 5 degrees."""
-    if len(a.centers) == 0 or len(b.centers) == 0:
-        return len(a.centers) == len(b.centers)
-    gap = float(torch.as_tensor(a.centers[0] - b.centers[0]).double().norm())
+    if len(a.centres) == 0 or len(b.centres) == 0:
+        return len(a.centres) == len(b.centres)
+    gap = float(torch.as_tensor(a.centres[0] - b.centres[0]).double().norm())
     turn = math.degrees(abs(float(angle_difference(a.angles[0], b.angles[0]))))
     return gap <= CENTRE_PX and turn <= ANGLE_DEG
 
@@ -224,7 +224,7 @@ def agreement(predictors: dict, frames) -> dict[str, tuple[float, float]]:
             sum(map(same_grasp, got, want)) / len(frames)
             for got, want in zip(found, reference, strict=True)
         )
-    count = sum(len(r.centers) > 0 for r in reference[0])
+    count = sum(len(r.centres) > 0 for r in reference[0])
     print(f"    eager fp32 finds a grasp on {count} of {len(frames)} held-out frames")
     return shares
 
@@ -252,7 +252,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(args.threads)
-    depth = choose_depth(args.depth, args.ckpt)
+    depth = choose_depth(args.depth, read_network_card(args.ckpt) if args.ckpt else None)
     frames = held_out_frames(args.images, args.agreement_images, depth)
     if frames:
         print(

@@ -55,9 +55,9 @@ def _depth(rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
 
 
 def _grasps(rng: np.random.Generator, count: int, center, spread: float, size: float):
-    centers = np.asarray(center) + rng.normal(0, spread, (count, 2))
+    centres = np.asarray(center) + rng.normal(0, spread, (count, 2))
     angles = rng.uniform(-np.pi / 2, np.pi / 2, count)
-    return centers, angles, rng.uniform(0.5, 1.5, count) * size, rng.uniform(0.3, 0.6, count) * size
+    return centres, angles, rng.uniform(0.5, 1.5, count) * size, rng.uniform(0.3, 0.6, count) * size
 
 
 def write_cornell(root: Path, samples: int, rng: np.random.Generator) -> None:
@@ -83,10 +83,10 @@ def write_jacquard(root: Path, samples: int, rng: np.random.Generator) -> None:
         prefix = folder / f"{i % 5}_{obj}"
         cv2.imwrite(f"{prefix}_RGB.png", _photo(rng, (size, size)))
         cv2.imwrite(f"{prefix}_perfect_depth.tiff", _depth(rng, (size, size)))
-        centers, angles, openings, jaws = _grasps(rng, 21, (512, 512), 80, 120)
+        centres, angles, openings, jaws = _grasps(rng, 21, (512, 512), 80, 120)
         lines = [
             f"{c:.2f};{r:.2f};{-np.degrees(a):.2f};{length:.2f};{w:.2f}"
-            for (r, c), a, length, w in zip(centers, angles, openings, jaws, strict=True)
+            for (r, c), a, length, w in zip(centres, angles, openings, jaws, strict=True)
         ]
         Path(f"{prefix}_grasps.txt").write_text("\n".join(lines) + "\n")
 

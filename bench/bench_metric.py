@@ -39,16 +39,16 @@ def make_images(rng: np.random.Generator, size: int, n: int):
     rr, cc = np.mgrid[0:size, 0:size]
     for i in range(n):
         obj = size / 2 + rng.normal(0, size * 0.06, 2)
-        centers = obj + rng.normal(0, size * 0.06, (N_GT, 2))
+        centres = obj + rng.normal(0, size * 0.06, (N_GT, 2))
         angles = rng.uniform(-math.pi / 2, math.pi / 2, N_GT)
         openings = rng.uniform(0.08, 0.2, N_GT) * size
         targets.append(
-            grasps_to_rectangles(centers, angles, openings, openings * rng.uniform(0.3, 0.6, N_GT))
+            grasps_to_rectangles(centres, angles, openings, openings * rng.uniform(0.3, 0.6, N_GT))
         )
         # Quality blobs near three ground-truth centres; the strongest one decides.
         picks = rng.choice(N_GT, 3, replace=False)
         for rank, j in enumerate(picks):
-            peak = centers[j] + rng.normal(0, size * 0.02, 2)
+            peak = centres[j] + rng.normal(0, size * 0.02, 2)
             d2 = (rr - peak[0]) ** 2 + (cc - peak[1]) ** 2
             q[i] = np.maximum(q[i], (0.9 - 0.2 * rank) * np.exp(-d2 / (2 * (size * 0.03) ** 2)))
         q[i] += ndi.gaussian_filter(rng.normal(0, 0.05, (size, size)), 2)

@@ -28,6 +28,8 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
             "pegg.atomic",
             "pegg.native_stderr",
             "pegg.provenance",
+            "pegg.gripper",
+            "pegg.devices",
             "pegg.geometry",
             "pegg.iou",
             "pegg.camera",
@@ -41,7 +43,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
         ),
     ),
     ("data", ("pegg.data",)),
-    ("models", ("pegg.models", "pegg.losses")),
+    ("models", ("pegg.models", "pegg.losses", "pegg.card")),
     ("metric", ("pegg.metrics",)),
     ("training", ("pegg.training", "pegg.sweeps", "pegg.conf")),
     ("inference", ("pegg.inference", "pegg.evaluation", "pegg.transfer")),
@@ -128,6 +130,76 @@ def test_no_module_imports_a_later_stage():
             if rank is not None and other is not None and other > rank:
                 violations.append(f"{importer} ({names[rank]}) imports {imported} ({names[other]})")
     assert not violations, "later stages imported:\n" + "\n".join(violations)
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Each pegg module -> the pegg modules it imports (anywhere in the file, lazily too); a
+    package stands for its ``__init__``. A module's own package and the packages above it are
+    left out: Python initialises them before the module whatever it imports (``from . import
+    sibling`` names the package only to reach the sibling)."""
+    known = {module_name(p) for p in sources()}
+    graph = {}
+    for path in sources():
+        name = module_name(path)
+        parts = name.split(".")
+        own = {".".join(parts[:end]) for end in range(1, len(parts) + 1)}
+        graph[name] = (imported_modules(path) & known) - own
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected groups of two or more modules (or a module importing itself) of
+    ``graph`` (Tarjan's algorithm, iterative), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    groups = []
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, edges = work[-1]
+            child = next(edges, None)
+            if child is not None:
+                if child not in index:
+                    index[child] = low[child] = len(index)
+                    stack.append(child)
+                    on_stack.add(child)
+                    work.append((child, iter(sorted(graph.get(child, ())))))
+                elif child in on_stack:
+                    low[node] = min(low[node], index[child])
+                continue
+            work.pop()
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[node])
+            if low[node] == index[node]:
+                group = []
+                while True:
+                    member = stack.pop()
+                    on_stack.discard(member)
+                    group.append(member)
+                    if member == node:
+                        break
+                if len(group) > 1 or node in graph.get(node, ()):
+                    groups.append(sorted(group))
+    return groups
+
+
+def test_no_import_cycle_among_pegg_modules_lazy_imports_included():
+    cycles = import_cycles(import_graph())
+    assert not cycles, "import cycles:\n" + "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def test_the_cycle_finder_finds_a_lazy_cycle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": {"e"}}
+    assert import_cycles(graph) == [["a", "b", "c"], ["e"]]
+    assert import_cycles({"a": {"b"}, "b": set()}) == []
 
 
 def test_every_main_module_outside_the_cli_is_a_pure_shim_of_a_command():

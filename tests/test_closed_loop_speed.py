@@ -4,7 +4,6 @@ keep the maps, and prefetched frames are the frames rendered in turn."""
 
 from __future__ import annotations
 
-import json
 import threading
 
 import numpy as np
@@ -14,8 +13,8 @@ import torch
 from pegg.control.tracking import GraspTracker
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess, postprocess_region
+from pegg.inference.cards import choose_depth, read_network_card
 from pegg.inference.folding import CascadedSPP, FusedGraspHeads, deploy_copy
-from pegg.inference.network import choose_depth, training_depth
 from pegg.models import build_model
 from pegg.models.blocks import SPP, GraspHeads
 from pegg.sim import GraspWorld, SimConfig
@@ -65,7 +64,7 @@ def test_windowed_tracking_gives_the_full_frame_grasp_when_the_peak_is_in_the_wi
         region = windowed.region((96, 96), reference)
         cut = [m[0] for m in postprocess_region(*raw, *region)]
         got = windowed.update(*cut, reference, origin=(region[0][0], region[1][0]))
-        torch.testing.assert_close(got.grasp.centers, want.grasp.centers)
+        torch.testing.assert_close(got.grasp.centres, want.grasp.centres)
         torch.testing.assert_close(got.grasp.angles, want.grasp.angles, rtol=1e-6, atol=1e-6)
         torch.testing.assert_close(got.grasp.quality, want.grasp.quality, rtol=1e-6, atol=1e-6)
 
@@ -87,32 +86,22 @@ def test_tie_rule_picks_the_top_left_of_near_equal_peaks_whichever_is_higher(sec
     q = _two_peaks(second)
     zero = torch.zeros_like(q)
     (best,) = detect_grasps(q, zero, zero, k=2, min_distance=5, tie_tolerance=1e-3)
-    assert best.centers.tolist() == [[20.0, 44.0], [40.0, 20.0]]
+    assert best.centres.tolist() == [[20.0, 44.0], [40.0, 20.0]]
 
 
 def test_tie_rule_leaves_clear_winners_and_the_default_rule_alone():
     zero = torch.zeros_like(_two_peaks(0.5))
     (clear,) = detect_grasps(_two_peaks(0.5), zero, zero, min_distance=5, tie_tolerance=1e-3)
     (plain,) = detect_grasps(_two_peaks(0.8995), zero, zero, min_distance=5)
-    assert clear.centers.tolist() == [[40.0, 20.0]] and plain.centers.tolist() == [[40.0, 20.0]]
+    assert clear.centres.tolist() == [[40.0, 20.0]] and plain.centres.tolist() == [[40.0, 20.0]]
 
 
-def test_training_depth_of_the_shipped_network_is_its_cards_data_depth():
-    assert training_depth("pretrained:sim_pegg_rgbd") == "stereo"
-    assert choose_depth("auto", "pretrained:sim_pegg_rgbd") == "stereo"
-    assert choose_depth("perfect", "pretrained:sim_pegg_rgbd") == "perfect"
+def test_the_simulators_auto_depth_is_the_shipped_networks_card_depth():
+    card = read_network_card("pretrained:sim_pegg_rgbd")
+    assert card.depth == "stereo"
+    assert choose_depth("auto", card) == "stereo"
+    assert choose_depth("perfect", card) == "perfect"
     assert choose_depth("auto", None) == "perfect"  # the oracle
-
-
-def test_training_depth_of_a_checkpoint_is_its_runs_hydra_config(tmp_path):
-    run = tmp_path / "run"
-    (run / "checkpoints").mkdir(parents=True)
-    (run / ".hydra").mkdir()
-    ckpt = run / "checkpoints" / "best.ckpt"
-    ckpt.write_bytes(b"")
-    assert training_depth(ckpt) == "perfect"  # no config: the data default
-    (run / ".hydra" / "config.yaml").write_text(json.dumps({"data": {"depth": "stereo"}}))
-    assert training_depth(ckpt) == "stereo"
 
 
 # --- deploy-time rewrites (the ONNX / OpenVINO backends' network) --------------------------------

@@ -189,7 +189,7 @@ def track(tracker, peaks, shape=(100, 100)):
 
 
 def centre(result) -> list[float]:
-    return result.grasp.centers[0].tolist()
+    return result.grasp.centres[0].tolist()
 
 
 def test_tracker_starts_on_the_global_maximum():
@@ -232,13 +232,13 @@ def test_tracker_reset_returns_to_the_global_maximum():
 def test_tracker_keeps_a_grasp_whose_neighbour_14_px_away_grows_higher():
     tracker = GraspTracker()
     first = track(tracker, [(50, 43, 0.9), (50, 57, 0.8)])
-    assert np.allclose(first.grasp.centers, [[50, 43]])
+    assert np.allclose(first.grasp.centres, [[50, 43]])
     later = track(tracker, [(50, 43, 0.8), (50, 57, 0.9)])  # the heights trade places
-    assert np.allclose(later.grasp.centers, [[50, 43]]) and not later.lost
+    assert np.allclose(later.grasp.centres, [[50, 43]]) and not later.lost
     # with the metric's 20 px spacing the lower peak is suppressed and the tracker jumps
     wide = GraspTracker(min_distance=20)
     track(wide, [(50, 43, 0.9), (50, 57, 0.8)])
-    assert np.allclose(track(wide, [(50, 43, 0.8), (50, 57, 0.9)]).grasp.centers, [[50, 57]])
+    assert np.allclose(track(wide, [(50, 43, 0.8), (50, 57, 0.9)]).grasp.centres, [[50, 57]])
 
 
 def test_tracker_stays_near_a_given_reference_point():
@@ -313,7 +313,7 @@ def test_input_crop_takes_the_centred_square_and_maps_grasps_back():
     assert (crop.top, crop.left, crop.side, crop.factor) == (0, 20, 80, 0.5)
     assert crop.image(np.zeros((80, 120, 3), np.uint8)).shape == (40, 40, 3)
     back = crop.grasps_to_camera(one_grasp(10, 15, 0.3, opening=20.0, jaw=10.0))
-    assert np.allclose(back.centers, [[20, 50]]) and np.allclose(back.openings, [40])
+    assert np.allclose(back.centres, [[20, 50]]) and np.allclose(back.openings, [40])
     assert np.allclose(back.angles, [0.3]) and crop.point_to_input(20, 50) == (10, 15)
 
 

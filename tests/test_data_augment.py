@@ -45,8 +45,8 @@ def test_rotated_rectangle_covers_the_rotated_pixels_exactly(k):
 def test_zoom_moves_rectangles_away_from_the_centre_and_grows_them():
     rect = box((35.5, 21.5), 10, 4)  # 10 px left of the centre 31.5, 4 px below
     _, zoomed = zoom(np.zeros((SIZE, SIZE), np.float32), rect, 0.5)
-    centers, _, openings, jaws = rectangles_to_grasps(zoomed)
-    np.testing.assert_allclose([*centers[0], openings[0], jaws[0]], [39.5, 11.5, 20, 8])
+    centres, _, openings, jaws = rectangles_to_grasps(zoomed)
+    np.testing.assert_allclose([*centres[0], openings[0], jaws[0]], [39.5, 11.5, 20, 8])
 
 
 @pytest.mark.parametrize("seed", range(6))

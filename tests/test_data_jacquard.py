@@ -31,10 +31,10 @@ def test_jacquard_line_gives_hand_computed_corners(tmp_path):
 def test_jacquard_angle_is_flipped(tmp_path):
     path = tmp_path / "0_obj_grasps.txt"
     path.write_text("50;40;30;20;10\n")
-    centers, angles, openings, jaws = rectangles_to_grasps(read_jacquard_grasps(path))
+    centres, angles, openings, jaws = rectangles_to_grasps(read_jacquard_grasps(path))
     assert angles[0] == pytest.approx(-np.pi / 6)
     np.testing.assert_allclose(
-        [centers[0, 0], centers[0, 1], openings[0], jaws[0]], [40, 50, 20, 10]
+        [centres[0, 0], centres[0, 1], openings[0], jaws[0]], [40, 50, 20, 10]
     )
 
 
@@ -84,8 +84,8 @@ def test_whole_image_is_resized_and_rectangles_scaled(jacquard_root):
 def test_image_size_is_read_from_the_file(tmp_path):
     write_jacquard_sample(tmp_path, "p", "o", 0, [jacquard_line(24, 20, 0, 12, 4)], size=48)
     dataset = JacquardDataset(tmp_path, input_size=24)
-    centers, _, openings, _ = rectangles_to_grasps(dataset[0]["rects"].numpy())
-    np.testing.assert_allclose([centers[0, 0], centers[0, 1], openings[0]], [10, 12, 6], atol=1e-5)
+    centres, _, openings, _ = rectangles_to_grasps(dataset[0]["rects"].numpy())
+    np.testing.assert_allclose([centres[0, 0], centres[0, 1], openings[0]], [10, 12, 6], atol=1e-5)
 
 
 def test_depth_kind_selects_perfect_or_stereo_files(jacquard_root):

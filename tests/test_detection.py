@@ -32,7 +32,7 @@ def test_detected_grasp_takes_its_values_at_the_peak():
     angle = torch.linspace(-1, 1, 96 * 96).reshape(1, 96, 96)
     opening = torch.arange(96 * 96, dtype=torch.float32).reshape(1, 96, 96) / 100
     (g,) = detect_grasps(q, angle, opening)
-    assert g.centers.tolist() == [[40.0, 55.0]]
+    assert g.centres.tolist() == [[40.0, 55.0]]
     assert g.angles.item() == angle[0, 40, 55].item()
     assert g.openings.item() == opening[0, 40, 55].item()
     assert g.jaws.item() == pytest.approx(opening[0, 40, 55].item() / 2)
@@ -42,7 +42,7 @@ def test_detected_grasp_takes_its_values_at_the_peak():
 def test_peak_closer_than_min_distance_to_the_border_is_ignored():
     q = blob_map([(10, 48, 1.0), (50, 48, 0.6)])
     (g,) = detect_grasps(q, q, q, k=5)
-    assert g.centers.tolist() == [[50.0, 48.0]]
+    assert g.centres.tolist() == [[50.0, 48.0]]
 
 
 def test_no_peak_above_threshold_gives_an_empty_result():
@@ -50,20 +50,20 @@ def test_no_peak_above_threshold_gives_an_empty_result():
     q = torch.cat([low, torch.zeros(1, 64, 64), torch.full((1, 64, 64), 0.5)])
     grasps = detect_grasps(q, q, q, k=3)  # below the threshold; constant; constant
     assert [len(g) for g in grasps] == [0, 0, 0]
-    assert grasps[0].centers.shape == (0, 2) and grasps[0].quality.shape == (0,)
+    assert grasps[0].centres.shape == (0, 2) and grasps[0].quality.shape == (0,)
 
 
 def test_images_of_a_batch_are_detected_independently():
     q = torch.cat([blob_map([(30, 30, 0.8)]), torch.zeros(1, 96, 96), blob_map([(60, 70, 0.5)])])
     grasps = detect_grasps(q, q, q)
-    assert [g.centers.tolist() for g in grasps] == [[[30.0, 30.0]], [], [[60.0, 70.0]]]
+    assert [g.centres.tolist() for g in grasps] == [[[30.0, 30.0]], [], [[60.0, 70.0]]]
 
 
 def test_equal_peaks_closer_than_min_distance_keep_the_first_in_row_major_order():
     q = torch.zeros(1, 96, 96)
     q[0, 40, 50] = q[0, 40, 35] = q[0, 70, 70] = 0.5
     (g,) = detect_grasps(q, q, q, k=5)
-    assert g.centers.tolist() == [[40.0, 35.0], [70.0, 70.0]]
+    assert g.centres.tolist() == [[40.0, 35.0], [70.0, 70.0]]
 
 
 def random_maps(n: int, seed: int):
@@ -86,7 +86,7 @@ def test_peaks_match_scikit_image_peak_local_max(k):
         want = peak_local_max(x, min_distance=min_distance, threshold_abs=threshold, num_peaks=k)
         t = torch.from_numpy(x)[None]
         (g,) = detect_grasps(t, t, t, k=k, min_distance=min_distance, threshold=threshold)
-        np.testing.assert_array_equal(g.centers.long().numpy().reshape(-1, 2), want)
+        np.testing.assert_array_equal(g.centres.long().numpy().reshape(-1, 2), want)
 
 
 def test_protocol_defaults_match_scikit_image():
@@ -94,7 +94,7 @@ def test_protocol_defaults_match_scikit_image():
         want = peak_local_max(x, min_distance=20, threshold_abs=0.2, num_peaks=1)
         t = torch.from_numpy(x)[None]
         np.testing.assert_array_equal(
-            detect_grasps(t, t, t)[0].centers.numpy().reshape(-1, 2), want
+            detect_grasps(t, t, t)[0].centres.numpy().reshape(-1, 2), want
         )
 
 
@@ -105,8 +105,8 @@ def test_predict_grasps_is_postprocess_then_detect():
     got = predict_grasps(raw, k=2)
     want = detect_grasps(*postprocess(*raw), k=2)
     for g, w in zip(got, want, strict=True):
-        assert torch.equal(g.centers, w.centers) and torch.equal(g.openings, w.openings)
-    assert got[0].centers.tolist()[0] == [30.0, 33.0]
+        assert torch.equal(g.centres, w.centres) and torch.equal(g.openings, w.openings)
+    assert got[0].centres.tolist()[0] == [30.0, 33.0]
 
 
 def test_batched_peak_detection_for_gpus_equals_the_per_image_path():
@@ -119,4 +119,4 @@ def test_batched_peak_detection_for_gpus_equals_the_per_image_path():
             (g,) = detect_grasps(t, t, t, k=k, min_distance=min_distance, threshold=threshold)
             limit = torch.full((1,), threshold)
             _, peaks, counts = _batch_peaks(t, limit, k, min_distance, math.inf)
-            assert counts == [len(g)] and torch.equal(g.centers.long(), peaks)
+            assert counts == [len(g)] and torch.equal(g.centres.long(), peaks)

@@ -73,8 +73,8 @@ def test_later_rectangles_overwrite_earlier_ones():
 def reference_targets(rects: np.ndarray, size: int) -> np.ndarray:
     """The targets painted rectangle by rectangle with full-image masks (protocol section 6)."""
     quality, angle, opening = (np.zeros((size, size), np.float32) for _ in range(3))
-    centers, angles, openings, jaws = rectangles_to_grasps(np.asarray(rects, np.float64))
-    thirds = grasps_to_rectangles(centers, angles, openings / 3, jaws)
+    centres, angles, openings, jaws = rectangles_to_grasps(np.asarray(rects, np.float64))
+    thirds = grasps_to_rectangles(centres, angles, openings / 3, jaws)
     for third, theta, length in zip(thirds, angles, openings, strict=True):
         mask = polygon_mask(third, (size, size))
         quality[mask], angle[mask], opening[mask] = 1.0, theta, length

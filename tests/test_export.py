@@ -170,7 +170,7 @@ def test_metadata_travels_in_the_file_and_beside_it(exports, checkpoint):
         assert meta["source"] == str(path) and len(meta["source_sha256"]) == 64
         assert meta["max_abs_error_fp32"] < 1e-4
         assert "pegg.data.normalise.make_input" == meta["normalisation"]["function"]
-        assert meta["pegg_scale"] is None  # its checkpoint records no training scale
+        assert meta["pegg_card"]["pegg_scale"] is None  # its checkpoint records no training scale
 
 
 def test_the_training_scale_travels_from_checkpoint_to_export_to_predictor(tmp_path):
@@ -181,10 +181,9 @@ def test_the_training_scale_travels_from_checkpoint_to_export_to_predictor(tmp_p
     module.training_scale = TrainingScale(0.0023, 0.0014, 0.0032, "synthetic jacquard set")
     path = save_checkpoint(module, tmp_path / "scaled.ckpt")
     result = export_model(path, tmp_path / "out", "onnx")
-    assert read_metadata(result.path)[SCALE_KEY] == module.training_scale.to_json()
-    assert (
-        json.loads((tmp_path / "out" / "model.json").read_text())[SCALE_KEY]["m_per_px"] == 0.0023
-    )
+    assert read_metadata(result.path)["pegg_card"][SCALE_KEY] == module.training_scale.to_json()
+    sidecar = json.loads((tmp_path / "out" / "model.json").read_text())
+    assert sidecar["pegg_card"][SCALE_KEY]["m_per_px"] == 0.0023
     assert GraspPredictor(result.path).scale == module.training_scale
     assert GraspPredictor(path).scale == module.training_scale
     assert GraspPredictor(result.path, scale=0.001).scale == TrainingScale.given(0.001, "given")

@@ -31,11 +31,11 @@ def test_positive_angle_points_up_right_on_screen():
 
 def test_rectangles_round_trip_to_grasps():
     rng = np.random.default_rng(0)
-    centers = rng.uniform(0, 100, (50, 2))
+    centres = rng.uniform(0, 100, (50, 2))
     angles = rng.uniform(-math.pi / 2, math.pi / 2, 50)
     openings, jaws = rng.uniform(5, 60, 50), rng.uniform(2, 30, 50)
-    c, a, ln, w = g.rectangles_to_grasps(g.grasps_to_rectangles(centers, angles, openings, jaws))
-    np.testing.assert_allclose(c, centers)
+    c, a, ln, w = g.rectangles_to_grasps(g.grasps_to_rectangles(centres, angles, openings, jaws))
+    np.testing.assert_allclose(c, centres)
     np.testing.assert_allclose(a, angles, atol=1e-12)
     np.testing.assert_allclose(ln, openings)
     np.testing.assert_allclose(w, jaws)
@@ -88,8 +88,8 @@ def test_zoom_scales_about_centre():
 
 def test_offset_and_scale():
     rect = one((10, 10), 0.0, 4, 2)
-    np.testing.assert_allclose(g.rectangle_centers(g.offset_rectangles(rect, (-3, 5))), [[7, 15]])
-    np.testing.assert_allclose(g.rectangle_centers(g.scale_rectangles(rect, 0.5)), [[5, 5]])
+    np.testing.assert_allclose(g.rectangle_centres(g.offset_rectangles(rect, (-3, 5))), [[7, 15]])
+    np.testing.assert_allclose(g.rectangle_centres(g.scale_rectangles(rect, 0.5)), [[5, 5]])
 
 
 def test_bad_rectangle_shape_is_named():
@@ -128,8 +128,8 @@ def test_numpy_converts_tensor_fields_and_keeps_numpy_ones():
         torch.tensor([[1.0, 2.0]]), torch.tensor([0.5]), torch.tensor([10.0]), torch.tensor([5.0])
     )
     out = grasps.numpy()
-    assert all(isinstance(getattr(out, f), np.ndarray) for f in ("centers", "angles", "jaws"))
-    np.testing.assert_array_equal(out.centers, [[1.0, 2.0]])
+    assert all(isinstance(getattr(out, f), np.ndarray) for f in ("centres", "angles", "jaws"))
+    np.testing.assert_array_equal(out.centres, [[1.0, 2.0]])
     assert out.openings[0] == 10.0 and out.quality is None
     scored = g.Grasps(np.ones((1, 2)), np.ones(1), np.ones(1), np.ones(1), torch.tensor([0.9]))
     assert scored.numpy().quality.tolist() == pytest.approx([0.9])

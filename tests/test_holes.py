@@ -7,7 +7,6 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-import yaml
 from datasets_fixtures import jacquard_line, write_jacquard_sample
 
 from pegg.data.holes import apply_hole_rule, fill_holes
@@ -15,8 +14,8 @@ from pegg.data.jacquard import JacquardDataset
 from pegg.data.prepared import PreparedSettings
 from pegg.errors import ConfigError
 from pegg.inference import GraspPredictor
-from pegg.inference.network import training_holes
 from pegg.inference.predictor import prepare_input
+from pegg.training.checkpoint import card_from_config, read_card
 
 
 def holed_ramp() -> tuple[np.ndarray, np.ndarray]:
@@ -64,12 +63,7 @@ def test_a_prepared_dataset_of_the_keep_rule_lives_apart():
     assert fill.record()["holes"] == "fill" and keep.record()["holes"] == "keep"
 
 
-def _run_checkpoint(tmp_path, data: dict) -> str:
-    """An (empty) checkpoint path inside a run folder whose config holds ``data``."""
-    (tmp_path / ".hydra").mkdir(parents=True)
-    (tmp_path / ".hydra" / "config.yaml").write_text(yaml.safe_dump({"data": data}))
-    (tmp_path / "checkpoints").mkdir()
-    return str(tmp_path / "checkpoints" / "best.ckpt")
+HPARAMS = {"model": {"name": "ggcnn"}, "modality": "d", "input_size": 96}
 
 
 @pytest.mark.parametrize(
@@ -77,18 +71,19 @@ def _run_checkpoint(tmp_path, data: dict) -> str:
     [
         ({"depth": "stereo", "holes": "fill"}, "fill"),
         ({"depth": "stereo", "holes": "keep"}, "keep"),
-        ({"depth": "stereo"}, "keep"),  # a run from before the rule: holes were left at zero
+        ({"depth": "stereo"}, "keep"),  # a config without the key: holes were left at zero
         ({"depth": "perfect"}, "fill"),  # no holes to keep
         ({"root": "cornell"}, "fill"),
     ],
 )
-def test_each_network_is_run_under_the_rule_of_its_training(tmp_path, data, rule):
-    assert training_holes(_run_checkpoint(tmp_path, data)) == rule
+def test_a_card_made_from_a_training_config_takes_its_hole_rule(data, rule):
+    assert card_from_config(HPARAMS, {"data": data}).holes == rule
+    assert card_from_config(HPARAMS, None).holes == "fill"  # no config: imported weights
 
 
 def test_shipped_networks_and_unknown_sources():
-    assert training_holes("pretrained:sim_pegg_rgbd") == "keep"  # trained on stereo holes at 0
-    assert training_holes(None) == "fill"
+    assert read_card("pretrained:sim_pegg_rgbd").holes == "keep"  # trained on stereo holes at 0
+    assert read_card("pretrained:real_pegg_rgbd").holes == "fill"
     predictor = GraspPredictor("pretrained:sim_ggcnn2_rgbd")
     assert predictor.holes == "keep"
     assert GraspPredictor("pretrained:sim_ggcnn2_rgbd", holes="fill").holes == "fill"

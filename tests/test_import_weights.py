@@ -16,6 +16,7 @@ import pytest
 import released_originals as originals
 import torch
 
+from pegg.card import CARD_KEY
 from pegg.cli.import_weights import main as pegg_import
 from pegg.models import ReleasedWeightsError, available_models, count_parameters, read_released
 from pegg.models.released import ORIGINAL_LAYERS, RELEASED_MODELS
@@ -185,7 +186,7 @@ def test_scale_is_the_folders_datasets_nominal_or_given_and_read_back(tmp_path, 
     out = tmp_path / "given.ckpt"
     assert pegg_import([str(path), "--out", str(out), "--scale", "0.0011"]) == 0
     assert "scale 1.1 mm/px (1.1-1.1 mm/px; given with --scale)" in capsys.readouterr().out
-    assert torch.load(out, weights_only=True)[SCALE_KEY]["m_per_px"] == 0.0011
+    assert torch.load(out, weights_only=True)[CARD_KEY][SCALE_KEY]["m_per_px"] == 0.0011
     assert load_module(out).training_scale == TrainingScale.given(0.0011, "given with --scale")
     assert pegg_import([str(path), "--out", str(tmp_path / "bad.ckpt"), "--scale", "-1"]) == 2
     assert "pegg: scale error: scale -1.0: expected metres per pixel > 0" in capsys.readouterr().err
@@ -430,9 +431,8 @@ def test_missing_source_and_bad_options_exit_2_in_one_line(tmp_path, capsys):
     assert pegg_import([str(tmp_path / "nothing.pt"), "--out", str(tmp_path / "x.ckpt")]) == 2
     missing = tmp_path / "nothing.pt"
     assert capsys.readouterr().err == f"pegg: released weights error: {missing}: no such file\n"
-    with pytest.raises(SystemExit) as exit_:
-        pegg_import([str(tmp_path / "a.pt"), "--out", "x.ckpt", "--modality", "depth"])
-    assert exit_.value.code == 2
+    assert pegg_import([str(tmp_path / "a.pt"), "--out", "x.ckpt", "--modality", "depth"]) == 2
     err = capsys.readouterr().err
+    assert err.startswith("pegg: configuration error: ")
     assert err.count("\n") == 1 and "--modality: invalid choice: 'depth'" in err
     assert list(tmp_path.iterdir()) == []

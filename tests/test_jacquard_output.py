@@ -122,20 +122,20 @@ def test_submission_parses_back_to_the_detected_grasps(blob_model, jacquard_root
     with open(tmp_path / "eval" / "results.csv") as f:
         rows = list(csv.DictReader(f))
     detected = np.array([[float(r[k]) for k in ("row", "col", "angle_deg")] for r in rows])
-    np.testing.assert_allclose(parsed.centers, detected[:, :2], atol=0.01)
+    np.testing.assert_allclose(parsed.centres, detected[:, :2], atol=0.01)
     np.testing.assert_allclose(np.degrees(parsed.angles), detected[:, 2], atol=0.01)
     np.testing.assert_allclose(parsed.openings, [float(r["opening_px"]) for r in rows], atol=0.01)
     np.testing.assert_allclose(parsed.jaws, [float(r["jaw_px"]) for r in rows], atol=0.01)
 
 
 def test_grasp_lines_invert_the_reader_at_any_scale(tmp_path):
-    centers, angles = np.array([[10.0, 20.0], [33.3, 7.5]]), np.radians([30.0, -60.0])
-    lines = format_jacquard_grasps(centers, angles, np.array([12.0, 30.0]), [6.0, 15.0], 4.0)
+    centres, angles = np.array([[10.0, 20.0], [33.3, 7.5]]), np.radians([30.0, -60.0])
+    lines = format_jacquard_grasps(centres, angles, np.array([12.0, 30.0]), [6.0, 15.0], 4.0)
     assert lines == ["80.00;40.00;-30.00;48.00;24.00", "30.00;133.20;60.00;120.00;60.00"]
     path = tmp_path / "g.txt"
     path.write_text("\n".join(lines))
     back = Grasps.from_rectangles(read_jacquard_grasps(path, scale=0.25))
-    np.testing.assert_allclose(back.centers, centers, atol=1e-9)
+    np.testing.assert_allclose(back.centres, centres, atol=1e-9)
     np.testing.assert_allclose(back.angles, angles, atol=1e-9)
 
 

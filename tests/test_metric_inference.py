@@ -104,11 +104,11 @@ def test_a_grasp_found_in_tiles_maps_back_to_its_frame_pixel_and_metres(m_per_px
     assert len(result.grasps) == 1  # ...and suppression in metres kept one grasp
     assert result.frame_m_per_px == pytest.approx(0.5 / 100, rel=1e-3)  # the table, fitted
     assert result.tiling.factor == pytest.approx(0.005 / m_per_px, rel=1e-3)
-    np.testing.assert_allclose(result.grasps.centers[0], [row, col], atol=0.5)
+    np.testing.assert_allclose(result.grasps.centres[0], [row, col], atol=0.5)
     z = result.depth_m[0]
     assert z == pytest.approx(0.46, abs=0.002)  # the bump's top, 4 cm above the table
     np.testing.assert_allclose(
-        result.centres_m[0], CAMERA.back_project(*result.grasps.centers[0], z)
+        result.centres_m[0], CAMERA.back_project(*result.grasps.centres[0], z)
     )
     assert result.grasps.openings[0] == pytest.approx(15 / result.tiling.factor, rel=1e-4)
     assert result.openings_m[0] == pytest.approx(result.grasps.openings[0] * z / CAMERA.fx)
@@ -125,7 +125,7 @@ def test_roi_and_mask_limit_the_grasp_centres():
     mask = np.zeros(depth.shape, dtype=bool)
     mask[20:40, 40:56] = True
     near = predict_metric(*args, workspace_mask=mask, min_distance=4)
-    np.testing.assert_allclose(near.grasps.centers[0], [30, 47], atol=0.5)
+    np.testing.assert_allclose(near.grasps.centres[0], [30, 47], atol=0.5)
 
 
 def test_height_input_is_the_distance_along_the_planes_normal():
@@ -163,11 +163,11 @@ def test_the_api_fills_depth_holes_as_pegg_predict_does(predictor, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScaleWarning)
         api, cli = predictor.predict(rgb, depth), predictor.predict(rgb, loaded)
-    np.testing.assert_array_equal(api.grasps.centers, cli.grasps.centers)
+    np.testing.assert_array_equal(api.grasps.centres, cli.grasps.centres)
     np.testing.assert_array_equal(api.grasps.quality, cli.grasps.quality)
     metric = predictor.predict(rgb, depth, intrinsics=CAMERA)
     again = predictor.predict(rgb, as_read, intrinsics=CAMERA)
-    np.testing.assert_array_equal(metric.grasps.centers, again.grasps.centers)
+    np.testing.assert_array_equal(metric.grasps.centres, again.grasps.centres)
     np.testing.assert_array_equal(metric.grasps.quality, again.grasps.quality)
 
 

@@ -140,7 +140,7 @@ def test_scores_equal_the_per_rectangle_reference_loop():
         )
         gt[: n // 2] = np.round(gt[: n // 2])
         m = int(rng.integers(0, 3))
-        centers, angles, openings = (
+        centres, angles, openings = (
             torch.from_numpy(x.astype(np.float32))
             for x in (
                 rng.integers(30, 60, (m, 2)),
@@ -148,9 +148,9 @@ def test_scores_equal_the_per_rectangle_reference_loop():
                 rng.uniform(10, 40, m),
             )
         )
-        det = Grasps(centers, angles, openings, openings / 2)
+        det = Grasps(centres, angles, openings, openings / 2)
         rects = grasps_to_rectangles(
-            *(x.double().numpy() for x in (det.centers, det.angles, det.openings, det.jaws))
+            *(x.double().numpy() for x in (det.centres, det.angles, det.openings, det.jaws))
         )
         ious = [
             rectangle_iou_raster(p, g)

@@ -14,7 +14,6 @@ from pegg.data.jacquard import JacquardDataset
 from pegg.data.synthetic import PRESETS, Views, generate_dataset
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
-from pegg.inference.network import training_holes
 from pegg.sim.physics import PhysicsChecker
 from pegg.training.checkpoint import load_module
 
@@ -109,7 +108,7 @@ def test_shipped_networks_score_well_on_fresh_scenes(request, name):
     root = request.getfixturevalue("real_fresh_root" if name.startswith("real_") else "fresh_root")
     module = load_module(f"pretrained:{name}").eval()
     hp = module.hparams
-    holes = training_holes(f"pretrained:{name}")  # as the network was trained (pegg.data.holes)
+    holes = module.training_holes  # as the network was trained (its card, pegg.data.holes)
     dataset = JacquardDataset(root, hp.input_size, hp.modality, depth="stereo", holes=holes)
     metric = module.make_metric()
     with torch.inference_mode():
@@ -171,20 +170,20 @@ def test_the_reference_label_is_one_of_the_image_labels_and_the_same_every_run()
     from pegg.evaluation import label_grasp
     from pegg.geometry import grasps_to_rectangles
 
-    centers = np.array([[10.0, 20.0], [40.0, 50.0], [70.0, 30.0]])
+    centres = np.array([[10.0, 20.0], [40.0, 50.0], [70.0, 30.0]])
     angles, openings, jaws = (
         np.array([0.3, -1.0, 1.2]),
         np.array([20.0, 30.0, 25.0]),
         np.full(3, 8.0),
     )
-    rects = torch.as_tensor(grasps_to_rectangles(centers, angles, openings, jaws))
+    rects = torch.as_tensor(grasps_to_rectangles(centres, angles, openings, jaws))
     picks = []
     for index in range(12):
         grasp = label_grasp(rects, index)
         again = label_grasp(rects, index)
-        assert np.allclose(grasp.centers, again.centers)
-        k = int(np.argmin(np.linalg.norm(centers - np.asarray(grasp.centers)[0], axis=1)))
-        assert np.allclose(np.asarray(grasp.centers)[0], centers[k])
+        assert np.allclose(grasp.centres, again.centres)
+        k = int(np.argmin(np.linalg.norm(centres - np.asarray(grasp.centres)[0], axis=1)))
+        assert np.allclose(np.asarray(grasp.centres)[0], centres[k])
         assert np.isclose(float(np.asarray(grasp.angles)[0]), angles[k])
         assert np.isclose(float(np.asarray(grasp.openings)[0]), openings[k])
         picks.append(k)

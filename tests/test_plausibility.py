@@ -73,10 +73,10 @@ def test_opening_in_metres_uses_the_depth_at_the_centre_and_fx():
 def test_missing_grasps_count_as_implausible_in_both_rates():
     mask, depth = scene()
     mask, depth = np.repeat(mask, 2, 0), np.repeat(depth, 2, 0)
-    centers = np.array([[[50, 40], [20, 40]], [[50, 40], [0, 0]]], dtype=float)
+    centres = np.array([[[50, 40], [20, 40]], [[50, 40], [0, 0]]], dtype=float)
     valid = np.array([[True, True], [False, False]])  # frame 2 found nothing
     good = plausible_grasps(
-        centers, np.zeros((2, 2)), np.full((2, 2), 30.0), valid, mask, depth, FX
+        centres, np.zeros((2, 2)), np.full((2, 2), 30.0), valid, mask, depth, FX
     )
     assert good.tolist() == [[True, False], [False, False]]
     scores = plausibility_scores(good)
@@ -100,10 +100,10 @@ def test_grasp_slots_pad_each_frame_to_k_and_mark_the_missing():
         torch.full((2,), 20.0),
     )
     none = Grasps(np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros(0))
-    centers, angles, openings, valid = grasp_slots([two, none], k=3)
-    assert centers.shape == (2, 3, 2) and valid.tolist() == [[True, True, False], [False] * 3]
-    assert centers[0, :2].tolist() == [[50.0, 40.0], [5.0, 5.0]] and openings[0, 0] == 40.0
+    centres, angles, openings, valid = grasp_slots([two, none], k=3)
+    assert centres.shape == (2, 3, 2) and valid.tolist() == [[True, True, False], [False] * 3]
+    assert centres[0, :2].tolist() == [[50.0, 40.0], [5.0, 5.0]] and openings[0, 0] == 40.0
     mask, depth = scene()
     masks, depths = np.concatenate([mask, mask]), np.concatenate([depth, depth])
-    plausible = plausible_grasps(centers, angles, openings, valid, masks, depths, FX)
+    plausible = plausible_grasps(centres, angles, openings, valid, masks, depths, FX)
     assert plausible.tolist() == [[True, False, False], [False] * 3]

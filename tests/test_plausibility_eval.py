@@ -15,7 +15,7 @@ from datasets_fixtures import make_jacquard
 from test_jacquard_output import SIDE, BlobNet  # noqa: F401  (the network with a known grasp)
 
 from pegg.data.scenes import mask_path, scene_truth
-from pegg.evaluation import CSV_FIELDS
+from pegg.evaluation import RESULTS_CSV_FIELDS
 from pegg.models import registry
 
 # BlobNet's best grasp in a 96 px image: centre (36, 48), 30 degrees, opening 24 px; its
@@ -66,7 +66,9 @@ def test_eval_reports_the_plausibility_of_each_image_and_the_set(input_size, mas
     assert [float(r["top5_plausible_share"]) for r in rows] == [0.2, 0.0]
     assert summary["top1_plausible"] == 0.5
     assert summary["top5_plausible_share"] == pytest.approx(0.1)
-    assert list(rows[0])[: len(CSV_FIELDS)] == CSV_FIELDS  # the existing columns stay first
+    assert (
+        list(rows[0])[: len(RESULTS_CSV_FIELDS)] == RESULTS_CSV_FIELDS
+    )  # the existing columns stay first
 
 
 def test_scene_truth_scales_fx_with_the_resize(masked_root):
@@ -81,4 +83,4 @@ def test_scene_truth_scales_fx_with_the_resize(masked_root):
 def test_a_set_without_masks_keeps_its_outputs(small_jacquard_root, tmp_path):
     summary, rows = run_eval(tmp_path, small_jacquard_root, 64)
     assert "top1_plausible" not in summary and "top5_plausible_share" not in summary
-    assert list(rows[0]) == CSV_FIELDS
+    assert list(rows[0]) == RESULTS_CSV_FIELDS

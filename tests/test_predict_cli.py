@@ -71,7 +71,7 @@ def test_json_holds_the_library_grasps_for_each_depth_format(model, tmp_path, de
     want = library_grasps(model, rgb, depth)
     got = record["grasps"]
     assert len(got) == len(want) == 3
-    np.testing.assert_allclose([[g["row"], g["col"]] for g in got], want.centers, atol=1e-4)
+    np.testing.assert_allclose([[g["row"], g["col"]] for g in got], want.centres, atol=1e-4)
     np.testing.assert_allclose([g["angle_rad"] for g in got], want.angles, atol=1e-5)
     np.testing.assert_allclose([g["opening_px"] for g in got], want.openings, rtol=1e-5)
     np.testing.assert_allclose([g["quality"] for g in got], want.quality, rtol=1e-5)
@@ -221,6 +221,6 @@ def test_an_exported_model_predicts_the_checkpoints_grasps(model, tmp_path):
     want = library_grasps(model, rgb, depth)
     assert got["network"]["backend"] == "openvino"
     np.testing.assert_allclose(
-        [[g["row"], g["col"]] for g in got["grasps"]], want.centers, atol=1e-3
+        [[g["row"], g["col"]] for g in got["grasps"]], want.centres, atol=1e-3
     )
     assert all(math.isfinite(g["angle_deg"]) for g in got["grasps"])

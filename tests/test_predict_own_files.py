@@ -258,7 +258,8 @@ def test_a_cuda_device_without_one_is_one_line(model, tmp_path, capsys, one_line
         run(model, dump, "--device", "cuda", "--out", tmp_path / "out")
     assert code.value.code == 2
     err = capsys.readouterr().err.strip()
-    assert err == "pegg: input error: --device cuda: no CUDA device here; use --device cpu", err
+    assert err.startswith("pegg: input error: --device cuda: CUDA is not available here ("), err
+    assert err.endswith("; use --device cpu"), err
     assert not (tmp_path / "out").exists()
 
 

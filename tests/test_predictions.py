@@ -63,7 +63,7 @@ def test_keep_fitting_skips_wide_grasps_and_renumbers_the_ranks():
     assert [r["rank"] for r in keep_fitting(rows, None, top_k=5)] == [1, 2, 3]
     back = rows_grasps(rows)
     assert back.openings.tolist() == [150.0, 90.0, 60.0]
-    assert back.centers.shape == (3, 2)
+    assert back.centres.shape == (3, 2)
 
 
 def test_intrinsics_name_what_is_missing_and_a_size_that_is_not_the_images(tmp_path):

@@ -49,10 +49,10 @@ def test_grasps_are_the_training_detections_mapped_back_to_the_frame(net):
     x, crop = predictor.prepare(rgb, depth)
     with torch.no_grad():
         (want,) = detect_grasps(*postprocess(*net(x)), k=3, min_distance=4, threshold=None)
-    assert len(want) > 0 and torch.equal(result.input_grasps.centers, want.centers)
+    assert len(want) > 0 and torch.equal(result.input_grasps.centres, want.centres)
     # the frame's 40 x 40 centred square (rows 4..43) shown at 32 px: pixels scale by 40 / 32
     np.testing.assert_allclose(
-        result.grasps.centers, want.centers.numpy() * 40 / 32 + [4, 0], atol=1e-4
+        result.grasps.centres, want.centres.numpy() * 40 / 32 + [4, 0], atol=1e-4
     )
     np.testing.assert_allclose(result.grasps.openings, want.openings.numpy() * 40 / 32, rtol=1e-5)
     np.testing.assert_allclose(result.grasps.quality, want.quality.numpy())
@@ -93,7 +93,7 @@ def test_fp32_backends_detect_the_same_grasps(predictors):
     results = [predictors[run].predict(rgb, depth).grasps for run in RUNS if run[1] == "fp32"]
     assert len(results[0]) >= 1
     for other in results[1:]:
-        np.testing.assert_array_equal(other.centers, results[0].centers)
+        np.testing.assert_array_equal(other.centres, results[0].centres)
         np.testing.assert_allclose(other.angles, results[0].angles, atol=1e-4)
 
 
@@ -113,7 +113,7 @@ def test_a_checkpoint_brings_its_modality_and_input_size(tmp_path):
 def test_frames_that_do_not_fit_are_refused_with_a_reason(net):
     predictor = GraspPredictor(net, input_size=SIZE)
     rgb, depth = frame(60, 80)
-    with pytest.raises(InputError, match=r"rgb \(60, 80\) and depth \(50, 80\) differ in size"):
+    with pytest.raises(InputError, match=r"depth: depth is 80x50 but the colour image is 80x60"):
         predictor.predict(rgb, depth[:50])
     with pytest.raises(InputError, match="modality 'rgbd' needs depth="):
         predictor.predict(rgb, None)

@@ -14,7 +14,7 @@ from pegg.models.shipped import (
     PretrainedError,
     available_pretrained,
     pretrained,
-    pretrained_card,
+    pretrained_sidecar,
     resolve_checkpoint,
 )
 from pegg.provenance import sha256_of
@@ -81,7 +81,7 @@ def test_ckpt_path_takes_a_shipped_name_and_names_the_key(tmp_path, monkeypatch)
 @pytest.mark.parametrize("name", SHIPPED)
 def test_the_repository_ships_each_network_with_its_card(name):
     assert name in available_pretrained()
-    card = pretrained_card(name)
+    card = pretrained_sidecar(name)
     path = pretrained(name)  # the sha256 matches
     assert path.parent == PRETRAINED_DIR
     for field in ("train_command", "data_command", "config", "held_out", "git_commit"):
@@ -97,7 +97,7 @@ def test_every_shipped_network_states_its_scale_and_the_real_ones_their_sensors(
     from pegg.world.sensor import SENSORS
 
     for name in available_pretrained():
-        card = pretrained_card(name)
+        card = pretrained_sidecar(name)
         scale = TrainingScale.from_json(card[SCALE_KEY], name)
         assert 0.0005 < scale.m_per_px < 0.01, name  # metres per input pixel: 0.5-10 mm
         if name.startswith("real_"):

@@ -8,9 +8,10 @@ from types import SimpleNamespace
 import pytest
 import torch
 
+from pegg.card import CARD_KEY
 from pegg.data.datamodules import CornellDataModule, SyntheticDataModule
 from pegg.models import build_model, model_summary
-from pegg.models.shipped import pretrained_card
+from pegg.models.shipped import pretrained_sidecar
 from pegg.scale import (
     SCALE_KEY,
     ScaleError,
@@ -99,9 +100,9 @@ def test_fitting_records_the_datamodules_scale_and_checkpoints_keep_it(tmp_path)
     assert module.training_scale == scale
     checkpoint = {}
     module.on_save_checkpoint(checkpoint)  # what Lightning's checkpoints get
-    assert checkpoint[SCALE_KEY] == scale.to_json()
+    assert checkpoint[CARD_KEY][SCALE_KEY] == scale.to_json()
     path = save_checkpoint(module, tmp_path / "net.ckpt")
-    assert torch.load(path, weights_only=True)[SCALE_KEY] == scale.to_json()
+    assert torch.load(path, weights_only=True)[CARD_KEY][SCALE_KEY] == scale.to_json()
     assert load_module(path).training_scale == scale
     assert (
         load_module(save_checkpoint(tiny_module(), tmp_path / "none.ckpt")).training_scale is None
@@ -109,7 +110,7 @@ def test_fitting_records_the_datamodules_scale_and_checkpoints_keep_it(tmp_path)
 
 
 def test_shipped_networks_cards_record_the_sim_sets_scale():
-    card = pretrained_card("sim_pegg_d")
+    card = pretrained_sidecar("sim_pegg_d")
     want = synthetic_scale(CAMERA_256, "jacquard", 128, (0.25, 0.55), 10.0)
     scale = TrainingScale.from_json(card[SCALE_KEY])
     assert scale.m_per_px == pytest.approx(want.m_per_px, rel=1e-5)  # 2.30 mm per input pixel

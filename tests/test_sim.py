@@ -118,7 +118,7 @@ def test_oracle_grasps_an_elongated_object_across_its_short_side():
     crop = InputCrop.centred((96, 96), 96)
     maps = oracle(None, observation, crop)
     grasp = GraspTracker().update(*(m[0] for m in postprocess(*maps))).grasp
-    assert 30 <= float(grasp.centers[0, 0]) <= 66 and 44 <= float(grasp.centers[0, 1]) <= 52
+    assert 30 <= float(grasp.centres[0, 0]) <= 66 and 44 <= float(grasp.centres[0, 1]) <= 52
     assert float(angle_difference(grasp.angles[0], torch.tensor(0.0))) < math.radians(15)
     assert 8 < float(grasp.openings[0]) < 22  # wider than the bar, within the 8 cm opening
 

@@ -314,7 +314,8 @@ def test_cli_options_replace_the_saved_layout_and_drop_its_paper_figures(ablatio
     assert grid["d"]["ablation=maxpool_mish_smoothl1"] == "40.0"
 
 
-def test_cli_reports_a_folder_without_jobs_clearly(tmp_path, capsys):
+def test_cli_reports_a_folder_without_jobs_clearly(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)  # the one-line report
     with pytest.raises(SystemExit) as exit_info:
         main([str(tmp_path)])
     assert exit_info.value.code == 2

@@ -31,8 +31,8 @@ from pegg.world import RenderCamera, TabletopWorld, stereo_depth
 SIZE = 128  # Jacquard side used by the fast tests
 
 
-def _grasps(centers, angles, openings, jaws) -> Grasps:
-    return Grasps(*(np.asarray(v, dtype=np.float64) for v in (centers, angles, openings, jaws)))
+def _grasps(centres, angles, openings, jaws) -> Grasps:
+    return Grasps(*(np.asarray(v, dtype=np.float64) for v in (centres, angles, openings, jaws)))
 
 
 def _jacquard(root: Path, scenes: int, seed: int = 0, **kwargs) -> Path:
@@ -99,7 +99,7 @@ def test_a_bar_is_grasped_across_its_width_at_its_middle():
     # 8 cm + margins is past the 8 cm range, so only grasps across the 20 px width remain,
     # within the 20 degree friction cone of the faces' normals
     assert np.all(angle_difference(grasps.angles, math.pi / 2) <= math.radians(20) + 1e-9)
-    np.testing.assert_allclose(grasps.centers[:, 0], 49.5, atol=1.0)  # faces at 39.5 and 59.5
+    np.testing.assert_allclose(grasps.centres[:, 0], 49.5, atol=1.0)  # faces at 39.5 and 59.5
     # opening = contact distance + 2 x 5 mm margin; tilted by phi, the axis crosses the bar in
     # 20 / cos(phi) px and the 20 px jaws touch the faces with their corners first (up to
     # 20 tan(phi) more, less near the bar's ends where a jaw corner overhangs)
@@ -115,7 +115,7 @@ def test_no_finger_may_land_on_a_neighbouring_object():
     depth[labels == 2] = 0.49
     out = sample_grasps(depth, labels, 0.5, 480.0, np.random.default_rng(0))
     assert np.all(out.objects == 1)  # every grasp of object 2 puts a finger on the bar
-    assert np.all(out.positives.centers[:, 1] > 60)  # and the bar is free only on its right
+    assert np.all(out.positives.centres[:, 1] > 60)  # and the bar is free only on its right
     assert len(out.negatives) > 0
 
 
@@ -252,12 +252,12 @@ def _label_quality(root: Path) -> tuple[float, float]:
     for path in _grasp_files(root):
         mask = cv2.imread(str(path).replace("grasps.txt", "mask.png"), cv2.IMREAD_UNCHANGED) > 0
         values = np.array([[float(v) for v in ln.split(";")] for ln in path.read_text().split()])
-        centers, angles = values[:, [1, 0]], -np.radians(values[:, 2])
-        for third in grasps_to_rectangles(centers, angles, values[:, 3] / 3, values[:, 4]):
+        centres, angles = values[:, [1, 0]], -np.radians(values[:, 2])
+        for third in grasps_to_rectangles(centres, angles, values[:, 3] / 3, values[:, 4]):
             pixels = polygon_mask(third, mask.shape)
             third_in += np.count_nonzero(pixels & mask)
             third_all += np.count_nonzero(pixels)
-        for rect in grasps_to_rectangles(centers, angles, values[:, 3], values[:, 4]):
+        for rect in grasps_to_rectangles(centres, angles, values[:, 3], values[:, 4]):
             for a, b in ((1, 2), (3, 0)):  # the two jaw edges
                 points = np.rint(rect[a] * (1 - steps) + rect[b] * steps).astype(int)
                 points = np.clip(points, 0, np.array(mask.shape) - 1)
@@ -475,14 +475,16 @@ def test_objects_option_takes_a_count_or_a_range():
     assert parse_objects("1-4") == (1, 4)
 
 
-def test_cli_rejects_an_unknown_format_listing_the_choices(capsys):
+def test_cli_rejects_an_unknown_format_listing_the_choices(capsys, monkeypatch):
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)  # the one-line report
     with pytest.raises(SystemExit) as exit_info:
         main(["--format", "voc", "--out", "x"])
     assert exit_info.value.code == 2
     assert "choose from jacquard, cornell" in capsys.readouterr().err.replace("'", "")
 
 
-def test_cli_rejects_a_reversed_object_range(capsys):
+def test_cli_rejects_a_reversed_object_range(capsys, monkeypatch):
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)  # the one-line report
     with pytest.raises(SystemExit):
         main(["--format", "jacquard", "--out", "x", "--objects", "5-2"])
     assert "MIN-MAX" in capsys.readouterr().err

@@ -94,7 +94,8 @@ def test_cli_records_the_views_in_the_manifest(tmp_path, capsys):
     assert "2 scenes" in capsys.readouterr().out
 
 
-def test_cli_rejects_a_bad_height_range(capsys):
+def test_cli_rejects_a_bad_height_range(capsys, monkeypatch):
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)  # the one-line report
     with pytest.raises(SystemExit):
         main(["--format", "jacquard", "--out", "x", "--camera-heights", "0.5-0.2"])
     assert "expected a height H or a range MIN-MAX in metres" in capsys.readouterr().err

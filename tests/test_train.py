@@ -64,7 +64,7 @@ def test_synthetic_default_generates_on_first_use_and_tests_best_checkpoint(tmp_
 
 @pytest.mark.runtimes
 def test_checkpoint_evaluates_and_resumes(jacquard_root, tmp_path):
-    from pegg.evaluation import CSV_FIELDS, evaluate
+    from pegg.evaluation import RESULTS_CSV_FIELDS, evaluate
 
     train_dir = tmp_path / "train"
     result = fit(compose_cfg("train", tiny(jacquard_root, train_dir, "test=false")))
@@ -89,7 +89,7 @@ def test_checkpoint_evaluates_and_resumes(jacquard_root, tmp_path):
     assert len(rows) == summary["images"] > 0
     assert summary["correct"] == sum(r["correct"] == "True" for r in rows)
     assert summary["accuracy"] == pytest.approx(summary["correct"] / summary["images"])
-    assert list(rows[0]) == CSV_FIELDS and "opening_px" in rows[0] and "jaw_px" in rows[0]
+    assert list(rows[0]) == RESULTS_CSV_FIELDS and "opening_px" in rows[0] and "jaw_px" in rows[0]
     assert (
         json.loads((tmp_path / "eval" / "summary.json").read_text())["accuracy"]
         == summary["accuracy"]
@@ -196,5 +196,5 @@ def test_predict_step_returns_best_grasps_per_image(jacquard_root, tmp_path):
     for g in grasps:  # at most k=1 grasp, inside the image, jaw half the opening
         assert len(g) <= 1
         if len(g):
-            assert 0 <= float(g.centers[0, 0]) < 64 and 0 <= float(g.centers[0, 1]) < 64
+            assert 0 <= float(g.centres[0, 0]) < 64 and 0 <= float(g.centres[0, 1]) < 64
             assert torch.isclose(g.jaws[0], g.openings[0] / 2)

@@ -143,10 +143,10 @@ def _direct_scores(
         intrinsics = PinholeCamera(side, side, fx, fx, camera["cx"], camera["cy"])
         found = predictor.predict(rgb, depth, k=5, intrinsics=intrinsics, jaws=jaws).grasps
         n = len(found)
-        centers, angles, openings = np.zeros((1, 5, 2)), np.zeros((1, 5)), np.zeros((1, 5))
-        centers[0, :n], angles[0, :n], openings[0, :n] = found.centers, found.angles, found.openings
+        centres, angles, openings = np.zeros((1, 5, 2)), np.zeros((1, 5)), np.zeros((1, 5))
+        centres[0, :n], angles[0, :n], openings[0, :n] = found.centres, found.angles, found.openings
         valid = np.arange(5)[None] < n
-        plausible = plausible_grasps(centers, angles, openings, valid, mask[None], truth[None], fx)
+        plausible = plausible_grasps(centres, angles, openings, valid, mask[None], truth[None], fx)
         scores[Path(prefix).name] = (bool(plausible[0, 0]), float(plausible[0].mean()))
     return scores
 

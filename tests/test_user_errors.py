@@ -87,7 +87,8 @@ def test_eval_refuses_an_unknown_split_and_cuda_without_cuda(capsys, one_line):
     if torch.cuda.is_available():
         pytest.skip("CUDA is available here: device=cuda is a valid choice")
     got = refusal(capsys, "eval", check_eval_values, "ckpt_path=x.ckpt", "device=cuda")
-    assert got.startswith(f"{CONFIG}device: 'cuda', expected auto or cpu: CUDA is not available")
+    assert got.startswith(f"{CONFIG}device cuda: CUDA is not available here (")
+    assert got.endswith("; use device=cpu")  # the one device check: pegg.devices
 
 
 def test_valid_overrides_and_sweeps_pass(capsys):

@@ -28,7 +28,7 @@ def test_jaws_are_drawn_in_the_jaw_colour_and_the_rest_in_the_grasp_colour():
 
 def test_grasps_as_torch_tensors_are_drawn_too():
     g = grasp()
-    tg = Grasps(*(torch.from_numpy(x) for x in (g.centers, g.angles, g.openings, g.jaws)))
+    tg = Grasps(*(torch.from_numpy(x) for x in (g.centres, g.angles, g.openings, g.jaws)))
     img = np.zeros((64, 64, 3), np.uint8)
     assert np.array_equal(draw_grasps(img, tg), draw_grasps(img, g))
 

@@ -19,7 +19,13 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["PinholeCamera", "robust_depth"]
+__all__ = ["PinholeCamera", "robust_depth", "valid_depth"]
+
+
+def valid_depth(depth: np.ndarray) -> np.ndarray:
+    """Which pixels of a depth image (metres) hold a reading: finite and positive. Zero,
+    negative, NaN and infinite pixels are holes (:mod:`pegg.data.holes`)."""
+    return np.isfinite(depth) & (depth > 0)
 
 
 @dataclass(frozen=True)
@@ -88,5 +94,5 @@ def robust_depth(depth: np.ndarray, row: float, col: float, radius: int = 2) -> 
         max(0, r - radius) : r + radius + 1,
         max(0, c - radius) : c + radius + 1,
     ]
-    valid = window[np.isfinite(window) & (window > 0)]
+    valid = window[valid_depth(window)]
     return float(np.median(valid)) if valid.size else math.nan

@@ -79,8 +79,8 @@ def _paint_centre_thirds(
     if rects.size == 0:
         none = np.zeros(0, dtype=np.int64)
         return none, none, np.zeros(0), np.zeros(0)
-    centers, angles, openings, jaws = rectangles_to_grasps(rects)
-    thirds = grasps_to_rectangles(centers, angles, openings / 3, jaws)
+    centres, angles, openings, jaws = rectangles_to_grasps(rects)
+    thirds = grasps_to_rectangles(centres, angles, openings / 3, jaws)
     ids, flat = _polygon_pixels(thirds, shape)
     if len(flat) == 0:
         return flat, ids, angles, openings

@@ -27,6 +27,7 @@ __all__ = [
     "UserError",
     "closest_names",
     "full_tracebacks",
+    "note",
     "one_line_errors",
     "report_and_exit",
     "user_error_in",
@@ -115,6 +116,12 @@ def user_error_in(error: BaseException) -> UserError | None:
 def full_tracebacks() -> bool:
     """Whether tracebacks are wanted: ``HYDRA_FULL_ERROR=1`` (what ``--debug`` sets)."""
     return os.environ.get("HYDRA_FULL_ERROR") == "1"
+
+
+def note(message: str) -> None:
+    """Print ``pegg: note: <message>`` on stderr: something a user should know that is not an
+    error (the run goes on)."""
+    print(f"pegg: note: {' '.join(message.split())}", file=sys.stderr)
 
 
 def report_and_exit(error: UserError) -> NoReturn:

@@ -26,13 +26,13 @@ from pegg import atomic
 from pegg.data.dataset import GraspDataset
 from pegg.data.jacquard import format_jacquard_grasps, labelled_image_side
 from pegg.data.scenes import mask_path, read_set_camera, scene_truth
-from pegg.detection import Detection, detect_grasps
+from pegg.detection import TOP_K, Detection, detect_grasps
+from pegg.devices import resolve_device
 from pegg.errors import DataError
 from pegg.geometry import Grasps, rectangles_to_grasps
 from pegg.inference import GraspPredictor, InputError
-from pegg.inference.network import training_depth, training_holes
 from pegg.plausibility import grasp_slots, plausibility_scores, plausible_grasps
-from pegg.training.checkpoint import check_checkpoint, load_module
+from pegg.training.checkpoint import check_checkpoint, load_module, read_card
 from pegg.training.checks import (
     ConfigError,
     check_checkpoint_matches,
@@ -49,7 +49,7 @@ log = logging.getLogger(__name__)
 #: The lineage's Jacquard simulated-grasp-trial submission, written with ``jacquard_output=true``.
 JACQUARD_OUTPUT = "jacquard_output.txt"
 
-CSV_FIELDS = [
+RESULTS_CSV_FIELDS = [
     "index",
     "image",
     "correct",
@@ -85,27 +85,19 @@ def _takes_depth(data: DictConfig) -> bool:
 
 
 def _fill_depth(cfg: DictConfig) -> None:
-    """``data.depth: null`` and ``data.holes: null`` (``conf/eval.yaml``) become the
-    checkpoint's training depth and hole rule (:func:`pegg.inference.network.training_depth`,
-    :func:`~pegg.inference.network.training_holes`) where the data has a depth choice, and are
-    dropped where it has none (Cornell)."""
-    for key, of_checkpoint, what in (
-        ("depth", training_depth, "training depth"),
-        ("holes", training_holes, "depth hole rule"),
-    ):
+    """``data.depth: null`` and ``data.holes: null`` (``conf/eval.yaml``) become the depth and
+    hole rule of the checkpoint's card (:mod:`pegg.card`) where the data has a depth choice, and
+    are dropped where it has none (Cornell)."""
+    card = None
+    for key, what in (("depth", "training depth"), ("holes", "depth hole rule")):
         if key not in cfg.data or cfg.data[key] is not None:
             continue
         if not _takes_depth(cfg.data):
             del cfg.data[key]
             continue
-        cfg.data[key] = of_checkpoint(cfg.ckpt_path)
+        card = card or read_card(cfg.ckpt_path)
+        cfg.data[key] = getattr(card, key)
         print(f"eval: data.{key}={cfg.data[key]} (the checkpoint's {what}; data.{key}= overrides)")
-
-
-def _device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
 
 
 def _loader(datamodule, split: str):
@@ -127,7 +119,7 @@ def _lifts(check: PhysicsCheck, label: Path, grasps: Grasps) -> bool:
         return np.asarray(values[:1].detach().cpu() if torch.is_tensor(values) else values[:1])
 
     best = Grasps(
-        first(grasps.centers), first(grasps.angles), first(grasps.openings), first(grasps.jaws)
+        first(grasps.centres), first(grasps.angles), first(grasps.openings), first(grasps.jaws)
     )
     return bool(check(label, best))
 
@@ -140,8 +132,8 @@ def label_grasp(rects: torch.Tensor, index: int) -> Grasps:
     if rects.shape[0] == 0:
         raise ValueError(f"image {index} has no labelled grasp to execute")
     pick = int(np.random.default_rng(index).integers(rects.shape[0]))
-    centers, angles, openings, jaws = rectangles_to_grasps(rects[pick : pick + 1].numpy())
-    return Grasps(centers, angles, openings, jaws)
+    centres, angles, openings, jaws = rectangles_to_grasps(rects[pick : pick + 1].numpy())
+    return Grasps(centres, angles, openings, jaws)
 
 
 def _top_quality(grasps: Grasps) -> float:
@@ -157,7 +149,7 @@ def _rows(
     top: list[float],
     scores: dict[str, torch.Tensor],
 ) -> list[dict[str, Any]]:
-    """``results.csv`` rows from the metric's per-image scores (see :data:`CSV_FIELDS`)."""
+    """``results.csv`` rows from the metric's per-image scores (see :data:`RESULTS_CSV_FIELDS`)."""
     rows = []
     for i, index in enumerate(indices):
         row, col, angle, opening, jaw = scores["grasp"][i].tolist()
@@ -211,10 +203,10 @@ def jacquard_submission_lines(dataset: GraspDataset, index: int, grasps: Any) ->
     Jacquard's angle sign."""
     sample = dataset.samples[index]
     scale = labelled_image_side(sample.label_path) / dataset.input_size
-    centers, angles, openings, jaws = (
-        getattr(grasps, f).cpu().numpy() for f in ("centers", "angles", "openings", "jaws")
+    centres, angles, openings, jaws = (
+        getattr(grasps, f).cpu().numpy() for f in ("centres", "angles", "openings", "jaws")
     )
-    lines = format_jacquard_grasps(centers, angles, openings, jaws, scale)
+    lines = format_jacquard_grasps(centres, angles, openings, jaws, scale)
     return [line for grasp in lines for line in (sample.name, grasp)]
 
 
@@ -224,8 +216,9 @@ of label file ``label_path`` lifts an object when executed (``pegg.sim.physics.P
 The image is named by its file, not by its position in the split being scored."""
 
 
-PLAUSIBLE_TOP = 5
-"""How many of each image's best grasps the plausibility score judges (:mod:`pegg.plausibility`)."""
+PLAUSIBLE_TOP = TOP_K
+"""How many of each image's best grasps the plausibility score judges (:mod:`pegg.plausibility`;
+:data:`pegg.detection.TOP_K`)."""
 
 
 @dataclass
@@ -427,9 +420,9 @@ def _write_results(
     check_labels: bool,
     plausibility: _Plausibility | None = None,
 ) -> None:
-    """``results.csv``: :data:`CSV_FIELDS`, then ``lifted`` / ``label_lifted`` when checked,
+    """``results.csv``: :data:`RESULTS_CSV_FIELDS`, then ``lifted`` / ``label_lifted`` when checked,
     then ``top1_plausible`` / ``top5_plausible_share`` for sets with object masks."""
-    fields = list(CSV_FIELDS)
+    fields = list(RESULTS_CSV_FIELDS)
     if check is not None:
         fields.append("lifted")
         for row, lift in zip(rows, images.lifted, strict=True):
@@ -495,7 +488,7 @@ def evaluate(
     ckpt, module, modality = _checked_module(cfg)
     check, check_labels = _physics_check(cfg, physics)
     loader = _loader(instantiate(cfg.data, _convert_="all"), str(cfg.split))
-    device = _device(str(cfg.get("device", "auto")))
+    device = resolve_device(str(cfg.get("device", "auto")))
     metric = module.make_metric(keep_results=True).to(device)
     predictor = _predictor(cfg, module, device)
     out = output_dir(cfg)

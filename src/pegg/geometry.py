@@ -50,7 +50,7 @@ __all__ = [
     "offset_rectangles",
     "points_in_polygon",
     "polygon_mask",
-    "rectangle_centers",
+    "rectangle_centres",
     "rectangles_to_grasps",
     "rotate_rectangles",
     "scale_rectangles",
@@ -107,10 +107,10 @@ def angle_difference(a: AngleT, b: AngleT | float) -> AngleT:
     return abs(wrap_angle(a - b))
 
 
-def grasps_to_rectangles(centers: ArrayT, angles: ArrayT, openings: ArrayT, jaws: ArrayT) -> ArrayT:
+def grasps_to_rectangles(centres: ArrayT, angles: ArrayT, openings: ArrayT, jaws: ArrayT) -> ArrayT:
     """Corners ``(N, 4, 2)`` of grasps with centres ``(N, 2)`` (row, col), angles ``(N,)`` (rad),
     openings and jaw sizes ``(N,)`` in pixels."""
-    centers = _as_float(centers)
+    centres = _as_float(centres)
     angles = _as_float(angles)
     # Grasp axis in (row, col): rows grow down, so an anticlockwise angle moves up (-row).
     openings = _as_float(openings)
@@ -119,22 +119,22 @@ def grasps_to_rectangles(centers: ArrayT, angles: ArrayT, openings: ArrayT, jaws
     perp = _stack([_cos(angles), _sin(angles)], axis=-1) * (jaws / 2)[..., None]
     return _stack(
         [
-            centers - axis - perp,
-            centers + axis - perp,
-            centers + axis + perp,
-            centers - axis + perp,
+            centres - axis - perp,
+            centres + axis - perp,
+            centres + axis + perp,
+            centres - axis + perp,
         ],
         axis=-2,
     )
 
 
-def rectangle_centers(rects: ArrayT) -> ArrayT:
+def rectangle_centres(rects: ArrayT) -> ArrayT:
     """Centres ``(N, 2)`` (row, col) of rectangles ``(N, 4, 2)``: the mean of the corners."""
     return _check_rects(rects).mean(-2)
 
 
 def rectangles_to_grasps(rects: ArrayT) -> tuple[ArrayT, ArrayT, ArrayT, ArrayT]:
-    """Inverse of :func:`grasps_to_rectangles`: ``(centers, angles, openings, jaws)``."""
+    """Inverse of :func:`grasps_to_rectangles`: ``(centres, angles, openings, jaws)``."""
     rects = _check_rects(rects)
     axis = rects[:, 1] - rects[:, 0]
     jaw = rects[:, 2] - rects[:, 1]
@@ -254,18 +254,23 @@ class Grasps(Generic[ArrayT]):
     Fields are numpy arrays or torch tensors (all of one kind).
     """
 
-    centers: ArrayT
+    centres: ArrayT
     angles: ArrayT
     openings: ArrayT
     jaws: ArrayT
     quality: ArrayT | None = None
 
+    @property
+    def centers(self) -> ArrayT:
+        """Deprecated spelling of :attr:`centres`, kept for code written against it."""
+        return self.centres
+
     def __len__(self) -> int:
-        return int(self.centers.shape[0])
+        return int(self.centres.shape[0])
 
     def rectangles(self) -> ArrayT:
         """Corners ``(N, 4, 2)`` (row, col)."""
-        return grasps_to_rectangles(self.centers, self.angles, self.openings, self.jaws)
+        return grasps_to_rectangles(self.centres, self.angles, self.openings, self.jaws)
 
     @classmethod
     def from_rectangles(cls, rects: ArrayT) -> Grasps[ArrayT]:
@@ -279,7 +284,7 @@ class Grasps(Generic[ArrayT]):
 
         quality = None if self.quality is None else as_numpy(self.quality)
         return Grasps(
-            as_numpy(self.centers),
+            as_numpy(self.centres),
             as_numpy(self.angles),
             as_numpy(self.openings),
             as_numpy(self.jaws),

@@ -32,40 +32,13 @@ jaw at angles within 15 degrees). Rejected candidates with contacts become negat
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from pegg.geometry import Grasps, angle_difference, grasps_to_rectangles
-
-
-@dataclass(frozen=True)
-class Gripper:
-    """A parallel-jaw gripper, metres and degrees.
-
-    ``max_opening_m`` is the one source of the gripper's size: the widest opening a label may
-    have (contacts plus ``margin_m`` on each side); :attr:`full_opening_m` derives the fingers'
-    travel from it.
-    """
-
-    min_opening_m: float = 0.01
-    max_opening_m: float = 0.08
-    jaw_m: float = 0.02
-    margin_m: float = 0.005
-    finger_m: float = 0.008
-    friction_deg: float = 20.0
-    table_tolerance_m: float = 0.003
-
-    @property
-    def full_opening_m(self) -> float:
-        """How far the fingers open (metres): ``max_opening_m`` plus ``margin_m`` on each side,
-        so that the widest labelled grasp still opens wider than its label before closing."""
-        return self.max_opening_m + 2 * self.margin_m
-
-    def to_json(self) -> dict:
-        """The fields (not the derived :attr:`full_opening_m`), as the manifests record them."""
-        return asdict(self)
+from pegg.gripper import Gripper
 
 
 @dataclass(frozen=True)
@@ -100,7 +73,7 @@ def _concat(parts: list[Grasps]) -> Grasps:
     if not parts:
         return _empty()
     return Grasps(
-        np.concatenate([g.centers for g in parts]),
+        np.concatenate([g.centres for g in parts]),
         np.concatenate([g.angles for g in parts]),
         np.concatenate([g.openings for g in parts]),
         np.concatenate([g.jaws for g in parts]),
@@ -116,7 +89,7 @@ def unit_axes(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _suppress(
-    centers: np.ndarray, angles: np.ndarray, order: np.ndarray, radius: float, limit: int
+    centres: np.ndarray, angles: np.ndarray, order: np.ndarray, radius: float, limit: int
 ) -> list[int]:
     """Greedy non-maximum suppression in ``order``: keep a grasp unless a kept one is within
     ``radius`` pixels at an angle within 15 degrees; at most ``limit``."""
@@ -125,7 +98,7 @@ def _suppress(
         if len(kept) >= limit:
             break
         if kept:
-            near = np.hypot(*(centers[kept] - centers[i]).T) < radius
+            near = np.hypot(*(centres[kept] - centres[i]).T) < radius
             similar = angle_difference(angles[kept], angles[i]) < math.radians(15)
             if np.any(near & similar):
                 continue
@@ -164,7 +137,7 @@ def _object_grasps(
     clearance = margin + gripper.finger_m * px_per_m
 
     pick = rng.integers(0, rows.size, candidates)
-    centers = np.stack([rows[pick], cols[pick]], 1) + rng.uniform(-0.5, 0.5, (candidates, 2))
+    centres = np.stack([rows[pick], cols[pick]], 1) + rng.uniform(-0.5, 0.5, (candidates, 2))
     angles = rng.uniform(-math.pi / 2, math.pi / 2, candidates)
     axis, perp = unit_axes(angles)
 
@@ -173,12 +146,12 @@ def _object_grasps(
     offsets = np.linspace(-0.5, 0.5, jaw_lines) * jaw  # (J,) across the jaw
     # points (C, 2 sides, J lines, K samples)
     pr = (
-        centers[:, 0, None, None, None]
+        centres[:, 0, None, None, None]
         + sides[None, :, None, None] * t[None, None, None, :] * axis[:, 0, None, None, None]
         + offsets[None, None, :, None] * perp[:, 0, None, None, None]
     )
     pc = (
-        centers[:, 1, None, None, None]
+        centres[:, 1, None, None, None]
         + sides[None, :, None, None] * t[None, None, None, :] * axis[:, 1, None, None, None]
         + offsets[None, None, :, None] * perp[:, 1, None, None, None]
     )
@@ -223,7 +196,7 @@ def _object_grasps(
     antipodal = (alignment >= math.cos(math.radians(gripper.friction_deg))).all(-1)
 
     shift = (contact_t[:, 0] - contact_t[:, 1]) / 2
-    new_centers = centers + axis * shift[:, None]
+    new_centers = centres + axis * shift[:, None]
     supported = (hit.sum(-1) >= (jaw_lines + 1) // 2).all(-1)  # the part fills half the jaw
     centred = _sample(labels, new_centers[:, 0], new_centers[:, 1], outside=-1) == label
     accepted = has_contacts & in_range & ~blocked & antipodal & supported & centred

@@ -17,7 +17,13 @@ import torch
 from torchmetrics import Metric
 from torchmetrics.utilities import dim_zero_cat
 
-from pegg.detection import Detection, detect_grasps, detect_outputs
+from pegg.detection import (
+    MIN_DISTANCE_PX,
+    THRESHOLD,
+    Detection,
+    detect_grasps,
+    detect_outputs,
+)
 from pegg.geometry import Grasps, angle_difference, grasps_to_rectangles, rectangles_to_grasps
 from pegg.iou import rectangle_iou_exact, rectangle_iou_raster_pairs
 
@@ -102,14 +108,14 @@ def score_grasps(
     batch = len(grasps)
     if batch == 0:
         raise ValueError("score_grasps: empty batch (no images)")
-    device = grasps[0].centers.device
+    device = grasps[0].centres.device
     f64 = torch.float64
     gt_rects, gt_counts = _concat_targets(targets, batch, device)
     det_counts = [len(g) for g in grasps]
     n_det, n_gt = max(det_counts + [1]), max(gt_counts + [1])
     fields = [
         torch.cat([getattr(g, f) for g in grasps]).to(f64)
-        for f in ("centers", "angles", "openings", "jaws")
+        for f in ("centres", "angles", "openings", "jaws")
     ]
     det_rows = torch.cat([fields[0], torch.stack(fields[1:], 1)], 1)  # row, col, angle, len, jaw
     det_rects = grasps_to_rectangles(*fields)
@@ -180,8 +186,8 @@ class RectangleMetric(Metric):
         angle_threshold: float = 30.0,
         top_k: int = 1,
         iou: str = "raster",
-        min_distance: int = 20,
-        threshold: float = 0.2,
+        min_distance: int = MIN_DISTANCE_PX,
+        threshold: float = THRESHOLD,
         keep_results: bool = False,
         **kwargs,
     ) -> None:

@@ -8,7 +8,7 @@ A grasp is *plausible* when
    every object (the fingers close from free space, not through it or a neighbour; an end
    outside the frame counts as free space);
 3. its opening in metres, ``opening_px * depth / fx`` (``depth``: the z-depth at the centre),
-   is within 5-85 mm (a Robotiq-85-like gripper).
+   is within the gripper's plausible openings (:attr:`pegg.gripper.Gripper.plausible_openings_m`).
 
 Per set of frames: the top-1 plausible rate (the best grasp is plausible) and the share of
 plausible grasps among the top 5; a missing grasp (fewer detected) counts as implausible.
@@ -21,6 +21,9 @@ from typing import Any
 
 import numpy as np
 
+from pegg.detection import TOP_K
+from pegg.gripper import Gripper
+
 __all__ = [
     "MAX_OPENING_M",
     "MIN_OPENING_M",
@@ -29,10 +32,9 @@ __all__ = [
     "plausibility_scores",
 ]
 
-MIN_OPENING_M = 0.005
-"""The narrowest plausible opening, metres."""
-MAX_OPENING_M = 0.085
-"""The widest plausible opening, metres (a Robotiq 2F-85)."""
+MIN_OPENING_M, MAX_OPENING_M = Gripper().plausible_openings_m
+"""The narrowest and widest plausible openings, metres: the gripper's label range widened by its
+margin on each side (:attr:`pegg.gripper.Gripper.plausible_openings_m`, 5 and 85 mm)."""
 
 
 def _on_object(masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -48,7 +50,7 @@ def _on_object(masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndar
 
 
 def grasp_slots(
-    grasps: Sequence[Any], k: int = 5
+    grasps: Sequence[Any], k: int = TOP_K
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The first ``k`` grasps of each frame's :class:`~pegg.geometry.Grasps` (numpy or torch,
     best first) as the padded arrays :func:`plausible_grasps` takes: centres ``(B, k, 2)``,

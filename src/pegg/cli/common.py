@@ -63,6 +63,24 @@ def take_debug_flag(argv: list[str] = sys.argv) -> None:
 
 #: Hydra's options besides ``-m`` / ``--multirun``: a command line with one is left to Hydra.
 _MULTIRUN = ("-m", "--multirun")
+#: Every option Hydra's own parser takes (``--help``); anything else starting with ``-`` is a
+#: bad argument.
+HYDRA_OPTIONS = (
+    "-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "--resolve", "-p", "--package",
+    "-r", "--run", "-m", "--multirun", "-sc", "--shell-completion", "-cp", "--config-path",
+    "-cn", "--config-name", "-cd", "--config-dir", "--experimental-rerun", "-i", "--info",
+)  # fmt: skip
+
+
+def check_options(args: list[str], prog: str) -> None:
+    """Refuse (``ConfigError``) an argument that starts with ``-`` and is none of Hydra's
+    options (:data:`HYDRA_OPTIONS`, also as ``--option=value``)."""
+    for arg in args:
+        if arg.startswith("-") and arg.partition("=")[0] not in HYDRA_OPTIONS:
+            raise ConfigError(
+                f"{arg}: not an option of {prog}; expected KEY=VALUE overrides or one of "
+                f"Hydra's options{closest_names(arg, HYDRA_OPTIONS)} (see {prog} --help)"
+            )
 
 
 def check_command_line(
@@ -75,9 +93,16 @@ def check_command_line(
     run folder that is a file or a value ``check_values`` refuses ends the command with one
     ``pegg: configuration error`` line naming the closest valid names, exit status 2.
 
-    A sweep's swept values are left to each job's own checks; a command line with other Hydra
-    options (``--cfg``, ``-cn`` ...) is left to Hydra. ``argv``: ``sys.argv`` if ``None``."""
-    args = (sys.argv if argv is None else argv)[1:]
+    An argument starting with ``-`` that is none of Hydra's options is the same one line
+    (:func:`check_options`). A sweep's swept values are left to each job's own checks; a
+    command line with other Hydra options (``--cfg``, ``-cn`` ...) is left to Hydra. ``argv``:
+    ``sys.argv`` if ``None``."""
+    argv = sys.argv if argv is None else argv
+    args = argv[1:]
+    try:
+        check_options(args, Path(argv[0]).name if argv else config_name)
+    except ConfigError as error:
+        report_and_exit(error)
     if any(a.startswith("-") and a not in _MULTIRUN for a in args):
         return
     try:

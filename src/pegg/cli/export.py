@@ -11,16 +11,16 @@ embedded in the model file) into ``--out``; run it with ``GraspPredictor("export
 
 from __future__ import annotations
 
-import argparse
 import sys
 
+from pegg.cli.arguments import CommandParser
 from pegg.errors import one_line_errors
 from pegg.inference.export import EXPORT_FORMATS, export_model
 from pegg.inference.runtimes import PRECISIONS
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def build_parser() -> CommandParser:
+    parser = CommandParser(
         prog="pegg-export",
         description="Export a GraspModule checkpoint to ONNX or OpenVINO IR (BatchNorm folded).",
     )

@@ -13,11 +13,10 @@ an existing ``--out`` is kept unless ``--force``.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
-from typing import NoReturn
 
+from pegg.cli.arguments import CommandParser
 from pegg.data.normalise import MODALITIES
 from pegg.errors import EXIT_USER_ERROR, ConfigError, UserError, full_tracebacks
 from pegg.models.released import RELEASED_MODELS
@@ -25,14 +24,8 @@ from pegg.models.released import RELEASED_MODELS
 PROG = "pegg-import"
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        print(f"{PROG}: error: {message} (see {PROG} --help)", file=sys.stderr)
-        sys.exit(2)
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+def _parser() -> CommandParser:
+    parser = CommandParser(
         prog=PROG,
         description="Convert released weights of PEGG-Net, GR-ConvNet, GG-CNN or GG-CNN2 (state "
         "dicts or whole pickled networks, torch's zip or legacy format) into a pegg checkpoint. "
@@ -77,7 +70,13 @@ def _check_output(out: Path, force: bool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``pegg-import``; returns the exit status (0, or 2 for bad input)."""
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except UserError as error:
+        if full_tracebacks():
+            raise
+        print(error.report(), file=sys.stderr)
+        return error.exit_status
     from pegg.training.import_weights import import_weights, save_imported
 
     try:

@@ -18,14 +18,20 @@ square is used and a warning says what is lost. Writes into ``--out``: ``NAME.js
 grasps, best first, and how they were found), ``NAME.png`` (the grasps with their ranks, the
 tiles and region, a legend) per frame and ``grasps.csv`` (every grasp of every frame). The work
 is :func:`pegg.inference.predictions.predict_files`.
+
+``pegg-predict --show-card MODEL`` prints the network card of ``MODEL`` (a checkpoint,
+``pretrained:<name>`` or an export: :mod:`pegg.card`) as JSON and does nothing else.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
+from pegg.cli.arguments import CommandParser
+from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, TOP_K
 from pegg.errors import one_line_errors
 from pegg.inference.grasp_records import MaxOpening, parse_max_opening
 from pegg.inference.metric import DEPTH_INPUTS
@@ -55,8 +61,8 @@ def roi(text: str) -> tuple[int, int, int, int]:
     return values[0], values[1], values[2], values[3]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def build_parser() -> CommandParser:
+    parser = CommandParser(
         prog="pegg-predict",
         description="Detect grasps on your own RGB-D images (JSON, CSV and a picture each).",
     )
@@ -104,7 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="metres per network-input pixel the network was trained at (default: its record)",
     )
-    parser.add_argument("--top-k", type=int, default=5, help="grasps per image (default 5)")
+    parser.add_argument(
+        "--top-k", type=int, default=TOP_K, help=f"grasps per image (default {TOP_K})"
+    )
     parser.add_argument(
         "--max-opening",
         type=max_opening,
@@ -120,13 +128,17 @@ def build_parser() -> argparse.ArgumentParser:
         "the depth, no dropping of grasps with no room for a finger (with --intrinsics)",
     )
     parser.add_argument(
-        "--threshold", type=float, default=0.2, help="lowest peak quality (default 0.2)"
+        "--threshold",
+        type=float,
+        default=THRESHOLD,
+        help=f"lowest peak quality (default {THRESHOLD})",
     )
     parser.add_argument(
         "--min-distance",
         type=int,
-        default=20,
-        help="pixels of the network input between peaks and from the border (default 20)",
+        default=MIN_DISTANCE_PX,
+        help="pixels of the network input between peaks and from the border (default "
+        f"{MIN_DISTANCE_PX})",
     )
     parser.add_argument("--backend", choices=BACKENDS, default=None)
     parser.add_argument("--precision", choices=PRECISIONS, default=None)
@@ -134,14 +146,34 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--threads", type=int, default=None, help="CPU threads of the runtime")
     parser.add_argument("--force", action="store_true", help="replace existing outputs")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--show-card",
+        metavar="MODEL",
+        help="print the network card of MODEL (JSON) and exit; alone, without inputs",
+    )
     return parser
+
+
+def show_card(argv: list[str]) -> int:
+    """``pegg-predict --show-card MODEL``: print the card of ``MODEL`` as JSON."""
+    parser = CommandParser(prog="pegg-predict --show-card", description="Print a network's card.")
+    parser.add_argument("--show-card", dest="model", required=True, metavar="MODEL")
+    from pegg.inference.cards import read_network_card
+
+    card = read_network_card(parser.parse_args(argv).model, key="MODEL")
+    print(json.dumps(card.to_json(), indent=2))
+    return 0
 
 
 @one_line_errors
 def main(argv: list[str] | None = None) -> int:
     """Bad input ends with one line naming the file or flag, ``pegg: <kind>: ...``, status 2."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--show-card" in argv:
+        return show_card(argv)
     settings = vars(build_parser().parse_args(argv))
     quiet = settings.pop("quiet")
+    settings.pop("show_card")
     summary = predict_files(PredictionRequest(**settings), progress=not quiet)
     for note in summary.notes:
         print(f"pegg: {note}", file=sys.stderr)

@@ -30,10 +30,11 @@ from pegg.cli.arguments import (
     check_output_folder,
     make_output_folder,
 )
+from pegg.devices import device_problem
 from pegg.errors import ConfigError, one_line_errors
 from pegg.inference import BACKENDS, PRECISIONS, GraspPredictor
+from pegg.inference.cards import DEPTH_CHOICES, choose_depth, read_network_card
 from pegg.inference.export import is_exported
-from pegg.inference.network import DEPTHS, choose_depth
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.sim.config import MIN_CAMERA_SIZE, SimConfig
 from pegg.sim.graspers import ORACLE_SOURCE, GrasperFactory, grasper_factory
@@ -64,7 +65,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--object-set", choices=OBJECT_SETS, default="everyday")
     parser.add_argument(
         "--depth",
-        choices=("auto", *DEPTHS),
+        choices=DEPTH_CHOICES,
         default="auto",
         help="camera depth: perfect, stereo (stereo-like noise and holes) or auto (default: the "
         "depth the network was trained on; perfect for the oracle)",
@@ -127,23 +128,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def device_problem(text: str) -> str | None:
-    """Why ``--device text`` cannot run here (``None``: it can)."""
-    try:
-        device = torch.device(text)
-    except RuntimeError:
-        return f"--device {text!r} is not a torch device; expected e.g. cpu, cuda or cuda:1"
-    if device.type == "cuda":
-        if not torch.cuda.is_available():
-            why = "torch is built without CUDA" if torch.version.cuda is None else "no GPU visible"
-            return f"--device {text}: CUDA is not available here ({why}); use --device cpu"
-        if device.index is not None and device.index >= torch.cuda.device_count():
-            return f"--device {text}: this machine has {torch.cuda.device_count()} CUDA device(s)"
-    if device.type == "mps" and not torch.backends.mps.is_available():
-        return f"--device {text}: MPS is not available here; use --device cpu"
-    return None
-
-
 def fresh_run_folder(base: Path) -> Path:
     """A new folder ``base/<date>_<time>`` (``-2``, ``-3``, ... appended when taken), created."""
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
@@ -175,16 +159,14 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig) -> tuple[G
 @one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    if args.ckpt is not None and not is_exported(args.ckpt):  # a bad file is one line now
-        from pegg.training.checkpoint import read_checkpoint  # lazily: it loads Lightning
-
-        read_checkpoint(args.ckpt, key="--ckpt")
+    # the card is read before any work: a bad file is one line, not a traceback
+    card = read_network_card(args.ckpt) if args.ckpt is not None else None
     torch.set_num_threads(max(1, args.threads))
     config = SimConfig(
         camera_size=args.size,
         object_set=args.object_set,
         clutter_objects=args.objects,
-        stereo=choose_depth(args.depth, args.ckpt) == "stereo",
+        stereo=choose_depth(args.depth, card) == "stereo",
     )
     print(f"depth: {'stereo' if config.stereo else 'perfect'} (--depth {args.depth})")
     # the network loads before any trial: a bad file or backend is one line, not a traceback

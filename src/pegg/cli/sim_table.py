@@ -25,7 +25,7 @@ from pegg.cli.arguments import (
     check_output_folder,
     make_output_folder,
 )
-from pegg.cli.sim import device_problem
+from pegg.devices import device_problem
 from pegg.errors import ConfigError, one_line_errors
 from pegg.models.shipped import available_pretrained
 from pegg.sim.config import MIN_CAMERA_SIZE

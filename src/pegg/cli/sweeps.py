@@ -3,17 +3,19 @@ library: :func:`pegg.sweeps.rebuild.rebuild_results`)."""
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
+from pegg.cli.arguments import CommandParser
+from pegg.errors import ConfigError, one_line_errors
 from pegg.sweeps.rebuild import OVERRIDABLE, rebuild_results
 
 __all__ = ["main"]
 
 
+@one_line_errors
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="python -m pegg.sweeps",
         description="Rebuild results.csv/.md/.png of an existing sweep directory. Settings not "
         "given come from the sweep's multirun.yaml (its SweepResults callback).",
@@ -27,5 +29,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         rebuild_results(args.sweep_dir, **{k: getattr(args, k) for k in OVERRIDABLE})
     except (FileNotFoundError, ValueError) as error:
-        parser.exit(2, f"pegg.sweeps: {error}\n")
+        raise ConfigError(f"{args.sweep_dir}: {error}") from None
     return 0

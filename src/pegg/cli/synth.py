@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from pegg.cli.arguments import CommandParser
 from pegg.data.synthetic.generator import (
     MAX_OBJECTS,
     PRESETS,
@@ -27,6 +28,7 @@ from pegg.data.synthetic.style_options import (
     style_from_arguments,
 )
 from pegg.data.synthetic.writers import FORMATS
+from pegg.errors import one_line_errors
 from pegg.world import BACKGROUNDS, OBJECT_SETS
 
 DEFAULT_PREVIEW = "synthetic_preview.png"
@@ -57,8 +59,8 @@ def parse_heights(text: str) -> tuple[float, float]:
     return heights
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def build_parser() -> CommandParser:
+    parser = CommandParser(
         prog="pegg-synth",
         description="Render tabletop scenes with pybullet (CPU) and label antipodal grasps, "
         "written in the Jacquard or Cornell layout.",
@@ -130,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@one_line_errors
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)

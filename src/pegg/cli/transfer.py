@@ -21,6 +21,7 @@ from pathlib import Path
 
 import torch
 
+from pegg.cli.arguments import CommandParser
 from pegg.cli.sim import fresh_run_folder
 from pegg.errors import one_line_errors
 from pegg.models.shipped import available_pretrained
@@ -49,9 +50,9 @@ def _names(text: str, choices: list[str] | tuple[str, ...], flag: str) -> list[s
     return names
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> CommandParser:
     shipped = available_pretrained()
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="pegg-transfer",
         description="Score every shipped network (and --ckpt) on held-out synthetic sets: "
         "top-1 plausible, top-5 plausible share and the rectangle metric, through the "

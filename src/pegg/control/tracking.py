@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import torch
 
-from pegg.detection import detect_grasps
+from pegg.detection import THRESHOLD, TOP_K, detect_grasps
 from pegg.geometry import Grasps
 
 __all__ = ["GraspTracker", "TrackResult", "grasp_row"]
@@ -23,7 +23,7 @@ def grasp_row(grasps: Grasps, index: int) -> Grasps:
     part = slice(index, index + 1)
     quality = grasps.quality[part] if grasps.quality is not None else None
     return Grasps(
-        grasps.centers[part],
+        grasps.centres[part],
         grasps.angles[part],
         grasps.openings[part],
         grasps.jaws[part],
@@ -72,9 +72,9 @@ class GraspTracker:
 
     def __init__(
         self,
-        k: int = 5,
+        k: int = TOP_K,
         min_distance: int = 8,
-        threshold: float = 0.2,
+        threshold: float = THRESHOLD,
         window: int | None = None,
     ) -> None:
         if k < 1:
@@ -98,7 +98,7 @@ class GraspTracker:
         if self.window is None or self.previous is None:
             return None
         if reference is None:
-            reference = tuple(float(v) for v in self.previous.centers[0])  # type: ignore[assignment]
+            reference = tuple(float(v) for v in self.previous.centres[0])  # type: ignore[assignment]
         assert reference is not None
         reach = self.window + self.min_distance
         box = []
@@ -138,9 +138,9 @@ class GraspTracker:
             threshold=self.threshold,
         )[0]
         if any(origin):
-            shift = torch.as_tensor(origin, dtype=candidates.centers.dtype)
+            shift = torch.as_tensor(origin, dtype=candidates.centres.dtype)
             candidates = Grasps(
-                candidates.centers + shift,
+                candidates.centres + shift,
                 candidates.angles,
                 candidates.openings,
                 candidates.jaws,
@@ -151,9 +151,9 @@ class GraspTracker:
         index = 0
         if self.previous is not None:
             if reference is None:
-                anchor = self.previous.centers[0].to(candidates.centers)
+                anchor = self.previous.centres[0].to(candidates.centres)
             else:
-                anchor = torch.as_tensor(reference, dtype=candidates.centers.dtype)
-            index = int(torch.linalg.vector_norm(candidates.centers - anchor, dim=1).argmin())
+                anchor = torch.as_tensor(reference, dtype=candidates.centres.dtype)
+            index = int(torch.linalg.vector_norm(candidates.centres - anchor, dim=1).argmin())
         self.previous = grasp_row(candidates, index)
         return TrackResult(self.previous, False, candidates, index)

@@ -249,7 +249,7 @@ def image_grasp_to_world(
     """
     if len(grasp) != 1:
         raise ValueError(f"image_grasp_to_world: expected one grasp, got {len(grasp)}")
-    row, col = (_scalar(v) for v in grasp.centers[0])
+    row, col = (_scalar(v) for v in grasp.centres[0])
     z = robust_depth(depth, row, col, window_radius)
     if not math.isfinite(z):
         return None

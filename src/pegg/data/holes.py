@@ -5,22 +5,24 @@ dropout, a synthetic sensor model's shadow or a Cornell pixel without a point). 
 trained and run under one of two rules (:data:`HOLE_RULES`, :func:`apply_hole_rule`):
 
 - ``fill`` (the default of every data config): holes inpainted by :func:`fill_holes`;
-- ``keep``: holes left at zero, as pegg's Jacquard loader read them before the fill rule (the
-  shipped ``sim_*`` networks were trained so).
+- ``keep``: holes left at zero (the shipped ``sim_*`` networks were trained so).
 
-The rule is a setting of the data (``data.holes``), recorded in the training run's config, and
-inference follows the network's own: the Jacquard loader (training, validation, ``eval.py``,
-whose ``data.holes`` defaults to the checkpoint's) and :class:`pegg.inference.GraspPredictor`
-(``pegg-predict``, the simulator, the transfer benchmark) apply the same function. A network
+The rule is a setting of the data (``data.holes``), recorded in the network's card
+(:mod:`pegg.card`), and inference follows the network's own: the Jacquard loader (training,
+validation, ``eval.py``, whose ``data.holes`` defaults to the checkpoint's) and
+:class:`pegg.inference.GraspPredictor` (``pegg-predict``, the simulator, the transfer
+benchmark) apply the same function. A network
 therefore never meets at inference a filling it was not trained on, nor holes it was trained
 without. An image without holes is returned unchanged (bit for bit) under both rules, so perfect
-depth and the real Jacquard depth read exactly as before.
+depth and the real Jacquard depth read the same under either.
 """
 
 from __future__ import annotations
 
 import cv2
 import numpy as np
+
+from pegg.camera import valid_depth
 
 __all__ = ["HOLE_RULES", "apply_hole_rule", "check_hole_rule", "fill_holes", "inpaint_holes"]
 
@@ -60,7 +62,7 @@ def apply_hole_rule(depth: np.ndarray, rule: str) -> np.ndarray:
     pixel is valid, under either rule (callers name the file)."""
     check_hole_rule(rule)
     depth = np.asarray(depth, dtype=np.float32)
-    valid = np.isfinite(depth) & (depth > 0)
+    valid = valid_depth(depth)
     if valid.all():
         return depth
     if not valid.any():

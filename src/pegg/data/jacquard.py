@@ -112,7 +112,7 @@ def two_decimals(value: float) -> str:
 
 
 def format_jacquard_grasps(
-    centers: np.ndarray,
+    centres: np.ndarray,
     angles: np.ndarray,
     openings: np.ndarray,
     jaws: np.ndarray,
@@ -122,17 +122,17 @@ def format_jacquard_grasps(
     """Grasp lines ``x;y;theta;w;h``, the inverse of :func:`read_jacquard_grasps`: the one
     formatter of the line format.
 
-    ``centers`` ``(N, 2)`` (row, col) px, ``angles`` rad, ``openings`` and ``jaws`` px of an
+    ``centres`` ``(N, 2)`` (row, col) px, ``angles`` rad, ``openings`` and ``jaws`` px of an
     image resized by ``1 / scale``: coordinates and sizes are multiplied by ``scale`` (back to
     the original image's pixels) and the angle is written in Jacquard's degrees (``-angle``).
     ``number`` writes each field (default :func:`two_decimals`).
     """
-    centers = np.asarray(centers, dtype=np.float64).reshape(-1, 2) * scale
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2) * scale
     degrees = -np.degrees(np.asarray(angles, dtype=np.float64)).reshape(-1)
     sizes = np.stack([np.asarray(openings), np.asarray(jaws)], axis=1).astype(np.float64) * scale
     return [
         ";".join(number(float(v)) for v in (col, row, theta, opening, jaw))
-        for (row, col), theta, (opening, jaw) in zip(centers, degrees, sizes, strict=True)
+        for (row, col), theta, (opening, jaw) in zip(centres, degrees, sizes, strict=True)
     ]
 
 

@@ -10,11 +10,11 @@ random input, and writes into the output folder
 - ``model.json``: the metadata, also embedded in the model file (ONNX ``metadata_props`` /
   OpenVINO ``rt_info`` under the key ``pegg``), so the file alone is enough.
 
-The metadata (:func:`read_metadata`) names the model and its options, the modality, input size,
-channel order, normalisation and crop, the output maps and the opening scale, the scale the
-network was trained at (``pegg_scale``: metres per input pixel at the grasp plane, nominal and
-range, :mod:`pegg.scale`; ``null`` when its checkpoint records none), the precision the file is
-meant to run in, the pegg version and the source checkpoint. Files appear all at once
+The metadata (:func:`read_metadata`) holds the network's card (``pegg_card``,
+:class:`pegg.card.NetworkCard`: how it was trained and must be run, its training scale included)
+and describes the file: the model and its options, the modality, input size, channel order,
+normalisation and crop, the output maps and the opening scale, the precision the file is meant
+to run in, the pegg version and the source checkpoint. Files appear all at once
 (they are written to a temporary folder beside the output and moved into it) and existing ones
 are never replaced unless ``force``.
 """
@@ -30,6 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from pegg.card import CARD_KEY, NetworkCard
 from pegg.data.dataset import resize_square
 from pegg.data.normalise import (
     channel_names,
@@ -40,10 +41,11 @@ from pegg.data.normalise import (
     normalise_rgb,
 )
 from pegg.encoding import MAP_NAMES, OPENING_SCALE
+from pegg.errors import note
 from pegg.inference.errors import InputError
 from pegg.inference.files import check_free, staged_folder
 from pegg.inference.folding import deploy_copy
-from pegg.inference.network import Network, check_input_size, load_network
+from pegg.inference.network import Network, check_network_input_size, load_network
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -55,7 +57,7 @@ from pegg.inference.runtimes import (
 )
 from pegg.native_stderr import held_native_stderr
 from pegg.provenance import pegg_version, sha256_of
-from pegg.scale import SCALE_KEY
+from pegg.scale import SCALE_KEY, ScaleError, TrainingScale
 
 __all__ = [
     "EXPORT_FORMATS",
@@ -63,6 +65,7 @@ __all__ = [
     "Export",
     "export_model",
     "export_network",
+    "exported_card",
     "find_exported",
     "read_metadata",
 ]
@@ -123,7 +126,7 @@ def make_metadata(
         f"{_first_line(resize_square.__doc__)})",
         "outputs": list(MAP_NAMES),
         "opening_scale": OPENING_SCALE,
-        SCALE_KEY: None if network.scale is None else network.scale.to_json(),
+        CARD_KEY: network.card.to_json(),
         "batchnorm_folded": True,
         "export_format": fmt,
         "precision": precision,
@@ -299,5 +302,38 @@ def read_metadata(path: str | Path) -> dict[str, Any]:
             f"{path}: not pegg export metadata (missing {', '.join(missing) or 'format'})"
         )
     check_modality(meta["modality"])
-    check_input_size(meta["input_size"], meta["model"], what=f"{path}: input_size")
+    check_network_input_size(meta["input_size"], meta["model"], what=f"{path}: input_size")
     return meta
+
+
+_NOTED: set[str] = set()
+
+
+def exported_card(meta: dict[str, Any], path: str | Path) -> NetworkCard:
+    """The network card of an export's metadata ``meta`` (read from ``path``). An export
+    written without one gets the card its own fields give (model, options, modality, input
+    size, ``pegg_scale``) with perfect depth and filled holes, and one ``pegg: note:`` line
+    per file and process saying so (export it again from its checkpoint for its own)."""
+    if CARD_KEY in meta:
+        try:
+            return NetworkCard.from_json(meta[CARD_KEY], f"{path}: {CARD_KEY}")
+        except ValueError as error:  # a CardError: one line naming the field
+            raise InputError(str(error)) from None
+    try:
+        scale = meta.get(SCALE_KEY)
+        card = NetworkCard(
+            model=str(meta["model"]),
+            modality=str(meta["modality"]),
+            input_size=int(meta["input_size"]),
+            options=dict(meta.get("options") or {}),
+            scale=None if scale is None else TrainingScale.from_json(scale, f"{path}: {SCALE_KEY}"),
+        )
+    except (ScaleError, ValueError) as error:
+        raise InputError(f"{path}: {error}") from None
+    if str(path) not in _NOTED:
+        _NOTED.add(str(path))
+        note(
+            f"{path} carries no network card; assuming depth {card.depth}, holes {card.holes} "
+            "(export it again from its checkpoint to carry the card it was trained with)"
+        )
+    return card

@@ -20,7 +20,7 @@ from pegg.camera import PinholeCamera, robust_depth
 from pegg.geometry import Grasps
 
 __all__ = [
-    "CSV_FIELDS",
+    "GRASPS_CSV_FIELDS",
     "MaxOpening",
     "grasp_rows",
     "keep_fitting",
@@ -29,7 +29,7 @@ __all__ = [
 ]
 
 #: The columns of ``grasps.csv``: the frame's name, then the record's keys (blank without camera).
-CSV_FIELDS = [
+GRASPS_CSV_FIELDS = [
     "image",
     "rank",
     "row",
@@ -93,7 +93,7 @@ def grasp_rows(
         raise ValueError("grasp_rows: the grasps need their quality")
     rows = []
     for i in range(len(grasps)):
-        row, col = (float(v) for v in grasps.centers[i])
+        row, col = (float(v) for v in grasps.centres[i])
         opening, jaw = float(grasps.openings[i]), float(grasps.jaws[i])
         record: dict[str, Any] = {
             "rank": i + 1,

@@ -21,10 +21,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from pegg.camera import valid_depth
 from pegg.data.files import imread_quietly
 from pegg.data.holes import apply_hole_rule, check_hole_rule
 from pegg.data.normalise import needs_depth, needs_rgb
-from pegg.inference.errors import InputError
+from pegg.inference.errors import FrameSizeError, InputError
 
 __all__ = [
     "COLOUR_SUFFIXES",
@@ -129,7 +130,7 @@ def read_depth_metres(
     elif not np.issubdtype(raw.dtype, np.floating):
         raise InputError(f"{path}: depth of type {raw.dtype}; expected float metres or integers")
     depth = raw.astype(np.float32) * np.float32(depth_scale or 1.0)
-    valid = depth[np.isfinite(depth) & (depth > 0)]
+    valid = depth[valid_depth(depth)]
     if valid.size and float(np.median(valid)) > MAX_METRES:
         median = float(np.median(valid))
         given = "" if depth_scale is None else f" with --depth-scale {depth_scale:g}"
@@ -142,6 +143,21 @@ def read_depth_metres(
     return fill_depth_holes(depth, path) if fill else depth
 
 
+def check_frame_size(
+    rgb: np.ndarray | None,
+    depth: np.ndarray | None,
+    depth_name: str = "depth",
+    colour_name: str = "the colour image",
+) -> None:
+    """The one check of a frame's two images: refuse (:class:`FrameSizeError`, naming
+    ``depth_name`` and ``colour_name``) a depth image of another size than the colour image."""
+    if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
+        raise FrameSizeError(
+            f"{depth_name}: depth is {depth.shape[1]}x{depth.shape[0]} but {colour_name} is "
+            f"{rgb.shape[1]}x{rgb.shape[0]}; they must be registered images of one camera"
+        )
+
+
 def read_pair(
     pair: ImagePair, depth_scale: float | None = None, fill: bool = True
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -149,12 +165,8 @@ def read_pair(
     sizes must agree."""
     rgb = read_colour(pair.rgb) if pair.rgb is not None else None
     depth = read_depth_metres(pair.depth, depth_scale, fill) if pair.depth is not None else None
-    if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
-        colour = pair.rgb.name if pair.rgb is not None else "the colour image"
-        raise InputError(
-            f"{pair.depth}: depth is {depth.shape[1]}x{depth.shape[0]} but {colour} is "
-            f"{rgb.shape[1]}x{rgb.shape[0]}; they must be registered images of one camera"
-        )
+    colour = pair.rgb.name if pair.rgb is not None else "the colour image"
+    check_frame_size(rgb, depth, str(pair.depth), colour)
     return rgb, depth
 
 

@@ -26,8 +26,9 @@ working plane, :mod:`pegg.inference.metric`) each candidate grasp is checked bef
 The rule in words, for ``docs/deployment.md``: the network proposes where and at what angle;
 the depth decides how wide, and whether the fingers fit at all.
 
-The margin is the labeller's (:class:`pegg.labeller.Gripper`, 5 mm) and the widest opening is
-the stroke of the Robotiq-85-like gripper that :mod:`pegg.plausibility` judges against (85 mm).
+The margin and the widest opening are the gripper's (:class:`pegg.gripper.Gripper`): the
+labeller's 5 mm margin, and the widest plausible opening (:attr:`Gripper.plausible_openings_m`,
+85 mm), the one :mod:`pegg.plausibility` judges against.
 Everything is vectorised over candidates and steps (numpy); only the sampled pixels are
 back-projected.
 """
@@ -39,12 +40,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pegg.camera import PinholeCamera
+from pegg.camera import PinholeCamera, valid_depth
 from pegg.geometry import Grasps
+from pegg.gripper import Gripper
 from pegg.inference.errors import InputError
 from pegg.inference.plane import Plane
-from pegg.labeller import Gripper
-from pegg.plausibility import MAX_OPENING_M
 
 __all__ = ["JawCheck", "JawResult", "check_jaws"]
 
@@ -56,7 +56,7 @@ class JawCheck:
     """The jaw clearance rule's settings (module docstring), metres unless named otherwise."""
 
     margin_m: float = _GRIPPER.margin_m
-    max_opening_m: float = MAX_OPENING_M
+    max_opening_m: float = _GRIPPER.plausible_openings_m[1]
     free_fraction: float = 0.5
     free_floor_m: float = 0.002
     min_centre_height_m: float = 0.004
@@ -96,7 +96,7 @@ def _sample(
     """z-depths and heights above ``plane`` (metres) of the integer pixels ``rows, cols`` (in
     the frame); NaN where the depth is a hole."""
     z = depth[rows, cols].astype(np.float64)
-    z = np.where(np.isfinite(z) & (z > 0), z, np.nan)
+    z = np.where(valid_depth(z), z, np.nan)
     return z, plane.height(camera.back_project(rows, cols, z))
 
 
@@ -115,10 +115,10 @@ def check_jaws(
     if n == 0:
         return JawResult(np.zeros(0, np.int64), np.zeros(0), 0, 0)
     height, width = depth.shape
-    centers = np.asarray(grasps.centers, np.float64).reshape(-1, 2)
+    centres = np.asarray(grasps.centres, np.float64).reshape(-1, 2)
     angles = np.asarray(grasps.angles, np.float64)
-    r0 = np.clip(np.rint(centers[:, 0]).astype(np.int64), 0, height - 1)
-    c0 = np.clip(np.rint(centers[:, 1]).astype(np.int64), 0, width - 1)
+    r0 = np.clip(np.rint(centres[:, 0]).astype(np.int64), 0, height - 1)
+    c0 = np.clip(np.rint(centres[:, 1]).astype(np.int64), 0, width - 1)
     # 1. the centre: median z-depth and height of the valid pixels of its 5 x 5 window
     offsets = np.arange(-2, 3)
     wr = np.clip(r0[:, None, None] + offsets[None, :, None], 0, height - 1)
@@ -138,8 +138,8 @@ def check_jaws(
     t = np.broadcast_to(check.step_px * np.arange(steps)[None, :], (n, steps))  # (N, K)
     axis = np.stack([-np.sin(angles), np.cos(angles)], axis=1)  # (N, 2) (drow, dcol)
     side = np.array([1.0, -1.0])
-    rows = centers[:, None, None, 0] + side[None, :, None] * t[:, None, :] * axis[:, None, None, 0]
-    cols = centers[:, None, None, 1] + side[None, :, None] * t[:, None, :] * axis[:, None, None, 1]
+    rows = centres[:, None, None, 0] + side[None, :, None] * t[:, None, :] * axis[:, None, None, 0]
+    cols = centres[:, None, None, 1] + side[None, :, None] * t[:, None, :] * axis[:, None, None, 1]
     ri, ci = np.rint(rows).astype(np.int64), np.rint(cols).astype(np.int64)
     outside = (ri < 0) | (ri >= height) | (ci < 0) | (ci >= width)
     _, h = _sample(depth, camera, plane, np.clip(ri, 0, height - 1), np.clip(ci, 0, width - 1))

@@ -28,7 +28,8 @@ without the check (the network's openings alone, from the same candidates) is ke
 ``depth_input="height"`` gives the network, instead of the z-depth, each point's distance
 from the camera along the plane's normal (its height above the plane, up to a constant that
 the normalisation removes): the input of a camera looking straight down, whatever the camera's
-tilt. Whether it beats today's input has not been measured yet.
+tilt. The two inputs agree for top-down cameras (``docs/scale.md``); tilted cameras are
+unmeasured.
 """
 
 from __future__ import annotations
@@ -42,12 +43,12 @@ from typing import Any
 import cv2
 import numpy as np
 
-from pegg.camera import PinholeCamera, robust_depth
+from pegg.camera import PinholeCamera, robust_depth, valid_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
-from pegg.detection import detect_outputs
+from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, detect_outputs
 from pegg.geometry import Grasps
-from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
-from pegg.inference.images import apply_depth_holes
+from pegg.inference.errors import InputError, IntrinsicsError
+from pegg.inference.images import apply_depth_holes, check_frame_size
 from pegg.inference.jaws import JawCheck, check_jaws
 from pegg.inference.plane import Plane, fit_plane
 from pegg.inference.tiling import Tiling, check_region, resample, suppress
@@ -58,7 +59,6 @@ __all__ = [
     "DEPTH_INPUTS",
     "METRIC_STAGES",
     "MetricPrediction",
-    "check_frame",
     "check_intrinsics",
     "predict_metric",
 ]
@@ -69,15 +69,6 @@ METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, cutting and normalising the tiles, the network on the batch, decoding and
 merging the grasps."""
-
-
-def check_frame(rgb: np.ndarray | None, depth: np.ndarray | None) -> None:
-    """Refuse (:class:`FrameSizeError`) a depth image of another size than the colour image."""
-    if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
-        raise FrameSizeError(
-            f"depth is {depth.shape[1]}x{depth.shape[0]} but the colour image is "
-            f"{rgb.shape[1]}x{rgb.shape[0]}; they must be registered images of one camera"
-        )
 
 
 def check_intrinsics(camera: PinholeCamera, shape: tuple[int, int]) -> PinholeCamera:
@@ -210,8 +201,8 @@ def predict_metric(
     roi: tuple[int, int, int, int] | None = None,
     workspace_mask: np.ndarray | None = None,
     k: int = 1,
-    min_distance: int = 20,
-    threshold: float | None = 0.2,
+    min_distance: int = MIN_DISTANCE_PX,
+    threshold: float | None = THRESHOLD,
     depth_input: str = "depth",
     seed: int = 0,
     tie_tolerance: float = 0.0,
@@ -234,11 +225,11 @@ def predict_metric(
         raise InputError(f"depth_input={depth_input!r}: expected one of {', '.join(DEPTH_INPUTS)}")
     if needs_rgb(modality) and rgb is None:
         raise InputError(f"modality {modality!r} needs rgb=; got None")
-    check_frame(rgb, depth)
+    check_frame_size(rgb, depth)
     check_intrinsics(camera, depth.shape)
     region, box = check_region(depth.shape, roi, workspace_mask)
     t0 = time.perf_counter()
-    valid = np.isfinite(depth) & (depth > 0)
+    valid = valid_depth(depth)
     if not valid.any():
         raise InputError("depth: the depth image has no valid (positive) pixel")
     plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)

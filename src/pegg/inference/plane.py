@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pegg.camera import PinholeCamera
+from pegg.camera import PinholeCamera, valid_depth
 from pegg.inference.errors import InputError, PlaneDistanceError
 
 __all__ = ["MAX_PLANE_M", "MIN_PLANE_M", "Plane", "fit_plane"]
@@ -81,7 +81,7 @@ def fit_plane(
     depth = np.asarray(depth)
     step = max(1, math.ceil(math.sqrt(depth.shape[0] * depth.shape[1] / max_points)))
     grid = depth[::step, ::step].astype(np.float64)
-    valid = np.isfinite(grid) & (grid > 0)
+    valid = valid_depth(grid)
     if mask is not None:
         valid &= np.asarray(mask, dtype=bool)[::step, ::step]
     rows, cols = np.nonzero(valid)

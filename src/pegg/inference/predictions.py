@@ -3,7 +3,7 @@
 Each frame gets ``NAME.json`` (its grasps, best first, and how they were found) and ``NAME.png``
 (:func:`~pegg.inference.pictures.prediction_picture`: the grasps with their ranks, tiles,
 region and a legend); ``grasps.csv`` holds every grasp of every frame
-(:data:`~pegg.inference.grasp_records.CSV_FIELDS`). With intrinsics the frames go through the
+(:data:`~pegg.inference.grasp_records.GRASPS_CSV_FIELDS`). With intrinsics the frames go through the
 metric-scale tiled path (:mod:`pegg.inference.metric`; a ``roi`` or workspace mask limits it),
 without them through the centred crop, with a note of what is lost. Every input is read and
 checked before anything is written, and the files appear together
@@ -25,11 +25,13 @@ import numpy as np
 from tqdm import tqdm
 
 from pegg.data.files import imread_quietly
+from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, TOP_K
+from pegg.devices import device_problem
 from pegg.inference.errors import InputError
 from pegg.inference.files import staged_folder
 from pegg.inference.frames import Frame, Intrinsics, read_frame, read_intrinsics
 from pegg.inference.grasp_records import (
-    CSV_FIELDS,
+    GRASPS_CSV_FIELDS,
     MaxOpening,
     grasp_rows,
     keep_fitting,
@@ -78,11 +80,11 @@ class PredictionRequest:
     workspace_mask: Path | None = None
     scale: float | None = None
     depth_input: str = "depth"
-    top_k: int = 5
+    top_k: int = TOP_K
     max_opening: MaxOpening | None = None
     jaw_check: bool = True
-    threshold: float = 0.2
-    min_distance: int = 20
+    threshold: float = THRESHOLD
+    min_distance: int = MIN_DISTANCE_PX
     backend: str | None = None
     precision: str | None = None
     device: str = "cpu"
@@ -95,21 +97,19 @@ class PredictionRequest:
             raise InputError(f"--top-k {self.top_k}: expected at least 1")
         if self.min_distance < 0:
             raise InputError(
-                f"--min-distance {self.min_distance}: expected input pixels >= 0 (default 20)"
+                f"--min-distance {self.min_distance}: expected input pixels >= 0 (default "
+                f"{MIN_DISTANCE_PX})"
             )
         if self.scale is not None and not self.scale > 0:
             raise InputError(f"--scale {self.scale:g}: expected metres per input pixel > 0")
         if self.threshold is not None and not np.isfinite(self.threshold):
             raise InputError(
-                f"--threshold {self.threshold}: expected a finite quality (default 0.2)"
+                f"--threshold {self.threshold}: expected a finite quality (default {THRESHOLD})"
             )
         if self.threads is not None and self.threads < 1:
             raise InputError(f"--threads {self.threads}: expected at least 1")
-        if str(self.device).startswith("cuda"):
-            import torch
-
-            if not torch.cuda.is_available():
-                raise InputError(f"--device {self.device}: no CUDA device here; use --device cpu")
+        if problem := device_problem(str(self.device)):
+            raise InputError(problem)
         if self.max_opening is not None and self.max_opening.metric and self.intrinsics is None:
             raise InputError(
                 f"--max-opening {self.max_opening.describe()}: a length in metres needs "
@@ -356,7 +356,7 @@ def _write_frame(
 
 def _write_csv(path: Path, table: list[dict[str, Any]]) -> None:
     with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+        writer = csv.DictWriter(f, fieldnames=GRASPS_CSV_FIELDS)
         writer.writeheader()
         writer.writerows(table)
 
@@ -394,7 +394,8 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
             frame = read_frame(pair, request.depth_scale, search.intrinsics)
             rows = _write_frame(staging, frame, predictor, request, search, summary.notes.append)
             table += [
-                {"image": pair.name, **{k: r.get(k, "") for k in CSV_FIELDS[1:]}} for r in rows
+                {"image": pair.name, **{k: r.get(k, "") for k in GRASPS_CSV_FIELDS[1:]}}
+                for r in rows
             ]
         _write_csv(staging / "grasps.csv", table)
     summary.grasps = len(table)

@@ -14,8 +14,10 @@ One predictor serves every consumer (the closed-loop controller, the simulator, 
 4. ``detect``: :func:`pegg.detection.detect_grasps` (the best ``k`` peaks), mapped back
    to the frame's pixels.
 
-Depth holes (zero, negative, NaN) are treated first by the network's own rule (filled, or left
-at zero for networks trained so: :mod:`pegg.data.holes`, :attr:`GraspPredictor.holes`). Given
+The predictor runs a network as its card says (:mod:`pegg.card`, :attr:`GraspPredictor.card`):
+depth holes (zero, negative, NaN) are treated first by the network's own rule (filled, or left
+at zero for networks trained so: :mod:`pegg.data.holes`, :attr:`GraspPredictor.holes`), peaks
+are found with its detection settings and metric-scale prediction uses its training scale. Given
 the frame's ``intrinsics``, :meth:`GraspPredictor.predict` instead works at the network's
 training scale (:mod:`pegg.inference.metric`: plane fit, resampling, batched tiles, grasps in
 metres); without them it warns once (:class:`ScaleWarning`) that the centred crop ignores the scale.
@@ -27,26 +29,33 @@ import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, overload
+from typing import Any, Literal, overload
 
 import numpy as np
 import torch
 from torch import nn
 
 from pegg.camera import PinholeCamera
+from pegg.card import NetworkCard
 from pegg.data.holes import check_hole_rule
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
 from pegg.geometry import Grasps
 from pegg.inference.crop import InputCrop
-from pegg.inference.errors import FrameSizeError, InputError
-from pegg.inference.export import find_exported, format_of, is_exported, read_metadata
+from pegg.inference.errors import InputError
+from pegg.inference.export import (
+    exported_card,
+    find_exported,
+    format_of,
+    is_exported,
+    read_metadata,
+)
 from pegg.inference.folding import deploy_copy
-from pegg.inference.images import apply_depth_holes
+from pegg.inference.images import apply_depth_holes, check_frame_size
 from pegg.inference.jaws import JawCheck
 from pegg.inference.metric import MetricPrediction, predict_metric
-from pegg.inference.network import Network, load_network, training_holes
+from pegg.inference.network import Network, load_network
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -58,7 +67,7 @@ from pegg.inference.runtimes import (
     openvino_model,
 )
 from pegg.models import GraspMaps
-from pegg.scale import SCALE_KEY, TrainingScale
+from pegg.scale import TrainingScale
 
 __all__ = ["PREDICTION_STAGES", "GraspPredictor", "Prediction", "ScaleWarning", "prepare_input"]
 
@@ -123,11 +132,7 @@ def prepare_input(
     if image is None:
         need = "depth" if needs_depth(modality) else "rgb"
         raise InputError(f"modality {modality!r} needs {need}=; got None")
-    if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
-        raise FrameSizeError(
-            f"rgb {rgb.shape[:2]} and depth {depth.shape[:2]} differ in size; they must be "
-            "registered images of one camera"
-        )
+    check_frame_size(rgb, depth)
     crop = InputCrop.centred(image.shape[:2], input_size)
     x = make_input(
         crop.image(depth) if needs_depth(modality) and depth is not None else None,
@@ -154,13 +159,14 @@ class GraspPredictor:
             torch backend uses the process's ``torch.set_num_threads``).
         modality, input_size: override or supply the network's (see ``load_network``); an
             export runs at the input size it was exported for.
-        k, min_distance, threshold, tie_tolerance: ``detect_grasps`` options (defaults of
-            ``docs/protocol.md``: 1, 20, 0.2, and 0: no tie rule).
+        k, min_distance, threshold, tie_tolerance: ``detect_grasps`` options (default: the
+            card's detection settings, :class:`pegg.detection.PeakSettings`, and 0 for
+            ``tie_tolerance``: no tie rule).
         scale: metres per input pixel the network was trained at (a
-            :class:`~pegg.scale.TrainingScale` or a number), overriding the checkpoint's or
-            export's record (:attr:`scale`); metric-scale prediction needs one.
+            :class:`~pegg.scale.TrainingScale` or a number), overriding the card's
+            (:attr:`scale`); metric-scale prediction needs one.
         holes: the depth hole rule (``fill`` or ``keep``, :mod:`pegg.data.holes`), overriding
-            the network's own (:attr:`holes`).
+            the card's (:attr:`holes`).
     """
 
     def __init__(
@@ -172,20 +178,16 @@ class GraspPredictor:
         threads: int | None = None,
         modality: str | None = None,
         input_size: int | None = None,
-        k: int = 1,
-        min_distance: int = 20,
-        threshold: float | None = 0.2,
+        k: int | None = None,
+        min_distance: int | None = None,
+        threshold: float | None | Literal["card"] = "card",
         scale: TrainingScale | float | None = None,
         tie_tolerance: float = 0.0,
         holes: str | None = None,
     ) -> None:
         self._warned = False
-        self.detection: dict[str, Any] = {
-            "k": int(k),
-            "min_distance": int(min_distance),
-            "threshold": threshold,
-            "tie_tolerance": float(tie_tolerance),
-        }
+        #: How the network was trained and must be run (:mod:`pegg.card`).
+        self.card: NetworkCard
         if isinstance(source, (str, Path)) and is_exported(source):
             path = find_exported(source)
             meta = read_metadata(path)
@@ -208,11 +210,9 @@ class GraspPredictor:
                 )
             if backend == "onnxruntime" and fmt != "onnx":
                 raise InputError(f"{path}: onnxruntime reads .onnx files; use backend='openvino'")
-            self.metadata = meta
+            self.metadata, self.card = meta, exported_card(meta, path)
             self.model, self.modality = str(meta["model"]), str(meta["modality"])
             self.input_size, self.source = int(meta["input_size"]), str(path)
-            recorded = meta.get(SCALE_KEY)
-            self.scale = None if recorded is None else TrainingScale.from_json(recorded, str(path))
             self.network: Network | None = None
             self.runtime = self._runtime(backend, path, precision, device, threads)
         else:
@@ -222,16 +222,29 @@ class GraspPredictor:
             self.network, self.metadata = network, {}
             self.model, self.modality = network.model, network.modality
             self.input_size, self.source = network.input_size, network.source
-            self.scale = network.scale
+            self.card = network.card
             self.runtime = self._runtime(backend, network, precision, device, threads)
+        #: Metres per input pixel the network was trained at: the card's unless ``scale``.
+        self.scale: TrainingScale | None = self.card.scale
         if scale is not None:
             self.scale = (
                 scale if isinstance(scale, TrainingScale) else TrainingScale.given(scale, "given")
             )
-        #: How the network sees depth holes (:mod:`pegg.data.holes`): its training run's rule
-        #: (:func:`pegg.inference.network.training_holes`) unless ``holes`` is given.
-        origin = source if isinstance(source, (str, Path)) else None
-        self.holes = check_hole_rule(holes if holes is not None else training_holes(origin))
+        #: How the network sees depth holes (:mod:`pegg.data.holes`): the card's rule unless
+        #: ``holes`` is given.
+        self.holes = check_hole_rule(holes if holes is not None else self.card.holes)
+        peaks = self.card.detection
+        self.detection: dict[str, Any] = {
+            "k": int(peaks.k if k is None else k),
+            "min_distance": int(peaks.min_distance if min_distance is None else min_distance),
+            "threshold": peaks.threshold if threshold == "card" else threshold,
+            "tie_tolerance": float(tie_tolerance),
+        }
+
+    @property
+    def depth(self) -> str:
+        """The depth images (``perfect`` or ``stereo``) the network was trained on (its card)."""
+        return self.card.depth
 
     def _runtime(
         self, backend: str, model: Path | Network, precision: str, device: str, threads: int | None

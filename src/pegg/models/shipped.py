@@ -23,7 +23,7 @@ __all__ = [
     "PretrainedError",
     "available_pretrained",
     "pretrained",
-    "pretrained_card",
+    "pretrained_sidecar",
     "resolve_checkpoint",
 ]
 
@@ -44,7 +44,7 @@ def available_pretrained(root: Path | None = None) -> list[str]:
     return sorted(p.stem for p in (root or PRETRAINED_DIR).glob("*.json"))
 
 
-def pretrained_card(name: str, root: Path | None = None) -> dict[str, Any]:
+def pretrained_sidecar(name: str, root: Path | None = None) -> dict[str, Any]:
     """The sidecar of shipped network ``name`` (command, config, accuracy, sha256, ...)."""
     root = root or PRETRAINED_DIR
     names = available_pretrained(root)
@@ -70,17 +70,17 @@ def pretrained(name: str, root: Path | None = None) -> Path:
     its sidecar. Raises :class:`PretrainedError` naming the known networks for an unknown
     ``name``, and saying so for a missing or damaged file."""
     root = root or PRETRAINED_DIR
-    card = pretrained_card(name, root)
+    sidecar = pretrained_sidecar(name, root)
     path = root / f"{name}.ckpt"
     if not path.is_file():
         raise PretrainedError(
             f"pretrained:{name}: the checkpoint {path} is missing; reinstall pegg"
         )
     actual = sha256_of(path)
-    if actual != card["sha256"]:
+    if actual != sidecar["sha256"]:
         raise PretrainedError(
             f"pretrained:{name}: the checkpoint {path} is damaged (sha256 {actual[:12]}..., "
-            f"expected {str(card['sha256'])[:12]}... from {name}.json); reinstall pegg or "
+            f"expected {str(sidecar['sha256'])[:12]}... from {name}.json); reinstall pegg or "
             "restore the file (git checkout)"
         )
     return path

@@ -15,7 +15,8 @@ from pegg.camera import PinholeCamera
 from pegg.control.grasper import InputCrop, Observation
 from pegg.encoding import OPENING_SCALE, draw_grasp_maps
 from pegg.geometry import Grasps
-from pegg.labeller import Gripper, Sampling, sample_grasps
+from pegg.gripper import Gripper
+from pegg.labeller import Sampling, sample_grasps
 
 __all__ = ["OraclePredictor"]
 

@@ -18,19 +18,19 @@ from typing import Generic, TypeVar
 
 __all__ = ["PrefetchedFrames"]
 
-Frame = TypeVar("Frame")
+FrameT = TypeVar("FrameT")
 
 
-class PrefetchedFrames(Generic[Frame]):
+class PrefetchedFrames(Generic[FrameT]):
     """``render()`` called on one background thread, one frame ahead of ``next()``; the frames
     come in the order of the calls (the same frames as calling ``render()`` in turn)."""
 
-    def __init__(self, render: Callable[[], Frame]) -> None:
+    def __init__(self, render: Callable[[], FrameT]) -> None:
         self._render = render
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pegg-render")
-        self._pending: Future[Frame] = self._pool.submit(render)
+        self._pending: Future[FrameT] = self._pool.submit(render)
 
-    def next(self) -> Frame:
+    def next(self) -> FrameT:
         """The frame rendered ahead (waiting for it if needed); the next one starts rendering."""
         frame = self._pending.result()
         self._pending = self._pool.submit(self._render)
@@ -40,7 +40,7 @@ class PrefetchedFrames(Generic[Frame]):
         """Wait for the frame being rendered and stop the thread."""
         self._pool.shutdown(wait=True)
 
-    def __enter__(self) -> PrefetchedFrames[Frame]:
+    def __enter__(self) -> PrefetchedFrames[FrameT]:
         return self
 
     def __exit__(

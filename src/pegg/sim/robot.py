@@ -11,7 +11,7 @@ the camera sits on the palm, and the TinyRenderer does not clip triangles that c
 plane (rendering them can take forever); the open fingers would be outside its view anyway.
 
 The gripper is one multibody: a palm box and two box fingers on prismatic joints along ``x``,
-sized after the labeller's :class:`pegg.labeller.Gripper` (opening range, jaw size, finger
+sized after the labeller's :class:`pegg.gripper.Gripper` (opening range, jaw size, finger
 thickness). A fixed constraint holds the palm at a target pose with a force limit; moving the
 target each physics step gives velocity control of the base.
 """
@@ -30,8 +30,8 @@ from pegg.control.transforms import (
     matrix_to_quaternion,
     quaternion_to_matrix,
 )
-from pegg.labeller import Gripper
-from pegg.world import RENDERER_AXIS_SHIFT, Frame, Light, RenderCamera, render
+from pegg.gripper import Gripper
+from pegg.world import RENDERER_AXIS_SHIFT, Light, RenderCamera, RenderedFrame, render
 
 __all__ = ["EYE_LIGHT", "GL_FROM_CV", "EyeInHandCamera", "FloatingGripper"]
 
@@ -64,7 +64,7 @@ class EyeInHandCamera:
         """``T_world_camera`` for the end-effector pose ``T_world_ee``."""
         return np.asarray(T_world_ee, dtype=np.float64) @ self.T_ee_camera
 
-    def render(self, client: int, T_world_camera: np.ndarray) -> Frame:
+    def render(self, client: int, T_world_camera: np.ndarray) -> RenderedFrame:
         """Render the scene of pybullet client ``client`` seen from ``T_world_camera`` (camera
         frame x right, y down, z forward)."""
         view = invert_pose(np.asarray(T_world_camera, dtype=np.float64) @ GL_FROM_CV)
@@ -122,7 +122,7 @@ class FloatingGripper:
 
     @property
     def full_opening_m(self) -> float:
-        """How far the fingers open (metres): :attr:`pegg.labeller.Gripper.full_opening_m`."""
+        """How far the fingers open (metres): :attr:`pegg.gripper.Gripper.full_opening_m`."""
         return self.spec.full_opening_m
 
     @staticmethod

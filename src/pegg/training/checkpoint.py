@@ -18,20 +18,27 @@ import torch
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
 from pegg import atomic
-from pegg.errors import CheckpointError, ConfigError
-from pegg.models.shipped import PREFIX, PretrainedError, pretrained_card, resolve_checkpoint
+from pegg.card import CARD_KEY, NetworkCard, Provenance, config_hash
+from pegg.data.holes import HOLE_RULES
+from pegg.data.jacquard import DEPTH_KINDS
+from pegg.detection import PeakSettings
+from pegg.errors import CheckpointError, ConfigError, note
+from pegg.models.shipped import PREFIX, PretrainedError, resolve_checkpoint
 from pegg.scale import SCALE_KEY, TrainingScale
 from pegg.training.module import GraspModule
 
 __all__ = [
     "AtomicCheckpointIO",
     "check_checkpoint",
+    "card_from_config",
     "check_resumable",
-    "checkpoint_scale",
+    "checkpoint_card",
     "init_weights",
     "load_module",
+    "read_card",
     "read_checkpoint",
     "save_checkpoint",
+    "upgrade_checkpoint",
     "write_torch",
 ]
 
@@ -105,17 +112,143 @@ def _load_weights(module: GraspModule, state: dict[str, Any], key: str, path: An
         ) from None
 
 
-def checkpoint_scale(state: Mapping[str, Any], path: str | Path) -> TrainingScale | None:
-    """The training scale a checkpoint records (its ``pegg_scale`` entry; for a shipped
-    ``pretrained:<name>`` without one, its model card's), or ``None``."""
-    where = f"{path}: {SCALE_KEY}"
-    if SCALE_KEY in state:
-        return TrainingScale.from_json(state[SCALE_KEY], where)
+def _run_config(path: Path) -> tuple[Path, dict[str, Any] | None]:
+    """The Hydra config file of the training run that wrote checkpoint ``path``
+    (``<run>/checkpoints/<name>.ckpt`` beside ``<run>/.hydra/config.yaml``) and its contents
+    (``None`` when there is none or it does not read as a mapping)."""
+    config = path.parent.parent / ".hydra" / "config.yaml"
+    if not config.is_file():
+        return config, None
+    import yaml
+
+    try:
+        loaded = yaml.safe_load(config.read_text())
+    except (OSError, yaml.YAMLError):
+        return config, None
+    return config, loaded if isinstance(loaded, dict) else None
+
+
+def _train_command(config_file: Path) -> str | None:
+    """``python train.py <overrides>`` from the run's ``.hydra/overrides.yaml``, if readable."""
+    import shlex
+
+    import yaml
+
+    try:
+        overrides = yaml.safe_load((config_file.parent / "overrides.yaml").read_text())
+    except (OSError, yaml.YAMLError):
+        return None
+    if not isinstance(overrides, list):
+        return None
+    return shlex.join(["python", "train.py", *map(str, overrides)])
+
+
+def card_from_config(
+    hparams: Mapping[str, Any],
+    config: Mapping[str, Any] | None,
+    scale: Any = None,
+    provenance: Provenance | None = None,
+    where: str = "checkpoint",
+) -> NetworkCard:
+    """The card of a network with ``GraspModule`` hyperparameters ``hparams``, trained with
+    the Hydra ``config`` (a plain mapping; ``None``: unknown) at training ``scale`` (a
+    :meth:`TrainingScale.to_json` dict or ``None``): depth and hole rule from ``data.depth``
+    and ``data.holes`` (a stereo-depth config that names no hole rule trained with its holes at
+    zero, ``keep``; no config: perfect depth, ``fill``)."""
+    data = config.get("data") if config is not None else None
+    data = data if isinstance(data, Mapping) else {}
+    depth = str(data["depth"]) if data.get("depth") in DEPTH_KINDS else "perfect"
+    holes = str(data["holes"]) if data.get("holes") in HOLE_RULES else None
+    if holes is None:
+        holes = "keep" if depth == "stereo" else "fill"
+    model = dict(hparams["model"])
+    return NetworkCard(
+        model=str(model["name"]),
+        modality=str(hparams["modality"]),
+        input_size=int(hparams["input_size"]),
+        options={k: v for k, v in model.items() if k not in ("name", "in_channels")},
+        scale=None if scale is None else TrainingScale.from_json(scale, f"{where}: {SCALE_KEY}"),
+        depth=depth,
+        holes=holes,
+        detection=PeakSettings.from_json(dict(hparams.get("detection") or {}), "detection"),
+        provenance=provenance or Provenance(),
+    )
+
+
+def _card_from_run_folder(state: Mapping[str, Any], path: Path) -> tuple[NetworkCard, str]:
+    """The card of a checkpoint that carries none (:func:`card_from_config` of its
+    hyperparameters, its ``pegg_scale`` entry and its run folder's Hydra config), and a note
+    saying where it came from."""
+    config_file, config = _run_config(path)
+    imported = state.get("imported_from")
+    if isinstance(imported, Mapping):
+        source = f"imported from {imported.get('source', 'released weights')}"
+    else:
+        source = "trained"
+    provenance = Provenance(
+        train_command=_train_command(config_file) if config is not None else None,
+        config_hash=config_hash(config) if config is not None else None,
+        source=source,
+    )
+    card = card_from_config(
+        state["hyper_parameters"], config, state.get(SCALE_KEY), provenance, str(path)
+    )
+    if config is not None:
+        told = (
+            f"made one from its run folder's {config_file} (depth {card.depth}, holes {card.holes})"
+        )
+    else:
+        told = (
+            f"no run folder beside it ({config_file}): assuming depth {card.depth}, "
+            f"holes {card.holes}"
+        )
+    return card, told
+
+
+_NOTED: set[str] = set()
+
+
+def checkpoint_card(
+    state: Mapping[str, Any], path: str | Path, key: str = "ckpt_path"
+) -> NetworkCard:
+    """The network card of checkpoint contents ``state`` read from ``path``: its ``pegg_card``
+    entry; for a file written without one, the card of its run folder
+    (:func:`_card_from_run_folder`), with one ``pegg: note:`` line per file and process that
+    says so and how to write it into the file (``pegg-ckpt upgrade``)."""
+    if CARD_KEY in state:
+        return NetworkCard.from_json(state[CARD_KEY], f"{key}={str(path)!r}: {CARD_KEY}")
+    file = Path(str(path))
+    card, told = _card_from_run_folder(state, file)
+    if str(file) not in _NOTED:
+        _NOTED.add(str(file))
+        note(f"{file} carries no network card; {told}; `pegg-ckpt upgrade {file}` writes it in")
+    return card
+
+
+def read_card(path: str | Path, key: str = "ckpt_path") -> NetworkCard:
+    """The network card of the checkpoint ``path`` names (a file or ``pretrained:<name>``),
+    without building its network (:func:`checkpoint_card`)."""
+    return checkpoint_card(read_checkpoint(path, key), path, key)
+
+
+def upgrade_checkpoint(path: str | Path) -> tuple[NetworkCard, bool]:
+    """Write the card of checkpoint ``path`` into the file, in place and atomically
+    (:func:`write_torch`): the card its run folder gives (:func:`checkpoint_card`); the
+    top-level ``pegg_scale`` entry it replaces is dropped, everything else kept. Returns the
+    card and whether the file changed (``False``: it already carried one)."""
     if str(path).startswith(PREFIX):
-        card = pretrained_card(str(path)[len(PREFIX) :])
-        if SCALE_KEY in card:
-            return TrainingScale.from_json(card[SCALE_KEY], where)
-    return None
+        raise CheckpointError(f"{path}: a shipped network carries its card already")
+    path = Path(path).expanduser()
+    state = read_checkpoint(path, "FILE")
+    if CARD_KEY in state:
+        return checkpoint_card(state, path, "FILE"), False
+    card, _ = _card_from_run_folder(state, path)
+    module = GraspModule(**state["hyper_parameters"])
+    module.take_card(card, str(path))  # the card describes this network
+    state = {k: v for k, v in state.items() if k != SCALE_KEY}
+    state[CARD_KEY] = card.to_json()
+    write_torch(state, path)
+    return card, True
 
 
 def load_module(
@@ -140,7 +273,7 @@ def load_module(
             f"{EXPECTED}"
         ) from None
     _load_weights(module, state, key, path)
-    module.training_scale = checkpoint_scale(state, path)
+    module.take_card(checkpoint_card(state, path, key), f"{key}={str(path)!r}")
     return module.to(torch.device(map_location))
 
 
@@ -162,8 +295,8 @@ def check_resumable(path: str | Path, module: GraspModule, key: str = "ckpt_path
 def init_weights(module: GraspModule, source: str | Path, key: str = "module.init_from") -> None:
     """Start ``module`` from the weights of the checkpoint ``source`` (a file or
     ``pretrained:<name>``): weights only (fine-tuning), no optimiser state, epoch, schedule or
-    training scale; a :class:`~pegg.errors.CheckpointError` naming ``key`` when they do not fit
-    the configured network."""
+    card; a :class:`~pegg.errors.CheckpointError` naming ``key`` when they do not fit the
+    configured network."""
     _load_weights(module, read_checkpoint(source, key), key, source)
 
 
@@ -187,7 +320,7 @@ def save_checkpoint(
         "pytorch-lightning_version": pl.__version__,
         "state_dict": module.state_dict(),
         "hyper_parameters": dict(module.hparams),
-        **({} if module.training_scale is None else {SCALE_KEY: module.training_scale.to_json()}),
+        CARD_KEY: module.card().to_json(),
         **(extra or {}),
     }
     return write_torch(checkpoint, path)

@@ -124,13 +124,10 @@ def check_eval_values(cfg: DictConfig) -> None:
     check_choice(cfg, "split", ("test", "val"))
     device = check_choice(cfg, "device", ("auto", "cpu", "cuda"))
     if device == "cuda":
-        import torch  # lazily: only this check needs it
+        from pegg.devices import device_problem  # lazily: it loads torch
 
-        if not torch.cuda.is_available():
-            raise ConfigError(
-                "device: 'cuda', expected auto or cpu: CUDA is not available here "
-                f"(torch {torch.__version__}, {torch.cuda.device_count()} GPUs visible)"
-            )
+        if problem := device_problem(device, "device"):
+            raise ConfigError(problem)
 
 
 def check_prepare_values(cfg: DictConfig) -> None:

@@ -4,15 +4,18 @@
 The checkpoint is Lightning's format (``state_dict`` + ``hyper_parameters``), so ``eval.py
 ckpt_path=...``, ``python -m pegg.sim --ckpt ...`` and ``GraspModule.load_from_checkpoint`` take
 it like a trained one; its ``imported_from`` entry records the source file, its sha256, its format
-and what its release folder's name says, and its ``pegg_scale`` entry the metres per input pixel
-the network was trained at (:mod:`pegg.scale`): given, or the nominal value of the dataset the
-release folder names (Cornell when it names none: the lineage's reference dataset).
+and what its release folder's name says, and its network card (:mod:`pegg.card`) how to run it:
+the metres per input pixel the network was trained at (:mod:`pegg.scale`: given, or the nominal
+value of the dataset the release folder names; Cornell when it names none, the lineage's
+reference dataset), perfect depth with holes filled (the lineage's Cornell and Jacquard
+training) and where it came from.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from pegg.card import Provenance
 from pegg.data.normalise import MODALITIES, channels_for
 from pegg.models.released import ReleasedWeights, read_released
 from pegg.scale import TrainingScale, nominal_scale
@@ -86,6 +89,9 @@ def import_weights(
     module = GraspModule(model=released.model, modality=modality, input_size=size)
     module.net.load_state_dict(released.state_dict, strict=True)
     module.training_scale = _scale(released, scale, size)
+    module.provenance = Provenance(
+        source=f"imported from {Path(path).resolve()} ({released.title})"
+    )
     module.imported_from = {
         "source": str(Path(path).resolve()),
         "sha256": released.sha256,
@@ -98,7 +104,7 @@ def import_weights(
 
 
 def save_imported(module: GraspModule, out: str | Path, overwrite: bool = False) -> Path:
-    """Write an imported module as a checkpoint at ``out`` with its ``imported_from`` and
-    ``pegg_scale`` entries (``pegg.training.checkpoint.save_checkpoint``: atomic, no overwrite
+    """Write an imported module as a checkpoint at ``out`` with its ``imported_from`` entry and
+    its card (``pegg.training.checkpoint.save_checkpoint``: atomic, no overwrite
     unless asked)."""
     return save_checkpoint(module, out, overwrite, {IMPORT_KEY: dict(module.imported_from)})

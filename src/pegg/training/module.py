@@ -10,12 +10,13 @@ import torch
 from lightning.pytorch.trainer.states import TrainerFn
 from omegaconf import DictConfig, OmegaConf
 
-from pegg.detection import predict_grasps
+from pegg.card import CARD_KEY, CardError, NetworkCard, Provenance
+from pegg.detection import PeakSettings, predict_grasps
 from pegg.errors import TrainingDiverged
 from pegg.losses import build_loss
 from pegg.metrics import RectangleMetric
 from pegg.models import ModelInputError, build_model, check_in_channels
-from pegg.scale import SCALE_KEY, TrainingScale
+from pegg.scale import TrainingScale
 
 
 def _plain(value: Any) -> Any:
@@ -115,20 +116,66 @@ class GraspModule(L.LightningModule):
         #: datamodule's ``training_scale()`` when fitting starts, saved in checkpoints as
         #: ``pegg_scale``; ``None`` when unknown.
         self.training_scale: TrainingScale | None = None
+        #: The depth images (``perfect`` / ``stereo``) and hole rule (``fill`` / ``keep``) of
+        #: the training data, from the datamodule when fitting starts (Cornell-layout data has
+        #: no depth choice: perfect, filled).
+        self.training_depth, self.training_holes = "perfect", "fill"
+        #: Where the network came from (:class:`pegg.card.Provenance`; the training run sets
+        #: its commands and config hash).
+        self.provenance = Provenance()
 
     def setup(self, stage: str) -> None:
-        """When fitting, record the datamodule's training scale (if it states one)."""
+        """When fitting, record the datamodule's training scale, depth and hole rule."""
         datamodule = getattr(self._trainer, "datamodule", None) if self._trainer else None
-        if stage == "fit" and datamodule is not None and hasattr(datamodule, "training_scale"):
+        if stage != "fit" or datamodule is None:
+            return
+        if hasattr(datamodule, "training_scale"):
             self.training_scale = datamodule.training_scale()
+        self.training_depth = str(getattr(datamodule, "depth", "perfect"))
+        self.training_holes = str(getattr(datamodule, "holes", "fill"))
+
+    def card(self) -> NetworkCard:
+        """The network card of this module (:mod:`pegg.card`): its hyperparameters and what
+        it recorded of its training data and provenance."""
+        hp = self.hparams
+        options = {k: v for k, v in dict(hp["model"]).items() if k not in ("name", "in_channels")}
+        try:
+            peaks = PeakSettings.from_json(dict(hp["detection"]), "module.detection")
+        except ValueError as error:
+            raise CardError(str(error)) from None
+        return NetworkCard(
+            model=str(hp["model"]["name"]),
+            modality=str(hp["modality"]),
+            input_size=int(hp["input_size"]),
+            options=options,
+            scale=self.training_scale,
+            depth=self.training_depth,
+            holes=self.training_holes,
+            detection=peaks,
+            provenance=self.provenance,
+        )
+
+    def take_card(self, card: NetworkCard, where: str) -> None:
+        """Take the training record of ``card`` (scale, depth, hole rule, provenance); a
+        :class:`~pegg.card.CardError` naming ``where`` when it describes another network than
+        this module's hyperparameters."""
+        own = self.card()
+        for name in ("model", "options", "modality", "input_size", "detection"):
+            if getattr(card, name) != getattr(own, name):
+                raise CardError(
+                    f"{where}: its card's {name} {getattr(card, name)!r} differs from its "
+                    f"hyper-parameters' {getattr(own, name)!r}"
+                )
+        self.training_scale = card.scale
+        self.training_depth, self.training_holes = card.depth, card.holes
+        self.provenance = card.provenance
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        if self.training_scale is not None:
-            checkpoint[SCALE_KEY] = self.training_scale.to_json()
+        checkpoint[CARD_KEY] = self.card().to_json()
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        if SCALE_KEY in checkpoint:
-            self.training_scale = TrainingScale.from_json(checkpoint[SCALE_KEY], SCALE_KEY)
+        if CARD_KEY in checkpoint:
+            self.take_card(NetworkCard.from_json(checkpoint[CARD_KEY], CARD_KEY), CARD_KEY)
 
     def make_metric(self, **overrides: Any) -> RectangleMetric:
         """A fresh ``RectangleMetric`` with this module's metric and peak-detection settings."""

@@ -39,12 +39,12 @@ def prediction_figure(
     def arr(t):
         return None if t is None else t.detach().float().cpu().numpy()
 
-    if grasps is not None and isinstance(grasps.centers, torch.Tensor):
+    if grasps is not None and isinstance(grasps.centres, torch.Tensor):
         grasps = Grasps(
             *(
                 arr(v)
                 for v in (
-                    grasps.centers,
+                    grasps.centres,
                     grasps.angles,
                     grasps.openings,
                     grasps.jaws,

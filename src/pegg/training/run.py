@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import shlex
 import traceback
 from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
@@ -18,6 +19,7 @@ from lightning.pytorch.loggers import CSVLogger
 from omegaconf import DictConfig, OmegaConf
 
 from pegg import atomic
+from pegg.card import Provenance, config_hash
 from pegg.errors import TrainingDiverged
 from pegg.training import results
 from pegg.training.checkpoint import AtomicCheckpointIO, check_resumable, init_weights
@@ -154,6 +156,10 @@ def _fit(cfg: DictConfig) -> dict[str, Any]:
     hparams = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     for logger in trainer.loggers:
         logger.log_hyperparams(hparams)
+    module.provenance = Provenance(
+        train_command=shlex.join(["python", "train.py", *_overrides()]),
+        config_hash=config_hash(hparams),
+    )
 
     try:
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))

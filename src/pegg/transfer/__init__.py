@@ -1,4 +1,4 @@
-"""The transfer benchmark (issue 20): every shipped network, and any checkpoint given, scored
+"""The transfer benchmark: every shipped network, and any checkpoint given, scored
 side by side on held-out synthetic sets whose sensor, camera distance, table or objects lie
 outside the realistic training ranges (``pegg-transfer``; ``docs/results.md``).
 

@@ -22,8 +22,8 @@ from pegg.transfer.scoring import (
     ORACLE,
     ORACLE_PATH,
     NetworkEntry,
+    network_grasps,
     oracle_grasps,
-    predict_grasps,
     score_frame,
 )
 from pegg.transfer.sets import BenchmarkSet
@@ -145,7 +145,7 @@ def run_benchmark(
         for label in tqdm(labels, desc=entry.name, unit="scene", disable=not progress):
             frame = read_scene_frame(label, camera)
             for name, predictor in predictors:
-                for path, (grasps, seconds) in predict_grasps(predictor, frame).items():
+                for path, (grasps, seconds) in network_grasps(predictor, frame).items():
                     keep(entry.name, name, path, frame, grasps, seconds)
             if oracle:
                 grasps, seconds = oracle_grasps(frame, seed=scene_index(frame.name) or 0)

@@ -24,6 +24,7 @@ import numpy as np
 import torch
 
 from pegg.data.scenes import SceneFrame
+from pegg.detection import TOP_K
 from pegg.geometry import Grasps
 from pegg.inference import GraspPredictor
 from pegg.inference.images import fill_depth_holes
@@ -43,12 +44,12 @@ __all__ = [
     "NetworkEntry",
     "benchmark_networks",
     "oracle_grasps",
-    "predict_grasps",
+    "network_grasps",
     "score_frame",
 ]
 
-TOP = 5
-"""How many of a frame's best grasps the plausible share judges."""
+TOP = TOP_K
+"""How many of a frame's best grasps the plausible share judges (:data:`pegg.detection.TOP_K`)."""
 PATHS = ("metric", "metric_unchecked", "crop")
 """The ways a frame reaches a network: at its training scale (intrinsics) with the jaw
 clearance check (:mod:`pegg.inference.jaws`, what ``pegg-predict`` gives), the same without it
@@ -77,7 +78,7 @@ def benchmark_networks(
     return entries + [NetworkEntry(str(ckpt), str(ckpt)) for ckpt in ckpts or []]
 
 
-def predict_grasps(
+def network_grasps(
     predictor: GraspPredictor, frame: SceneFrame, k: int = TOP
 ) -> dict[str, tuple[Grasps, float]]:
     """The best ``k`` grasps (frame pixels, numpy) of ``frame`` through each of :data:`PATHS`
@@ -113,7 +114,7 @@ def oracle_grasps(frame: SceneFrame, seed: int, k: int = TOP) -> tuple[Grasps, f
     labels = sample_grasps(depth, objects, table_depth, frame.camera.fx, rng)
     best = labels.positives
     found = Grasps(
-        *(np.asarray(getattr(best, f))[:k] for f in ("centers", "angles", "openings", "jaws"))
+        *(np.asarray(getattr(best, f))[:k] for f in ("centres", "angles", "openings", "jaws"))
     )
     return found, time.perf_counter() - start
 
@@ -143,7 +144,7 @@ def score_frame(frame: SceneFrame, grasps: Grasps) -> FrameScore:
             return torch.as_tensor(np.asarray(getattr(grasps, name), dtype=np.float64)[:1])
 
         best = Grasps(
-            first("centers").reshape(-1, 2), first("angles"), first("openings"), first("jaws")
+            first("centres").reshape(-1, 2), first("angles"), first("openings"), first("jaws")
         )
         rects = torch.as_tensor(frame.rects, dtype=torch.float64)
         correct = bool(score_grasps([best], [rects]).correct[0])

@@ -17,9 +17,9 @@ Both users hold a :class:`TabletopWorld` (composition) and use only its public m
 
 from pegg.world.camera import (
     RENDERER_AXIS_SHIFT,
-    Frame,
     Light,
     RenderCamera,
+    RenderedFrame,
     look_at_view_matrix,
     random_light,
     render,
@@ -35,7 +35,7 @@ __all__ = [
     "BACKGROUNDS",
     "OBJECT_SETS",
     "RENDERER_AXIS_SHIFT",
-    "Frame",
+    "RenderedFrame",
     "Light",
     "ObjectModel",
     "RenderCamera",

@@ -22,7 +22,7 @@ with held_native_stderr():  # the first import prints "pybullet build time: ..."
 
 __all__ = [
     "RENDERER_AXIS_SHIFT",
-    "Frame",
+    "RenderedFrame",
     "Light",
     "RenderCamera",
     "look_at_view_matrix",
@@ -152,7 +152,7 @@ def random_light(rng: np.random.Generator) -> Light:
 
 
 @dataclass
-class Frame:
+class RenderedFrame:
     """One rendered image: ``rgb`` ``(H, W, 3)`` uint8, ``depth`` ``(H, W)`` float32 z-depth
     (metres) and ``body_ids`` ``(H, W)`` int (the pybullet body seen at each pixel, -1 none)."""
 
@@ -177,7 +177,7 @@ def tilted_view_matrix(height_m: float, tilt_rad: float, azimuth_rad: float) -> 
     return look_at_view_matrix(eye, [0, 0, 0], [0, 1, 0])
 
 
-def render(client: int, camera: RenderCamera, view_matrix, light: Light) -> Frame:
+def render(client: int, camera: RenderCamera, view_matrix, light: Light) -> RenderedFrame:
     """Render the scene of pybullet client ``client`` with the TinyRenderer (CPU)."""
     w, h = camera.pinhole.width, camera.pinhole.height
     _, _, rgba, zbuffer, seg = p.getCameraImage(
@@ -191,4 +191,4 @@ def render(client: int, camera: RenderCamera, view_matrix, light: Light) -> Fram
     )
     rgb = np.asarray(rgba, np.uint8).reshape(h, w, 4)[..., :3].copy()
     depth = camera.depth_from_zbuffer(np.asarray(zbuffer).reshape(h, w))
-    return Frame(rgb, depth, np.asarray(seg, np.int64).reshape(h, w))
+    return RenderedFrame(rgb, depth, np.asarray(seg, np.int64).reshape(h, w))

@@ -20,7 +20,7 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
-from pegg.world.camera import Frame, Light, RenderCamera, random_light, render
+from pegg.world.camera import Light, RenderCamera, RenderedFrame, random_light, render
 from pegg.world.objects import ObjectModel, choose_objects
 from pegg.world.shapes import procedural_parts
 from pegg.world.style import SceneStyle
@@ -344,7 +344,7 @@ class TabletopWorld:
 
     # --- the running scene -----------------------------------------------------------------------
 
-    def render(self, camera: RenderCamera, view_matrix, light: Light) -> Frame:
+    def render(self, camera: RenderCamera, view_matrix, light: Light) -> RenderedFrame:
         """The scene seen by ``camera`` with OpenGL view matrix ``view_matrix``
         (:func:`pegg.world.camera.render`)."""
         return render(self._client, camera, view_matrix, light)

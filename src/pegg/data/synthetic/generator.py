@@ -32,7 +32,8 @@ from pegg.data.synthetic.writers import (
     remove_generated,
     write_manifest,
 )
-from pegg.labeller import GraspLabels, Gripper, Sampling, sample_grasps
+from pegg.gripper import CORNELL_LAYOUT_GRIPPER, Gripper
+from pegg.labeller import GraspLabels, Sampling, sample_grasps
 from pegg.world import (
     BACKGROUNDS,
     OBJECT_SETS,
@@ -103,7 +104,7 @@ _CORNELL = {
     "background": "light",
     "object_set": "everyday",
     "sampling": Sampling(max_positives=5, max_negatives=3),
-    "gripper": Gripper(margin_m=0.01),
+    "gripper": CORNELL_LAYOUT_GRIPPER,
 }
 TRAINING_SENSORS = ("stereo", "structured_light", "industrial")
 TRAINING_TABLES = ("plain", "textured", "cluttered", "saturated", "dark", "wood", "foam")
@@ -224,7 +225,7 @@ def scene_rng(seed: int, index: int, attempt: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, index, attempt]))
 
 
-def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+def check_generator_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
     if value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
 
@@ -361,7 +362,7 @@ def _run_jobs(job: _Job, scenes: int, workers: int):
 def dataset_exists(fmt: str, out: str | Path) -> bool:
     """Whether ``out`` holds a ``fmt`` dataset: a complete one from this generator, or (without a
     generator manifest) any grasp file of the real layout."""
-    check_choice("format", fmt, FORMATS)
+    check_generator_choice("format", fmt, FORMATS)
     root = Path(out)
     if not root.is_dir():
         return False
@@ -454,9 +455,9 @@ def generate_dataset(
     datasets' ``camera.json`` also records the style and each scene's sensor and scale.
     """
     arguments = dict(locals())  # first: locals() holds exactly the arguments
-    check_choice("format", fmt, FORMATS)
-    check_choice("background", background, BACKGROUNDS if style is None else TABLE_STYLES)
-    check_choice("object set", object_set, OBJECT_SETS)
+    check_generator_choice("format", fmt, FORMATS)
+    check_generator_choice("background", background, BACKGROUNDS if style is None else TABLE_STYLES)
+    check_generator_choice("object set", object_set, OBJECT_SETS)
     objects = check_objects(objects)
     if scenes < 1:
         raise ValueError(f"scenes must be >= 1; got {scenes}")

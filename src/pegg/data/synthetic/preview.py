@@ -13,7 +13,8 @@ import numpy as np
 
 from pegg.data.synthetic.generator import LabelledScene, Views, format_camera, make_scene
 from pegg.geometry import scale_rectangles
-from pegg.labeller import Gripper, Sampling
+from pegg.gripper import Gripper
+from pegg.labeller import Sampling
 from pegg.world import SceneStyle, TabletopWorld
 
 OPENING_COLOUR = (40, 220, 40)  # RGB

@@ -28,7 +28,8 @@ from pegg.data.jacquard import format_jacquard_grasps
 from pegg.data.manifest import CAMERA_FILE, SYNTH_MANIFEST
 from pegg.data.manifest import read_manifest as read_manifest  # re-exported for the generator
 from pegg.geometry import Grasps
-from pegg.labeller import GraspLabels, Gripper
+from pegg.gripper import Gripper
+from pegg.labeller import GraspLabels
 from pegg.world import RenderCamera, RenderedScene
 
 FORMATS = ("jacquard", "cornell")
@@ -69,7 +70,7 @@ def jacquard_dataset_lines(grasps: Grasps) -> list[str]:
     """The lines of a generated dataset's ``grasps.txt``: ``x;y;theta;w;h`` of image grasps
     (centre (row, col) px, angle rad) in :func:`format_number`'s plain decimals."""
     return format_jacquard_grasps(
-        grasps.centers, grasps.angles, grasps.openings, grasps.jaws, number=format_number
+        grasps.centres, grasps.angles, grasps.openings, grasps.jaws, number=format_number
     )
 
 
