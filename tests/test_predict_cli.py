@@ -189,7 +189,8 @@ def test_bad_inputs_are_one_line_naming_the_file_and_nothing_is_written(
     with pytest.raises(SystemExit) as code:
         run(model, tmp_path / "a.png", "--out", tmp_path / "out", *extra)
     err = one_line_error(capsys, code)
-    assert err.startswith("pegg: input error: ") and message in err
+    kind = "frame size error" if case == "sizes" else "input error"  # pegg.inference.errors
+    assert err.startswith(f"pegg: {kind}: ") and message in err
     assert not (tmp_path / "out").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
 

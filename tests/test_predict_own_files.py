@@ -197,7 +197,7 @@ BAD = [
         "region error",
         "workspace mask of shape (60, 80): expected the frame's (120, 160)",
     ),
-    ("depth_size", "input error", "depth is 160x100 but left.png is 160x120"),
+    ("depth_size", "frame size error", "depth is 160x100 but left.png is 160x120"),
     ("min_distance", "input error", "--min-distance -3: expected input pixels >= 0"),
     ("no_scale", "input error", "records no training scale (metres per input pixel)"),
     ("threshold_nan", "input error", "--threshold nan: expected a finite quality"),
