@@ -218,3 +218,12 @@ def test_every_shipped_network_carries_the_card_of_its_training_config():
         assert card.provenance.train_command == sidecar["train_command"], name
         assert card.scale == TrainingScale.from_json(sidecar["pegg_scale"]), name
         assert (card.model, card.input_size) == (sidecar["model"], sidecar["input_size"]), name
+
+
+def test_a_card_that_describes_another_network_is_refused(tmp_path):
+    path = save_checkpoint(trained_module("perfect", "fill"), tmp_path / "net.ckpt")
+    state = torch.load(path, weights_only=True)
+    state[CARD_KEY]["input_size"] = 64
+    torch.save(state, path)
+    with pytest.raises(CardError, match=r"its card's input_size 64 differs from its hyper"):
+        load_module(path)

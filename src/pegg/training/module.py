@@ -159,12 +159,12 @@ class GraspModule(L.LightningModule):
         """Take the training record of ``card`` (scale, depth, hole rule, provenance); a
         :class:`~pegg.card.CardError` naming ``where`` when it describes another network than
         this module's hyperparameters."""
-        own = self.card()
+        theirs, own = card.to_json(), self.card().to_json()  # JSON: tuples and lists alike
         for name in ("model", "options", "modality", "input_size", "detection"):
-            if getattr(card, name) != getattr(own, name):
+            if theirs[name] != own[name]:
                 raise CardError(
-                    f"{where}: its card's {name} {getattr(card, name)!r} differs from its "
-                    f"hyper-parameters' {getattr(own, name)!r}"
+                    f"{where}: its card's {name} {theirs[name]!r} differs from its "
+                    f"hyper-parameters' {own[name]!r}"
                 )
         self.training_scale = card.scale
         self.training_depth, self.training_holes = card.depth, card.holes
