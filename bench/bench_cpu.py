@@ -173,7 +173,7 @@ def agreement(args, predictors: dict) -> dict[str, float]:
         run: [predictors[run].predict(rgb, depth).input_grasps for rgb, depth in frames]
         for run in (BASELINE, "openvino:fp32", "openvino:int8")
     }
-    found = sum(len(g.centers) > 0 for g in best[BASELINE])
+    found = sum(len(g.centres) > 0 for g in best[BASELINE])
     shares = {
         run: sum(map(same_grasp, got, best[BASELINE])) / len(frames) for run, got in best.items()
     }

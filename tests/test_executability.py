@@ -224,7 +224,7 @@ def two_boxes_40_mm_apart() -> np.ndarray:
 
 def test_two_objects_40_mm_apart_give_two_grasps() -> None:
     result = metric_grasps(two_boxes_40_mm_apart())
-    rows = sorted(result.grasps.centers[:, 0])
+    rows = sorted(result.grasps.centres[:, 0])
     assert len(result.grasps) == 2
     assert rows[0] == pytest.approx(47.5, abs=2) and rows[1] == pytest.approx(67.5, abs=2)
     assert result.clearance_m is not None and len(result.clearance_m) == 2
@@ -240,14 +240,14 @@ def test_objects_at_the_frame_edge_and_at_the_mask_edge_are_found() -> None:
     box(h, (54, 64), (0, 8), 30.0)  # touching the frame's left edge
     edge = metric_grasps(h, angle=math.pi / 2)  # the axis along the rows: fingers in the frame
     assert len(edge.grasps) >= 1
-    assert edge.grasps.centers[0] == pytest.approx([58.5, 3.5], abs=2.5)
+    assert edge.grasps.centres[0] == pytest.approx([58.5, 3.5], abs=2.5)
     h = np.zeros((SIDE, SIDE))
     box(h, (54, 64), (60, 68), 30.0)
     mask = np.zeros((SIDE, SIDE), bool)
     mask[:, 60:] = True  # the mask's edge on the box's
     inside = metric_grasps(h, angle=math.pi / 2, workspace_mask=mask)
     assert len(inside.grasps) >= 1
-    assert inside.grasps.centers[0] == pytest.approx([58.5, 63.5], abs=2.5)
+    assert inside.grasps.centres[0] == pytest.approx([58.5, 63.5], abs=2.5)
 
 
 def test_a_rejected_grasp_is_counted_and_stays_in_the_unchecked_ranking() -> None:
@@ -255,7 +255,7 @@ def test_a_rejected_grasp_is_counted_and_stays_in_the_unchecked_ranking() -> Non
     box(h, (66, 70), (71, 78), 18.0)  # under the right finger: above half the box's 30 mm
 
     def on_box(grasps: Grasps) -> bool:
-        return any(56 <= r < 71 and 59 <= c < 69 for r, c in np.rint(grasps.centers))
+        return any(56 <= r < 71 and 59 <= c < 69 for r, c in np.rint(grasps.centres))
 
     result = metric_grasps(h)
     assert result.counts["exec_finger_blocked"] >= 1 and not on_box(result.grasps)

@@ -120,6 +120,6 @@ def test_one_pass_and_tiles_find_the_same_grasps(centres):
     assert len(one.grasps) == len(tiled.grasps) == len(centres)
     # the same grasps in the same order; the qualities differ slightly where the smoothing of
     # the quality map reaches a tile's border
-    np.testing.assert_allclose(tiled.grasps.centers, one.grasps.centers, atol=1e-3)
+    np.testing.assert_allclose(tiled.grasps.centres, one.grasps.centres, atol=1e-3)
     np.testing.assert_allclose(tiled.grasps.quality, one.grasps.quality, atol=0.02)
-    np.testing.assert_allclose(one.grasps.centers, centres, atol=0.6)  # at the bumps' tops
+    np.testing.assert_allclose(one.grasps.centres, centres, atol=0.6)  # at the bumps' tops

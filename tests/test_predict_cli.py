@@ -71,7 +71,7 @@ def test_json_holds_the_library_grasps_for_each_depth_format(model, tmp_path, de
     want = library_grasps(model, rgb, depth)
     got = record["grasps"]
     assert len(got) == len(want) == 3
-    np.testing.assert_allclose([[g["row"], g["col"]] for g in got], want.centers, atol=1e-4)
+    np.testing.assert_allclose([[g["row"], g["col"]] for g in got], want.centres, atol=1e-4)
     np.testing.assert_allclose([g["angle_rad"] for g in got], want.angles, atol=1e-5)
     np.testing.assert_allclose([g["opening_px"] for g in got], want.openings, rtol=1e-5)
     np.testing.assert_allclose([g["quality"] for g in got], want.quality, rtol=1e-5)
@@ -189,7 +189,8 @@ def test_bad_inputs_are_one_line_naming_the_file_and_nothing_is_written(
     with pytest.raises(SystemExit) as code:
         run(model, tmp_path / "a.png", "--out", tmp_path / "out", *extra)
     err = one_line_error(capsys, code)
-    assert err.startswith("pegg: input error: ") and message in err
+    kind = "frame size error" if case == "sizes" else "input error"  # pegg.inference.errors
+    assert err.startswith(f"pegg: {kind}: ") and message in err
     assert not (tmp_path / "out").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out")]
 
@@ -221,6 +222,6 @@ def test_an_exported_model_predicts_the_checkpoints_grasps(model, tmp_path):
     want = library_grasps(model, rgb, depth)
     assert got["network"]["backend"] == "openvino"
     np.testing.assert_allclose(
-        [[g["row"], g["col"]] for g in got["grasps"]], want.centers, atol=1e-3
+        [[g["row"], g["col"]] for g in got["grasps"]], want.centres, atol=1e-3
     )
     assert all(math.isfinite(g["angle_deg"]) for g in got["grasps"])

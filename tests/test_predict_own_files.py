@@ -212,7 +212,7 @@ BAD = [
         "region error",
         "workspace mask of shape (60, 80): expected the frame's (120, 160)",
     ),
-    ("depth_size", "input error", "depth is 160x100 but left.png is 160x120"),
+    ("depth_size", "frame size error", "depth is 160x100 but left.png is 160x120"),
     ("min_distance", "input error", "--min-distance -3: expected input pixels >= 0"),
     ("no_scale", "input error", "records no training scale (metres per input pixel)"),
     ("threshold_nan", "input error", "--threshold nan: expected a finite quality"),
@@ -273,7 +273,8 @@ def test_a_cuda_device_without_one_is_one_line(model, tmp_path, capsys, one_line
         run(model, dump, "--device", "cuda", "--out", tmp_path / "out")
     assert code.value.code == 2
     err = capsys.readouterr().err.strip()
-    assert err == "pegg: input error: --device cuda: no CUDA device here; use --device cpu", err
+    assert err.startswith("pegg: input error: --device cuda: CUDA is not available here ("), err
+    assert err.endswith("; use --device cpu"), err
     assert not (tmp_path / "out").exists()
 
 

@@ -103,6 +103,6 @@ def test_int8_finds_the_best_grasp_of_fp32_on_synthetic_frames(int8_export):
             found += len(want.grasps)
             agree += len(want.grasps) == len(got.grasps) and (
                 len(want.grasps) == 0
-                or np.abs(want.grasps.centers[0] - got.grasps.centers[0]).max() <= 2
+                or np.abs(want.grasps.centres[0] - got.grasps.centres[0]).max() <= 2
             )
     assert found >= 4 and agree >= 5  # of 6

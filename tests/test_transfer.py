@@ -146,11 +146,11 @@ def _direct_scores(
             rgb, depth, k=5, intrinsics=intrinsics, jaws=jaws, checks=jaws
         ).grasps
         n = len(found)
-        centers, angles, openings = np.zeros((1, 5, 2)), np.zeros((1, 5)), np.zeros((1, 5))
-        centers[0, :n], angles[0, :n], openings[0, :n] = found.centers, found.angles, found.openings
+        centres, angles, openings = np.zeros((1, 5, 2)), np.zeros((1, 5)), np.zeros((1, 5))
+        centres[0, :n], angles[0, :n], openings[0, :n] = found.centres, found.angles, found.openings
         valid = np.arange(5)[None] < n
         plausible = plausible_grasps(
-            centers, angles, openings, valid, mask[None], truth[None], fx, cameras=[intrinsics]
+            centres, angles, openings, valid, mask[None], truth[None], fx, cameras=[intrinsics]
         )
         scores[Path(prefix).name] = (bool(plausible[0, 0]), float(plausible[0].mean()))
     return scores

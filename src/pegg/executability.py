@@ -66,7 +66,7 @@ import numpy as np
 from pegg.camera import PinholeCamera
 from pegg.errors import ConfigError
 from pegg.geometry import Grasps
-from pegg.labeller import Gripper
+from pegg.gripper import Gripper
 
 if TYPE_CHECKING:  # pegg.inference imports this module (a stage before it)
     from pegg.inference.plane import Plane
@@ -242,7 +242,7 @@ def check_grasps(
     if n == 0:
         empty = np.zeros(0)
         return Executability(np.zeros(0, bool), np.zeros(0, np.int8), *(empty,) * 5)
-    centers = np.asarray(grasps.centers, np.float64).reshape(-1, 2)
+    centers = np.asarray(grasps.centres, np.float64).reshape(-1, 2)
     angles = np.asarray(grasps.angles, np.float64).reshape(-1)
     height, width = depth.shape
     r0 = np.clip(np.rint(centers[:, 0]).astype(np.int64), 0, height - 1)

@@ -8,7 +8,7 @@ A grasp is *plausible* when
    every object (the fingers close from free space, not through it or a neighbour; an end
    outside the frame counts as free space);
 3. its opening in metres, ``opening_px * depth / fx`` (``depth``: the z-depth at the centre),
-   is within 5-85 mm (a Robotiq-85-like gripper).
+   is within the gripper's plausible openings (:attr:`pegg.gripper.Gripper.plausible_openings_m`).
 
 Given each frame's camera (``cameras``: the depth rules; without them the mask-only score
 above, kept for comparison), also
@@ -35,8 +35,10 @@ from typing import Any
 import numpy as np
 
 from pegg.camera import PinholeCamera
+from pegg.detection import TOP_K
 from pegg.executability import Checks, check_grasps
 from pegg.geometry import Grasps
+from pegg.gripper import Gripper
 
 __all__ = [
     "MAX_OPENING_M",
@@ -46,10 +48,9 @@ __all__ = [
     "plausibility_scores",
 ]
 
-MIN_OPENING_M = 0.005
-"""The narrowest plausible opening, metres."""
-MAX_OPENING_M = 0.085
-"""The widest plausible opening, metres (a Robotiq 2F-85)."""
+MIN_OPENING_M, MAX_OPENING_M = Gripper().plausible_openings_m
+"""The narrowest and widest plausible openings, metres: the gripper's label range widened by its
+margin on each side (:attr:`pegg.gripper.Gripper.plausible_openings_m`, 5 and 85 mm)."""
 
 
 def _on_object(masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -65,23 +66,23 @@ def _on_object(masks: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndar
 
 
 def grasp_slots(
-    grasps: Sequence[Any], k: int = 5
+    grasps: Sequence[Any], k: int = TOP_K
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The first ``k`` grasps of each frame's :class:`~pegg.geometry.Grasps` (numpy or torch,
     best first) as the padded arrays :func:`plausible_grasps` takes: centres ``(B, k, 2)``,
     angles and openings ``(B, k)`` and ``valid`` ``(B, k)`` (False where a frame has fewer)."""
     b = len(grasps)
-    centers, angles, openings = np.zeros((b, k, 2)), np.zeros((b, k)), np.zeros((b, k))
+    centres, angles, openings = np.zeros((b, k, 2)), np.zeros((b, k)), np.zeros((b, k))
     valid = np.zeros((b, k), dtype=bool)
     for i, found in enumerate(grasps):
         n = min(len(found), k)
         fields = [
             np.asarray(_numpy(getattr(found, f))[:n], dtype=np.float64)
-            for f in ("centers", "angles", "openings")
+            for f in ("centres", "angles", "openings")
         ]
-        centers[i, :n], angles[i, :n], openings[i, :n] = fields
+        centres[i, :n], angles[i, :n], openings[i, :n] = fields
         valid[i, :n] = True
-    return centers, angles, openings, valid
+    return centres, angles, openings, valid
 
 
 def _numpy(values: Any) -> np.ndarray:
@@ -116,7 +117,7 @@ def _fingers_off_objects(
 
 
 def _antipodal(
-    centers: np.ndarray,
+    centres: np.ndarray,
     angles: np.ndarray,
     openings: np.ndarray,
     mask: np.ndarray,
@@ -130,7 +131,7 @@ def _antipodal(
     table = np.asarray(mask) == 0
     plane = fit_plane(depth, camera, mask=table if table.sum() >= 3 else None)
     k = len(angles)
-    grasps = Grasps(centers, angles, openings, np.zeros(k))
+    grasps = Grasps(centres, angles, openings, np.zeros(k))
     result = check_grasps(grasps, depth, camera, plane, checks)
     return np.isfinite(result.antipodal_deg) & (
         np.nan_to_num(result.antipodal_deg, nan=90.0) <= checks.gripper.friction_deg + 1e-9
@@ -138,7 +139,7 @@ def _antipodal(
 
 
 def plausible_grasps(
-    centers: np.ndarray,
+    centres: np.ndarray,
     angles: np.ndarray,
     openings_px: np.ndarray,
     valid: np.ndarray,
@@ -152,17 +153,17 @@ def plausible_grasps(
 ) -> np.ndarray:
     """Which grasps ``(B, K)`` are plausible (module docstring).
 
-    ``centers`` ``(B, K, 2)`` (row, col) px, ``angles`` ``(B, K)`` rad, ``openings_px``
+    ``centres`` ``(B, K, 2)`` (row, col) px, ``angles`` ``(B, K)`` rad, ``openings_px``
     ``(B, K)``, ``valid`` ``(B, K)`` (False for padding: a missing grasp, never plausible);
     ``masks`` ``(B, H, W)`` object masks (non-zero on any object), ``depth`` ``(B, H, W)``
     z-depth metres, ``fx`` the focal length in pixels (a number or ``(B,)``); ``cameras``:
     each frame's intrinsics, for the finger-footprint and antipodal rules (``None``: the
     mask-only score, rules 1-3); ``checks``: the gripper and sampling of those rules.
     """
-    centers = np.asarray(centers, dtype=np.float64)
+    centres = np.asarray(centres, dtype=np.float64)
     angles, openings = (np.asarray(a, dtype=np.float64) for a in (angles, openings_px))
     masks, depth = np.asarray(masks), np.asarray(depth, dtype=np.float64)
-    rows, cols = centers[..., 0], centers[..., 1]
+    rows, cols = centres[..., 0], centres[..., 1]
     half_r, half_c = -np.sin(angles) * openings / 2, np.cos(angles) * openings / 2
     centre_on = _on_object(masks, rows, cols)
     jaws_off = ~_on_object(masks, rows + half_r, cols + half_c) & ~_on_object(
@@ -186,7 +187,7 @@ def plausible_grasps(
     for i, camera in enumerate(cameras):
         if plausible[i].any():
             plausible[i] &= _antipodal(
-                centers[i], angles[i], openings[i], masks[i], depth[i], camera, checks
+                centres[i], angles[i], openings[i], masks[i], depth[i], camera, checks
             )
     return plausible
 

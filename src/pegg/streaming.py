@@ -28,7 +28,7 @@ import numpy as np
 from tqdm import tqdm
 
 from pegg.inference.errors import InputError
-from pegg.inference.grasp_records import CSV_FIELDS
+from pegg.inference.grasp_records import GRASPS_CSV_FIELDS
 from pegg.inference.metric import MetricPrediction
 from pegg.inference.predictions import (
     FrameSearch,
@@ -170,7 +170,8 @@ def predict_stream(
                 save_graspnet(request.out / f"{frame.name}.npy", array)
             poses += messages
             table += [
-                {"image": frame.name, **{k: r.get(k, "") for k in CSV_FIELDS[1:]}} for r in rows
+                {"image": frame.name, **{k: r.get(k, "") for k in GRASPS_CSV_FIELDS[1:]}}
+                for r in rows
             ]
             summary.frames += 1
         ended = True
@@ -190,7 +191,7 @@ def predict_stream(
                     f"{request.top_k} grasps (the first one's reasons above)"
                 )
             with open(request.out / "grasps.csv", "w", newline="") as f:
-                writer = csv.DictWriter(f, fieldnames=CSV_FIELDS)
+                writer = csv.DictWriter(f, fieldnames=GRASPS_CSV_FIELDS)
                 writer.writeheader()
                 writer.writerows(table)
             if "poses" in formats:

@@ -13,15 +13,15 @@ embedded in the model file) into ``--out``; run it with ``GraspPredictor("export
 
 from __future__ import annotations
 
-import argparse
 import sys
 
+from pegg.cli.arguments import CommandParser
 from pegg.errors import one_line_errors
 from pegg.inference.options import CALIBRATION_FRAMES, EXPORT_FORMATS, PRECISIONS
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def build_parser() -> CommandParser:
+    parser = CommandParser(
         prog="pegg-export",
         description="Export a GraspModule checkpoint to ONNX or OpenVINO IR (BatchNorm folded).",
     )

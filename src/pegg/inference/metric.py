@@ -51,7 +51,8 @@ same candidates) is kept beside it (:attr:`MetricPrediction.unchecked`).
 ``depth_input="height"`` gives the network, instead of the z-depth, each point's distance
 from the camera along the plane's normal (its height above the plane, up to a constant that
 the normalisation removes): the input of a camera looking straight down, whatever the camera's
-tilt. Whether it beats today's input has not been measured yet.
+tilt. The two inputs agree for top-down cameras (``docs/scale.md``); tilted cameras are
+unmeasured.
 """
 
 from __future__ import annotations
@@ -65,9 +66,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from pegg.camera import PinholeCamera, robust_depth
+from pegg.camera import PinholeCamera, robust_depth, valid_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
-from pegg.detection import detect_outputs
+from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, detect_outputs
 from pegg.executability import (
     RANKING_WEIGHT,
     Checks,
@@ -77,8 +78,8 @@ from pegg.executability import (
     ranking_score,
 )
 from pegg.geometry import Grasps, wrap_angle
-from pegg.inference.errors import FrameSizeError, InputError, IntrinsicsError
-from pegg.inference.images import apply_depth_holes
+from pegg.inference.errors import InputError, IntrinsicsError
+from pegg.inference.images import apply_depth_holes, check_frame_size
 from pegg.inference.jaws import JawCheck, check_jaws
 from pegg.inference.limits import check_canvas, check_frame_pixels
 from pegg.inference.options import DEPTH_INPUTS
@@ -101,7 +102,6 @@ __all__ = [
     "SLIDE_M",
     "TURNS_DEG",
     "MetricPrediction",
-    "check_frame",
     "check_intrinsics",
     "predict_metric",
 ]
@@ -125,15 +125,6 @@ METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, normalising the canvas and cutting its passes (one, or tiles), the network,
 decoding and merging the grasps."""
-
-
-def check_frame(rgb: np.ndarray | None, depth: np.ndarray | None) -> None:
-    """Refuse (:class:`FrameSizeError`) a depth image of another size than the colour image."""
-    if rgb is not None and depth is not None and rgb.shape[:2] != depth.shape[:2]:
-        raise FrameSizeError(
-            f"depth is {depth.shape[1]}x{depth.shape[0]} but the colour image is "
-            f"{rgb.shape[1]}x{rgb.shape[0]}; they must be registered images of one camera"
-        )
 
 
 def check_intrinsics(camera: PinholeCamera, shape: tuple[int, int]) -> PinholeCamera:
@@ -204,8 +195,8 @@ class MetricPrediction:
         return [
             {
                 "rank": i + 1,
-                "row": float(g.centers[i, 0]),
-                "col": float(g.centers[i, 1]),
+                "row": float(g.centres[i, 0]),
+                "col": float(g.centres[i, 1]),
                 "angle_rad": float(g.angles[i]),
                 "angle_deg": math.degrees(float(g.angles[i])),
                 "opening_px": float(g.openings[i]),
@@ -302,7 +293,7 @@ def _turned(
     angles = wrap_angle(tiled(cand.angles) + np.repeat(np.radians(turns), n))
     quality_all = tiled(np.asarray(cand.quality))
     turned = Grasps(
-        tiled(cand.centers), angles, tiled(cand.openings), tiled(cand.jaws), quality_all
+        tiled(cand.centres), angles, tiled(cand.openings), tiled(cand.jaws), quality_all
     )
     prior = tiled(quality) - TURN_PENALTY * np.repeat(np.abs(turns) / 15.0, n)
     return turned, prior, tiled(z), tiled(centres), tiled(groups)
@@ -323,10 +314,10 @@ def _slid(
     their depths, camera-frame centres and object labels."""
     z0, centres0, groups0 = rest
     across = np.stack([np.cos(cand.angles), np.sin(cand.angles)], axis=1)
-    parts = [(cand.centers, prior, z0, centres0, groups0)]
+    parts = [(cand.centres, prior, z0, centres0, groups0)]
     height, width = depth.shape
     for side in SLIDE_STEPS:
-        moved = cand.centers + side * slide_m * (camera.fx / z0)[:, None] * across
+        moved = cand.centres + side * slide_m * (camera.fx / z0)[:, None] * across
         rows, cols = moved[:, 0], moved[:, 1]
         z = np.array([robust_depth(depth, r, c) for r, c in moved], dtype=np.float64)
         hole = ~np.isfinite(z)
@@ -436,7 +427,7 @@ class _Pool:
 
 def _concat(found: list[Grasps]) -> Grasps:
     return Grasps(
-        np.concatenate([g.centers for g in found]).reshape(-1, 2),
+        np.concatenate([g.centres for g in found]).reshape(-1, 2),
         np.concatenate([g.angles for g in found]),
         np.concatenate([g.openings for g in found]),
         np.concatenate([g.jaws for g in found]),
@@ -455,8 +446,8 @@ def predict_metric(
     roi: tuple[int, int, int, int] | None = None,
     workspace_mask: np.ndarray | None = None,
     k: int = 1,
-    min_distance: int = 20,
-    threshold: float | None = 0.2,
+    min_distance: int = MIN_DISTANCE_PX,
+    threshold: float | None = THRESHOLD,
     depth_input: str = "depth",
     seed: int = 0,
     tie_tolerance: float = 0.0,
@@ -496,12 +487,12 @@ def predict_metric(
         raise InputError(f"depth_input={depth_input!r}: expected one of {', '.join(DEPTH_INPUTS)}")
     if needs_rgb(modality) and rgb is None:
         raise InputError(f"modality {modality!r} needs rgb=; got None")
-    check_frame(rgb, depth)
+    check_frame_size(rgb, depth)
     check_frame_pixels(*depth.shape[:2])
     check_intrinsics(camera, depth.shape)
     region, box = check_region(depth.shape, roi, workspace_mask)
     t0 = time.perf_counter()
-    valid = np.isfinite(depth) & (depth > 0)
+    valid = valid_depth(depth)
     if not valid.any():
         raise InputError("depth: the depth image has no valid (positive) pixel")
     plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
@@ -538,7 +529,7 @@ def predict_metric(
     per_tile = detection.grasps
     found = _concat([tiling.grasps_to_frame(g.numpy(), i) for i, g in enumerate(per_tile)])
     assert found.quality is not None, "predict_grasps scores every grasp"
-    rows, cols = found.centers[:, 0], found.centers[:, 1]
+    rows, cols = found.centres[:, 0], found.centres[:, 1]
     r, c = np.rint(rows).astype(int), np.rint(cols).astype(int)
     inside = (r >= 0) & (r < depth.shape[0]) & (c >= 0) & (c < depth.shape[1])
     inside[inside] = region[r[inside], c[inside]]

@@ -214,7 +214,7 @@ class Tiling:
     def grasps_to_frame(self, grasps: Grasps, tile: int) -> Grasps:
         """Grasps (numpy) found in tile ``tile`` (its pixels) -> frame pixels (quality kept)."""
         r0, c0 = self.starts[tile]
-        rows, cols = self.to_frame(grasps.centers[:, 0] + r0, grasps.centers[:, 1] + c0)
+        rows, cols = self.to_frame(grasps.centres[:, 0] + r0, grasps.centres[:, 1] + c0)
         return Grasps(
             np.stack([rows, cols], axis=1),
             np.asarray(grasps.angles, dtype=np.float64),

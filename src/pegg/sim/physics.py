@@ -111,7 +111,7 @@ class PhysicsChecker:
             )
             world.add_gripper()
             scaled = Grasps(
-                np.asarray(grasp.centers, np.float64) * scale,
+                np.asarray(grasp.centres, np.float64) * scale,
                 np.asarray(grasp.angles, np.float64),
                 np.asarray(grasp.openings, np.float64) * scale,
                 np.asarray(grasp.jaws, np.float64) * scale,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import shlex
 import shutil
 import traceback
 from contextlib import AbstractContextManager, nullcontext
@@ -19,6 +20,7 @@ from lightning.pytorch.loggers import CSVLogger
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from pegg import atomic
+from pegg.card import Provenance, config_hash
 from pegg.cpu import AUTO, cpu_line, resolve_trainer_precision
 from pegg.errors import TrainingDiverged, user_error_in
 from pegg.training import results
@@ -170,6 +172,10 @@ def _fit(cfg: DictConfig) -> dict[str, Any]:
     hparams = cast(dict[str, Any], OmegaConf.to_container(cfg, resolve=True))
     for logger in trainer.loggers:
         logger.log_hyperparams(hparams)
+    module.provenance = Provenance(
+        train_command=shlex.join(["python", "train.py", *_overrides()]),
+        config_hash=config_hash(hparams),
+    )
 
     try:
         trainer.fit(module, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
