@@ -39,6 +39,9 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
             "pegg.world",
             "pegg.labeller",
             "pegg.scale",
+            "pegg.inference.errors",  # the input errors and the table plane: facts of a
+            "pegg.inference.plane",  # frame the plausibility and executability rules use too
+            "pegg.executability",
             "pegg.plausibility",
         ),
     ),

@@ -190,7 +190,8 @@ def test_the_jaw_check_keeps_grasps_on_the_object_with_both_fingers_beside_it(
 
 def test_without_intrinsics_one_warning_line_says_what_is_lost(model, tmp_path, capsys):
     dump = write_dump(tmp_path / "d")
-    assert run(model, dump, "--depth-scale", 0.001, "--out", tmp_path / "o") == 0
+    # --sanity off: the dump's colour is noise unrelated to its depth (the alignment rule's)
+    assert run(model, dump, "--depth-scale", 0.001, "--sanity", "off", "--out", tmp_path / "o") == 0
     (warning,) = [x for x in capsys.readouterr().err.splitlines() if "warning" in x]
     assert warning.startswith("pegg: warning: no intrinsics:")
     assert "openings are in pixels only (give --intrinsics" in warning

@@ -308,7 +308,8 @@ def model(tmp_path_factory):
     return path
 
 
-ARGS = ["--threshold", "-100", "--min-distance", "4", "--scale", "0.004", "--quiet"]
+# random weights: every peak, no executability checks (they would reject most of them)
+ARGS = ["--threshold", "-100", "--min-distance", "4", "--scale", "0.004", "--no-checks", "--quiet"]
 
 
 @pytest.mark.parametrize("ros", [1, 2])
@@ -333,7 +334,7 @@ def test_pegg_predict_turns_a_bag_into_the_predictors_grasp_poses(model, tmp_pat
     for i in range(2):
         rgb, millimetres = scene(i)
         expected = predictor.predict(
-            rgb, millimetres / 1000.0, intrinsics=CAMERA, jaws=False
+            rgb, millimetres / 1000.0, intrinsics=CAMERA, jaws=False, checks=False
         ).records()
         expected = keep_fitting(expected, None, 3)
         mine = [p for p in poses if p["image"] == f"{i:06d}"]
@@ -394,6 +395,7 @@ def test_ctrl_c_ends_a_stream_as_its_last_frame_does(model, tmp_path):
         min_distance=4,
         top_k=2,
         jaw_check=False,
+        checks=False,
     )
     summary = predict_stream(camera(), request, ("poses",), progress=False, pictures=False)
     assert summary.frames == 2 and "note: stopped by Ctrl-C after 2 frame(s)" in summary.notes

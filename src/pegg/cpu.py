@@ -160,9 +160,9 @@ def resolve_trainer_precision(
 
 
 def _cuda() -> bool:
-    import torch
+    from pegg.devices import resolve_device  # torch only when asked
 
-    return bool(torch.cuda.is_available())
+    return resolve_device("auto").type == "cuda"
 
 
 def cpu_line(cpu: CpuInfo | None = None, precision: str | None = None) -> str:

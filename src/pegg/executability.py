@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from pegg.camera import PinholeCamera
+from pegg.camera import PinholeCamera, valid_depth
 from pegg.errors import ConfigError
 from pegg.geometry import Grasps
 from pegg.gripper import Gripper
@@ -196,7 +196,7 @@ def sample_heights(
     n = plane.normal
     ray = (c - camera.cx) * (n[0] / camera.fx) + (r - camera.cy) * (n[1] / camera.fy) + n[2]
     heights = plane.distance_m - z * ray
-    return np.where(inside & (z > 0) & np.isfinite(z), heights, np.nan)
+    return np.where(inside & valid_depth(z), heights, np.nan)
 
 
 def _centre_depth(depth: np.ndarray, plane: Plane, camera: PinholeCamera, r0, c0) -> np.ndarray:
@@ -207,7 +207,7 @@ def _centre_depth(depth: np.ndarray, plane: Plane, camera: PinholeCamera, r0, c0
     wr = np.clip(r0[:, None, None] + offsets[None, :, None], 0, height - 1)
     wc = np.clip(c0[:, None, None] + offsets[None, None, :], 0, width - 1)
     window = depth[wr, wc].reshape(len(r0), -1).astype(np.float64)
-    window = np.where(np.isfinite(window) & (window > 0), window, np.nan)
+    window = np.where(valid_depth(window), window, np.nan)
     valid = np.isfinite(window).any(axis=1)
     z = np.asarray(plane.depth_at(camera, r0, c0), np.float64).reshape(-1)
     if valid.any():  # the median of the valid values (holes sort last)

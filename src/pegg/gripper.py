@@ -49,6 +49,8 @@ class Gripper:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if value is None and f.default is None:  # an optional size, derived when unset
+                continue
             if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
                 raise GripperError(f"gripper {f.name}={value!r}: expected a number >= 0")
         if not 0 < self.min_opening_m < self.max_opening_m:

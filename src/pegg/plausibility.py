@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from pegg.camera import PinholeCamera
+from pegg.camera import PinholeCamera, valid_depth
 from pegg.detection import TOP_K
 from pegg.executability import Checks, check_grasps
 from pegg.geometry import Grasps
@@ -181,7 +181,7 @@ def plausible_grasps(
     if len(cameras) != b:
         raise ValueError(f"plausible_grasps: {len(cameras)} cameras for {b} frames")
     checks = Checks() if checks is None else checks
-    safe_z = np.where(np.isfinite(z) & (z > 0), z, np.inf)
+    safe_z = np.where(valid_depth(z), z, np.inf)
     px_per_m = np.broadcast_to(np.asarray(fx, dtype=np.float64), (b,))[:, None] / safe_z
     plausible &= _fingers_off_objects(masks, rows, cols, angles, openings, px_per_m, checks)
     for i, camera in enumerate(cameras):

@@ -42,7 +42,7 @@ from collections.abc import Callable, Iterable
 import cv2
 import numpy as np
 
-from pegg.camera import PinholeCamera
+from pegg.camera import PinholeCamera, valid_depth
 from pegg.inference.errors import InputError
 
 __all__ = [
@@ -100,7 +100,7 @@ MODES = ("off", "warn", "strict")
 def _valid_sample(depth: np.ndarray, points: int = 4000) -> np.ndarray:
     step = max(1, math.isqrt(depth.size // points))
     sample = depth[::step, ::step].ravel()
-    return sample[np.isfinite(sample) & (sample > 0)]
+    return sample[valid_depth(sample)]
 
 
 def check_depth_distance(depth: np.ndarray) -> str | None:
@@ -228,7 +228,7 @@ def check_edge_alignment(rgb: np.ndarray, depth: np.ndarray) -> str | None:
         cv2.resize(rgb, size, interpolation=cv2.INTER_NEAREST), cv2.COLOR_RGB2GRAY
     ).astype(np.float32)
     small = cv2.resize(np.asarray(depth, np.float32), size, interpolation=cv2.INTER_NEAREST)
-    valid = np.isfinite(small) & (small > 0)
+    valid = valid_depth(small)
     if valid.mean() < 0.5:
         return None
     median = float(np.median(small[valid]))

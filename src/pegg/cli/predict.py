@@ -144,6 +144,13 @@ def build_parser() -> CommandParser:
         "the depth, no dropping of grasps with no room for a finger (with --intrinsics)",
     )
     parser.add_argument(
+        "--sanity",
+        choices=("off", "warn", "strict"),
+        default="warn",
+        help="input sanity rules per frame (depth scale, principal point, focal lengths, field "
+        "of view, colour/depth alignment): one warning line each (default), an error, or off",
+    )
+    parser.add_argument(
         "--no-checks",
         dest="checks",
         action="store_false",

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from pegg.inference.plane import fit_plane
 from pegg.inference.predictor import NO_SCALE, GraspPredictor, Prediction, ScaleWarning
 from pegg.inference.shortfall import border_share, peak_census, shortfall_line
 from pegg.inference.tiling import check_region
+from pegg.sanity import check_frame as frame_sanity
 from pegg.viz import save_png
 
 __all__ = [
@@ -79,7 +81,9 @@ class PredictionRequest:
     openings until both fingers clear the object and drop grasps with no room for a finger
     (:mod:`pegg.inference.jaws`; a metric ``max_opening`` is its widest opening); ``checks``:
     on the metric-scale path, the executability checks and their ranking
-    (:mod:`pegg.executability`); ``top_k``
+    (:mod:`pegg.executability`); ``sanity``: the input sanity rules (:mod:`pegg.sanity`) per
+    frame, ``off``, ``warn`` (one ``pegg: warning:`` line each on stderr) or ``strict`` (an
+    error before the network runs); ``top_k``
     grasps per frame within ``max_opening``; peaks of quality above ``threshold``,
     ``min_distance`` input pixels apart."""
 
@@ -97,6 +101,7 @@ class PredictionRequest:
     max_opening: MaxOpening | None = None
     jaw_check: bool = True
     checks: bool = True
+    sanity: str = "warn"
     threshold: float = THRESHOLD
     min_distance: int = MIN_DISTANCE_PX
     backend: str | None = None
@@ -310,6 +315,9 @@ def _shortfall(
 def _predict_frame(
     frame: Frame, predictor: GraspPredictor, request: PredictionRequest, search: FrameSearch
 ) -> Prediction | MetricPrediction:
+    if request.sanity != "off":  # before the network: a strict refusal costs nothing more
+        for line in frame_sanity(frame.rgb, frame.depth, frame.camera, request.sanity == "strict"):
+            print(f"pegg: warning: {frame.pair.name}: {line}", file=sys.stderr)
     if frame.camera is None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ScaleWarning)  # said once by predict_files
@@ -353,7 +361,11 @@ def write_frame(
         tiles, legend = (
             result.tiling.frame_boxes(),
             [
-                f"{len(result.tiling.starts)} tiles of {predictor.input_size} px",
+                (
+                    f"{len(result.tiling.starts)} tiles of {predictor.input_size} px"
+                    if len(result.tiling.starts) > 1
+                    else "one pass of {} x {} px".format(*result.tiling.canvas[::-1])
+                ),
                 f"{1000 * result.scale.m_per_px:.2f} mm/input px "
                 f"(frame {1000 * result.frame_m_per_px:.2f})",
                 f"table {result.plane.distance_m:.3f} m away",

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from pegg.detection import THRESHOLD, TOP_K
 from pegg.inference.errors import InputError
 from pegg.inference.frames import image_camera
 from pegg.inference.grasp_records import MaxOpening, keep_fitting
@@ -57,7 +58,7 @@ class GraspAdapter:
     def __init__(
         self,
         predictor: GraspPredictor,
-        top_k: int = 5,
+        top_k: int = TOP_K,
         max_opening: MaxOpening | None = None,
         jaw_check: bool = True,
         approach: str = "camera",
@@ -82,11 +83,11 @@ class GraspAdapter:
     def from_model(
         cls,
         model: str | Path,
-        top_k: int = 5,
+        top_k: int = TOP_K,
         max_opening: MaxOpening | None = None,
         backend: str | None = None,
         threads: int | None = None,
-        threshold: float = 0.2,
+        threshold: float = THRESHOLD,
         **kw: Any,
     ) -> GraspAdapter:
         """The adapter of a checkpoint, export or ``pretrained:NAME`` ``model``."""
