@@ -34,6 +34,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
             "pegg.iou",
             "pegg.camera",
             "pegg.encoding",
+            "pegg.peaks",
             "pegg.detection",
             "pegg.viz",
             "pegg.world",

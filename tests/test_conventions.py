@@ -20,10 +20,10 @@ SOURCES = sorted(PACKAGE.rglob("*.py"))
 
 #: Names whose literal value belongs to one module, and that module.
 OWNED = {
-    "min_distance": ("detection.py", {MIN_DISTANCE_PX}),
-    "threshold": ("detection.py", {THRESHOLD}),
-    "k": ("detection.py", {TOP_K}),
-    "top_k": ("detection.py", {TOP_K}),
+    "min_distance": ("peaks.py", {MIN_DISTANCE_PX}),
+    "threshold": ("peaks.py", {THRESHOLD}),
+    "k": ("peaks.py", {TOP_K}),
+    "top_k": ("peaks.py", {TOP_K}),
     "min_opening_m": ("gripper.py", None),
     "max_opening_m": ("gripper.py", None),
     "margin_m": ("gripper.py", None),

@@ -10,6 +10,7 @@ import pytest
 import torch
 from torch import nn
 
+from pegg.card import CARD_KEY
 from pegg.cli.export import main as export_main
 from pegg.cpu import auto_precision
 from pegg.inference import (
@@ -44,7 +45,8 @@ def randomise_batchnorm(net: nn.Module, seed: int = 0) -> nn.Module:
 
 
 def write_checkpoint(path: Path, name: str = "pegg", modality: str = "rgbd", size: int = SIZE):
-    """A GraspModule checkpoint as Lightning writes it (state dict + hyper-parameters)."""
+    """A GraspModule checkpoint as Lightning writes it (state dict, hyper-parameters and the
+    network card that ``GraspModule.on_save_checkpoint`` adds)."""
     channels = {"d": 1, "rgb": 3, "rgbd": 4}[modality]
     module = GraspModule(
         {"name": name, "in_channels": channels}, modality=modality, input_size=size
@@ -55,6 +57,7 @@ def write_checkpoint(path: Path, name: str = "pegg", modality: str = "rgbd", siz
             "state_dict": module.state_dict(),
             "hyper_parameters": dict(module.hparams),
             "pytorch-lightning_version": lightning.__version__,
+            CARD_KEY: module.card().to_json(),
         },
         path,
     )

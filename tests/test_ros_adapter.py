@@ -30,11 +30,13 @@ def predictor(tmp_path_factory):
 def test_image_and_camera_info_messages_give_the_predictors_grasp_poses(predictor, ros):
     types = typestore(ros).types
     rgb, millimetres = scene()
-    adapter = GraspAdapter(predictor, top_k=4, jaw_check=False)
+    adapter = GraspAdapter(predictor, top_k=4, jaw_check=False, checks=False)
     adapter.camera_info(camera_info(types, CAMERA, T0))
     colour = image(types, rgb[..., ::-1], "bgr8", T0, "camera_color_optical_frame")
     result = adapter.process(colour, image(types, millimetres, "16UC1", T0))
-    expected = predictor.predict(rgb, millimetres / 1000.0, intrinsics=CAMERA, jaws=False)
+    expected = predictor.predict(
+        rgb, millimetres / 1000.0, intrinsics=CAMERA, jaws=False, checks=False
+    )
     rows = keep_fitting(expected.records(), None, 4)
     assert len(result.messages) == len(rows) == 4
     assert result.poses == pytest.approx(grasp_poses(rows, CAMERA))
@@ -48,7 +50,7 @@ def test_image_and_camera_info_messages_give_the_predictors_grasp_poses(predicto
 def test_bgr_rgb_and_compressed_colour_give_the_same_grasps(predictor):
     types = typestore(2).types
     rgb, millimetres = scene(1)
-    adapter = GraspAdapter(predictor, top_k=4, jaw_check=False)
+    adapter = GraspAdapter(predictor, top_k=4, jaw_check=False, checks=False)
     adapter.camera_info(camera_info(types, CAMERA))
     depth = image(types, millimetres, "16UC1")
     results = [
@@ -66,9 +68,13 @@ def test_bgr_rgb_and_compressed_colour_give_the_same_grasps(predictor):
 def test_a_metric_opening_limit_keeps_only_grasps_the_gripper_takes(predictor):
     types = typestore(2).types
     rgb, millimetres = scene()
-    candidates = predictor.predict(rgb, millimetres / 1000.0, 100, intrinsics=CAMERA, jaws=False)
+    candidates = predictor.predict(
+        rgb, millimetres / 1000.0, 100, intrinsics=CAMERA, jaws=False, checks=False
+    )
     limit = float(np.median(candidates.openings_m))  # half the candidates are too wide
-    adapter = GraspAdapter(predictor, top_k=4, max_opening=MaxOpening(limit, True), jaw_check=False)
+    adapter = GraspAdapter(
+        predictor, top_k=4, max_opening=MaxOpening(limit, True), jaw_check=False, checks=False
+    )
     adapter.camera_info(camera_info(types, CAMERA))
     colour, depth = image(types, rgb, "rgb8"), image(types, millimetres, "16UC1")
     result = adapter.process(colour, depth)

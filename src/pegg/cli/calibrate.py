@@ -17,6 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from pegg.cli.arguments import CommandParser
 from pegg.errors import one_line_errors
 from pegg.inference.errors import InputError
 
@@ -32,7 +33,7 @@ def board_size(text: str) -> tuple[int, int]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="pegg-calibrate",
         description="Hand-eye calibration (eye-in-hand or eye-to-hand) from robot poses and "
         "ChArUco board images; writes the camera's transform as JSON.",

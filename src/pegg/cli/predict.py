@@ -43,9 +43,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pegg.cli.arguments import CommandParser
-from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, TOP_K
 from pegg.errors import one_line_errors
 from pegg.inference.options import BACKENDS, DEPTH_INPUTS, PRECISION_CHOICES
+from pegg.peaks import MIN_DISTANCE_PX, THRESHOLD, TOP_K
 
 if TYPE_CHECKING:
     from pegg.inference.grasp_records import MaxOpening

@@ -50,7 +50,8 @@ class GraspAdapter:
     """Grasp poses of ROS image messages with ``predictor`` (module docstring).
 
     ``top_k`` grasps within ``max_opening``; ``jaw_check``: the depth's clearance check
-    (:mod:`pegg.inference.jaws`); ``approach``: ``camera`` (the optical axis) or ``normal`` (the
+    (:mod:`pegg.inference.jaws`); ``checks``: the executability checks
+    (:mod:`pegg.executability`); ``approach``: ``camera`` (the optical axis) or ``normal`` (the
     fitted table's); ``depth_scale``: metres per unit of integer depth (default ROS's
     millimetre); ``frame_id``: the poses' frame (default the colour image's ``frame_id``).
     Call :meth:`camera_info` with a ``CameraInfo`` before :meth:`process`."""
@@ -61,6 +62,7 @@ class GraspAdapter:
         top_k: int = TOP_K,
         max_opening: MaxOpening | None = None,
         jaw_check: bool = True,
+        checks: bool = True,
         approach: str = "camera",
         depth_scale: float | None = None,
         frame_id: str | None = None,
@@ -75,6 +77,7 @@ class GraspAdapter:
         self.predictor, self.top_k, self.max_opening = predictor, int(top_k), max_opening
         self.approach, self.depth_scale, self.frame_id = approach, depth_scale, frame_id
         self.jaws: bool | JawCheck = jaw_check
+        self.checks = bool(checks)
         if jaw_check and max_opening is not None and max_opening.metric:
             self.jaws = JawCheck(max_opening_m=max_opening.value)
         self.intrinsics: Intrinsics | None = None
@@ -117,7 +120,9 @@ class GraspAdapter:
             )
         camera = image_camera(self.intrinsics, rgb.shape, Path("colour image"))
         k = DETECT_MANY if self.max_opening is not None else self.top_k  # room to skip wide ones
-        result = self.predictor.predict(rgb, metres, k=k, intrinsics=camera, jaws=self.jaws)
+        result = self.predictor.predict(
+            rgb, metres, k=k, intrinsics=camera, jaws=self.jaws, checks=self.checks
+        )
         records = keep_fitting(result.records(), self.max_opening, self.top_k)
         normal = np.asarray(result.plane.normal) if self.approach == "normal" else None
         poses = grasp_poses(records, camera, normal)
