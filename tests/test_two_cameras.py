@@ -55,7 +55,7 @@ def test_both_cameras_find_grasps_on_the_same_objects(grasps):
     assert set(CAMERAS) == {"near", "far"}
     centres, openings = match(far, near)
     # measured (seed 0, one padded pass over the canvas): centres 4.0, 5.9, 4.9 mm apart;
-    # openings 1.7, 17.4, 6.6 mm apart (one jaw check widens one camera's opening more)
+    # openings 1.7, 17.4, 6.6 mm apart (the canvas is normalised as one image, not per tile)
     assert centres.max() < 0.015 and openings.max() < 0.02
     assert np.all(np.abs(far[:, :2]).max(axis=1) < 0.2)  # on the objects, not at the edges
 
