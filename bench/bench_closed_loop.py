@@ -1,4 +1,5 @@
-"""Per-cycle time of each stage of the closed-loop grasp controller, and the resulting rate.
+"""Per-cycle time of each stage of the closed-loop grasp controller on the centred-crop pipeline
+(``pipeline="crop"``), and the resulting rate (the metric pipeline: ``bench_metric_loop.py``).
 
 Stages of one control cycle: render (the eye-in-hand RGB-D camera in pybullet's CPU
 TinyRenderer), input (crop, resize, normalise), network (PEGG-Net, randomly initialised unless
@@ -60,7 +61,9 @@ def grasper_for(
     tracker = GraspTracker(window=window)
     if oracle:
         predictor = OraclePredictor(intrinsics, np.random.default_rng(0))
-        return ClosedLoopGrasper(predictor, "d", args.camera, intrinsics, tracker=tracker)
+        return ClosedLoopGrasper(
+            predictor, "d", args.camera, intrinsics, tracker=tracker, pipeline="crop"
+        )
     options = dict(backend=args.backend, precision=args.precision, device=args.device)
     if args.ckpt:
         source = args.ckpt
@@ -70,7 +73,7 @@ def grasper_for(
         source = build_model("pegg", in_channels=4)
         options |= {"input_size": args.size or RANDOM_SIZE, "modality": "rgbd"}
     predictor = GraspPredictor(source, threads=threads, **options)
-    return ClosedLoopGrasper(predictor, intrinsics=intrinsics, tracker=tracker)
+    return ClosedLoopGrasper(predictor, intrinsics=intrinsics, tracker=tracker, pipeline="crop")
 
 
 def thread_cpu_s() -> dict[str, float]:

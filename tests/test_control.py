@@ -320,7 +320,9 @@ def test_input_crop_takes_the_centred_square_and_maps_grasps_back():
 def test_grasper_step_targets_the_world_position_of_the_detected_grasp():
     intrinsics = PinholeCamera.from_fov(96, 96, 40.0)
     theta = math.radians(30)
-    grasper = ClosedLoopGrasper(StubNetwork((24, 40), theta, 30.0), "d", 64, intrinsics)
+    grasper = ClosedLoopGrasper(
+        StubNetwork((24, 40), theta, 30.0), "d", 64, intrinsics, pipeline="crop"
+    )
     depth = np.full((96, 96), 0.5, np.float32)
     camera = top_down(height=0.5)
     ee = make_pose(TOP_DOWN, [0.0, 0.0, 0.45])
@@ -338,7 +340,9 @@ def test_grasper_step_targets_the_world_position_of_the_detected_grasp():
 
 def test_grasper_keeps_its_target_on_a_frame_without_grasps_and_stops_when_reached():
     intrinsics = PinholeCamera.from_fov(64, 64, 40.0)
-    grasper = ClosedLoopGrasper(StubNetwork((32, 32), 0.0, 20.0), "d", 64, intrinsics)
+    grasper = ClosedLoopGrasper(
+        StubNetwork((32, 32), 0.0, 20.0), "d", 64, intrinsics, pipeline="crop"
+    )
     depth = np.full((64, 64), 0.5, np.float32)
     camera = top_down(height=0.5)
     first = grasper.step(None, depth, camera, camera)
@@ -352,7 +356,7 @@ def test_grasper_keeps_its_target_on_a_frame_without_grasps_and_stops_when_reach
 def test_a_committed_target_ignores_jitter_but_follows_a_moved_object():
     intrinsics = PinholeCamera.from_fov(64, 64, 40.0)
     network = StubNetwork((32, 32), 0.0, 20.0)
-    grasper = ClosedLoopGrasper(network, "d", 64, intrinsics, smoothing=0.0)
+    grasper = ClosedLoopGrasper(network, "d", 64, intrinsics, smoothing=0.0, pipeline="crop")
     depth = np.full((64, 64), 0.5, np.float32)
     camera = top_down(height=0.5)
     far = grasper.step(None, depth, camera, camera)  # the camera 0.2 m above the pre-grasp
@@ -376,12 +380,14 @@ def test_a_committed_target_ignores_jitter_but_follows_a_moved_object():
     grasper.reset()
     assert grasper.committed is False and grasper.target is None
     with pytest.raises(ValueError, match="commit_m must be >= 0"):
-        ClosedLoopGrasper(network, "d", 64, intrinsics, commit_m=-1.0)
+        ClosedLoopGrasper(network, "d", 64, intrinsics, commit_m=-1.0, pipeline="crop")
 
 
 def test_commit_zero_never_commits():
     intrinsics = PinholeCamera.from_fov(64, 64, 40.0)
-    grasper = ClosedLoopGrasper(StubNetwork((32, 32), 0.0, 20.0), "d", 64, intrinsics, commit_m=0)
+    grasper = ClosedLoopGrasper(
+        StubNetwork((32, 32), 0.0, 20.0), "d", 64, intrinsics, commit_m=0, pipeline="crop"
+    )
     depth = np.full((64, 64), 0.5, np.float32)
     camera = top_down(height=0.5)
     first = grasper.step(None, depth, camera, camera)
@@ -433,7 +439,8 @@ def test_from_checkpoint_runs_the_saved_network_at_its_modality_and_input_size(t
         },
         path,
     )
-    grasper = ClosedLoopGrasper.from_checkpoint(path, PinholeCamera.from_fov(96, 96, 40.0))
+    camera = PinholeCamera.from_fov(96, 96, 40.0)
+    grasper = ClosedLoopGrasper.from_checkpoint(path, camera, pipeline="crop")
     assert (grasper.modality, grasper.input_size) == ("d", 64)
     x = torch.randn(1, 1, 64, 64)
     with torch.inference_mode():
@@ -448,11 +455,11 @@ def test_grasper_takes_modality_and_input_size_from_its_predictor():
 
     intrinsics = PinholeCamera.from_fov(96, 96, 40.0)
     predictor = GraspPredictor(build_model("ggcnn", in_channels=1), input_size=48)
-    grasper = ClosedLoopGrasper(predictor, intrinsics=intrinsics)
+    grasper = ClosedLoopGrasper(predictor, intrinsics=intrinsics, pipeline="crop")
     assert (grasper.modality, grasper.input_size) == ("d", 48)
     command = grasper.step(None, np.full((96, 96), 0.5, np.float32), top_down(), top_down())
     assert set(command.timings) == set(STAGES)
     with pytest.raises(ValueError, match="input_size=64 but the network takes 48"):
-        ClosedLoopGrasper(predictor, "d", 64, intrinsics)
+        ClosedLoopGrasper(predictor, "d", 64, intrinsics, pipeline="crop")
     with pytest.raises(ValueError, match="give the camera's intrinsics="):
         ClosedLoopGrasper(predictor)

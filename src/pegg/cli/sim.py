@@ -5,6 +5,12 @@
     python -m pegg.sim --scenario clutter --trials 3 --ckpt logs/demo/train/checkpoints/best.ckpt
     python -m pegg.sim --scenario static --trials 10 --ckpt pretrained:sim_pegg_rgbd
     python -m pegg.sim --scenario static --trials 3 --ckpt exports/demo_ov --precision bf16
+    python -m pegg.sim --scenario static --trials 10 --ckpt pretrained:sim_pegg_rgbd --pipeline crop
+
+The closed loop runs the metric-scale path (``--pipeline metric``, the default: the network at its
+training scale, the table plane from the camera pose, the jaw check) or the paper's centred crop
+(``--pipeline crop``). Before the first trial it prints an estimate of the run's length; more than
+``--max-trials`` (default 1000) trials are refused with that estimate.
 
 Prints each trial and the success rate (objects lifted / attempts), writes ``trials.csv`` and
 ``episode.png`` (camera frames of the first trial's first attempt with the tracked grasp, and a
@@ -33,14 +39,56 @@ from pegg.cli.arguments import (
 from pegg.errors import ConfigError, one_line_errors
 from pegg.inference import BACKENDS, PRECISIONS, GraspPredictor
 from pegg.inference.export import is_exported
-from pegg.inference.network import DEPTHS, choose_depth
+from pegg.inference.network import DEPTHS
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.sim.config import MIN_CAMERA_SIZE, SimConfig
-from pegg.sim.graspers import ORACLE_SOURCE, GrasperFactory, grasper_factory
+from pegg.sim.graspers import (
+    ORACLE_SOURCE,
+    PIPELINES,
+    GrasperFactory,
+    grasper_factory,
+    network_depth,
+)
 from pegg.sim.pictures import episode_strip
 from pegg.sim.trials import SCENARIOS, run_trial, success_rate, write_trials
 from pegg.viz import save_png
 from pegg.world import OBJECT_SETS
+
+#: Wall-clock seconds of one attempt at the default 160 px camera on one CPU thread (the metric
+#: pipeline with PEGG-Net, tiles of 128 px, on a loaded 2-core machine; the oracle and GG-CNN2
+#: take a fifth of it): the basis of the run-length estimate, an upper figure on purpose.
+ATTEMPT_SECONDS = 10.0
+#: Trials run without ``--max-trials`` raised: about 3 hours of static trials by the estimate.
+MAX_TRIALS = 1000
+
+
+def estimate_seconds(scenario: str, trials: int, objects: int, size: int = 160) -> float:
+    """The run-length estimate (seconds) of ``trials`` trials of ``scenario`` (clutter: about
+    1.3 attempts per object of a scene of ``objects``) at a camera of ``size`` px: the network's
+    tiles do not grow with the camera, its rendering grows with the pixels."""
+    attempts = 1.3 * objects if scenario == "clutter" else 1.0
+    per_attempt = ATTEMPT_SECONDS * (0.8 + 0.2 * (size / 160) ** 2)
+    return trials * attempts * per_attempt
+
+
+def duration(seconds: float) -> str:
+    """``seconds`` in the largest unit that keeps it above one (s, min, h, days)."""
+    for unit, length in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if seconds >= length:
+            return f"{seconds / length:.1f} {unit}"
+    return f"{seconds:.0f} s"
+
+
+def check_trial_budget(
+    flag: str, trials: int, limit: int, scenario: str, objects: int, size: int
+) -> None:
+    """Refuse (one line) more than ``limit`` trials, with the run's estimated length."""
+    if trials > limit:
+        raise ConfigError(
+            f"{flag} {trials}: about {duration(estimate_seconds(scenario, trials, objects, size))}"
+            f" of {scenario} trials on one CPU thread, more than --max-trials {limit} allows; "
+            f"pass --max-trials {trials} to run them"
+        )
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -49,6 +97,19 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--scenario", choices=SCENARIOS, default="static")
     parser.add_argument("--trials", type=int, default=10, help="trials (scenes) to run")
+    parser.add_argument(
+        "--max-trials",
+        type=int,
+        default=MAX_TRIALS,
+        help=f"refuse more --trials than this (default {MAX_TRIALS}, about 3 h of static trials)",
+    )
+    parser.add_argument(
+        "--pipeline",
+        choices=PIPELINES,
+        default="metric",
+        help="metric: the network at its training scale with the jaw check (default); crop: "
+        "the paper's centred crop",
+    )
     parser.add_argument("--seed", type=int, default=0)
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
@@ -100,8 +161,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         ("--size", args.size, MIN_CAMERA_SIZE, "the camera image's side in pixels"),
         ("--objects", args.objects, 1, "objects in a clutter scene"),
         ("--threads", args.threads, 1, "CPU threads"),
+        ("--max-trials", args.max_trials, 1, "the most trials a run may have"),
     ):
         check_at_least(flag, value, least, what)
+    check_trial_budget(
+        "--trials", args.trials, args.max_trials, args.scenario, args.objects, args.size
+    )
     problem = device_problem(args.device)
     if problem:
         raise ConfigError(problem)
@@ -114,6 +179,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             )
     if args.ckpt is None and (args.backend or args.precision):
         raise ConfigError("--backend and --precision choose how the network of --ckpt runs")
+    args.source = args.ckpt  # as given: pretrained:<name> finds its card (training depth, holes)
     if args.ckpt is not None and is_exported(args.ckpt):
         args.ckpt = Path(args.ckpt)
     elif args.ckpt is not None:
@@ -161,15 +227,16 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig) -> tuple[G
     """The graspers of the trials and what they run: the oracle, or the network of ``--ckpt``
     (loaded once, run by ``--backend`` in ``--precision``)."""
     if args.ckpt is None:
-        return grasper_factory(config), ORACLE_SOURCE
+        return grasper_factory(config, pipeline=args.pipeline), ORACLE_SOURCE
+    shipped = str(args.source).startswith("pretrained:")
     predictor = GraspPredictor(
-        args.ckpt,
+        args.source if shipped else args.ckpt,
         backend=args.backend,
         precision=args.precision,
         device=args.device,
         threads=args.threads,
     )
-    return grasper_factory(config, predictor), f"{predictor} from {args.ckpt}"
+    return grasper_factory(config, predictor, args.pipeline), f"{predictor} from {args.ckpt}"
 
 
 @one_line_errors
@@ -184,14 +251,19 @@ def main(argv: list[str] | None = None) -> int:
         camera_size=args.size,
         object_set=args.object_set,
         clutter_objects=args.objects,
-        stereo=choose_depth(args.depth, args.ckpt) == "stereo",
+        stereo=network_depth(args.depth, args.source) == "stereo",
     )
     print(f"depth: {'stereo' if config.stereo else 'perfect'} (--depth {args.depth})")
     # the network loads before any trial: a bad file or backend is one line, not a traceback
     make_grasper, source = make_grasper_factory(args, config)
     out = make_output_folder("--out", args.out) if args.out else None
     out = out or fresh_run_folder(Path("logs/sim") / args.scenario)
-    print(f"{args.scenario}: {args.trials} trial(s), seed {args.seed}, {source}, {args.size} px")
+    print(
+        f"{args.scenario}: {args.trials} trial(s), seed {args.seed}, {source}, {args.size} px, "
+        f"{args.pipeline} pipeline"
+    )
+    estimate = estimate_seconds(args.scenario, args.trials, args.objects, args.size)
+    print(f"estimate: at most about {duration(estimate)} on one CPU thread", flush=True)
     results = []
     for trial in range(args.trials):
         result, attempts = run_trial(
@@ -208,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
         if trial == 0 and attempts:
             picture = save_png(episode_strip(attempts[0]), out / "episode.png")
             print(f"  picture: {picture}")
+        if trial == 0 and args.trials > 1:
+            left = result.wall_s * (args.trials - 1)
+            print(f"  about {duration(left)} left at this trial's pace", flush=True)
     write_trials(results, out / "trials.csv")
     cleared = sum(r.cleared for r in results)
     tried = sum(r.attempts for r in results)

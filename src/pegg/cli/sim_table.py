@@ -7,30 +7,50 @@
 
 Each cell's trials are kept as ``<out>/cells/<network>__<noise>__<scenario>.csv``; the table is
 rebuilt from every cell file present, so runs with different trial counts (stated in each cell)
-add up in one ``--out``.
+add up in one ``--out``. A cell already there with the asked number of trials is kept, not run
+again, so after Ctrl-C (one line, ``results.md`` written for the finished cells, exit status 130)
+the same command goes on where it stopped. ``<out>/table.json`` records the settings the cells
+were run with (seed, camera, clutter objects, pipeline); a run with others into the same
+``--out`` is refused. ``--noise auto`` (the default) renders each network's training sensor.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import torch
 
+from pegg import atomic
 from pegg.cli.arguments import (
     CommandParser,
     check_at_least,
     check_output_folder,
     make_output_folder,
 )
-from pegg.cli.sim import device_problem
+from pegg.cli.sim import MAX_TRIALS, check_trial_budget, device_problem
 from pegg.errors import ConfigError, one_line_errors
 from pegg.models.shipped import available_pretrained
 from pegg.sim.config import MIN_CAMERA_SIZE
-from pegg.sim.table import NOISE, ORACLE, cell_text, read_cells, run_cell, write_report
+from pegg.sim.graspers import PIPELINES
+from pegg.sim.table import (
+    NOISE,
+    ORACLE,
+    cell_text,
+    finished_cell,
+    read_cells,
+    run_cell,
+    trained_noise,
+    write_report,
+)
 from pegg.sim.trials import SCENARIOS, TrialResult
+
+#: The exit status after Ctrl-C (128 + SIGINT, the shell's).
+EXIT_INTERRUPTED = 130
+SETTINGS_FILE = "table.json"
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -50,7 +70,26 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help=f"comma-separated: {ORACLE} and shipped networks ({', '.join(shipped) or 'none'})",
     )
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
-    parser.add_argument("--noise", choices=("on", "off", "both"), default="both")
+    parser.add_argument(
+        "--noise",
+        choices=("auto", "on", "off", "both"),
+        default="auto",
+        help="depth noise: auto (default: each network's training sensor, the oracle's off), "
+        "on (the stereo-like sensor), off (the renderer's depth) or both",
+    )
+    parser.add_argument(
+        "--pipeline",
+        choices=PIPELINES,
+        default="metric",
+        help="metric: each network at its training scale with the jaw check (default); crop: "
+        "the paper's centred crop",
+    )
+    parser.add_argument(
+        "--max-trials",
+        type=int,
+        default=MAX_TRIALS,
+        help=f"refuse more --trials per cell than this (default {MAX_TRIALS})",
+    )
     parser.add_argument("--objects", type=int, default=5, help="objects per clutter scene")
     parser.add_argument("--size", type=int, default=160, help="camera image side (pixels)")
     parser.add_argument("--device", default="cpu")
@@ -78,8 +117,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         ("--objects", args.objects, 1, "objects per clutter scene"),
         ("--size", args.size, MIN_CAMERA_SIZE, "the camera image's side in pixels"),
         ("--threads", args.threads, 1, "torch CPU threads"),
+        ("--max-trials", args.max_trials, 1, "the most trials a cell may have"),
     ):
         check_at_least(flag, value, least, what)
+    check_trial_budget("--trials", args.trials, args.max_trials, "static", 1, args.size)
+    check_trial_budget(
+        "--clutter-trials", args.clutter_trials, args.max_trials, "clutter", args.objects, args.size
+    )
     if problem := device_problem(args.device):
         raise ConfigError(problem)
     check_output_folder("--out", args.out)
@@ -88,7 +132,37 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             f"--report-only --out {args.out}: no cell files under {args.out / 'cells'}, "
             "expected the cells of earlier trials (run without --report-only first)"
         )
+    if not args.report_only:
+        check_settings(args.out, settings_of(args))
     return args
+
+
+def settings_of(args: argparse.Namespace) -> dict:
+    """What every cell of one ``--out`` must share (the trial counts may differ)."""
+    return {
+        "seed": args.seed,
+        "size": args.size,
+        "objects": args.objects,
+        "pipeline": args.pipeline,
+    }
+
+
+def check_settings(out: Path, settings: dict) -> None:
+    """Refuse (one line) an ``out`` whose cells were run with other settings."""
+    path = out / SETTINGS_FILE
+    if not path.is_file():
+        return
+    try:
+        recorded = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise ConfigError(f"{path}: not the table's settings file ({error})") from None
+    differ = {k: v for k, v in settings.items() if recorded.get(k, v) != v}
+    if differ:
+        was = ", ".join(f"{k} {recorded.get(k)!r}" for k in differ)
+        now = ", ".join(f"{k} {v!r}" for k, v in differ.items())
+        raise ConfigError(
+            f"--out {out}: its cells were run with {was}, not {now}; choose another --out"
+        )
 
 
 def trial_printer(network: str, noise: str, scenario: str) -> Callable[[TrialResult], None]:
@@ -104,25 +178,47 @@ def trial_printer(network: str, noise: str, scenario: str) -> Callable[[TrialRes
     return report
 
 
+def noises_of(choice: str, network: str) -> list[str]:
+    """The noise settings ``--noise choice`` runs ``network`` with."""
+    if choice == "auto":
+        return [trained_noise(network)]
+    return list(NOISE) if choice == "both" else [choice]
+
+
 def run_cells(args: argparse.Namespace) -> None:
-    """Every cell of ``--networks`` x ``--noise`` x ``--scenarios``, each trial and cell printed."""
-    noises = list(NOISE) if args.noise == "both" else [args.noise]
+    """Every cell of ``--networks`` x ``--noise`` x ``--scenarios``, each trial and cell
+    printed; a cell already complete in ``--out`` (:func:`finished_cell`) is kept."""
     for network in args.networks:
-        for noise in noises:
+        for noise in noises_of(args.noise, network):
             for scenario in args.scenarios:
+                trials = args.clutter_trials if scenario == "clutter" else args.trials
+                cell = finished_cell(args.out, network, noise, scenario, trials)
+                if cell is not None:
+                    print(f"{network} noise {noise} {scenario}: kept {cell_text(cell)}", flush=True)
+                    continue
                 cell = run_cell(
                     network,
                     noise,
                     scenario,
-                    args.clutter_trials if scenario == "clutter" else args.trials,
+                    trials,
                     args.seed,
                     args.out,
                     size=args.size,
                     objects=args.objects,
                     device=args.device,
                     on_trial=trial_printer(network, noise, scenario),
+                    pipeline=args.pipeline,
                 )
                 print(f"{network} noise {noise} {scenario}: {cell_text(cell)}", flush=True)
+
+
+def report(args: argparse.Namespace) -> tuple[Path, Path]:
+    settings = (
+        f"Seed {args.seed}; camera {args.size} px; clutter scenes of {args.objects} objects; "
+        f"the {args.pipeline} pipeline; networks from `pegg.models.pretrained(name)` (their "
+        "sidecars give how each was trained)."
+    )
+    return write_report(args.out, settings)
 
 
 @one_line_errors
@@ -130,16 +226,31 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if not args.report_only:
         make_output_folder("--out", args.out)
+        atomic.write_text(args.out / SETTINGS_FILE, json.dumps(settings_of(args), indent=1) + "\n")
         torch.set_num_threads(max(1, args.threads))
-        run_cells(args)
-    settings = (
-        f"Seed {args.seed}; camera {args.size} px; clutter scenes of {args.objects} objects; "
-        "networks from `pegg.models.pretrained(name)` (their sidecars give how each was trained)."
-    )
-    md, png = write_report(args.out, settings)
+        try:
+            run_cells(args)
+        except KeyboardInterrupt:
+            return interrupted(args)
+    md, png = report(args)
     print(md.read_text())
     print(f"-> {md}, {png}")
     return 0
+
+
+def interrupted(args: argparse.Namespace) -> int:
+    """After Ctrl-C: the report of the finished cells, one line, :data:`EXIT_INTERRUPTED`."""
+    done = len(read_cells(args.out))
+    where = "no cell finished"
+    if done:
+        md, _ = report(args)
+        where = f"{done} finished cell(s) in {md}"
+    print(
+        f"pegg: interrupted: {where}; the same command goes on from there",
+        file=sys.stderr,
+        flush=True,
+    )
+    return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

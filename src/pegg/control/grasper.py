@@ -1,6 +1,24 @@
 """The closed-loop grasp controller: camera images in, a velocity command out, every cycle.
 
-One :meth:`ClosedLoopGrasper.step`:
+One :meth:`ClosedLoopGrasper.step` runs one of two pipelines (``pipeline=``):
+
+``metric`` (the default; the same path as ``pegg-predict`` with intrinsics):
+
+1. ``input``: the table plane in the camera frame comes from the camera's pose
+   (:func:`~pegg.control.transforms.table_plane`; fitted to the depth only when ``table_z`` is
+   ``None``); the frame is resampled to the network's training metres per pixel at that plane
+   and cut into tiles (:func:`pegg.inference.metric.predict_metric`), so the scale the network
+   sees stays its training scale at every cycle while the camera descends;
+2. ``network``: the tiles through the :class:`~pegg.inference.GraspPredictor` (or a simulated
+   network's ``metric`` method, e.g. :class:`pegg.sim.oracle.OraclePredictor`);
+3. ``postprocess``: the tiles' grasps merged in metres, each candidate passing the candidate
+   checks of the metric path (the jaw clearance check, :func:`pegg.inference.jaws.check_jaws`,
+   and whatever else :func:`~pegg.inference.metric.predict_metric` checks: this is the one
+   call point, so a check added there applies to the loop too); ``track``:
+   :class:`~pegg.control.tracking.MetricTracker` keeps, of the ``k`` best, the one nearest in
+   metres (world frame) to the current target;
+
+``crop`` (the paper's protocol):
 
 1. ``input``: the camera image's centred square (the largest) is resized to the network input
    and normalised (:func:`pegg.inference.prepare_input`: ``pegg.data.dataset.resize_square``,
@@ -13,6 +31,9 @@ One :meth:`ClosedLoopGrasper.step`:
    :func:`pegg.encoding.postprocess_region`), then ``track``: :class:`GraspTracker` picks the
    grasp (in the whole frame when the window has none), mapped back to camera pixels with
    :mod:`pegg.geometry`;
+
+and then, in both:
+
 4. ``control``: the grasp goes into the world (:func:`image_grasp_to_world`), the pre-grasp pose
    ``approach_m`` before it along the approach axis is the PBVS target, and
    :class:`PBVSController` gives the world-frame velocity ``(v, omega)``. Once the end
@@ -30,6 +51,7 @@ inference path only (no pybullet), so a real robot can run it.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -41,14 +63,17 @@ from torch import nn
 
 from pegg.camera import PinholeCamera
 from pegg.control.pbvs import PBVSController
-from pegg.control.tracking import GraspTracker
+from pegg.control.tracking import GraspTracker, MetricTracker, grasp_row
 from pegg.control.transforms import (
     WorldGrasp,
     axis_angle_to_matrix,
+    camera_to_world,
+    grasp_to_world,
     image_grasp_to_world,
     make_pose,
     matrix_to_axis_angle,
     nearest_grasp_rotation,
+    table_plane,
     world_to_pixel,
     yaw_of,
 )
@@ -56,18 +81,27 @@ from pegg.data.normalise import check_modality
 from pegg.encoding import postprocess, postprocess_region
 from pegg.geometry import Grasps
 from pegg.inference import GraspPredictor, InputCrop, prepare_input
+from pegg.inference.jaws import JawCheck
+from pegg.inference.metric import MetricPrediction
+from pegg.inference.plane import Plane
 
 __all__ = [
+    "PIPELINES",
     "STAGES",
     "ClosedLoopGrasper",
     "Command",
     "InputCrop",
+    "MetricNetwork",
     "Observation",
     "Predictor",
 ]
 
 STAGES = ("input", "network", "postprocess", "track", "control")
 """The timed stages of one :meth:`ClosedLoopGrasper.step` (see the module docstring)."""
+PIPELINES = ("metric", "crop")
+"""How a frame becomes grasps (module docstring): at the network's metric scale with the
+candidate checks (``pegg-predict``'s path), or the paper's centred crop."""
+_METRIC_INPUT = ("plane", "resample", "tiles")  # the metric path's stages of this "input"
 
 
 @dataclass
@@ -88,7 +122,16 @@ class Observation:
 Predictor = Callable[[torch.Tensor, Observation, InputCrop], Sequence[torch.Tensor]]
 """A simulated network: ``predict(x (1, C, S, S), observation, crop) -> (quality, cos, sin,
 opening)``, each ``(1, 1, S, S)``, the raw maps of the input ``x`` (which ``observation`` and
-``crop`` produced)."""
+``crop`` produced). For ``pipeline="metric"`` it also has a :data:`MetricNetwork` method
+``metric``."""
+
+MetricNetwork = Callable[
+    [Observation, PinholeCamera, "Plane | None", int, "tuple[int, int, int, int] | None"],
+    MetricPrediction,
+]
+"""A simulated network on the metric path: ``metric(observation, intrinsics, plane, k, roi)``
+-> the best ``k`` checked grasps centred in the ``roi`` ``(x, y, w, h)`` (``None``: the frame),
+:func:`pegg.inference.metric.predict_metric`'s result."""
 
 
 @dataclass
@@ -99,7 +142,9 @@ class Command:
     ``target``: the tracked world grasp (``None`` before any); ``pregrasp``: the PBVS target pose
     ``T_world_ee`` ``4x4``; ``done``: the pre-grasp pose is reached; ``lost``: this frame had no
     usable grasp (the previous target is kept); ``grasp``: the tracked grasp in camera pixels
-    (``None`` when lost); ``timings``: seconds spent in each of :data:`STAGES`.
+    (``None`` when lost); ``timings``: seconds spent in each of :data:`STAGES`; ``track_m``
+    (metric pipeline): the distance in metres from the current target to the candidate the
+    tracker chose (``nan`` on a first or lost frame, and in the crop pipeline).
     """
 
     velocity: np.ndarray
@@ -109,6 +154,7 @@ class Command:
     lost: bool
     grasp: Grasps | None
     timings: dict[str, float] = field(default_factory=dict)
+    track_m: float = math.nan
 
 
 class ClosedLoopGrasper:
@@ -122,7 +168,9 @@ class ClosedLoopGrasper:
             for a :data:`Predictor`).
         input_size: side of the square network input in pixels (as ``modality``).
         intrinsics: the camera's intrinsics (pixels of the full camera image; required).
-        tracker: grasp tracker (default ``GraspTracker()``: top 5, 8 px, threshold 0.2).
+        tracker: grasp tracker: a :class:`MetricTracker` for ``pipeline="metric"`` (default
+            ``MetricTracker()``: the 5 best, nearest in metres), a :class:`GraspTracker` for
+            ``"crop"`` (default ``GraspTracker()``: top 5, 8 px, threshold 0.2).
         controller: PBVS controller (default ``PBVSController()``).
         approach_m: distance (metres) of the pre-grasp pose before the grasp point along the
             approach axis (the end effector's ``z``); the final approach is left to the caller.
@@ -134,6 +182,15 @@ class ClosedLoopGrasper:
         reset_m: distance (metres) beyond which a new grasp is not filtered with the old one.
         commit_m: distance (metres) of the end effector from the pre-grasp pose under which
             the target is committed (module docstring); ``0`` never commits.
+        pipeline: ``metric`` (default) or ``crop`` (:data:`PIPELINES`, module docstring).
+        table_z: world height (metres) of the table plane, the working plane of the metric
+            pipeline (from the camera pose each cycle); ``None`` fits it to each frame's depth.
+        jaws: the metric pipeline's jaw clearance check (``True``: the default
+            :class:`~pegg.inference.jaws.JawCheck`, or one of other settings, or ``False``).
+        window_m: once a target is tracked, the metric pipeline searches only the square of
+            half-side ``window_m`` metres (at the target's depth) around it in the image, one
+            tile instead of the frame's; a frame whose window has no grasp is searched whole
+            in the same cycle. ``None``: always the whole frame.
     """
 
     def __init__(
@@ -142,14 +199,23 @@ class ClosedLoopGrasper:
         modality: str | None = None,
         input_size: int | None = None,
         intrinsics: PinholeCamera | None = None,
-        tracker: GraspTracker | None = None,
+        tracker: GraspTracker | MetricTracker | None = None,
         controller: PBVSController | None = None,
         approach_m: float = 0.2,
         depth_window: int = 2,
         smoothing: float = 0.5,
         reset_m: float = 0.03,
         commit_m: float = 0.03,
+        pipeline: str = "metric",
+        table_z: float | None = 0.0,
+        jaws: bool | JawCheck = True,
+        window_m: float | None = 0.1,
     ) -> None:
+        if pipeline not in PIPELINES:
+            raise ValueError(
+                f"ClosedLoopGrasper: pipeline must be one of {', '.join(PIPELINES)}; "
+                f"got {pipeline!r}"
+            )
         if not 0 <= smoothing < 1:
             raise ValueError(f"ClosedLoopGrasper: smoothing must be in [0, 1); got {smoothing}")
         if not commit_m >= 0:
@@ -166,6 +232,20 @@ class ClosedLoopGrasper:
                         f"{getattr(predictor, name)!r}"
                     )
             modality, input_size = predictor.modality, predictor.input_size
+            if pipeline == "metric" and predictor.scale is None:
+                raise ValueError(
+                    f"ClosedLoopGrasper: {predictor.source} records no training scale; "
+                    "pipeline='metric' needs one (GraspPredictor(..., scale=M_PER_PX)), or "
+                    "use pipeline='crop'"
+                )
+        elif pipeline == "metric":
+            if not callable(getattr(predictor, "metric", None)):
+                raise ValueError(
+                    "ClosedLoopGrasper: a simulated predictor on pipeline='metric' needs a "
+                    "metric(observation, intrinsics, plane, k, roi) method; or use pipeline='crop'"
+                )
+            modality = modality or getattr(predictor, "modality", None)
+            input_size = input_size or getattr(predictor, "input_size", None)
         if modality is None or input_size is None:
             raise ValueError(
                 "ClosedLoopGrasper: a simulated predictor needs modality= and input_size="
@@ -174,7 +254,19 @@ class ClosedLoopGrasper:
         self.modality = check_modality(modality)
         self.input_size = int(input_size)
         self.intrinsics: PinholeCamera = intrinsics
-        self.tracker = tracker or GraspTracker()
+        self.pipeline = pipeline
+        wanted = MetricTracker if pipeline == "metric" else GraspTracker
+        if tracker is not None and not isinstance(tracker, wanted):
+            raise ValueError(
+                f"ClosedLoopGrasper: pipeline={pipeline!r} tracks with a {wanted.__name__}; "
+                f"got a {type(tracker).__name__}"
+            )
+        self.tracker: GraspTracker | MetricTracker = tracker or wanted()
+        self.table_z = None if table_z is None else float(table_z)
+        self.jaws = jaws
+        if window_m is not None and not window_m > 0:
+            raise ValueError(f"ClosedLoopGrasper: window_m must be > 0 or None; got {window_m}")
+        self.window_m = None if window_m is None else float(window_m)
         self.controller = controller or PBVSController()
         self.approach_m = float(approach_m)
         self.depth_window = int(depth_window)
@@ -251,6 +343,13 @@ class ClosedLoopGrasper:
             return None
         return crop.point_to_input(float(pixel[0]), float(pixel[1]))
 
+    def plane(self, T_world_camera: np.ndarray) -> Plane | None:
+        """The metric pipeline's working plane in the camera frame: the table ``z = table_z``
+        seen from the camera pose; ``None`` (fit it to the depth) without ``table_z``."""
+        if self.table_z is None:
+            return None
+        return table_plane(T_world_camera, self.table_z)
+
     def step(
         self,
         rgb: np.ndarray | None,
@@ -263,6 +362,114 @@ class ClosedLoopGrasper:
         """One control cycle on a camera frame (see :class:`Observation` for the arguments;
         ``segmentation`` and ``true_depth`` exist in simulation only, for the oracle)."""
         observation = Observation(rgb, depth, T_world_camera, T_world_ee, segmentation, true_depth)
+        if self.pipeline == "metric":
+            grasp, seen, spans, track_m = self._see_metric(observation)
+        else:
+            grasp, seen, spans = self._see_crop(observation)
+            track_m = math.nan
+        t3 = time.perf_counter()
+        if seen is not None and not self._holds(seen):
+            self.target = self._filtered(seen, T_world_ee)
+            self.committed = False
+        pregrasp = None if self.target is None else self.pregrasp_pose(self.target)
+        if pregrasp is None:
+            velocity, done = np.zeros(6), False
+        else:
+            velocity = self.controller.command(T_world_ee, pregrasp)
+            done = self.controller.reached(T_world_ee, pregrasp)
+            near = np.linalg.norm(pregrasp[:3, 3] - np.asarray(T_world_ee)[:3, 3])
+            self.committed |= bool(self.commit_m > 0 and near <= self.commit_m)
+        t4 = time.perf_counter()
+        timings = dict(zip(STAGES, (*spans, t4 - t3), strict=True))
+        return Command(
+            velocity, self.target, pregrasp, done, grasp is None, grasp, timings, track_m
+        )
+
+    def _see_metric(
+        self, observation: Observation
+    ) -> tuple[Grasps | None, WorldGrasp | None, tuple[float, ...], float]:
+        """The metric pipeline's grasp of a frame (camera pixels), its world grasp, the seconds
+        of the input, network, postprocess and track stages, and the tracking distance (m)."""
+        T_world_camera = observation.T_world_camera
+        plane = self.plane(T_world_camera)
+        window = self._window(T_world_camera)
+        prediction = self._predict_metric(observation, plane, window)
+        stages = dict(prediction.timings)
+        if window is not None and not len(prediction.grasps):  # nothing in the window
+            prediction = self._predict_metric(observation, plane, None)
+            for name, seconds in prediction.timings.items():
+                stages[name] = stages.get(name, 0.0) + seconds
+        t0 = time.perf_counter()
+        spans = (
+            sum(stages.get(name, 0.0) for name in _METRIC_INPUT),
+            stages.get("network", 0.0),
+            stages.get("merge", 0.0),
+        )
+        positions = camera_to_world(prediction.centres_m, T_world_camera).reshape(-1, 3)
+        reference = None if self.target is None else self.target.position
+        assert isinstance(self.tracker, MetricTracker)
+        index, track_m = self.tracker.update(positions, reference)
+        if index < 0:
+            return None, None, (*spans, time.perf_counter() - t0), math.nan
+        found = prediction.grasps
+        quality = math.nan if found.quality is None else float(found.quality[index])
+        seen = grasp_to_world(
+            prediction.centres_m[index],
+            float(found.angles[index]),
+            float(prediction.openings_m[index]),
+            float(prediction.jaws_m[index]),
+            quality,
+            (float(found.centers[index, 0]), float(found.centers[index, 1])),
+            T_world_camera,
+        )
+        return grasp_row(found, index), seen, (*spans, time.perf_counter() - t0), track_m
+
+    def _predict_metric(
+        self,
+        observation: Observation,
+        plane: Plane | None,
+        roi: tuple[int, int, int, int] | None,
+    ) -> MetricPrediction:
+        """The metric path on one frame (module docstring): the candidate checks run inside
+        :func:`~pegg.inference.metric.predict_metric`, for networks and simulated ones alike."""
+        k = self.tracker.k
+        if isinstance(self.predictor, GraspPredictor):
+            return self.predictor.predict_metric(
+                observation.rgb,
+                observation.depth,
+                self.intrinsics,
+                k,
+                roi=roi,
+                jaws=self.jaws,
+                plane=plane,
+            )
+        metric: MetricNetwork = getattr(self.predictor, "metric")  # noqa: B009 (a protocol)
+        return metric(observation, self.intrinsics, plane, k, roi)
+
+    def _window(self, T_world_camera: np.ndarray) -> tuple[int, int, int, int] | None:
+        """The metric pipeline's search window ``(x, y, w, h)`` (pixels) around the current
+        target's image (``window_m``), clipped to the frame; ``None`` for the whole frame (no
+        target or window, or a window mostly outside the frame)."""
+        if self.window_m is None or self.target is None:
+            return None
+        pixel, z = world_to_pixel(self.target.position, self.intrinsics, T_world_camera)
+        if not z > 0:
+            return None
+        half = self.window_m * self.intrinsics.fx / float(z)
+        row, col = float(pixel[0]), float(pixel[1])
+        height, width = self.intrinsics.height, self.intrinsics.width
+        top, left = max(int(row - half), 0), max(int(col - half), 0)
+        bottom, right = min(int(row + half) + 1, height), min(int(col + half) + 1, width)
+        if bottom - top < half or right - left < half:
+            return None
+        return (left, top, right - left, bottom - top)
+
+    def _see_crop(
+        self, observation: Observation
+    ) -> tuple[Grasps | None, WorldGrasp | None, tuple[float, ...]]:
+        """The crop pipeline's grasp of a frame (camera pixels), its world grasp and the
+        seconds of the input, network, postprocess and track stages."""
+        rgb, depth, T_world_camera = observation.rgb, observation.depth, observation.T_world_camera
         t0 = time.perf_counter()
         holes = self.predictor.holes if isinstance(self.predictor, GraspPredictor) else "fill"
         x, crop = prepare_input(rgb, depth, self.modality, self.input_size, holes)
@@ -274,6 +481,7 @@ class ClosedLoopGrasper:
         t2 = time.perf_counter()
         reference = self._reference(T_world_camera, crop)
         height, width = maps[0].shape[-2:]
+        assert isinstance(self.tracker, GraspTracker)
         region = self.tracker.region((int(height), int(width)), reference)
         if region is not None:
             q_raw, cos_raw, sin_raw, opening_raw = maps
@@ -288,25 +496,12 @@ class ClosedLoopGrasper:
             t_post = time.perf_counter()
             track = self.tracker.update(quality[0], angle[0], opening_px[0], reference)
         grasp = None if track.lost or track.grasp is None else crop.grasps_to_camera(track.grasp)
-        t3 = time.perf_counter()
+        seen = None
         if grasp is not None:
             seen = image_grasp_to_world(
                 grasp, depth, self.intrinsics, T_world_camera, self.depth_window
             )
             if seen is None:
                 grasp = None
-            elif not self._holds(seen):
-                self.target = self._filtered(seen, T_world_ee)
-                self.committed = False
-        pregrasp = None if self.target is None else self.pregrasp_pose(self.target)
-        if pregrasp is None:
-            velocity, done = np.zeros(6), False
-        else:
-            velocity = self.controller.command(T_world_ee, pregrasp)
-            done = self.controller.reached(T_world_ee, pregrasp)
-            near = np.linalg.norm(pregrasp[:3, 3] - np.asarray(T_world_ee)[:3, 3])
-            self.committed |= bool(self.commit_m > 0 and near <= self.commit_m)
-        t4 = time.perf_counter()
-        spans = (t1 - t0, t2 - t1, t_post - t2, t3 - t_post, t4 - t3)
-        timings = dict(zip(STAGES, spans, strict=True))
-        return Command(velocity, self.target, pregrasp, done, grasp is None, grasp, timings)
+        t3 = time.perf_counter()
+        return grasp, seen, (t1 - t0, t2 - t1, t_post - t2, t3 - t_post)

@@ -4,18 +4,23 @@ At the start of an attempt the tracker takes the best grasp (the global quality 
 :func:`pegg.detection.detect_grasps` accepts as a peak); afterwards, among the ``k`` best peaks
 it keeps the one nearest in the image to the previous grasp, so the target does not jump between
 similar grasps. A frame without any peak keeps the last target and reports it lost.
+
+:class:`GraspTracker` does this on maps in network-input pixels (the centred-crop pipeline);
+:class:`MetricTracker` on the metric path's grasps in the world frame, by distance in metres,
+which does not change as the camera descends and the image scale with it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 from pegg.detection import detect_grasps
 from pegg.geometry import Grasps
 
-__all__ = ["GraspTracker", "TrackResult", "grasp_row"]
+__all__ = ["GraspTracker", "MetricTracker", "TrackResult", "grasp_row"]
 
 
 def grasp_row(grasps: Grasps, index: int) -> Grasps:
@@ -157,3 +162,46 @@ class GraspTracker:
             index = int(torch.linalg.vector_norm(candidates.centers - anchor, dim=1).argmin())
         self.previous = grasp_row(candidates, index)
         return TrackResult(self.previous, False, candidates, index)
+
+
+class MetricTracker:
+    """Tracks one grasp over the metric path's candidates (world positions, metres).
+
+    The first frame takes the best candidate; afterwards, of the ``k`` best, the one nearest in
+    metres to the reference (the current target, or the previous choice), so that the target
+    stays on one object while the image scale changes with the camera's height.
+
+    Args:
+        k: number of best candidates considered after the first frame (the number the metric
+            path is asked for).
+    """
+
+    def __init__(self, k: int = 5) -> None:
+        if k < 1:
+            raise ValueError(f"MetricTracker: k must be >= 1; got {k}")
+        self.k = int(k)
+        self.previous: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the tracked grasp: the next frame takes the best candidate again."""
+        self.previous = None
+
+    def update(
+        self, positions_m: np.ndarray, reference_m: np.ndarray | None = None
+    ) -> tuple[int, float]:
+        """The index of the tracked candidate among ``positions_m`` ``(N, 3)`` (world metres,
+        best first) and its distance (metres) to ``reference_m`` (default: the previous
+        choice; ``nan`` on a first frame); ``(-1, nan)`` when there is none (lost; the previous
+        choice is kept)."""
+        points = np.asarray(positions_m, dtype=np.float64).reshape(-1, 3)[: self.k]
+        if not len(points):
+            return -1, float("nan")
+        anchor = self.previous if reference_m is None else np.asarray(reference_m, np.float64)
+        if anchor is None:
+            index, distance = 0, float("nan")
+        else:
+            distances = np.linalg.norm(points - anchor.reshape(1, 3), axis=1)
+            index = int(np.argmin(distances))
+            distance = float(distances[index])
+        self.previous = points[index].copy()
+        return index, distance

@@ -28,12 +28,14 @@ import numpy.typing as npt
 
 from pegg.camera import PinholeCamera, robust_depth
 from pegg.geometry import Grasps, wrap_angle
+from pegg.inference.plane import Plane
 
 __all__ = [
     "WorldGrasp",
     "axis_angle_to_matrix",
     "camera_to_world",
     "grasp_rotation",
+    "grasp_to_world",
     "image_grasp_to_world",
     "invert_pose",
     "make_pose",
@@ -46,6 +48,7 @@ __all__ = [
     "rotation_x",
     "rotation_y",
     "rotation_z",
+    "table_plane",
     "world_to_pixel",
     "yaw_of",
 ]
@@ -253,17 +256,57 @@ def image_grasp_to_world(
     z = robust_depth(depth, row, col, window_radius)
     if not math.isfinite(z):
         return None
-    pose = np.asarray(T_world_camera, dtype=np.float64)
-    position = camera_to_world(K.back_project(row, col, z), pose)
-    rotation = grasp_rotation(_scalar(grasp.angles[0]), pose[:3, :3])
     quality = _scalar(grasp.quality[0]) if grasp.quality is not None else math.nan
+    return grasp_to_world(
+        K.back_project(row, col, z),
+        _scalar(grasp.angles[0]),
+        _scalar(grasp.openings[0]) * z / K.fx,
+        _scalar(grasp.jaws[0]) * z / K.fx,
+        quality,
+        (row, col),
+        T_world_camera,
+    )
+
+
+def grasp_to_world(
+    centre_m: np.ndarray,
+    theta: float,
+    opening_m: float,
+    jaw_m: float,
+    quality: float,
+    pixel: tuple[float, float],
+    T_world_camera: np.ndarray,
+) -> WorldGrasp:
+    """The world grasp of a grasp seen at camera-frame point ``centre_m`` ``(3,)`` (metres),
+    image angle ``theta`` (rad), with its opening and jaw size in metres, seen at ``pixel``
+    ``(row, col)``."""
+    pose = np.asarray(T_world_camera, dtype=np.float64)
+    centre = np.asarray(centre_m, dtype=np.float64).reshape(3)
+    rotation = grasp_rotation(float(theta), pose[:3, :3])
     return WorldGrasp(
-        position=position,
+        position=camera_to_world(centre, pose),
         rotation=rotation,
         yaw=yaw_of(rotation),
-        opening_m=_scalar(grasp.openings[0]) * z / K.fx,
-        jaw_m=_scalar(grasp.jaws[0]) * z / K.fx,
-        quality=quality,
-        pixel=(row, col),
-        depth_m=z,
+        opening_m=float(opening_m),
+        jaw_m=float(jaw_m),
+        quality=float(quality),
+        pixel=(float(pixel[0]), float(pixel[1])),
+        depth_m=float(centre[2]),
     )
+
+
+def table_plane(T_world_camera: np.ndarray, table_z: float = 0.0) -> Plane:
+    """The horizontal table ``z = table_z`` (world, metres) as the camera-frame
+    :class:`~pegg.inference.plane.Plane` the metric path takes: a world point ``R p + t`` lies
+    on it when ``-R[2] . p = t_z - table_z``, so the normal (away from the camera) is
+    ``-R[2]`` and the camera's distance ``t_z - table_z``. A camera below the table or not
+    looking down at it is a ``ValueError``."""
+    pose = np.asarray(T_world_camera, dtype=np.float64)
+    normal = -pose[2, :3]
+    distance = float(pose[2, 3] - table_z)
+    if not (distance > 0 and normal[2] > 1e-3):
+        raise ValueError(
+            f"table_plane: the camera ({distance:.3g} m above the table, optical axis "
+            f"{-normal[2]:+.3g} along world z) does not look down at the table z = {table_z:g} m"
+        )
+    return Plane(normal / np.linalg.norm(normal), distance, 1.0)

@@ -3,7 +3,8 @@
 Given the frame's intrinsics, :func:`predict_metric`
 
 1. fits the working plane to the whole frame's depth, skipping its holes
-   (:func:`pegg.inference.plane.fit_plane`);
+   (:func:`pegg.inference.plane.fit_plane`), unless it is given (a robot that knows its
+   camera's pose knows the table's plane: :class:`pegg.control.ClosedLoopGrasper`);
 2. resamples the region (the frame, a ``roi`` or a workspace mask's box) so that one pixel
    covers the network's training metres per pixel (:class:`pegg.scale.TrainingScale`) at the
    plane's z-depth under the region's centre (:mod:`pegg.inference.tiling`);
@@ -217,6 +218,8 @@ def predict_metric(
     tie_tolerance: float = 0.0,
     jaws: JawCheck | None = None,
     holes: str = "fill",
+    plane: Plane | None = None,
+    on_tiling: Callable[[Tiling], None] | None = None,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -226,7 +229,10 @@ def predict_metric(
     filled as ``pegg-predict`` fills them); ``camera``: the frame's intrinsics; ``roi``
     ``(x, y, w, h)`` and/or a boolean ``workspace_mask`` ``(H, W)`` limit the grasp centres;
     ``jaws``: the jaw clearance check (module docstring), ``None`` for the network's openings;
-    ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`).
+    ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`); ``plane``: the working
+    plane when it is known (camera frame, e.g. from a robot's camera pose), fitted to the depth
+    when ``None``; ``on_tiling``: called with the tiling before the network runs (a simulated
+    network that labels each tile from the scene needs it).
     """
     if depth is None:
         raise InputError("depth=: metric-scale prediction needs the depth image (the plane)")
@@ -241,7 +247,8 @@ def predict_metric(
     valid = np.isfinite(depth) & (depth > 0)
     if not valid.any():
         raise InputError("depth: the depth image has no valid (positive) pixel")
-    plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
+    if plane is None:
+        plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
     centre = (box[0] + (box[2] - 1) / 2, box[1] + (box[3] - 1) / 2)
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
     stride = max(input_size - 2 * min_distance, input_size // 4)
@@ -267,6 +274,8 @@ def predict_metric(
         ]
     )
     t3 = time.perf_counter()
+    if on_tiling is not None:
+        on_tiling(tiling)
     raw = maps(x)
     t4 = time.perf_counter()
     candidates = k if jaws is None else max(4 * k, k + 8)

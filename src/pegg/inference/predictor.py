@@ -47,6 +47,7 @@ from pegg.inference.images import apply_depth_holes
 from pegg.inference.jaws import JawCheck
 from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.network import Network, load_network, training_holes
+from pegg.inference.plane import Plane
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -355,11 +356,13 @@ class GraspPredictor:
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
+        plane: Plane | None = None,
     ) -> MetricPrediction:
         """The best ``k`` grasps of a frame at the network's training scale, in frame pixels
         and metres (:func:`pegg.inference.metric.predict_metric`); ``jaws``: ``True`` for the
         default jaw clearance check (:class:`pegg.inference.jaws.JawCheck`), a
-        :class:`JawCheck` of other settings, or ``False`` for the network's openings alone."""
+        :class:`JawCheck` of other settings, or ``False`` for the network's openings alone;
+        ``plane``: the known working plane (camera frame), fitted to the depth when ``None``."""
         if self.scale is None:
             raise InputError(
                 f"{self.source}: records no training scale (metres per input pixel); give "
@@ -379,6 +382,7 @@ class GraspPredictor:
             depth_input=depth_input,
             jaws=_jaw_check(jaws),
             holes=self.holes,
+            plane=plane,
             **options,
         )
 

@@ -7,12 +7,22 @@ renderer's depth) and on (the stereo-like sensor), written as ``results.md`` / `
 laid out like the paper's table, the paper's real-robot figures beside ours.
 
 - :mod:`~pegg.sim.table.cells`: one cell's trials, run and kept as
-  ``<out>/cells/<network>__<noise>__<scenario>.csv``;
+  ``<out>/cells/<network>__<noise>__<scenario>.csv`` (a rerun keeps the cells already complete);
 - :mod:`~pegg.sim.table.report`: the table and chart, rebuilt from every cell file present, so
   runs with different trial counts (stated in each cell) add up in one folder.
 """
 
-from pegg.sim.table.cells import NOISE, ORACLE, Cell, cell_path, read_cell, read_cells, run_cell
+from pegg.sim.table.cells import (
+    NOISE,
+    ORACLE,
+    Cell,
+    cell_path,
+    finished_cell,
+    read_cell,
+    read_cells,
+    run_cell,
+    trained_noise,
+)
 from pegg.sim.table.report import PAPER, cell_text, table_markdown, write_chart, write_report
 
 __all__ = [
@@ -22,10 +32,12 @@ __all__ = [
     "Cell",
     "cell_path",
     "cell_text",
+    "finished_cell",
     "read_cell",
     "read_cells",
     "run_cell",
     "table_markdown",
+    "trained_noise",
     "write_chart",
     "write_report",
 ]

@@ -1,0 +1,158 @@
+"""Specification of the closed loop on the metric path: the table plane from the camera pose,
+tracking in metres, the oracle and a shipped network through ``predict_metric``, and short
+simulated trials."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pegg.camera import PinholeCamera
+from pegg.control import ClosedLoopGrasper, GraspTracker, Observation
+from pegg.control.tracking import MetricTracker
+from pegg.control.transforms import (
+    TOP_DOWN,
+    camera_to_world,
+    make_pose,
+    rotation_x,
+    rotation_z,
+    table_plane,
+)
+from pegg.inference.plane import fit_plane
+from pegg.sim import OraclePredictor, SimConfig, run_trial
+from pegg.sim.graspers import grasper_factory
+
+
+def table_depth(camera: PinholeCamera, T_world_camera: np.ndarray) -> np.ndarray:
+    """The z-depth of the table ``z = 0`` seen from ``T_world_camera`` (metres)."""
+    rows, cols = np.indices((camera.height, camera.width))
+    rays = camera.back_project(rows, cols, 1.0)  # z = 1 in the camera frame
+    down = rays @ T_world_camera[:3, :3].T
+    return (-T_world_camera[2, 3] / down[..., 2]).astype(np.float32)
+
+
+def test_the_table_plane_from_a_tilted_pose_is_the_plane_fitted_to_its_depth():
+    camera = PinholeCamera.from_fov(96, 96, 40.0)
+    pose = make_pose(rotation_z(0.4) @ TOP_DOWN @ rotation_x(math.radians(12)), [0.05, 0, 0.42])
+    known = table_plane(pose)
+    fitted = fit_plane(table_depth(camera, pose), camera)
+    assert np.allclose(known.normal, fitted.normal, atol=1e-4)
+    assert known.distance_m == pytest.approx(fitted.distance_m, abs=1e-4)
+    assert known.normal[2] == pytest.approx(math.cos(math.radians(12)), abs=1e-6)
+    assert known.distance_m == pytest.approx(0.42)
+    with pytest.raises(ValueError, match="does not look down"):
+        table_plane(make_pose(np.eye(3), [0, 0, 0.4]))  # looking up
+
+
+def test_metric_tracker_takes_the_best_then_the_nearest_in_metres():
+    tracker = MetricTracker(k=3)
+    first = np.array([[0.0, 0.0, 0.02], [0.10, 0.0, 0.02], [0.0, 0.05, 0.02]])
+    assert tracker.update(first)[0] == 0
+    later = np.array([[0.10, 0.0, 0.02], [0.012, 0.005, 0.02], [0.2, 0.2, 0.0]])
+    index, distance = tracker.update(later)
+    assert index == 1 and distance == pytest.approx(math.hypot(0.012, 0.005))
+    index, distance = tracker.update(later, reference_m=np.array([0.09, 0.0, 0.02]))
+    assert index == 0 and distance == pytest.approx(0.01)
+    assert tracker.update(np.zeros((0, 3))) == (-1, pytest.approx(math.nan, nan_ok=True))
+    far = np.array([[0.5, 0.5, 0.0], [0.0, 0.0, 0.0]])
+    assert MetricTracker(k=1).update(far, np.zeros(3))[0] == 0  # only the k best compete
+
+
+def bar_scene(size: int = 96, centre: tuple[int, int] = (48, 56)):
+    """A top-down frame 0.5 m above a table with a bar 3 cm tall, 36 x 8 px (rows x cols)."""
+    depth = np.full((size, size), 0.5, np.float32)
+    labels = np.zeros((size, size), np.int32)
+    r, c = centre
+    depth[r - 18 : r + 18, c - 4 : c + 4] = 0.47
+    labels[r - 18 : r + 18, c - 4 : c + 4] = 1
+    camera = PinholeCamera.from_fov(size, size, 40.0)
+    pose = make_pose(TOP_DOWN, [0.0, 0.0, 0.5])
+    return camera, pose, depth, labels
+
+
+def test_the_metric_oracle_grasper_targets_the_bar_across_its_short_side():
+    camera, pose, depth, labels = bar_scene()
+    oracle = OraclePredictor(camera, np.random.default_rng(0), m_per_px=0.5 / camera.fx)
+    grasper = ClosedLoopGrasper(oracle, intrinsics=camera)
+    command = grasper.step(None, depth, pose, pose, labels)
+    bar = camera_to_world(camera.back_project(47.5, 55.5, 0.47), pose)
+    assert not command.lost and math.isnan(command.track_m)
+    assert np.linalg.norm(command.target.position[:2] - bar[:2]) < 0.01  # within 1 cm
+    assert command.target.position[2] == pytest.approx(0.03, abs=0.002)  # the bar's top
+    assert abs(command.target.yaw) < math.radians(15)  # across the bar (along image columns)
+    bar_width_m = 8 * 0.47 / camera.fx
+    assert bar_width_m < command.target.opening_m <= 0.085  # the jaw check's opening
+    again = grasper.step(None, depth, pose, pose, labels)
+    assert again.track_m < 0.02  # a grasp on the same bar (36 px, 7.7 cm long), in metres
+    assert set(command.timings) == {"input", "network", "postprocess", "track", "control"}
+
+
+def test_a_network_without_a_training_scale_needs_the_crop_pipeline():
+    from pegg.inference import GraspPredictor
+    from pegg.models import build_model
+
+    predictor = GraspPredictor(build_model("ggcnn", in_channels=1), input_size=48)
+    camera = PinholeCamera.from_fov(96, 96, 40.0)
+    with pytest.raises(ValueError, match="records no training scale"):
+        ClosedLoopGrasper(predictor, intrinsics=camera)
+    with pytest.raises(ValueError, match="tracks with a MetricTracker"):
+        ClosedLoopGrasper(
+            OraclePredictor(camera, np.random.default_rng(0)),
+            intrinsics=camera,
+            tracker=GraspTracker(),
+        )
+    with pytest.raises(ValueError, match="needs a\\s+metric"):
+        ClosedLoopGrasper(lambda x, o, c: None, "d", 64, camera)
+
+
+def test_the_windowed_search_follows_a_bar_that_moved_out_of_the_window():
+    camera, pose, depth, labels = bar_scene(centre=(48, 30))
+    oracle = OraclePredictor(camera, np.random.default_rng(0), m_per_px=0.5 / camera.fx)
+    grasper = ClosedLoopGrasper(oracle, intrinsics=camera, window_m=0.03, smoothing=0.0)
+    first = grasper.step(None, depth, pose, pose, labels).target.position.copy()
+    _, _, moved_depth, moved_labels = bar_scene(centre=(48, 70))  # 40 px, about 9 cm
+    second = grasper.step(None, moved_depth, pose, pose, moved_labels)
+    assert not second.lost and second.target.position[0] > first[0] + 0.07
+
+
+def test_a_short_static_oracle_trial_on_the_metric_path_lifts_the_object():
+    config = SimConfig(camera_size=96)
+    result, attempts = run_trial("static", 0, 0, config, grasper_factory(config), record=True)
+    assert result.success and attempts[0].outcome == "lifted"
+    assert 10 < result.cycles < config.max_cycles
+    seen = [shot.grasp is not None for shot in attempts[0].snapshots]
+    assert np.mean(seen) > 0.8  # a grasp in most frames as the camera descends
+
+
+def test_a_short_clutter_oracle_trial_on_the_metric_path_clears_objects():
+    config = SimConfig(camera_size=96, clutter_objects=2, attempts_per_object=1.0)
+    result, _ = run_trial("clutter", 0, 0, config, grasper_factory(config))
+    assert result.attempts <= 2 and result.cleared >= 1
+
+
+@pytest.mark.slow
+def test_a_shipped_network_lifts_a_static_object_on_the_metric_path():
+    from pegg.inference import GraspPredictor
+
+    config = SimConfig(camera_size=96, stereo=True)
+    predictor = GraspPredictor("pretrained:sim_ggcnn2_rgbd")
+    result, _ = run_trial("static", 1, 0, config, grasper_factory(config, predictor))
+    assert result.success
+
+
+def test_the_crop_pipeline_stays_available_for_the_oracle():
+    config = SimConfig(camera_size=96)
+    make = grasper_factory(config, pipeline="crop")
+    grasper = make(PinholeCamera.from_fov(96, 96, 40.0), np.random.default_rng(0))
+    assert grasper.pipeline == "crop" and isinstance(grasper.tracker, GraspTracker)
+    with pytest.raises(ValueError, match="pipeline must be one of metric, crop"):
+        grasper_factory(config, pipeline="tiles")
+
+
+def test_the_observation_keeps_the_frame_it_was_given():
+    camera, pose, depth, labels = bar_scene()
+    observation = Observation(None, depth, pose, pose, labels)
+    oracle = OraclePredictor(camera, np.random.default_rng(0))
+    before = depth.copy()
+    oracle.metric(observation, camera, table_plane(pose), 3)
+    assert np.array_equal(depth, before)
