@@ -190,7 +190,7 @@ def test_an_episode_runs_with_an_exported_network_on_openvino_in_bf16(tmp_path, 
     export_model(net, tmp_path / "ov", "openvino", input_size=64, modality="d")
     argv = ["--scenario", "static", "--trials", "1", "--size", "96", "--seed", "0"]
     argv += ["--ckpt", str(tmp_path / "ov"), "--precision", "bf16", "--out", str(tmp_path / "s")]
-    assert main(argv) == 0
+    assert main([*argv, "--pipeline", "crop"]) == 0  # random weights record no training scale
     out = capsys.readouterr().out
     assert "GraspPredictor(ggcnn2, d, 64 px, openvino bf16 on cpu)" in out
     header, row = (tmp_path / "s" / "trials.csv").read_text().splitlines()

@@ -98,3 +98,20 @@ def test_a_rerun_with_other_settings_into_the_same_out_is_refused(tmp_path, caps
         f"pegg: configuration error: --out {tmp_path}: its cells were run with pipeline 'crop', "
         "not pipeline 'metric'; choose another --out"
     )
+
+
+def test_a_network_without_a_training_scale_on_the_metric_pipeline_is_one_line(
+    tmp_path, capsys, monkeypatch
+):
+    import torch
+
+    from pegg.training.module import GraspModule
+
+    module = GraspModule({"name": "ggcnn"}, modality="d", input_size=64)
+    path = tmp_path / "net.ckpt"
+    torch.save({"state_dict": module.state_dict(), "hyper_parameters": dict(module.hparams)}, path)
+    line = one_line_exit(sim_main, capsys, monkeypatch, ["--ckpt", str(path), "--size", "64"])
+    assert line == (
+        f"pegg: configuration error: --ckpt {path}: records no training scale (metres per input "
+        "pixel), which --pipeline metric needs; use --pipeline crop"
+    )

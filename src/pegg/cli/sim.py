@@ -236,6 +236,11 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig) -> tuple[G
         device=args.device,
         threads=args.threads,
     )
+    if args.pipeline == "metric" and predictor.scale is None:
+        raise ConfigError(
+            f"--ckpt {args.ckpt}: records no training scale (metres per input pixel), which "
+            "--pipeline metric needs; use --pipeline crop"
+        )
     return grasper_factory(config, predictor, args.pipeline), f"{predictor} from {args.ckpt}"
 
 
