@@ -174,7 +174,8 @@ class ClosedLoopGrasper:
         controller: PBVS controller (default ``PBVSController()``).
         approach_m: distance (metres) of the pre-grasp pose before the grasp point along the
             approach axis (the end effector's ``z``); the final approach is left to the caller.
-        depth_window: radius (pixels) of the median depth window at the grasp centre.
+        depth_window: radius (pixels) of the median depth window at the grasp centre (crop
+            pipeline; the metric path takes the median of its own 5 x 5 window).
         smoothing: weight of the previous target in an exponential filter of the world target
             (position, orientation and opening; 0 = none), which damps the frame-to-frame jitter
             of the detections; a new grasp farther than ``reset_m`` from the filtered one
