@@ -156,3 +156,16 @@ def test_the_observation_keeps_the_frame_it_was_given():
     before = depth.copy()
     oracle.metric(observation, camera, table_plane(pose), 3)
     assert np.array_equal(depth, before)
+
+
+def test_the_simulator_renders_the_sensor_each_shipped_network_was_trained_on():
+    from pegg.cli.sim import parse_args
+    from pegg.sim.graspers import network_depth
+    from pegg.sim.table import trained_noise
+
+    assert network_depth("auto", "pretrained:sim_pegg_d") == "stereo"
+    assert network_depth("auto", None) == "perfect"  # the oracle
+    assert network_depth("perfect", "pretrained:sim_pegg_d") == "perfect"
+    assert trained_noise("real_pegg_rgbd") == "on" and trained_noise("oracle") == "off"
+    args = parse_args(["--ckpt", "pretrained:sim_pegg_d"])
+    assert args.source == "pretrained:sim_pegg_d" and args.ckpt.suffix == ".ckpt"
