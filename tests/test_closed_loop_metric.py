@@ -45,7 +45,7 @@ def test_the_table_plane_from_a_tilted_pose_is_the_plane_fitted_to_its_depth():
 
 
 def test_metric_tracker_takes_the_best_then_the_nearest_in_metres():
-    tracker = MetricTracker(k=3)
+    tracker = MetricTracker(k=3, gate_m=None)
     first = np.array([[0.0, 0.0, 0.02], [0.10, 0.0, 0.02], [0.0, 0.05, 0.02]])
     assert tracker.update(first)[0] == 0
     later = np.array([[0.10, 0.0, 0.02], [0.012, 0.005, 0.02], [0.2, 0.2, 0.0]])
@@ -55,7 +55,9 @@ def test_metric_tracker_takes_the_best_then_the_nearest_in_metres():
     assert index == 0 and distance == pytest.approx(0.01)
     assert tracker.update(np.zeros((0, 3))) == (-1, pytest.approx(math.nan, nan_ok=True))
     far = np.array([[0.5, 0.5, 0.0], [0.0, 0.0, 0.0]])
-    assert MetricTracker(k=1).update(far, np.zeros(3))[0] == 0  # only the k best compete
+    assert (
+        MetricTracker(k=1, gate_m=None).update(far, np.zeros(3))[0] == 0
+    )  # only the k best compete
 
 
 def bar_scene(size: int = 96, centre: tuple[int, int] = (48, 56)):
@@ -111,8 +113,9 @@ def test_the_windowed_search_follows_a_bar_that_moved_out_of_the_window():
     grasper = ClosedLoopGrasper(oracle, intrinsics=camera, window_m=0.03, smoothing=0.0)
     first = grasper.step(None, depth, pose, pose, labels).target.position.copy()
     _, _, moved_depth, moved_labels = bar_scene(centre=(48, 70))  # 40 px, about 9 cm
-    second = grasper.step(None, moved_depth, pose, pose, moved_labels)
-    assert not second.lost and second.target.position[0] > first[0] + 0.07
+    frames = [grasper.step(None, moved_depth, pose, pose, moved_labels) for _ in range(6)]
+    assert all(f.lost for f in frames[:5]) and frames[0].track_m > 0.07  # the gate's patience
+    assert not frames[5].lost and frames[5].target.position[0] > first[0] + 0.07
 
 
 def test_a_short_static_oracle_trial_on_the_metric_path_lifts_the_object():
@@ -169,3 +172,14 @@ def test_the_simulator_renders_the_sensor_each_shipped_network_was_trained_on():
     assert trained_noise("real_pegg_rgbd") == "on" and trained_noise("oracle") == "off"
     args = parse_args(["--ckpt", "pretrained:sim_pegg_d"])
     assert args.source == "pretrained:sim_pegg_d" and args.ckpt.suffix == ".ckpt"
+
+
+def test_metric_tracker_refuses_a_far_jump_for_its_patience_then_follows():
+    tracker = MetricTracker(k=5, gate_m=0.03, patience=2)
+    tracker.update(np.array([[0.0, 0.0, 0.05]]))
+    jump = np.array([[0.037, 0.0, 0.05]])  # the other corner of a cube's top, 3.7 cm away
+    assert tracker.update(jump) == (-1, pytest.approx(0.037))
+    assert tracker.update(jump) == (-1, pytest.approx(0.037))
+    assert tracker.update(jump) == (0, pytest.approx(0.037))  # after 2 frames: followed
+    assert tracker.update(np.array([[0.05, 0.0, 0.05]])) == (0, pytest.approx(0.013))
+    assert MetricTracker(gate_m=None).update(jump, np.zeros(3))[0] == 0

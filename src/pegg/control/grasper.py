@@ -16,7 +16,8 @@ One :meth:`ClosedLoopGrasper.step` runs one of two pipelines (``pipeline=``):
    and whatever else :func:`~pegg.inference.metric.predict_metric` checks: this is the one
    call point, so a check added there applies to the loop too); ``track``:
    :class:`~pegg.control.tracking.MetricTracker` keeps, of the ``k`` best, the one nearest in
-   metres (world frame) to the current target;
+   metres (world frame) to the current target, within its gate (a farther one is taken only
+   after a few frames without a near one);
 
 ``crop`` (the paper's protocol):
 
@@ -143,8 +144,9 @@ class Command:
     ``T_world_ee`` ``4x4``; ``done``: the pre-grasp pose is reached; ``lost``: this frame had no
     usable grasp (the previous target is kept); ``grasp``: the tracked grasp in camera pixels
     (``None`` when lost); ``timings``: seconds spent in each of :data:`STAGES`; ``track_m``
-    (metric pipeline): the distance in metres from the current target to the candidate the
-    tracker chose (``nan`` on a first or lost frame, and in the crop pipeline).
+    (metric pipeline): the distance in metres from the current target to the nearest candidate
+    (the one chosen, or one refused beyond the tracker's gate; ``nan`` on a first frame,
+    without candidates, and in the crop pipeline).
     """
 
     velocity: np.ndarray
@@ -411,7 +413,7 @@ class ClosedLoopGrasper:
         assert isinstance(self.tracker, MetricTracker)
         index, track_m = self.tracker.update(positions, reference)
         if index < 0:
-            return None, None, (*spans, time.perf_counter() - t0), math.nan
+            return None, None, (*spans, time.perf_counter() - t0), track_m
         found = prediction.grasps
         quality = math.nan if found.quality is None else float(found.quality[index])
         seen = grasp_to_world(

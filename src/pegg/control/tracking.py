@@ -169,30 +169,46 @@ class MetricTracker:
 
     The first frame takes the best candidate; afterwards, of the ``k`` best, the one nearest in
     metres to the reference (the current target, or the previous choice), so that the target
-    stays on one object while the image scale changes with the camera's height.
+    stays on one object while the image scale changes with the camera's height. A nearest
+    candidate farther than ``gate_m`` is not taken at once: the frame counts as lost (the
+    target is kept) for up to ``patience`` frames in a row, then it is taken. Two grasps of one
+    large object a few centimetres apart (two corners of a cube's top) otherwise trade places
+    whenever one of them drops out of a frame, and the approach never settles; an object that
+    was really moved is followed after ``patience`` frames.
 
     Args:
         k: number of best candidates considered after the first frame (the number the metric
             path is asked for).
+        gate_m: the farthest a candidate may be from the reference to be taken at once
+            (metres); ``None``: no gate.
+        patience: frames in a row a candidate beyond the gate is refused.
     """
 
-    def __init__(self, k: int = 5) -> None:
+    def __init__(self, k: int = 5, gate_m: float | None = 0.03, patience: int = 5) -> None:
         if k < 1:
             raise ValueError(f"MetricTracker: k must be >= 1; got {k}")
+        if gate_m is not None and not gate_m > 0:
+            raise ValueError(f"MetricTracker: gate_m must be > 0 or None; got {gate_m}")
+        if patience < 0:
+            raise ValueError(f"MetricTracker: patience must be >= 0; got {patience}")
         self.k = int(k)
+        self.gate_m = None if gate_m is None else float(gate_m)
+        self.patience = int(patience)
         self.previous: np.ndarray | None = None
+        self.refused = 0
 
     def reset(self) -> None:
         """Forget the tracked grasp: the next frame takes the best candidate again."""
         self.previous = None
+        self.refused = 0
 
     def update(
         self, positions_m: np.ndarray, reference_m: np.ndarray | None = None
     ) -> tuple[int, float]:
         """The index of the tracked candidate among ``positions_m`` ``(N, 3)`` (world metres,
         best first) and its distance (metres) to ``reference_m`` (default: the previous
-        choice; ``nan`` on a first frame); ``(-1, nan)`` when there is none (lost; the previous
-        choice is kept)."""
+        choice; ``nan`` on a first frame); ``(-1, distance)`` when none is taken (no
+        candidate, ``nan``; or the nearest beyond the gate: lost, the previous choice kept)."""
         points = np.asarray(positions_m, dtype=np.float64).reshape(-1, 3)[: self.k]
         if not len(points):
             return -1, float("nan")
@@ -203,5 +219,9 @@ class MetricTracker:
             distances = np.linalg.norm(points - anchor.reshape(1, 3), axis=1)
             index = int(np.argmin(distances))
             distance = float(distances[index])
+            if self.gate_m is not None and distance > self.gate_m and self.refused < self.patience:
+                self.refused += 1
+                return -1, distance
+        self.refused = 0
         self.previous = points[index].copy()
         return index, distance
