@@ -115,3 +115,15 @@ def test_a_network_without_a_training_scale_on_the_metric_pipeline_is_one_line(
         f"pegg: configuration error: --ckpt {path}: records no training scale (metres per input "
         "pixel), which --pipeline metric needs; use --pipeline crop"
     )
+
+
+def test_cells_without_a_settings_record_are_taken_for_the_crop_pipeline(
+    tmp_path, capsys, monkeypatch
+):
+    cell = cell_path(tmp_path, "oracle", "off", "static")
+    cell.parent.mkdir(parents=True)
+    cell.write_text("trial,attempts,cleared\n0,1,1\n")
+    line = one_line_exit(
+        table_main, capsys, monkeypatch, ["--networks", "oracle", "--out", str(tmp_path)]
+    )
+    assert "its cells were run with pipeline 'crop', not pipeline 'metric'" in line

@@ -11,7 +11,8 @@ add up in one ``--out``. A cell already there with the asked number of trials is
 again, so after Ctrl-C (one line, ``results.md`` written for the finished cells, exit status 130)
 the same command goes on where it stopped. ``<out>/table.json`` records the settings the cells
 were run with (seed, camera, clutter objects, pipeline); a run with others into the same
-``--out`` is refused. ``--noise auto`` (the default) renders each network's training sensor.
+``--out`` is refused (cells without it are the crop pipeline's, from before the record).
+``--noise auto`` (the default) renders each network's training sensor.
 """
 
 from __future__ import annotations
@@ -150,12 +151,15 @@ def settings_of(args: argparse.Namespace) -> dict:
 def check_settings(out: Path, settings: dict) -> None:
     """Refuse (one line) an ``out`` whose cells were run with other settings."""
     path = out / SETTINGS_FILE
-    if not path.is_file():
+    if path.is_file():
+        try:
+            recorded = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as error:
+            raise ConfigError(f"{path}: not the table's settings file ({error})") from None
+    elif (out / "cells").is_dir() and any((out / "cells").glob("*__*__*.csv")):
+        recorded = {"pipeline": "crop"}  # cells from before the record: the crop pipeline's
+    else:
         return
-    try:
-        recorded = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as error:
-        raise ConfigError(f"{path}: not the table's settings file ({error})") from None
     differ = {k: v for k, v in settings.items() if recorded.get(k, v) != v}
     if differ:
         was = ", ".join(f"{k} {recorded.get(k)!r}" for k in differ)
