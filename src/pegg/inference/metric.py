@@ -3,7 +3,8 @@
 Given the frame's intrinsics, :func:`predict_metric`
 
 1. fits the working plane to the whole frame's depth, skipping its holes
-   (:func:`pegg.inference.plane.fit_plane`);
+   (:func:`pegg.inference.plane.fit_plane`), unless it is given (a robot that knows its
+   camera's pose knows the table's plane: :class:`pegg.control.ClosedLoopGrasper`);
 2. resamples the region (the frame, a ``roi`` or a workspace mask's box) so that one pixel
    covers the network's training metres per pixel (:class:`pegg.scale.TrainingScale`) at the
    plane's z-depth under the region's centre (:mod:`pegg.inference.tiling`);
@@ -460,6 +461,8 @@ def predict_metric(
     ranking_weight: float = RANKING_WEIGHT,
     turns_deg: tuple[float, ...] = TURNS_DEG,
     slide_m: float = SLIDE_M,
+    plane: Plane | None = None,
+    on_tiling: Callable[[Tiling], None] | None = None,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -477,7 +480,11 @@ def predict_metric(
     docstring; ``None``: ``min_distance`` input pixels); ``ranking_weight``: the geometry's
     weight in the checked ranking; ``turns_deg``: with the checks, each candidate is also
     tried turned by these angles about its centre, and ``slide_m`` slid either way along its
-    jaw direction (0: not; module docstring).
+    jaw direction (0: not; module docstring);
+    ``plane``: the working
+    plane when it is known (camera frame, e.g. from a robot's camera pose), fitted to the depth
+    when ``None``; ``on_tiling``: called with the tiling before the network runs (a simulated
+    network that labels each tile from the scene needs it).
     """
     if separation_m is not None and not (math.isfinite(separation_m) and separation_m > 0):
         raise InputError(f"separation_m={separation_m!r}: expected metres > 0 (or None)")
@@ -495,7 +502,8 @@ def predict_metric(
     valid = valid_depth(depth)
     if not valid.any():
         raise InputError("depth: the depth image has no valid (positive) pixel")
-    plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
+    if plane is None:
+        plane = fit_plane(depth, camera, seed=seed)  # the whole frame (skipping holes)
     centre = (box[0] + (box[2] - 1) / 2, box[1] + (box[3] - 1) / 2)
     frame_m_per_px = float(plane.depth_at(camera, *centre)) / camera.fx
     if separation_m is None:
@@ -516,6 +524,8 @@ def predict_metric(
     t2 = time.perf_counter()
     x = tiling.inputs(make_input(d_canvas, c_canvas, modality))  # normalised as one image
     t3 = time.perf_counter()
+    if on_tiling is not None:
+        on_tiling(tiling)
     raw = run_passes(maps, x, pass_pixels)
     t4 = time.perf_counter()
     candidates = k if jaws is None and checks is None else max(4 * k, k + 8)

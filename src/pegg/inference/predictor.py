@@ -59,6 +59,7 @@ from pegg.inference.jaws import JawCheck
 from pegg.inference.limits import check_frame_pixels
 from pegg.inference.metric import MetricPrediction, predict_metric
 from pegg.inference.network import Network, load_network
+from pegg.inference.plane import Plane
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -444,6 +445,7 @@ class GraspPredictor:
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
         checks: bool | Checks = True,
+        plane: Plane | None = None,
     ) -> MetricPrediction:
         """The best ``k`` grasps of a frame at the network's training scale, in frame pixels
         and metres (:func:`pegg.inference.metric.predict_metric`); ``jaws``: ``True`` for the
@@ -452,7 +454,8 @@ class GraspPredictor:
         ``checks``: ``True`` for the default executability checks
         (:class:`pegg.executability.Checks`: finger footprints, palm, antipodal contacts,
         clearance, and the ranking by their margins), a :class:`Checks` of other settings, or
-        ``False`` for the ranking without them."""
+        ``False`` for the ranking without them.
+        ``plane``: the known working plane (camera frame), fitted to the depth when ``None``."""
         if self.scale is None:
             raise InputError(
                 f"{self.source}: records no training scale (metres per input pixel); give "
@@ -476,6 +479,7 @@ class GraspPredictor:
             multiple=self.input_multiple,
             # a graph of one fixed side (an older ONNX export) is run in tiles of that side
             pass_pixels=self.pass_pixels if self.runtime.fixed_size is None else 0,
+            plane=plane,
             **options,
         )
 
