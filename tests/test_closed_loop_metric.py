@@ -85,7 +85,8 @@ def test_the_metric_oracle_grasper_targets_the_bar_across_its_short_side():
     bar_width_m = 8 * 0.47 / camera.fx
     assert bar_width_m < command.target.opening_m <= 0.085  # the jaw check's opening
     again = grasper.step(None, depth, pose, pose, labels)
-    assert again.track_m < 0.02  # a grasp on the same bar (36 px, 7.7 cm long), in metres
+    # a grasp on the same bar (36 px, 7.7 cm long): within half its length, in metres
+    assert again.track_m < 0.0385
     assert set(command.timings) == {"input", "network", "postprocess", "track", "control"}
 
 

@@ -190,6 +190,9 @@ class ClosedLoopGrasper:
             pipeline (from the camera pose each cycle); ``None`` fits it to each frame's depth.
         jaws: the metric pipeline's jaw clearance check (``True``: the default
             :class:`~pegg.inference.jaws.JawCheck`, or one of other settings, or ``False``).
+        checks: the metric pipeline's executability checks (:mod:`pegg.executability`) for a
+            network; off by default in the loop, where the closed-loop table was measured
+            without them (docs/closed_loop.md).
         window_m: once a target is tracked, the metric pipeline searches only the square of
             half-side ``window_m`` metres (at the target's depth) around it in the image, one
             tile instead of the frame's; a frame whose window has no grasp is searched whole
@@ -212,6 +215,7 @@ class ClosedLoopGrasper:
         pipeline: str = "metric",
         table_z: float | None = 0.0,
         jaws: bool | JawCheck = True,
+        checks: bool = False,
         window_m: float | None = 0.1,
     ) -> None:
         if pipeline not in PIPELINES:
@@ -267,6 +271,7 @@ class ClosedLoopGrasper:
         self.tracker: GraspTracker | MetricTracker = tracker or wanted()
         self.table_z = None if table_z is None else float(table_z)
         self.jaws = jaws
+        self.checks = bool(checks)
         if window_m is not None and not window_m > 0:
             raise ValueError(f"ClosedLoopGrasper: window_m must be > 0 or None; got {window_m}")
         self.window_m = None if window_m is None else float(window_m)
@@ -445,6 +450,7 @@ class ClosedLoopGrasper:
                 roi=roi,
                 jaws=self.jaws,
                 plane=plane,
+                checks=self.checks,
             )
         metric: MetricNetwork = getattr(self.predictor, "metric")  # noqa: B009 (a protocol)
         return metric(observation, self.intrinsics, plane, k, roi)

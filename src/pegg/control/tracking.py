@@ -184,7 +184,7 @@ class MetricTracker:
         patience: frames in a row a candidate beyond the gate is refused.
     """
 
-    def __init__(self, k: int = 5, gate_m: float | None = 0.03, patience: int = 5) -> None:
+    def __init__(self, k: int = TOP_K, gate_m: float | None = 0.03, patience: int = 5) -> None:
         if k < 1:
             raise ValueError(f"MetricTracker: k must be >= 1; got {k}")
         if gate_m is not None and not gate_m > 0:

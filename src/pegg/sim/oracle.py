@@ -161,6 +161,7 @@ class OraclePredictor:
             jaws=JawCheck(),
             plane=plane,
             on_tiling=planned.append,
+            separation_m=None,  # min_distance input pixels apart, as the table was measured
         )
 
 
