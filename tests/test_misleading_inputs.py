@@ -62,3 +62,14 @@ def test_transfer_refuses_an_out_that_is_a_file_before_generating_any_scene(
         f"pegg: input error: --out {tmp_path / 'out'}: is a file, expected a folder"
     )
     assert not data.exists()  # no scene was generated
+
+
+def test_an_absurdly_long_focal_length_names_the_intrinsics_not_the_depth_scale(tmp_path):
+    import json
+
+    from pegg.inference.frames import read_intrinsics
+
+    path = tmp_path / "k.json"
+    path.write_text(json.dumps({"fx": 1e300, "fy": 1e300, "cx": 79.5, "cy": 59.5}))
+    with pytest.raises(InputError, match=r"focal lengths above 1e\+06 px are no camera's"):
+        read_intrinsics(path)

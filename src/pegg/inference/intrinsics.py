@@ -59,6 +59,7 @@ FORMATS = (
 """The formats :func:`read_intrinsics` reads, as its refusal names them."""
 MAX_INTRINSICS_BYTES = 16 * 2**20  # an intrinsics file is a few kB; a meta.mat tens of kB
 MIN_FOCAL_PX = 1.0  # below, the field of view of any image approaches 180 degrees
+MAX_FOCAL_PX = 1e6  # above, a 10,000 px image would see less than 0.6 degrees
 MATRIX_KEYS = ("K", "k", "camera_matrix", "intrinsic_matrix", "cameraMatrix")
 WIDTH_KEYS = ("width", "image_width")
 NESTED_KEYS = ("color", "colour", "rgb", "intrinsics", "color_intrinsics", "camera")
@@ -119,6 +120,12 @@ def intrinsics_from_values(
             where,
             f"fx {fx:g}, fy {fy:g}: focal lengths below {MIN_FOCAL_PX:g} px are no camera's "
             "(a field of view of nearly 180 degrees); give them in pixels of these images",
+        )
+    if fx > MAX_FOCAL_PX or fy > MAX_FOCAL_PX:
+        raise _refuse(
+            where,
+            f"fx {fx:g}, fy {fy:g}: focal lengths above {MAX_FOCAL_PX:g} px are no camera's "
+            "(a field of view of a fraction of a degree); give them in pixels of these images",
         )
     for key in ("width", "height"):
         if values.get(key) is not None:

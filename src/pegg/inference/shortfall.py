@@ -90,7 +90,7 @@ def shortfall_line(
         (census.get("outside_region", 0), "centred outside the roi / workspace mask"),
         (
             census.get("duplicates", 0),
-            f"duplicates of overlapping tiles ({settings['duplicates']})",
+            f"too close to a better grasp ({settings['duplicates']})",
         ),
         (census.get("jaws_not_raised", 0), "centred where the depth rises nothing off the plane"),
         (
