@@ -1,5 +1,6 @@
 # @package _global_
-# `make demo`: PEGG-Net, RGB-D, on the synthetic default, a CPU-sized schedule (bf16 + channels_last).
+# `make demo`: PEGG-Net, RGB-D, on the synthetic default, a CPU-sized schedule (trainer=cpu:
+# precision auto, bf16 only where the CPU has native bf16).
 defaults:
   - override /data: synthetic
   - override /model: pegg
