@@ -105,11 +105,13 @@ def test_a_network_without_a_training_scale_on_the_metric_pipeline_is_one_line(
 ):
     import torch
 
+    from pegg.card import CARD_KEY
     from pegg.training.module import GraspModule
 
     module = GraspModule({"name": "ggcnn"}, modality="d", input_size=64)
     path = tmp_path / "net.ckpt"
-    torch.save({"state_dict": module.state_dict(), "hyper_parameters": dict(module.hparams)}, path)
+    state = {"state_dict": module.state_dict(), "hyper_parameters": dict(module.hparams)}
+    torch.save({**state, CARD_KEY: module.card().to_json()}, path)  # a card without a scale
     line = one_line_exit(sim_main, capsys, monkeypatch, ["--ckpt", str(path), "--size", "64"])
     assert line == (
         f"pegg: configuration error: --ckpt {path}: records no training scale (metres per input "
