@@ -123,6 +123,13 @@ def test_compressed_colour_float_and_compressed_depth_read_alike(tmp_path):
         assert np.allclose(frame.depth, metres, atol=1e-6)
 
 
+def test_a_bag_with_max_frames_gives_the_first_frames_only(tmp_path):
+    write_bag(tmp_path / "b", 2, bag_messages(2))
+    frames = list(BagSource(tmp_path / "b", max_frames=2))
+    assert [f.name for f in frames] == ["000000", "000001"]
+    assert [f.stamp_ns for f in frames] == [T0, T0 + 33_000_000]
+
+
 def test_topics_the_bag_leaves_in_doubt_are_asked_for_with_the_bags_topics(tmp_path):
     messages = bag_messages(2, frames=1)
     types = typestore(2).types

@@ -14,7 +14,8 @@ are found when the bag leaves no doubt (one colour, one depth, one camera info t
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
+from itertools import islice
 from pathlib import Path
 from typing import Any
 
@@ -165,6 +166,14 @@ class BagSource:
         )
 
     def __iter__(self) -> Iterator[CameraFrame]:
+        frames = self._matched()
+        try:
+            yield from islice(frames, self.max_frames)
+        finally:
+            frames.close()  # the bag's reader closes as soon as enough frames were given
+
+    def _matched(self) -> Generator[CameraFrame, None, None]:
+        """Every colour image of the bag with its depth, in order (:meth:`_match`)."""
         reader = _reader(self.path)
         wanted = {self.colour_topic, self.depth_topic, self.info_topic} - {None}
         colours: deque[tuple[int, Any]] = deque()
@@ -199,8 +208,6 @@ class BagSource:
                     if frame is not None:
                         yield frame
                         emitted += 1
-                        if self.max_frames is not None and emitted >= self.max_frames:
-                            return
             if colours and info is None:
                 raise InputError(
                     f"--bag {self.path}: no CameraInfo message on {self.info_topic}; give "
@@ -211,8 +218,6 @@ class BagSource:
                 if frame is not None:
                     yield frame
                     emitted += 1
-                    if self.max_frames is not None and emitted >= self.max_frames:
-                        return
         finally:
             reader.close()
 
