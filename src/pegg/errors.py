@@ -161,9 +161,13 @@ def one_line_errors(main: F) -> F:
                     if full_tracebacks():
                         raise
                     held.clear()
-                    signal_name = "SIGTERM" if isinstance(stop, Terminated) else "SIGINT (Ctrl-C)"
-                    print(f"pegg: interrupted: stopped by {signal_name}", file=sys.stderr)
-                    sys.exit(128 + (signal.SIGTERM if isinstance(stop, Terminated) else 2))
+                    number, name = (
+                        (signal.SIGTERM, "SIGTERM")
+                        if isinstance(stop, Terminated)
+                        else (signal.SIGINT, "SIGINT (Ctrl-C)")
+                    )
+                    print(f"pegg: interrupted: stopped by {name}", file=sys.stderr)
+                    sys.exit(128 + number)
         finally:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)

@@ -145,7 +145,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="runtime of the network (default: torch for a checkpoint, the export's own)",
     )
     parser.add_argument(
-        "--precision", choices=PRECISIONS, default=None, help="fp32 (default) or bf16"
+        "--precision",
+        choices=PRECISIONS,
+        default=None,
+        help="fp32, bf16 or int8 (default: auto, bf16 only where the CPU has native bf16)",
     )
     parser.add_argument("--device", default="cpu", help="device of the network (--ckpt)")
     parser.add_argument("--threads", type=int, default=1, help="CPU threads of the network")
