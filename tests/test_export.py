@@ -44,13 +44,19 @@ def randomise_batchnorm(net: nn.Module, seed: int = 0) -> nn.Module:
     return net.eval()
 
 
-def write_checkpoint(path: Path, name: str = "pegg", modality: str = "rgbd", size: int = SIZE):
+def write_checkpoint(
+    path: Path, name: str = "pegg", modality: str = "rgbd", size: int = SIZE, seed: int = 0
+):
     """A GraspModule checkpoint as Lightning writes it (state dict, hyper-parameters and the
     network card that ``GraspModule.on_save_checkpoint`` adds)."""
     channels = {"d": 1, "rgb": 3, "rgbd": 4}[modality]
-    module = GraspModule(
-        {"name": name, "in_channels": channels}, modality=modality, input_size=size
-    )
+    # seeded weights, whatever ran before in the process: a test of a random network's peaks
+    # must see the same network every run
+    with torch.random.fork_rng():
+        torch.manual_seed(seed)
+        module = GraspModule(
+            {"name": name, "in_channels": channels}, modality=modality, input_size=size
+        )
     randomise_batchnorm(module.net)
     torch.save(
         {

@@ -33,8 +33,8 @@ ARGS = [
 @pytest.fixture(scope="module")
 def model(tmp_path_factory):
     path = tmp_path_factory.mktemp("model") / "tiny.ckpt"
-    torch.manual_seed(0)  # the same weights whatever ran before (some give no interior peak)
-    write_checkpoint(path, name="ggcnn2", modality="rgbd", size=32)
+    # seed 0: the same weights whatever ran before (some give no interior peak)
+    write_checkpoint(path, name="ggcnn2", modality="rgbd", size=32, seed=0)
     return path
 
 
@@ -149,8 +149,7 @@ def model_on_boxes(tmp_path_factory):
     """A random network some of whose peaks fall on the boxes below (seed 3; with the padded
     tile grid, seed 0's all fall on the table)."""
     path = tmp_path_factory.mktemp("model") / "tiny3.ckpt"
-    torch.manual_seed(3)
-    write_checkpoint(path, name="ggcnn2", modality="rgbd", size=32)
+    write_checkpoint(path, name="ggcnn2", modality="rgbd", size=32, seed=3)
     return path
 
 
