@@ -15,7 +15,8 @@ ratios to eager PyTorch fp32 measured in the same run (``make bench``'s first ta
    post-processing, tracking in the tracker's 32 px window, control), one inference thread.
 
 Runs: eager ``torch`` fp32, ``onnxruntime`` fp32, ``openvino`` fp32 and int8 (the network
-quantised by NNCF on ``--calibration-frames`` synthetic frames, :mod:`pegg.inference.quantise`,
+quantised by NNCF on ``--calibration-frames`` synthetic frames,
+:mod:`pegg.inference.export.quantise`,
 exported to a temporary folder), and bf16 (torch and OpenVINO) where the CPU has native bf16
 (``--bf16`` runs it anyway, emulated). Runs are interleaved frame by frame so that a loaded CPU
 slows them alike; medians are printed with each run's rate over eager fp32's. Each run's best
@@ -47,10 +48,10 @@ from pegg.control import GraspTracker
 from pegg.control.grasper import STAGES, ClosedLoopGrasper
 from pegg.cpu import auto_precision, cpu_line, detect_cpu
 from pegg.inference import GraspPredictor
-from pegg.inference.export import export_network
+from pegg.inference.export.quantise import CALIBRATION_SEED, synthetic_frames
+from pegg.inference.export.writer import export_network
 from pegg.inference.network import load_network
 from pegg.inference.predictor import ScaleWarning
-from pegg.inference.quantise import CALIBRATION_SEED, synthetic_frames
 from pegg.sim import GraspWorld, SimConfig
 
 BASELINE = "torch:fp32"

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from pegg.camera import PinholeCamera  # noqa: E402
 from pegg.executability import check_grasps, object_labels  # noqa: E402
 from pegg.geometry import Grasps  # noqa: E402
-from pegg.inference.plane import Plane  # noqa: E402
+from pegg.inference.metric.plane import Plane  # noqa: E402
 
 
 def scene(rng: np.random.Generator) -> tuple[np.ndarray, PinholeCamera, Plane, Grasps]:

@@ -8,10 +8,10 @@ bf16).
 The frame is one rendered tabletop scene (pybullet, 1280x720, vertical field of view 42.5 deg:
 a RealSense D435-like colour camera, ``fx`` 920 px, 0.45 m above the table) with the
 ``active_stereo`` sensor's depth (holes included). Stages of the tiled path
-(:data:`pegg.inference.metric.METRIC_STAGES`): ``plane`` (hole filling and the plane fit),
+(:data:`pegg.inference.metric.grasps.METRIC_STAGES`): ``plane`` (hole filling and the plane fit),
 ``resample``, ``tiles`` (cut and normalised), ``network`` (the tiles as one batch), ``merge``
 (decoding, back to frame pixels and metres, the jaw check, suppression); ``tiled`` runs with
-the jaw check (the default, ``pegg.inference.jaws``) and ``tiled_nojaw`` without it, so the
+the jaw check (the default, ``pegg.inference.metric.jaws``) and ``tiled_nojaw`` without it, so the
 difference of their ``merge`` is the check's cost. The centred crop's stages are
 :data:`pegg.inference.PREDICTION_STAGES`. Runs are interleaved (every repeat times every run
 once) so that a loaded CPU slows them alike; medians and the 10th-90th percentile spread of
@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from pegg.inference import GraspPredictor
-from pegg.inference.metric import METRIC_STAGES
+from pegg.inference.metric.grasps import METRIC_STAGES
 from pegg.inference.predictor import PREDICTION_STAGES, ScaleWarning
 from pegg.world import TabletopWorld
 from pegg.world.camera import RENDERER_AXIS_SHIFT, RenderCamera

@@ -25,8 +25,8 @@ from pegg.data.jacquard import jacquard_label_files
 from pegg.data.scenes import read_scene_frame, read_set_camera
 from pegg.executability import Checks
 from pegg.inference import GraspPredictor
-from pegg.inference.jaws import JawCheck
-from pegg.inference.metric import predict_metric
+from pegg.inference.metric.grasps import predict_metric
+from pegg.inference.metric.jaws import JawCheck
 from pegg.plausibility import grasp_slots, plausibility_scores, plausible_grasps
 from pegg.transfer.scoring import TOP
 from pegg.transfer.sets import SETS, ensure_set

@@ -41,7 +41,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
             "pegg.labeller",
             "pegg.scale",
             "pegg.inference.errors",  # the input errors and the table plane: facts of a
-            "pegg.inference.plane",  # frame the plausibility and executability rules use too
+            "pegg.inference.metric.plane",  # frame the plausibility and executability rules use too
             "pegg.executability",
             "pegg.plausibility",
         ),

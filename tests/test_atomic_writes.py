@@ -17,7 +17,7 @@ from fault_fixtures import small_filesystem
 from training_fixtures import REPO, ggcnn_schedule
 
 from pegg import atomic
-from pegg.inference.files import staged_folder
+from pegg.inference.files.staging import staged_folder
 from pegg.training.checkpoint import AtomicCheckpointIO, save_checkpoint
 from pegg.training.module import GraspModule
 from pegg.training.run_lock import LOCK_FILE, RunFolderBusy, claimed_run_folder, lock_holder

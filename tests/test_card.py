@@ -21,7 +21,7 @@ from pegg.cli.predict import main as pegg_predict
 from pegg.detection import PeakSettings
 from pegg.gripper import Gripper
 from pegg.inference import GraspPredictor
-from pegg.inference.export import export_model, exported_card, read_metadata
+from pegg.inference.export.writer import export_model, exported_card, read_metadata
 from pegg.models.shipped import available_pretrained, pretrained_sidecar
 from pegg.scale import TrainingScale
 from pegg.training.checkpoint import load_module, read_card, save_checkpoint

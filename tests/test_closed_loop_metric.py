@@ -18,7 +18,7 @@ from pegg.control.transforms import (
     rotation_z,
     table_plane,
 )
-from pegg.inference.plane import fit_plane
+from pegg.inference.metric.plane import fit_plane
 from pegg.sim import OraclePredictor, SimConfig, run_trial
 from pegg.sim.graspers import grasper_factory
 

@@ -14,7 +14,7 @@ from pegg.control.tracking import GraspTracker
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess, postprocess_region
 from pegg.inference.cards import choose_depth, read_network_card
-from pegg.inference.folding import CascadedSPP, FusedGraspHeads, deploy_copy
+from pegg.inference.export.folding import CascadedSPP, FusedGraspHeads, deploy_copy
 from pegg.models import build_model
 from pegg.models.blocks import SPP, GraspHeads
 from pegg.sim import GraspWorld, SimConfig

@@ -117,7 +117,7 @@ def test_the_training_configs_detection_settings_are_the_modules_defaults():
 
 
 def test_the_plausible_openings_derive_from_the_label_range():
-    from pegg.inference.jaws import JawCheck
+    from pegg.inference.metric.jaws import JawCheck
     from pegg.plausibility import MAX_OPENING_M, MIN_OPENING_M
 
     gripper = Gripper()

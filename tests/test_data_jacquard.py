@@ -99,7 +99,7 @@ def test_stereo_holes_are_filled_as_inference_fills_them(tmp_path):
     # A stereo image with a 6x6 hole (zeros) and a NaN pixel in a ramp: the loader's view has no
     # hole left, the filled values lie within the ramp's range around the hole, and it is exactly
     # what the predictor's fill gives (one rule); the hole-free perfect depth is untouched.
-    from pegg.inference.images import fill_depth_holes
+    from pegg.inference.files.images import fill_depth_holes
 
     ramp = (0.5 + 0.004 * np.mgrid[:48, :48][1]).astype(np.float32)
     paths = write_jacquard_sample(

@@ -12,10 +12,10 @@ import torch
 from pegg.camera import PinholeCamera
 from pegg.executability import REASONS, Checks, check_grasps, object_labels, ranking_score
 from pegg.geometry import Grasps
-from pegg.inference.jaws import JawCheck
-from pegg.inference.metric import MetricPrediction, predict_metric
-from pegg.inference.plane import Plane
-from pegg.inference.shortfall import EXECUTABILITY_NOTES, shortfall_line
+from pegg.inference.metric.grasps import MetricPrediction, predict_metric
+from pegg.inference.metric.jaws import JawCheck
+from pegg.inference.metric.plane import Plane
+from pegg.inference.metric.shortfall import EXECUTABILITY_NOTES, shortfall_line
 from pegg.models import GraspMaps
 from pegg.plausibility import grasp_slots, plausible_grasps
 from pegg.scale import TrainingScale

@@ -22,7 +22,7 @@ from pegg.inference import (
     read_metadata,
     runtimes,
 )
-from pegg.inference import export as export_module
+from pegg.inference.export import writer as export_module
 from pegg.models import available_models, build_model
 from pegg.training.module import GraspModule
 

@@ -1,5 +1,5 @@
 """Intrinsics in every format people have, and one IntrinsicsError naming the file and the field
-for anything else (pegg.inference.intrinsics)."""
+for anything else (pegg.inference.files.intrinsics)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from scipy.io import savemat
 
 from pegg.camera import PinholeCamera
 from pegg.inference.errors import IntrinsicsError
-from pegg.inference.frames import image_camera, read_intrinsics
-from pegg.inference.intrinsics import FORMATS, intrinsics_from_message
+from pegg.inference.files.frames import image_camera, read_intrinsics
+from pegg.inference.files.intrinsics import FORMATS, intrinsics_from_message
 
 FX, FY, CX, CY, W, H = 615.25, 612.5, 321.75, 238.5, 640, 480
 CAMERA = PinholeCamera(W, H, FX, FY, CX, CY)

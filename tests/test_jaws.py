@@ -1,5 +1,5 @@
-"""Specification of the jaw clearance check (``pegg.inference.jaws``) on hand-built depth frames:
-a top-down camera 0.5 m over a table (fx 200 px: 2.5 mm per pixel on the table) and boxes of
+"""Specification of the jaw clearance check (``pegg.inference.metric.jaws``) on hand-built depth
+frames: a top-down camera 0.5 m over a table (fx 200 px: 2.5 mm per pixel on the table) and boxes of
 known size, so every checked opening can be worked out by hand."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import pytest
 from pegg.camera import PinholeCamera
 from pegg.geometry import Grasps
 from pegg.inference.errors import InputError
-from pegg.inference.jaws import JawCheck, check_jaws
-from pegg.inference.plane import Plane
+from pegg.inference.metric.jaws import JawCheck, check_jaws
+from pegg.inference.metric.plane import Plane
 from pegg.plausibility import plausible_grasps
 
 H, W = 120, 160

@@ -15,7 +15,7 @@ from datasets_fixtures import make_jacquard
 from test_export import write_checkpoint
 from training_fixtures import REPO, compose_cfg, ggcnn_schedule
 
-from pegg.inference.files import STAGING_OWNER
+from pegg.inference.files.staging import STAGING_OWNER
 from pegg.training.run import train
 
 PREDICT = "import sys; from pegg.cli.predict import main; sys.exit(main(sys.argv[1:]))"

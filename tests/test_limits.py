@@ -13,7 +13,7 @@ from pegg.camera import PinholeCamera
 from pegg.cli.predict import main
 from pegg.inference import GraspPredictor
 from pegg.inference.errors import InputError
-from pegg.inference.limits import (
+from pegg.inference.files.limits import (
     MAX_FRAME_PIXELS,
     check_canvas,
     check_frame_pixels,

@@ -18,12 +18,12 @@ from pegg.inference.errors import (
     PlaneDistanceError,
     RegionError,
 )
-from pegg.inference.frames import read_frame
-from pegg.inference.images import ImagePair, read_depth_metres
-from pegg.inference.metric import predict_metric
-from pegg.inference.plane import fit_plane
+from pegg.inference.files.frames import read_frame
+from pegg.inference.files.images import ImagePair, read_depth_metres
+from pegg.inference.metric.grasps import predict_metric
+from pegg.inference.metric.plane import fit_plane
+from pegg.inference.metric.tiling import Tiling, resample
 from pegg.inference.predictor import ScaleWarning
-from pegg.inference.tiling import Tiling, resample
 from pegg.models import GraspMaps, build_model
 from pegg.scale import TrainingScale
 
@@ -142,7 +142,7 @@ def test_roi_and_mask_limit_the_grasp_centres():
 def test_height_input_is_the_distance_along_the_planes_normal():
     normal = np.array([0.0, math.sin(0.3), math.cos(0.3)])
     depth = tilted_plane_depth(CAMERA, normal, 0.5)
-    from pegg.inference.metric import _network_depth
+    from pegg.inference.metric.grasps import _network_depth
 
     plane = fit_plane(depth, CAMERA)
     flat = _network_depth(depth, CAMERA, plane, "height")
@@ -222,7 +222,7 @@ def test_bad_inputs_are_one_clear_error_each(predictor, change, error, message):
 
 
 def test_suppression_keeps_the_best_and_whatever_only_a_dropped_grasp_was_near():
-    from pegg.inference.tiling import suppress
+    from pegg.inference.metric.tiling import suppress
 
     centres = np.array([[0.06, 0, 0.5], [0.0, 0, 0.5], [0.03, 0, 0.5], [0.2, 0, 0.5]])
     quality = np.array([0.7, 0.9, 0.8, 0.1])

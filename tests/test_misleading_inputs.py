@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from pegg.inference.errors import InputError
-from pegg.inference.files import staged_folder
-from pegg.inference.images import read_depth_metres
-from pegg.inference.tiling import check_region
+from pegg.inference.files.images import read_depth_metres
+from pegg.inference.files.staging import staged_folder
+from pegg.inference.metric.tiling import check_region
 
 
 @pytest.fixture
@@ -67,7 +67,7 @@ def test_transfer_refuses_an_out_that_is_a_file_before_generating_any_scene(
 def test_an_absurdly_long_focal_length_names_the_intrinsics_not_the_depth_scale(tmp_path):
     import json
 
-    from pegg.inference.frames import read_intrinsics
+    from pegg.inference.files.frames import read_intrinsics
 
     path = tmp_path / "k.json"
     path.write_text(json.dumps({"fx": 1e300, "fy": 1e300, "cx": 79.5, "cy": 59.5}))

@@ -144,7 +144,7 @@ def test_predict_after_a_scale_warning_on_a_full_disk_is_one_line(tmp_path):
 
 
 def test_an_out_linking_to_another_filesystem_is_filled_without_crossing_it(tmp_path):
-    from pegg.inference.files import staged_folder
+    from pegg.inference.files.staging import staged_folder
 
     with small_filesystem(tmp_path / "other", 256) as other:
         (other / "models").mkdir()
@@ -159,7 +159,7 @@ def test_an_out_linking_to_another_filesystem_is_filled_without_crossing_it(tmp_
 @pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
 def test_an_out_where_no_folder_can_be_made_is_one_input_error():
     from pegg.inference.errors import InputError
-    from pegg.inference.files import staged_folder
+    from pegg.inference.files.staging import staged_folder
 
     with pytest.raises(
         InputError, match=r"^--out /proc/pegg-out: cannot be written .*; choose another folder"

@@ -8,8 +8,8 @@ from torch import nn
 
 from pegg.camera import PinholeCamera
 from pegg.data.normalise import make_input
-from pegg.inference.metric import predict_metric
-from pegg.inference.tiling import MAX_PASS_PIXELS, Tiling, run_passes
+from pegg.inference.metric.grasps import predict_metric
+from pegg.inference.metric.tiling import MAX_PASS_PIXELS, Tiling, run_passes
 from pegg.models import GraspMaps
 from pegg.scale import TrainingScale
 

@@ -1,5 +1,5 @@
 """Folder pairing that knows masks, metadata and the layouts cameras and datasets write
-(pegg.inference.images.find_pairs)."""
+(pegg.inference.files.images.find_pairs)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pegg.inference.errors import InputError
-from pegg.inference.images import find_pairs, is_mask_name
+from pegg.inference.files.images import find_pairs, is_mask_name
 
 
 def touch_images(folder: Path, *names: str) -> Path:

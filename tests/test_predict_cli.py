@@ -12,7 +12,7 @@ from test_export import write_checkpoint
 
 from pegg.cli.predict import main
 from pegg.inference import GraspPredictor
-from pegg.inference.images import fill_depth_holes
+from pegg.inference.files.images import fill_depth_holes
 
 pytestmark = pytest.mark.runtimes  # OpenVINO / ONNX Runtime: a pytest process of their own
 

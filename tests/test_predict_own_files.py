@@ -311,7 +311,7 @@ def test_a_read_only_out_is_one_line_for_predict_and_export(
 
 
 def test_the_census_counts_each_filter_on_a_hand_made_quality_map():
-    from pegg.inference.shortfall import border_share, peak_census, shortfall_line
+    from pegg.inference.metric.shortfall import border_share, peak_census, shortfall_line
 
     q = np.zeros((1, 128, 128), np.float32)
     q[0, 64, 64] = 0.9  # kept

@@ -1,5 +1,6 @@
-"""Specification of ``pegg-predict``'s library (:mod:`pegg.inference.frames`,
-:mod:`~pegg.inference.grasp_records`, :mod:`~pegg.inference.predictions`), without the command."""
+"""Specification of ``pegg-predict``'s library (:mod:`pegg.inference.files.frames`,
+:mod:`~pegg.inference.files.records`, :mod:`~pegg.inference.files.predictions`), without the
+command."""
 
 from __future__ import annotations
 
@@ -11,15 +12,15 @@ import pytest
 
 from pegg.geometry import Grasps
 from pegg.inference import InputError
-from pegg.inference.frames import image_camera, read_intrinsics
-from pegg.inference.grasp_records import (
+from pegg.inference.files.frames import image_camera, read_intrinsics
+from pegg.inference.files.predictions import PredictionRequest
+from pegg.inference.files.records import (
     MaxOpening,
     grasp_rows,
     keep_fitting,
     parse_max_opening,
     rows_grasps,
 )
-from pegg.inference.predictions import PredictionRequest
 
 
 def _grasps(openings: list[float]) -> Grasps:

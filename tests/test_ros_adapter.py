@@ -12,7 +12,7 @@ from test_sources import CAMERA, T0, H, W, scene
 
 from pegg.inference import GraspPredictor
 from pegg.inference.errors import InputError
-from pegg.inference.grasp_records import MaxOpening, keep_fitting
+from pegg.inference.files.records import MaxOpening, keep_fitting
 from pegg.outputs import grasp_poses
 from pegg.ros.adapter import GraspAdapter
 from pegg.sources.messages import colour_rgb, image_fields

@@ -8,9 +8,9 @@ import pytest
 import torch
 
 from pegg.inference import GraspPredictor, InputError, export_model, read_metadata, runtimes
-from pegg.inference.folding import deploy_copy
+from pegg.inference.export.folding import deploy_copy
+from pegg.inference.export.quantise import synthetic_frames
 from pegg.inference.predictor import ScaleWarning
-from pegg.inference.quantise import synthetic_frames
 from pegg.models import build_model
 
 pytestmark = pytest.mark.runtimes  # OpenVINO / ONNX Runtime: a pytest process of their own

@@ -19,7 +19,7 @@ from pegg.camera import PinholeCamera
 from pegg.cli.predict import main
 from pegg.inference import GraspPredictor
 from pegg.inference.errors import InputError, IntrinsicsError
-from pegg.inference.grasp_records import keep_fitting
+from pegg.inference.files.records import keep_fitting
 from pegg.outputs import grasp_poses
 from pegg.sources.bag import BagSource
 from pegg.sources.folder import FolderSource
@@ -382,7 +382,7 @@ def test_pegg_predict_refuses_two_sources_and_a_stream_without_camera_for_poses(
 
 
 def test_ctrl_c_ends_a_stream_as_its_last_frame_does(model, tmp_path):
-    from pegg.inference.predictions import PredictionRequest
+    from pegg.inference.files.predictions import PredictionRequest
     from pegg.sources.frame import CameraFrame
     from pegg.streaming import predict_stream
 

@@ -28,7 +28,7 @@ from pegg.data.prepared import (
 )
 from pegg.errors import DataError
 from pegg.inference.errors import InputError
-from pegg.inference.images import read_depth_metres
+from pegg.inference.files.images import read_depth_metres
 from pegg.models.released import ReleasedWeightsError, read_torch_tensors
 from pegg.training.config_checks import check_eval_values, check_train_values
 

@@ -2,7 +2,7 @@
 
 A :class:`NetworkCard` travels inside every checkpoint (the ``pegg_card`` entry, written by
 :meth:`pegg.training.module.GraspModule.on_save_checkpoint`, by ``pegg-import`` and in the shipped
-networks) and inside every export's metadata (:mod:`pegg.inference.export`), so a file copied
+networks) and inside every export's metadata (:mod:`pegg.inference.export.writer`), so a file copied
 anywhere runs as it was trained. The predictor, evaluation, the simulator, the transfer benchmark
 and export read the card and nothing else.
 

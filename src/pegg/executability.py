@@ -2,8 +2,8 @@
 
 A candidate (frame pixels: centre, angle, opening) is checked against the frame's z-depth
 (metres), its intrinsics (:class:`pegg.camera.PinholeCamera`) and the working plane (the table,
-:class:`pegg.inference.plane.Plane`, fitted or known). Heights are metres above the plane. The
-gripper comes down along the plane's normal; its footprints are laid out in the image at the
+:class:`pegg.inference.metric.plane.Plane`, fitted or known). Heights are metres above the plane.
+The gripper comes down along the plane's normal; its footprints are laid out in the image at the
 scale of the grasp centre (``fx / z`` pixels per metre, ``z`` the median z-depth of the centre's
 5 x 5 window): exact for a camera looking straight down, an approximation under tilt. The grasp
 axis at ``theta`` is ``(drow, dcol) = (-sin theta, cos theta)`` (``docs/protocol.md`` section 1),
@@ -69,7 +69,7 @@ from pegg.geometry import Grasps
 from pegg.gripper import Gripper
 
 if TYPE_CHECKING:  # pegg.inference imports this module (a stage before it)
-    from pegg.inference.plane import Plane
+    from pegg.inference.metric.plane import Plane
 
 __all__ = [
     "RANKING_WEIGHT",
@@ -232,7 +232,7 @@ def check_grasps(
     checks: Checks | None = None,
 ) -> Executability:
     """Apply the executability rules (module docstring) to ``grasps`` (frame pixels, numpy;
-    the openings where the fingers come down, e.g. :func:`pegg.inference.jaws.check_jaws`'s)
+    the openings where the fingers come down, e.g. :func:`pegg.inference.metric.jaws.check_jaws`'s)
     of a frame with z-depth ``depth`` (metres; holes zero or NaN), intrinsics ``camera`` and
     working ``plane``."""
     checks = Checks() if checks is None else checks

@@ -2,7 +2,7 @@
 
 The labeller sizes grasp labels by it (:mod:`pegg.labeller`), the plausibility score judges
 predicted openings against it (:mod:`pegg.plausibility`), the jaw check of the metric path
-measures its fingers against the depth (:mod:`pegg.inference.jaws`), and the simulator builds
+measures its fingers against the depth (:mod:`pegg.inference.metric.jaws`), and the simulator builds
 its fingers from it (:mod:`pegg.sim.robot`). A network's card records the gripper its training
 labels were made for (:mod:`pegg.card`).
 

@@ -1,7 +1,7 @@
 """Grasps as other tools read them: 6-DoF poses in the camera frame, graspnetAPI's
 ``GraspGroup`` array and ROS ``geometry_msgs/PoseStamped``-shaped dicts.
 
-A grasp record (:mod:`pegg.inference.grasp_records`: centre ``row, col``, angle, opening and
+A grasp record (:mod:`pegg.inference.files.records`: centre ``row, col``, angle, opening and
 the camera-frame centre ``x_m, y_m, z_m`` from the depth at the centre) becomes the pose
 ``T_camera_grasp`` of the grasp frame of :mod:`pegg.control.transforms`: origin at the
 surface point seen at the centre, ``z`` the approach direction (into the scene: the camera's

@@ -126,7 +126,7 @@ def _antipodal(
     checks: Checks,
 ) -> np.ndarray:
     """Whether grasps ``(K,)`` of one frame have antipodal contacts (rule 5)."""
-    from pegg.inference.plane import fit_plane  # pegg.inference imports this module
+    from pegg.inference.metric.plane import fit_plane  # pegg.inference imports this module
 
     table = np.asarray(mask) == 0
     plane = fit_plane(depth, camera, mask=table if table.sum() >= 3 else None)

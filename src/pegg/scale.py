@@ -3,7 +3,7 @@
 A grasp network learns objects at one size in pixels. :class:`TrainingScale` records the
 metres that one pixel of the network's input covered on the table (the grasp plane) in its
 training data, nominal and range, so that inference can resample any camera's frame to it
-(:mod:`pegg.inference.tiling`). It is derived from the training data:
+(:mod:`pegg.inference.metric.tiling`). It is derived from the training data:
 
 - **synthetic sets** (:func:`synthetic_scale`): from their ``camera.json`` (``fx`` pixels, the
   camera's height above the table) and the generation's camera heights and tilt (styled sets,

@@ -1,9 +1,9 @@
 """Grasps on a stream of frames (a bag, a live camera, files), written as each frame arrives.
 
-:func:`predict_stream` runs the predictor of a :class:`~pegg.inference.predictions.
+:func:`predict_stream` runs the predictor of a :class:`~pegg.inference.files.predictions.
 PredictionRequest` on every :class:`~pegg.sources.frame.CameraFrame` of a source and writes
 into the output folder, frame by frame: ``NAME.json`` and ``NAME.png`` (as ``pegg-predict``
-writes them for files: :func:`~pegg.inference.predictions.write_frame`; the picture is
+writes them for files: :func:`~pegg.inference.files.predictions.write_frame`; the picture is
 optional), with ``graspnet``
 ``NAME.npy`` (graspnetAPI's ``GraspGroup`` array, :mod:`pegg.outputs`); at the end (also
 after Ctrl-C or an error) ``grasps.csv`` and, with ``poses``, ``poses.json`` (every grasp's
@@ -28,9 +28,7 @@ import numpy as np
 from tqdm import tqdm
 
 from pegg.inference.errors import InputError
-from pegg.inference.grasp_records import GRASPS_CSV_FIELDS
-from pegg.inference.metric import MetricPrediction
-from pegg.inference.predictions import (
+from pegg.inference.files.predictions import (
     FrameSearch,
     PredictionRequest,
     PredictionSummary,
@@ -38,6 +36,8 @@ from pegg.inference.predictions import (
     request_predictor,
     write_frame,
 )
+from pegg.inference.files.records import GRASPS_CSV_FIELDS
+from pegg.inference.metric.grasps import MetricPrediction
 from pegg.inference.predictor import GraspPredictor
 from pegg.outputs import APPROACHES, grasp_poses, graspnet_array, pose_messages, save_graspnet
 from pegg.sources.frame import CameraFrame

@@ -6,8 +6,8 @@ reports. The ``python -m`` forms outside this package are two-line shims calling
 - ``pegg-prepare``, ``python -m pegg.cli.prepare``: :mod:`pegg.cli.prepare`
   (:mod:`pegg.data.prepared`);
 - ``pegg-import``: :mod:`pegg.cli.import_weights` (:mod:`pegg.training.import_weights`);
-- ``pegg-export``: :mod:`pegg.cli.export` (:mod:`pegg.inference.export`);
-- ``pegg-predict``: :mod:`pegg.cli.predict` (:mod:`pegg.inference.predictions`);
+- ``pegg-export``: :mod:`pegg.cli.export` (:mod:`pegg.inference.export.writer`);
+- ``pegg-predict``: :mod:`pegg.cli.predict` (:mod:`pegg.inference.files.predictions`);
 - ``pegg-calibrate``: :mod:`pegg.cli.calibrate` (:mod:`pegg.handeye`);
 - ``pegg-synth``, ``python -m pegg.data.synthetic``: :mod:`pegg.cli.synth`
   (:mod:`pegg.data.synthetic`);

@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     import cv2
 
     from pegg.handeye import IMAGE_SUFFIXES, CharucoBoard, calibrate_from_files, write_hand_eye
-    from pegg.inference.frames import image_camera, read_intrinsics
+    from pegg.inference.files.frames import image_camera, read_intrinsics
 
     if args.out.exists() and not args.force:
         raise InputError(f"--out {args.out}: exists; give --force to replace it")

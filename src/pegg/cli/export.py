@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     """Bad input (a checkpoint that does not load, a size the model cannot take, files in the
     way, a backend not installed) ends with one line, ``pegg: <kind>: ...``, and status 2."""
     args = build_parser().parse_args(argv)
-    from pegg.inference.export import export_model
+    from pegg.inference.export.writer import export_model
 
     result = export_model(
         args.checkpoint,

@@ -9,9 +9,9 @@ Examples::
 Each ``INPUT`` is a colour image, a depth file or a folder of them; pairs are matched by name
 (``NAME.png`` with ``NAME_depth.png``, ``rgb_N.png`` with ``depth_N.png``, ``color.png`` with
 ``depth.png``, ``color/`` and ``depth/`` sub-folders; masks and metadata beside them are not
-taken for images; see :mod:`pegg.inference.images` for the units), or given with one
+taken for images; see :mod:`pegg.inference.files.images` for the units), or given with one
 ``--depth FILE`` per colour image. With ``--intrinsics`` (any format of
-:mod:`pegg.inference.intrinsics`: ``fx fy cx cy`` JSON, a 3x3 ``K``, RealSense's, a ROS
+:mod:`pegg.inference.files.intrinsics`: ``fx fy cx cy`` JSON, a 3x3 ``K``, RealSense's, a ROS
 ``camera_info.yaml``, Open3D's, GraspNet's ``meta.mat``) the frame is resampled to the
 network's training scale and searched in tiles (``--roi x,y,w,h``, ``--workspace-mask FILE``
 limit the search), and grasps get their camera-frame position and opening in metres; without,
@@ -19,7 +19,7 @@ the largest centred square is used and a warning says what is lost. Writes into 
 ``NAME.json`` (the grasps, best first, and how they were found), ``NAME.png`` (the grasps
 with their ranks, the tiles and region, a legend) per frame and ``grasps.csv`` (every grasp of
 every frame), all at once after every input was checked
-(:func:`pegg.inference.predictions.predict_files`).
+(:func:`pegg.inference.files.predictions.predict_files`).
 
 Camera sources are streamed instead, each frame written as it is done
 (:func:`pegg.streaming.predict_stream`): ``--bag FILE`` (a ROS 1 or ROS 2 bag; ``--colour-topic``,
@@ -48,12 +48,12 @@ from pegg.inference.options import BACKENDS, DEPTH_INPUTS, PRECISION_CHOICES
 from pegg.peaks import MIN_DISTANCE_PX, THRESHOLD, TOP_K
 
 if TYPE_CHECKING:
-    from pegg.inference.grasp_records import MaxOpening
+    from pegg.inference.files.records import MaxOpening
 
 
 def max_opening(text: str) -> MaxOpening:
-    """``--max-opening``: :func:`~pegg.inference.grasp_records.parse_max_opening` for argparse."""
-    from pegg.inference.grasp_records import parse_max_opening
+    """``--max-opening``: :func:`~pegg.inference.files.records.parse_max_opening` for argparse."""
+    from pegg.inference.files.records import parse_max_opening
 
     try:
         return parse_max_opening(text)
@@ -250,8 +250,8 @@ def _size(text: str) -> tuple[int, int]:
 def _stream(settings: dict, progress: bool) -> int:
     """``pegg-predict`` on a bag, a RealSense or files with extra formats (module docstring)."""
     from pegg.inference.errors import InputError
-    from pegg.inference.frames import read_intrinsics
-    from pegg.inference.predictions import PredictionRequest, request_predictor
+    from pegg.inference.files.frames import read_intrinsics
+    from pegg.inference.files.predictions import PredictionRequest, request_predictor
     from pegg.streaming import predict_stream
 
     source_keys = ("bag", "colour_topic", "depth_topic", "info_topic", "sync_tolerance")
@@ -290,7 +290,7 @@ def _stream(settings: dict, progress: bool) -> int:
 
         if not request.inputs:
             raise InputError("no INPUT: give colour/depth files or folders, --bag or --realsense")
-        from pegg.inference.predictions import found_beside
+        from pegg.inference.files.predictions import found_beside
 
         source = FolderSource(
             request.inputs, predictor.modality, request.depth_scale, intrinsics, request.depth
@@ -343,8 +343,8 @@ def main(argv: list[str] | None = None) -> int:
         return show_card(argv)
     settings = vars(build_parser().parse_args(argv))
     from pegg.inference.errors import InputError
-    from pegg.inference.limits import set_max_megapixels
-    from pegg.inference.predictions import PredictionRequest, predict_files
+    from pegg.inference.files.limits import set_max_megapixels
+    from pegg.inference.files.predictions import PredictionRequest, predict_files
 
     quiet = settings.pop("quiet")
     settings.pop("show_card")

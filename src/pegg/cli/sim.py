@@ -40,7 +40,7 @@ from pegg.devices import device_problem
 from pegg.errors import ConfigError, one_line_errors
 from pegg.inference import BACKENDS, PRECISIONS, GraspPredictor
 from pegg.inference.cards import DEPTH_CHOICES, read_network_card
-from pegg.inference.export import is_exported
+from pegg.inference.export.writer import is_exported
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.sim.config import MIN_CAMERA_SIZE, SimConfig
 from pegg.sim.graspers import (

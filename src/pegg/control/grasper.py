@@ -7,13 +7,14 @@ One :meth:`ClosedLoopGrasper.step` runs one of two pipelines (``pipeline=``):
 1. ``input``: the table plane in the camera frame comes from the camera's pose
    (:func:`~pegg.control.transforms.table_plane`; fitted to the depth only when ``table_z`` is
    ``None``); the frame is resampled to the network's training metres per pixel at that plane
-   and cut into tiles (:func:`pegg.inference.metric.predict_metric`), so the scale the network
-   sees stays its training scale at every cycle while the camera descends;
+   and cut into tiles (:func:`pegg.inference.metric.grasps.predict_metric`), so the scale the
+   network sees stays its training scale at every cycle while the camera descends;
 2. ``network``: the tiles through the :class:`~pegg.inference.GraspPredictor` (or a simulated
    network's ``metric`` method, e.g. :class:`pegg.sim.oracle.OraclePredictor`);
 3. ``postprocess``: the tiles' grasps merged in metres, each candidate passing the candidate
-   checks of the metric path (the jaw clearance check, :func:`pegg.inference.jaws.check_jaws`,
-   and whatever else :func:`~pegg.inference.metric.predict_metric` checks: this is the one
+   checks of the metric path (the jaw clearance check,
+   :func:`pegg.inference.metric.jaws.check_jaws`,
+   and whatever else :func:`~pegg.inference.metric.grasps.predict_metric` checks: this is the one
    call point, so a check added there applies to the loop too); ``track``:
    :class:`~pegg.control.tracking.MetricTracker` keeps, of the ``k`` best, the one nearest in
    metres (world frame) to the current target, within its gate (a farther one is taken only
@@ -82,9 +83,9 @@ from pegg.data.normalise import check_modality
 from pegg.encoding import postprocess, postprocess_region
 from pegg.geometry import Grasps
 from pegg.inference import GraspPredictor, InputCrop, prepare_input
-from pegg.inference.jaws import JawCheck
-from pegg.inference.metric import MetricPrediction
-from pegg.inference.plane import Plane
+from pegg.inference.metric.grasps import MetricPrediction
+from pegg.inference.metric.jaws import JawCheck
+from pegg.inference.metric.plane import Plane
 
 __all__ = [
     "PIPELINES",
@@ -132,7 +133,7 @@ MetricNetwork = Callable[
 ]
 """A simulated network on the metric path: ``metric(observation, intrinsics, plane, k, roi)``
 -> the best ``k`` checked grasps centred in the ``roi`` ``(x, y, w, h)`` (``None``: the frame),
-:func:`pegg.inference.metric.predict_metric`'s result."""
+:func:`pegg.inference.metric.grasps.predict_metric`'s result."""
 
 
 @dataclass
@@ -189,7 +190,7 @@ class ClosedLoopGrasper:
         table_z: world height (metres) of the table plane, the working plane of the metric
             pipeline (from the camera pose each cycle); ``None`` fits it to each frame's depth.
         jaws: the metric pipeline's jaw clearance check (``True``: the default
-            :class:`~pegg.inference.jaws.JawCheck`, or one of other settings, or ``False``).
+            :class:`~pegg.inference.metric.jaws.JawCheck`, or one of other settings, or ``False``).
         checks: the metric pipeline's executability checks (:mod:`pegg.executability`) for a
             network; off by default in the loop, where the closed-loop table was measured
             without them (docs/closed_loop.md).
@@ -439,7 +440,8 @@ class ClosedLoopGrasper:
         roi: tuple[int, int, int, int] | None,
     ) -> MetricPrediction:
         """The metric path on one frame (module docstring): the candidate checks run inside
-        :func:`~pegg.inference.metric.predict_metric`, for networks and simulated ones alike."""
+        :func:`~pegg.inference.metric.grasps.predict_metric`, for networks and simulated ones
+        alike."""
         k = self.tracker.k
         if isinstance(self.predictor, GraspPredictor):
             return self.predictor.predict_metric(

@@ -28,7 +28,7 @@ import numpy.typing as npt
 
 from pegg.camera import PinholeCamera, robust_depth
 from pegg.geometry import Grasps, wrap_angle
-from pegg.inference.plane import Plane
+from pegg.inference.metric.plane import Plane
 
 __all__ = [
     "WorldGrasp",
@@ -297,8 +297,8 @@ def grasp_to_world(
 
 def table_plane(T_world_camera: np.ndarray, table_z: float = 0.0) -> Plane:
     """The horizontal table ``z = table_z`` (world, metres) as the camera-frame
-    :class:`~pegg.inference.plane.Plane` the metric path takes: a world point ``R p + t`` lies
-    on it when ``-R[2] . p = t_z - table_z``, so the normal (away from the camera) is
+    :class:`~pegg.inference.metric.plane.Plane` the metric path takes: a world point ``R p + t``
+    lies on it when ``-R[2] . p = t_z - table_z``, so the normal (away from the camera) is
     ``-R[2]`` and the camera's distance ``t_z - table_z``. A camera below the table or not
     looking down at it is a ``ValueError``."""
     pose = np.asarray(T_world_camera, dtype=np.float64)

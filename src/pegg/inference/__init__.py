@@ -2,8 +2,8 @@
 
 - :class:`GraspPredictor` (:mod:`~pegg.inference.predictor`): RGB-D frames in, grasps out, on
   eager PyTorch, ONNX Runtime or OpenVINO, fp32 or bf16;
-- :func:`export_model` (:mod:`~pegg.inference.export`): BatchNorm-folded ONNX / OpenVINO files
-  with their metadata; :func:`read_metadata` reads it back;
+- :func:`export_model` (:mod:`~pegg.inference.export.writer`): BatchNorm-folded ONNX / OpenVINO
+files with their metadata; :func:`read_metadata` reads it back;
 - :class:`InputCrop`: training's crop and resize policy, both ways.
 """
 
@@ -16,8 +16,8 @@ from pegg.lazy import lazy_exports
 if TYPE_CHECKING:
     from pegg.inference.crop import InputCrop
     from pegg.inference.errors import BackendUnavailable, InputError
-    from pegg.inference.export import EXPORT_FORMATS, export_model, read_metadata
-    from pegg.inference.folding import fold_batchnorm
+    from pegg.inference.export.folding import fold_batchnorm
+    from pegg.inference.export.writer import EXPORT_FORMATS, export_model, read_metadata
     from pegg.inference.network import Network, load_network
     from pegg.inference.predictor import (
         PREDICTION_STAGES,
@@ -39,11 +39,11 @@ _EXPORTS = {
     "InputError": "pegg.inference.errors",
     "Network": "pegg.inference.network",
     "Prediction": "pegg.inference.predictor",
-    "export_model": "pegg.inference.export",
-    "fold_batchnorm": "pegg.inference.folding",
+    "export_model": "pegg.inference.export.writer",
+    "fold_batchnorm": "pegg.inference.export.folding",
     "load_network": "pegg.inference.network",
     "prepare_input": "pegg.inference.predictor",
-    "read_metadata": "pegg.inference.export",
+    "read_metadata": "pegg.inference.export.writer",
 }
 
 __all__ = [

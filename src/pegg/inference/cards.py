@@ -12,7 +12,7 @@ from pathlib import Path
 from pegg.card import NetworkCard
 from pegg.data.jacquard import DEPTH_KINDS
 from pegg.inference.errors import InputError
-from pegg.inference.export import exported_card, find_exported, is_exported, read_metadata
+from pegg.inference.export.writer import exported_card, find_exported, is_exported, read_metadata
 
 __all__ = ["DEPTH_CHOICES", "choose_depth", "read_network_card"]
 

@@ -19,7 +19,7 @@ depth holes (zero, negative, NaN) are treated first by the network's own rule (f
 at zero for networks trained so: :mod:`pegg.data.holes`, :attr:`GraspPredictor.holes`), peaks
 are found with its detection settings and metric-scale prediction uses its training scale. Given
 the frame's ``intrinsics``, :meth:`GraspPredictor.predict` instead works at the network's
-training scale (:mod:`pegg.inference.metric`: plane fit, resampling, batched tiles, grasps in
+training scale (:mod:`pegg.inference.metric.grasps`: plane fit, resampling, batched tiles, grasps in
 metres); without them it warns once (:class:`ScaleWarning`) that the centred crop ignores the scale.
 """
 
@@ -46,20 +46,21 @@ from pegg.executability import Checks
 from pegg.geometry import Grasps
 from pegg.inference.crop import InputCrop
 from pegg.inference.errors import InputError
-from pegg.inference.export import (
+from pegg.inference.export.folding import deploy_copy
+from pegg.inference.export.writer import (
     exported_card,
     find_exported,
     format_of,
     is_exported,
     read_metadata,
 )
-from pegg.inference.folding import deploy_copy
-from pegg.inference.images import apply_depth_holes, check_frame_size
-from pegg.inference.jaws import JawCheck
-from pegg.inference.limits import check_frame_pixels
-from pegg.inference.metric import MetricPrediction, predict_metric
+from pegg.inference.files.images import apply_depth_holes, check_frame_size
+from pegg.inference.files.limits import check_frame_pixels
+from pegg.inference.metric.grasps import MetricPrediction, predict_metric
+from pegg.inference.metric.jaws import JawCheck
+from pegg.inference.metric.plane import Plane
+from pegg.inference.metric.tiling import MAX_PASS_PIXELS
 from pegg.inference.network import Network, load_network
-from pegg.inference.plane import Plane
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -70,7 +71,6 @@ from pegg.inference.runtimes import (
     onnx_model,
     openvino_model,
 )
-from pegg.inference.tiling import MAX_PASS_PIXELS
 from pegg.models import GraspMaps, get_model_class
 from pegg.sanity import warn_frame
 from pegg.scale import TrainingScale
@@ -211,7 +211,7 @@ class GraspPredictor:
         holes: the depth hole rule (``fill`` or ``keep``, :mod:`pegg.data.holes`), overriding
             the card's (:attr:`holes`).
         pass_pixels: the most input pixels of one run of the network in the metric path
-            (:data:`pegg.inference.tiling.MAX_PASS_PIXELS`; a larger canvas is tiled).
+            (:data:`pegg.inference.metric.tiling.MAX_PASS_PIXELS`; a larger canvas is tiled).
     """
 
     def __init__(
@@ -448,8 +448,8 @@ class GraspPredictor:
         plane: Plane | None = None,
     ) -> MetricPrediction:
         """The best ``k`` grasps of a frame at the network's training scale, in frame pixels
-        and metres (:func:`pegg.inference.metric.predict_metric`); ``jaws``: ``True`` for the
-        default jaw clearance check (:class:`pegg.inference.jaws.JawCheck`), a
+        and metres (:func:`pegg.inference.metric.grasps.predict_metric`); ``jaws``: ``True`` for the
+        default jaw clearance check (:class:`pegg.inference.metric.jaws.JawCheck`), a
         :class:`JawCheck` of other settings, or ``False`` for the network's openings alone;
         ``checks``: ``True`` for the default executability checks
         (:class:`pegg.executability.Checks`: finger footprints, palm, antipodal contacts,

@@ -7,7 +7,7 @@ to the raw maps ``GraspMaps`` ``(B, 1, H, W)`` as float32 CPU tensors, whatever 
 - ``onnxruntime``: an ONNX graph (fp32; ONNX Runtime has no bf16 convolutions on CPU);
 - ``openvino``: an OpenVINO model compiled for the CPU with the inference precision hint
   ``f32`` or ``bf16`` (AMX / AVX512-BF16 where the CPU has them), or an INT8 model quantised
-  by NNCF (``pegg-export --precision int8``: :mod:`pegg.inference.quantise`).
+  by NNCF (``pegg-export --precision int8``: :mod:`pegg.inference.export.quantise`).
 
 The networks are fully convolutional: the graphs converted here have a free batch, height and
 width (sides multiples of the model's ``input_multiple``), so one frame of any size runs in one

@@ -18,12 +18,12 @@ import numpy as np
 
 from pegg.detection import THRESHOLD, TOP_K
 from pegg.inference.errors import InputError
-from pegg.inference.frames import image_camera
-from pegg.inference.grasp_records import MaxOpening, keep_fitting
-from pegg.inference.intrinsics import Intrinsics, intrinsics_from_message
-from pegg.inference.jaws import JawCheck
-from pegg.inference.pictures import prediction_picture
-from pegg.inference.predictions import DETECT_MANY
+from pegg.inference.files.frames import image_camera
+from pegg.inference.files.intrinsics import Intrinsics, intrinsics_from_message
+from pegg.inference.files.pictures import prediction_picture
+from pegg.inference.files.predictions import DETECT_MANY
+from pegg.inference.files.records import MaxOpening, keep_fitting
+from pegg.inference.metric.jaws import JawCheck
 from pegg.inference.predictor import GraspPredictor
 from pegg.outputs import APPROACHES, grasp_poses, pose_messages
 from pegg.sources.messages import colour_rgb, depth_metres, stamp_ns
@@ -33,7 +33,7 @@ __all__ = ["AdapterResult", "GraspAdapter"]
 
 @dataclass
 class AdapterResult:
-    """One frame's grasps, best first: ``records`` (:mod:`pegg.inference.grasp_records`),
+    """One frame's grasps, best first: ``records`` (:mod:`pegg.inference.files.records`),
     ``poses`` ``(N, 4, 4)`` ``T_camera_grasp`` (:mod:`pegg.outputs`), ``messages`` (the same as
     ``PoseStamped``-shaped dicts), ``picture`` ``(H', W', 3)`` uint8 RGB (the grasps drawn on
     the colour image, with a legend), ``frame_id`` and ``stamp_ns`` (the colour image's)."""
@@ -50,7 +50,7 @@ class GraspAdapter:
     """Grasp poses of ROS image messages with ``predictor`` (module docstring).
 
     ``top_k`` grasps within ``max_opening``; ``jaw_check``: the depth's clearance check
-    (:mod:`pegg.inference.jaws`); ``checks``: the executability checks
+    (:mod:`pegg.inference.metric.jaws`); ``checks``: the executability checks
     (:mod:`pegg.executability`); ``approach``: ``camera`` (the optical axis) or ``normal`` (the
     fitted table's); ``depth_scale``: metres per unit of integer depth (default ROS's
     millimetre); ``frame_id``: the poses' frame (default the colour image's ``frame_id``).

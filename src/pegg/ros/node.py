@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     options, ros_args = build_parser().parse_known_args(argv)
     # after parsing, so that --help and a bad flag load neither torch nor ROS
     from pegg.inference.errors import BackendUnavailable, InputError
-    from pegg.inference.grasp_records import parse_max_opening
+    from pegg.inference.files.records import parse_max_opening
     from pegg.ros.adapter import AdapterResult, GraspAdapter
     from pegg.sources.messages import image_fields
 

@@ -3,8 +3,8 @@
 A :data:`pegg.control.grasper.Predictor` for :class:`pegg.control.ClosedLoopGrasper`, so the
 closed loop runs in simulation without a trained network; it needs the simulator's segmentation.
 On the metric pipeline (:meth:`OraclePredictor.metric`) it is the network inside
-:func:`pegg.inference.metric.predict_metric`: each tile's maps are the labels of that tile of the
-resampled scene, and the rest (merging, the candidate checks) is the networks' path.
+:func:`pegg.inference.metric.grasps.predict_metric`: each tile's maps are the labels of that tile
+of the resampled scene, and the rest (merging, the candidate checks) is the networks' path.
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ from pegg.control.grasper import InputCrop, Observation
 from pegg.encoding import OPENING_SCALE, draw_grasp_maps
 from pegg.geometry import Grasps
 from pegg.gripper import Gripper
-from pegg.inference.jaws import JawCheck
-from pegg.inference.metric import MetricPrediction, predict_metric
-from pegg.inference.plane import Plane
-from pegg.inference.tiling import Tiling
+from pegg.inference.metric.grasps import MetricPrediction, predict_metric
+from pegg.inference.metric.jaws import JawCheck
+from pegg.inference.metric.plane import Plane
+from pegg.inference.metric.tiling import Tiling
 from pegg.labeller import Sampling, sample_grasps
 from pegg.models import GraspMaps
 from pegg.scale import TrainingScale
@@ -139,7 +139,7 @@ class OraclePredictor:
     ) -> MetricPrediction:
         """The best ``k`` grasps of the frame (centred in ``roi`` ``(x, y, w, h)``, default the
         whole frame) on the metric path
-        (:func:`pegg.inference.metric.predict_metric` at :attr:`scale` in tiles of
+        (:func:`pegg.inference.metric.grasps.predict_metric` at :attr:`scale` in tiles of
         :attr:`input_size`, the default jaw check, on the sensor's depth), the tiles' maps
         being :meth:`tile_maps`."""
         planned: list[Tiling] = []

@@ -6,7 +6,7 @@ uint8 RGB, depth ``(H, W)`` float32 metres with holes kept, the frame's
 :class:`~pegg.camera.PinholeCamera`, a timestamp and a frame id):
 
 - :class:`~pegg.sources.folder.FolderSource`: files and folders, paired as ``pegg-predict``
-  pairs them (:mod:`pegg.inference.images`);
+  pairs them (:mod:`pegg.inference.files.images`);
 - :class:`~pegg.sources.bag.BagSource`: a ROS 1 ``.bag`` or ROS 2 bag folder (``rosbags``,
   the ``ros`` extra): colour and depth ``sensor_msgs/Image`` or ``CompressedImage`` topics
   matched by nearest timestamp, intrinsics from a ``CameraInfo`` topic;

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from pegg.inference.errors import BackendUnavailable, InputError
-from pegg.inference.frames import image_camera
-from pegg.inference.intrinsics import Intrinsics, intrinsics_from_message
+from pegg.inference.files.frames import image_camera
+from pegg.inference.files.intrinsics import Intrinsics, intrinsics_from_message
 from pegg.sources.frame import CameraFrame
 from pegg.sources.messages import colour_rgb, depth_metres, stamp_ns
 

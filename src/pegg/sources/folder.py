@@ -1,14 +1,14 @@
 """Frames from files and folders, paired as ``pegg-predict`` pairs them
-(:func:`pegg.inference.images.find_pairs`)."""
+(:func:`pegg.inference.files.images.find_pairs`)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from pegg.inference.frames import Intrinsics, read_frame, read_intrinsics
-from pegg.inference.images import ImagePair, explicit_pair, find_pairs
-from pegg.inference.predictions import read_workspace_mask
+from pegg.inference.files.frames import Intrinsics, read_frame, read_intrinsics
+from pegg.inference.files.images import ImagePair, explicit_pair, find_pairs
+from pegg.inference.files.predictions import read_workspace_mask
 from pegg.sources.frame import CameraFrame
 
 __all__ = ["FolderSource"]

@@ -9,8 +9,8 @@ from typing import Protocol
 import numpy as np
 
 from pegg.camera import PinholeCamera
-from pegg.inference.frames import Frame
-from pegg.inference.images import ImagePair
+from pegg.inference.files.frames import Frame
+from pegg.inference.files.images import ImagePair
 
 __all__ = ["CameraFrame", "FrameSource"]
 
@@ -38,7 +38,8 @@ class CameraFrame:
     pair: ImagePair | None = None
 
     def as_frame(self) -> Frame:
-        """The same frame as :class:`pegg.inference.frames.Frame` (what the file writers take)."""
+        """The same frame as :class:`pegg.inference.files.frames.Frame` (what the file writers
+        take)."""
         pair = self.pair or ImagePair(self.name, None, None)
         return Frame(pair, self.rgb, self.depth, self.camera)
 

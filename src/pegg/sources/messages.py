@@ -2,7 +2,7 @@
 ``bgr8``, ``rgba8``, ``bgra8``, ``mono8``, ``16UC1`` / ``mono16`` depth in millimetres,
 ``32FC1`` depth in metres), ``sensor_msgs/CompressedImage`` (PNG or JPEG colour;
 ``compressedDepth`` PNG depth as ``compressed_depth_image_transport`` writes it) and
-``CameraInfo`` (:func:`pegg.inference.intrinsics.intrinsics_from_message`).
+``CameraInfo`` (:func:`pegg.inference.files.intrinsics.intrinsics_from_message`).
 
 Messages are read by their fields alone, so ``rosbags``' message classes and ``rclpy``'s
 serve alike. Depth conventions are ROS's (REP 118): integer depth in millimetres, float depth
@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from pegg.inference.errors import InputError
-from pegg.inference.limits import check_frame_pixels
+from pegg.inference.files.limits import check_frame_pixels
 
 __all__ = [
     "COLOUR_ENCODINGS",

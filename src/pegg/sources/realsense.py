@@ -17,8 +17,8 @@ import cv2
 import numpy as np
 
 from pegg.inference.errors import BackendUnavailable, InputError
-from pegg.inference.frames import image_camera
-from pegg.inference.intrinsics import FORMATS, Intrinsics, intrinsics_from_values
+from pegg.inference.files.frames import image_camera
+from pegg.inference.files.intrinsics import FORMATS, Intrinsics, intrinsics_from_values
 from pegg.sources.frame import CameraFrame
 
 __all__ = ["RealSenseSource", "open_realsense"]

@@ -27,8 +27,8 @@ from pegg.data.scenes import SceneFrame
 from pegg.detection import TOP_K
 from pegg.geometry import Grasps
 from pegg.inference import GraspPredictor
-from pegg.inference.images import fill_depth_holes
-from pegg.inference.plane import fit_plane
+from pegg.inference.files.images import fill_depth_holes
+from pegg.inference.metric.plane import fit_plane
 from pegg.inference.predictor import ScaleWarning
 from pegg.labeller import sample_grasps
 from pegg.metrics import score_grasps
@@ -52,8 +52,8 @@ TOP = TOP_K
 """How many of a frame's best grasps the plausible share judges (:data:`pegg.detection.TOP_K`)."""
 PATHS = ("metric", "metric_unchecked", "crop")
 """The ways a frame reaches a network: at its training scale (intrinsics) with the jaw
-clearance check (:mod:`pegg.inference.jaws`, what ``pegg-predict`` gives), the same without it
-(the network's openings alone, from the same call), or centre-cropped."""
+clearance check (:mod:`pegg.inference.metric.jaws`, what ``pegg-predict`` gives), the same without
+it (the network's openings alone, from the same call), or centre-cropped."""
 ORACLE = "oracle"
 """The row of the antipodal labeller given the masks."""
 ORACLE_PATH = "masks"

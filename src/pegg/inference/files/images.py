@@ -34,7 +34,7 @@ from pegg.data.files import imread_quietly
 from pegg.data.holes import apply_hole_rule, check_hole_rule
 from pegg.data.normalise import needs_depth, needs_rgb
 from pegg.inference.errors import FrameSizeError, InputError
-from pegg.inference.limits import check_image_file
+from pegg.inference.files.limits import check_image_file
 
 __all__ = [
     "COLOUR_SUFFIXES",

@@ -1,13 +1,13 @@
 """Grasps on a user's own RGB-D files, written to a folder (what ``pegg-predict`` runs).
 
 Each frame gets ``NAME.json`` (its grasps, best first, and how they were found) and ``NAME.png``
-(:func:`~pegg.inference.pictures.prediction_picture`: the grasps with their ranks, tiles,
+(:func:`~pegg.inference.files.pictures.prediction_picture`: the grasps with their ranks, tiles,
 region and a legend); ``grasps.csv`` holds every grasp of every frame
-(:data:`~pegg.inference.grasp_records.GRASPS_CSV_FIELDS`). With intrinsics the frames go through the
-metric-scale tiled path (:mod:`pegg.inference.metric`; a ``roi`` or workspace mask limits it),
-without them through the centred crop, with a note of what is lost. Every input is read and
+(:data:`~pegg.inference.files.records.GRASPS_CSV_FIELDS`). With intrinsics the frames go through the
+metric-scale tiled path (:mod:`pegg.inference.metric.grasps`; a ``roi`` or workspace mask limits
+it), without them through the centred crop, with a note of what is lost. Every input is read and
 checked before anything is written, and the files appear together
-(:func:`~pegg.inference.files.staged_folder`).
+(:func:`~pegg.inference.files.staging.staged_folder`).
 """
 
 from __future__ import annotations
@@ -29,22 +29,22 @@ from pegg.data.files import imread_quietly
 from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, TOP_K
 from pegg.devices import device_problem
 from pegg.inference.errors import InputError
-from pegg.inference.files import staged_folder
-from pegg.inference.frames import Frame, Intrinsics, read_frame, read_intrinsics
-from pegg.inference.grasp_records import (
+from pegg.inference.files.frames import Frame, Intrinsics, read_frame, read_intrinsics
+from pegg.inference.files.images import ImagePair, explicit_pair, find_pairs
+from pegg.inference.files.pictures import prediction_picture
+from pegg.inference.files.records import (
     GRASPS_CSV_FIELDS,
     MaxOpening,
     grasp_rows,
     keep_fitting,
 )
-from pegg.inference.images import ImagePair, explicit_pair, find_pairs
-from pegg.inference.jaws import JawCheck
-from pegg.inference.metric import MetricPrediction, check_intrinsics
-from pegg.inference.pictures import prediction_picture
-from pegg.inference.plane import fit_plane
+from pegg.inference.files.staging import staged_folder
+from pegg.inference.metric.grasps import MetricPrediction, check_intrinsics
+from pegg.inference.metric.jaws import JawCheck
+from pegg.inference.metric.plane import fit_plane
+from pegg.inference.metric.shortfall import border_share, peak_census, shortfall_line
+from pegg.inference.metric.tiling import check_region
 from pegg.inference.predictor import NO_SCALE, GraspPredictor, Prediction, ScaleWarning
-from pegg.inference.shortfall import border_share, peak_census, shortfall_line
-from pegg.inference.tiling import check_region
 from pegg.sanity import check_frame as frame_sanity
 from pegg.viz import save_png
 
@@ -77,9 +77,9 @@ class PredictionRequest:
     unit); ``intrinsics`` (JSON path: the metric-scale path), ``roi`` ``(x, y, w, h)`` and
     ``workspace_mask`` (an image, nonzero = search) limiting it, ``scale`` (metres per input
     pixel, overriding the model's record), ``depth_input`` (``depth`` or ``height`` above
-    the plane, :mod:`pegg.inference.metric`); ``jaw_check``: on the metric-scale path, widen
+    the plane, :mod:`pegg.inference.metric.grasps`); ``jaw_check``: on the metric-scale path, widen
     openings until both fingers clear the object and drop grasps with no room for a finger
-    (:mod:`pegg.inference.jaws`; a metric ``max_opening`` is its widest opening); ``checks``:
+    (:mod:`pegg.inference.metric.jaws`; a metric ``max_opening`` is its widest opening); ``checks``:
     on the metric-scale path, the executability checks and their ranking
     (:mod:`pegg.executability`); ``sanity``: the input sanity rules (:mod:`pegg.sanity`) per
     frame, ``off``, ``warn`` (one ``pegg: warning:`` line each on stderr) or ``strict`` (an

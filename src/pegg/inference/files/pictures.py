@@ -13,7 +13,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from pegg.inference.grasp_records import rows_grasps
+from pegg.inference.files.records import rows_grasps
 from pegg.viz import draw_grasps, to_rgb
 
 __all__ = ["prediction_picture"]

@@ -5,7 +5,7 @@ A candidate is a peak of the post-processed quality map (a pixel equal to the ma
 those above ``threshold`` and at least ``min_distance`` pixels from the input's border (at 128
 px the default 20 px keep the centre 88 px: 31 % of each side's length is trimmed); the
 metric path then drops grasps centred outside the region, those the jaw check finds nothing
-to grasp under or no room for a finger beside (:mod:`pegg.inference.jaws`), those the
+to grasp under or no room for a finger beside (:mod:`pegg.inference.metric.jaws`), those the
 executability checks reject (:mod:`pegg.executability`, one count per rule) and duplicates (of
 overlapping tiles, or closer than the grasps' spacing on one object); ``--max-opening`` drops
 grasps the gripper cannot take.

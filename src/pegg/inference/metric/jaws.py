@@ -4,7 +4,7 @@ A network's opening is a regression: at a coarse training scale (e.g. 3.8 mm per
 error of one or two pixels puts a jaw end on the very object it should close around, and a
 finger that lands on the object pushes it away instead of grasping it. The depth frame shows
 where the fingers can come down, so at metric scale (the frame's intrinsics and its fitted
-working plane, :mod:`pegg.inference.metric`) each candidate grasp is checked before ranking:
+working plane, :mod:`pegg.inference.metric.grasps`) each candidate grasp is checked before ranking:
 
 1. The centre's height above the plane is the median over the valid pixels of its 5 x 5
    window. A centre lower than :attr:`JawCheck.min_centre_height_m` has nothing under it to
@@ -44,7 +44,7 @@ from pegg.camera import PinholeCamera, valid_depth
 from pegg.geometry import Grasps
 from pegg.gripper import Gripper
 from pegg.inference.errors import InputError
-from pegg.inference.plane import Plane
+from pegg.inference.metric.plane import Plane
 
 __all__ = ["JawCheck", "JawResult", "check_jaws"]
 

@@ -1,7 +1,7 @@
 """Export of a grasp network to ONNX or OpenVINO IR, with what its inputs must be.
 
 :func:`export_model` rewrites the network for deployment (BatchNorms folded, heads fused, SPP
-pools cascaded: :func:`~pegg.inference.folding.deploy_copy`),
+pools cascaded: :func:`~pegg.inference.export.folding.deploy_copy`),
 exports the network traced at a square input of a given side (a multiple of the model's
 ``input_multiple``; the batch and both sides stay free, so a frame of any size runs in one
 pass), checks the exported graph against eager PyTorch on a random input, and writes into the
@@ -12,7 +12,7 @@ output folder
   OpenVINO ``rt_info`` under the key ``pegg``), so the file alone is enough.
 
 ``precision="int8"`` (OpenVINO IR only) quantises the graph with NNCF from synthetic
-calibration frames (:mod:`pegg.inference.quantise`) and records the int8 run's largest
+calibration frames (:mod:`pegg.inference.export.quantise`) and records the int8 run's largest
 difference from eager fp32 on the random input and the calibration it used.
 
 The metadata (:func:`read_metadata`) holds the network's card (``pegg_card``,
@@ -48,16 +48,16 @@ from pegg.data.normalise import (
 from pegg.encoding import MAP_NAMES, OPENING_SCALE
 from pegg.errors import note
 from pegg.inference.errors import InputError
-from pegg.inference.files import check_free, staged_folder
-from pegg.inference.folding import deploy_copy
-from pegg.inference.network import Network, check_network_input_size, load_network
-from pegg.inference.options import EXPORT_FORMATS
-from pegg.inference.quantise import (
+from pegg.inference.export.folding import deploy_copy
+from pegg.inference.export.quantise import (
     CALIBRATION_FRAMES,
     CALIBRATION_SEED,
     calibration_inputs,
     quantise_openvino,
 )
+from pegg.inference.files.staging import check_free, staged_folder
+from pegg.inference.network import Network, check_network_input_size, load_network
+from pegg.inference.options import EXPORT_FORMATS
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -239,8 +239,8 @@ def export_network(
                 calibration = {
                     "frames": frames,
                     "seed": CALIBRATION_SEED,
-                    "source": "pegg.inference.quantise.calibration_inputs (synthetic scenes at "
-                    "the network's training scale, normalised by make_input)",
+                    "source": "pegg.inference.export.quantise.calibration_inputs (synthetic "
+                    "scenes at the network's training scale, normalised by make_input)",
                 }
             meta = make_metadata(network, fmt, precision, error, bf16, int8, calibration)
             model.set_rt_info(json.dumps(meta), [METADATA_KEY])

@@ -1,10 +1,10 @@
 """A user's frame for prediction: its colour, its depth in metres and, with the camera's
 intrinsics, its camera.
 
-Intrinsics come from a file in any format :func:`pegg.inference.intrinsics.read_intrinsics`
+Intrinsics come from a file in any format :func:`pegg.inference.files.intrinsics.read_intrinsics`
 reads (``fx, fy, cx, cy`` JSON, a 3x3 ``K``, RealSense's, ROS's, Open3D's, GraspNet's
 ``meta.mat``); a size the file states must be the frame's. The files of a frame and their
-units: :mod:`pegg.inference.images`.
+units: :mod:`pegg.inference.files.images`.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import numpy as np
 
 from pegg.camera import PinholeCamera
 from pegg.inference.errors import IntrinsicsError
-from pegg.inference.images import ImagePair, read_pair
-from pegg.inference.intrinsics import Intrinsics, read_intrinsics
-from pegg.inference.metric import check_intrinsics
+from pegg.inference.files.images import ImagePair, read_pair
+from pegg.inference.files.intrinsics import Intrinsics, read_intrinsics
+from pegg.inference.metric.grasps import check_intrinsics
 
 __all__ = [
     "Frame",
@@ -46,7 +46,7 @@ class Frame:
 
 def image_camera(intrinsics: Intrinsics, shape: tuple[int, ...], image: Path) -> PinholeCamera:
     """The camera of ``image``, of ``shape`` ``(H, W, ...)``: a size the intrinsics state must
-    be the image's, the principal point inside it (:func:`pegg.inference.metric.
+    be the image's, the principal point inside it (:func:`pegg.inference.metric.grasps.
     check_intrinsics`); a refusal names the intrinsics file first, then the image."""
     height, width = int(shape[0]), int(shape[1])
     stated = (intrinsics.values.get("height", height), intrinsics.values.get("width", width))
@@ -83,7 +83,7 @@ def read_frame(
     pair: ImagePair, depth_scale: float | None = None, intrinsics: Intrinsics | None = None
 ) -> Frame:
     """The frame of ``pair`` (``depth_scale``: metres per depth unit, see
-    :func:`~pegg.inference.images.read_depth_metres`, or the intrinsics file's,
+    :func:`~pegg.inference.files.images.read_depth_metres`, or the intrinsics file's,
     :func:`frame_depth_scale`), with its camera given ``intrinsics``."""
     rgb, depth = read_pair(pair, frame_depth_scale(depth_scale, intrinsics), fill=False)
     if intrinsics is None:

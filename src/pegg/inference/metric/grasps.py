@@ -3,11 +3,11 @@
 Given the frame's intrinsics, :func:`predict_metric`
 
 1. fits the working plane to the whole frame's depth, skipping its holes
-   (:func:`pegg.inference.plane.fit_plane`), unless it is given (a robot that knows its
+   (:func:`pegg.inference.metric.plane.fit_plane`), unless it is given (a robot that knows its
    camera's pose knows the table's plane: :class:`pegg.control.ClosedLoopGrasper`);
 2. resamples the region (the frame, a ``roi`` or a workspace mask's box) so that one pixel
    covers the network's training metres per pixel (:class:`pegg.scale.TrainingScale`) at the
-   plane's z-depth under the region's centre (:mod:`pegg.inference.tiling`);
+   plane's z-depth under the region's centre (:mod:`pegg.inference.metric.tiling`);
    (depth holes are filled on the resampled canvas: :func:`_depth_canvas`);
 3. normalises the canvas as one image (``pegg.data.normalise.make_input``) and runs it through
    the fully convolutional network in one pass (its sides padded to the network's stride
@@ -26,12 +26,12 @@ Grasps are spaced by ``separation_m`` (default the gripper's jaw width, 20 mm): 
 tile at least that far apart in input pixels (``round(separation_m / m_per_px)``, at least 1),
 and the same in metres across tiles; ``separation_m=None`` spaces them by ``min_distance``
 input pixels instead. A peak may not lie within that spacing of a tile's border, so the
-canvas is padded by it on every side (:meth:`pegg.inference.tiling.Tiling.plan`): the search
+canvas is padded by it on every side (:meth:`pegg.inference.metric.tiling.Tiling.plan`): the search
 covers the region up to its edges, the frame's and the workspace mask's.
 
-With ``jaws`` (a :class:`pegg.inference.jaws.JawCheck`; :class:`GraspPredictor` passes the
+With ``jaws`` (a :class:`pegg.inference.metric.jaws.JawCheck`; :class:`GraspPredictor` passes the
 default one unless told not to) step 4 first checks every candidate's fingers against the depth
-frame (:func:`pegg.inference.jaws.check_jaws`): openings widen until both fingers come down
+frame (:func:`pegg.inference.metric.jaws.check_jaws`): openings widen until both fingers come down
 beside the object, and grasps that cannot be executed are dropped, so that the next peak takes
 their place. With ``checks`` (a :class:`pegg.executability.Checks`; :class:`GraspPredictor`
 passes the default one unless told not to) the survivors then pass the executability checks
@@ -80,12 +80,11 @@ from pegg.executability import (
 )
 from pegg.geometry import Grasps, wrap_angle
 from pegg.inference.errors import InputError, IntrinsicsError
-from pegg.inference.images import apply_depth_holes, check_frame_size
-from pegg.inference.jaws import JawCheck, check_jaws
-from pegg.inference.limits import check_canvas, check_frame_pixels
-from pegg.inference.options import DEPTH_INPUTS
-from pegg.inference.plane import Plane, fit_plane
-from pegg.inference.tiling import (
+from pegg.inference.files.images import apply_depth_holes, check_frame_size
+from pegg.inference.files.limits import check_canvas, check_frame_pixels
+from pegg.inference.metric.jaws import JawCheck, check_jaws
+from pegg.inference.metric.plane import Plane, fit_plane
+from pegg.inference.metric.tiling import (
     MAX_PASS_PIXELS,
     Tiling,
     check_region,
@@ -93,6 +92,7 @@ from pegg.inference.tiling import (
     run_passes,
     suppress,
 )
+from pegg.inference.options import DEPTH_INPUTS
 from pegg.models import GraspMaps
 from pegg.scale import TrainingScale
 
@@ -234,7 +234,7 @@ def _depth_canvas(
 ) -> np.ndarray:
     """The depth channel on the tiling's canvas, holes treated there: the valid pixels are
     resampled with their weights (a canvas pixel mostly of holes is a hole) and the canvas's
-    holes inpainted (``holes="fill"``, :func:`~pegg.inference.images.apply_depth_holes`) or
+    holes inpainted (``holes="fill"``, :func:`~pegg.inference.files.images.apply_depth_holes`) or
     left at zero (``keep``: :mod:`pegg.data.holes`), at the network's scale instead of the
     frame's (the same for the Python API and ``pegg-predict``)."""
     if valid.all():
@@ -474,7 +474,7 @@ def predict_metric(
     ``jaws``: the jaw clearance check (module docstring), ``None`` for the network's openings;
     ``holes``: the network's depth hole rule (:mod:`pegg.data.holes`); ``multiple``: the
     network's input sides are multiples of it; ``pass_pixels``: the most input pixels of one
-    run of the network (a larger canvas is tiled: :class:`~pegg.inference.tiling.Tiling`);
+    run of the network (a larger canvas is tiled: :class:`~pegg.inference.metric.tiling.Tiling`);
     ``checks``: the
     executability checks (``None``: none); ``separation_m``: the spacing of grasps (module
     docstring; ``None``: ``min_distance`` input pixels); ``ranking_weight``: the geometry's
