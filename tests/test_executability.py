@@ -12,10 +12,11 @@ import torch
 from pegg.camera import PinholeCamera
 from pegg.executability import REASONS, Checks, check_grasps, object_labels, ranking_score
 from pegg.geometry import Grasps
-from pegg.inference.metric.grasps import MetricPrediction, predict_metric
+from pegg.inference.metric.grasps import predict_metric
 from pegg.inference.metric.jaws import JawCheck
 from pegg.inference.metric.plane import Plane
 from pegg.inference.metric.shortfall import EXECUTABILITY_NOTES, shortfall_line
+from pegg.inference.result import Prediction
 from pegg.models import GraspMaps
 from pegg.plausibility import grasp_slots, plausible_grasps
 from pegg.scale import TrainingScale
@@ -203,7 +204,7 @@ def raised_is_better(angle: float):
     return maps
 
 
-def metric_grasps(h: np.ndarray, angle: float = 0.0, size: int = 32, **options) -> MetricPrediction:
+def metric_grasps(h: np.ndarray, angle: float = 0.0, size: int = 32, **options) -> Prediction:
     """``predict_metric`` with both checks (unless ``options`` say otherwise), 4 mm per input
     pixel (a factor of 0.5 on the 2 mm frame)."""
     settings = {"k": 5, "jaws": JawCheck(), "checks": Checks(), **options}

@@ -12,7 +12,8 @@ from test_export import write_checkpoint
 
 from pegg.cli.predict import main
 from pegg.inference import GraspPredictor
-from pegg.inference.files.images import fill_depth_holes
+from pegg.inference.files.frames import read_frame, read_intrinsics
+from pegg.inference.files.images import ImagePair, fill_depth_holes
 
 pytestmark = pytest.mark.runtimes  # OpenVINO / ONNX Runtime: a pytest process of their own
 
@@ -225,3 +226,53 @@ def test_an_exported_model_predicts_the_checkpoints_grasps(model, tmp_path):
         [[g["row"], g["col"]] for g in got["grasps"]], want.centres, atol=1e-3
     )
     assert all(math.isfinite(g["angle_deg"]) for g in got["grasps"])
+
+
+@pytest.mark.parametrize("kept_bytes", [None, 0])
+def test_each_frame_is_read_once_and_its_plane_fitted_once(
+    model, tmp_path, monkeypatch, kept_bytes
+):
+    """Every frame is checked before anything is written; its plane is fitted then and handed
+    to its prediction, and the frame itself is kept for it unless the frames outgrow
+    KEPT_FRAME_BYTES (``0``: each is read again, the plane still fitted once)."""
+    from pegg.inference.files import predictions
+    from pegg.inference.metric import grasps
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for name, seed in (("first", 0), ("second", 1)):
+        rgb, depth = scene(seed)
+        write_png(frames / f"{name}.png", rgb)
+        cv2.imwrite(str(frames / f"{name}_depth.tiff"), depth)
+    (tmp_path / "camera.json").write_text(json.dumps(K))
+    calls = {"read": 0, "fit": 0}
+
+    def counted(name, function):
+        def wrapper(*args, **kwargs):
+            calls[name] += 1
+            return function(*args, **kwargs)
+
+        return wrapper
+
+    monkeypatch.setattr(predictions, "read_frame", counted("read", predictions.read_frame))
+    monkeypatch.setattr(predictions, "fit_plane", counted("fit", predictions.fit_plane))
+    monkeypatch.setattr(grasps, "fit_plane", counted("fit", grasps.fit_plane))
+    if kept_bytes is not None:
+        monkeypatch.setattr(predictions, "KEPT_FRAME_BYTES", kept_bytes)
+    argv = [frames, "--intrinsics", tmp_path / "camera.json", "--scale", 0.005, "--top-k", 2]
+    # random weights: the network's own candidates, without the checks that veto them
+    assert run(model, *argv, "--no-checks", "--no-jaw-check", "--out", tmp_path / "o") == 0
+    assert calls == {"read": 2 if kept_bytes is None else 4, "fit": 2}
+    # the handed-over plane is the one the metric path would have fitted itself
+    record = json.loads((tmp_path / "o" / "first.json").read_text())
+    predictor = GraspPredictor(model, k=2, threshold=-100, min_distance=5, scale=0.005)
+    pair = ImagePair("first", frames / "first.png", frames / "first_depth.tiff")
+    frame = read_frame(pair, None, read_intrinsics(tmp_path / "camera.json"))
+    assert frame.camera is not None
+    want = predictor.predict(
+        frame.rgb, frame.depth, intrinsics=frame.camera, jaws=False, checks=False
+    )
+    assert record["metric"]["plane"]["distance_m"] == pytest.approx(want.plane.distance_m)
+    got = [[g["row"], g["col"]] for g in record["grasps"]]
+    assert len(got) == 2
+    np.testing.assert_allclose(got, want.grasps.centres, atol=1e-4)

@@ -9,18 +9,23 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from pegg.geometry import Grasps
-from pegg.inference import InputError
+from pegg.inference import InputCrop, InputError
 from pegg.inference.files.frames import image_camera, read_intrinsics
 from pegg.inference.files.predictions import PredictionRequest
 from pegg.inference.files.records import (
     MaxOpening,
-    grasp_rows,
     keep_fitting,
     parse_max_opening,
     rows_grasps,
 )
+from pegg.inference.metric.plane import Plane
+from pegg.inference.metric.tiling import Tiling
+from pegg.inference.result import InputMaps, MetricFields, Prediction
+from pegg.models.blocks import GraspMaps
+from pegg.scale import TrainingScale
 
 
 def _grasps(openings: list[float]) -> Grasps:
@@ -42,23 +47,71 @@ def test_max_opening_needs_a_unit_and_turns_lengths_into_metres():
         parse_max_opening("8")
 
 
-def test_records_give_metres_from_the_window_depth_and_the_focal_length(tmp_path):
-    intrinsics_file = tmp_path / "camera.json"
-    intrinsics_file.write_text(json.dumps({"fx": 500, "fy": 500, "cx": 30, "cy": 40}))
-    camera = image_camera(read_intrinsics(intrinsics_file), (80, 64), Path("scene_depth.tiff"))
-    depth = np.full((80, 64), 0.5, dtype=np.float32)
-    (record,) = grasp_rows(_grasps([50.0]), depth, camera)
-    assert record["angle_deg"] == pytest.approx(30.0)
-    assert record["quality"] == pytest.approx(0.9)
-    # the centre (40, 30) is the principal point: on the optical axis, 0.5 m away
-    assert (record["x_m"], record["y_m"], record["z_m"]) == pytest.approx((0.0, 0.0, 0.5))
-    assert record["opening_m"] == pytest.approx(50 * 0.5 / 500)
-    assert record["jaw_m"] == pytest.approx(10 * 0.5 / 500)
-    assert "x_m" not in grasp_rows(_grasps([50.0]), depth, None)[0]
+def _crop_prediction(grasps: Grasps) -> Prediction:
+    maps = torch.zeros(1, 1, 8, 8)
+    crop = InputCrop.centred((80, 64), 8)
+    empty = torch.zeros(8, 8)
+    return Prediction(
+        grasps,
+        input=InputMaps(grasps, GraspMaps(maps, maps, maps, maps), empty, empty, empty, crop),
+    )
+
+
+def _metric_prediction(grasps: Grasps, z: float, fx: float) -> Prediction:
+    n = len(grasps)
+    tiling = Tiling.plan((0, 0, 80, 64), 1.0, 32, 32)
+    metric = MetricFields(
+        np.tile([0.01, -0.02, z], (n, 1)),
+        np.full(n, z),
+        grasps.openings * z / fx,
+        grasps.jaws * z / fx,
+        Plane(np.array([0.0, 0.0, 1.0]), 0.52, 0.9),
+        tiling,
+        z / fx,
+        TrainingScale(0.002, 0.0015, 0.0025, "test"),
+        clearance_m=np.full(n, 0.004),
+        antipodal_deg=np.full(n, 7.0),
+    )
+    return Prediction(grasps, {"network": 0.01}, {"duplicates": 2}, metric=metric)
+
+
+def test_records_are_pixels_on_the_crop_and_add_metres_and_margins_on_the_metric_path():
+    (crop,) = _crop_prediction(_grasps([50.0])).records()
+    assert crop["angle_deg"] == pytest.approx(30.0)
+    assert crop["quality"] == pytest.approx(0.9)
+    assert (crop["row"], crop["col"], crop["opening_px"], crop["jaw_px"]) == (
+        40.0,
+        30.0,
+        50.0,
+        10.0,
+    )
+    assert "x_m" not in crop and "clearance_m" not in crop
+    (metric,) = _metric_prediction(_grasps([50.0]), 0.5, 500.0).records()
+    assert {k: metric[k] for k in crop} == crop  # the same pixel fields, then the metric ones
+    assert (metric["x_m"], metric["y_m"], metric["z_m"]) == pytest.approx((0.01, -0.02, 0.5))
+    assert metric["opening_m"] == pytest.approx(50 * 0.5 / 500)
+    assert metric["jaw_m"] == pytest.approx(10 * 0.5 / 500)
+    assert (metric["clearance_m"], metric["antipodal_deg"]) == pytest.approx((0.004, 7.0))
+
+
+def test_one_prediction_type_names_the_path_a_missing_field_belongs_to():
+    crop, metric = (
+        _crop_prediction(_grasps([50.0])),
+        _metric_prediction(_grasps([50.0]), 0.5, 500.0),
+    )
+    assert (crop.path, metric.path) == ("crop", "metric")
+    assert crop.crop.side == 64 and metric.plane.distance_m == 0.52
+    assert metric.counts == {"duplicates": 2} and crop.counts == {}
+    with pytest.raises(AttributeError, match="centres_m: a centred-crop prediction has no metric"):
+        _ = crop.centres_m
+    with pytest.raises(AttributeError, match="quality: a metric-scale prediction has no centred"):
+        _ = metric.quality
+    with pytest.raises(ValueError, match="exactly one of input="):
+        Prediction(_grasps([50.0]))
 
 
 def test_keep_fitting_skips_wide_grasps_and_renumbers_the_ranks():
-    rows = grasp_rows(_grasps([150.0, 90.0, 60.0]), None, None)
+    rows = _crop_prediction(_grasps([150.0, 90.0, 60.0])).records()
     kept = keep_fitting(rows, MaxOpening(100.0, False), top_k=1)
     assert [(r["rank"], r["opening_px"]) for r in kept] == [(1, 90.0)]
     assert [r["rank"] for r in keep_fitting(rows, None, top_k=5)] == [1, 2, 3]

@@ -632,7 +632,7 @@ def base_grasps(
     depth_m: float = 0.0,
 ) -> list[BaseGrasp]:
     """:func:`grasp_in_base` of every grasp of a metric-scale prediction
-    (:class:`pegg.inference.metric.grasps.MetricPrediction`), best first."""
+    (:class:`pegg.inference.result.Prediction`), best first."""
     g = prediction.grasps
     quality = g.quality if g.quality is not None else np.full(len(g), math.nan)
     return [

@@ -37,7 +37,6 @@ from pegg.inference.files.predictions import (
     write_frame,
 )
 from pegg.inference.files.records import GRASPS_CSV_FIELDS
-from pegg.inference.metric.grasps import MetricPrediction
 from pegg.inference.predictor import GraspPredictor
 from pegg.outputs import APPROACHES, grasp_poses, graspnet_array, pose_messages, save_graspnet
 from pegg.sources.frame import CameraFrame
@@ -83,7 +82,7 @@ def stream_outputs(
     if not formats or frame.camera is None or frame.depth is None:
         return None, []
     normal = None
-    if approach == "normal" and isinstance(result, MetricPrediction):
+    if approach == "normal" and result.metric is not None:
         normal = np.asarray(result.plane.normal, dtype=np.float64)
     poses = grasp_poses(rows, frame.camera, normal)
     array = graspnet_array(rows, poses) if "graspnet" in formats else None

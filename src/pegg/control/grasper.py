@@ -83,9 +83,9 @@ from pegg.data.normalise import check_modality
 from pegg.encoding import postprocess, postprocess_region
 from pegg.geometry import Grasps
 from pegg.inference import GraspPredictor, InputCrop, prepare_input
-from pegg.inference.metric.grasps import MetricPrediction
 from pegg.inference.metric.jaws import JawCheck
 from pegg.inference.metric.plane import Plane
+from pegg.inference.result import Prediction
 
 __all__ = [
     "PIPELINES",
@@ -129,7 +129,7 @@ opening)``, each ``(1, 1, S, S)``, the raw maps of the input ``x`` (which ``obse
 
 MetricNetwork = Callable[
     [Observation, PinholeCamera, "Plane | None", int, "tuple[int, int, int, int] | None"],
-    MetricPrediction,
+    Prediction,
 ]
 """A simulated network on the metric path: ``metric(observation, intrinsics, plane, k, roi)``
 -> the best ``k`` checked grasps centred in the ``roi`` ``(x, y, w, h)`` (``None``: the frame),
@@ -438,7 +438,7 @@ class ClosedLoopGrasper:
         observation: Observation,
         plane: Plane | None,
         roi: tuple[int, int, int, int] | None,
-    ) -> MetricPrediction:
+    ) -> Prediction:
         """The metric path on one frame (module docstring): the candidate checks run inside
         :func:`~pegg.inference.metric.grasps.predict_metric`, for networks and simulated ones
         alike."""

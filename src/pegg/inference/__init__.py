@@ -22,9 +22,9 @@ if TYPE_CHECKING:
     from pegg.inference.predictor import (
         PREDICTION_STAGES,
         GraspPredictor,
-        Prediction,
         prepare_input,
     )
+    from pegg.inference.result import Prediction
     from pegg.inference.runtimes import BACKENDS, PRECISIONS
 
 #: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
@@ -38,7 +38,7 @@ _EXPORTS = {
     "InputCrop": "pegg.inference.crop",
     "InputError": "pegg.inference.errors",
     "Network": "pegg.inference.network",
-    "Prediction": "pegg.inference.predictor",
+    "Prediction": "pegg.inference.result",
     "export_model": "pegg.inference.export.writer",
     "fold_batchnorm": "pegg.inference.export.folding",
     "load_network": "pegg.inference.network",

@@ -27,9 +27,8 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, overload
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -43,7 +42,6 @@ from pegg.data.normalise import make_input, needs_depth, needs_rgb
 from pegg.detection import detect_grasps
 from pegg.encoding import postprocess
 from pegg.executability import Checks
-from pegg.geometry import Grasps
 from pegg.inference.crop import InputCrop
 from pegg.inference.errors import InputError
 from pegg.inference.export.folding import deploy_copy
@@ -56,11 +54,12 @@ from pegg.inference.export.writer import (
 )
 from pegg.inference.files.images import apply_depth_holes, check_frame_size
 from pegg.inference.files.limits import check_frame_pixels
-from pegg.inference.metric.grasps import MetricPrediction, predict_metric
+from pegg.inference.metric.grasps import predict_metric
 from pegg.inference.metric.jaws import JawCheck
 from pegg.inference.metric.plane import Plane
 from pegg.inference.metric.tiling import MAX_PASS_PIXELS
 from pegg.inference.network import Network, load_network
+from pegg.inference.result import InputMaps, Prediction
 from pegg.inference.runtimes import (
     OnnxRuntime,
     OpenVINORuntime,
@@ -78,7 +77,6 @@ from pegg.scale import TrainingScale
 __all__ = [
     "PREDICTION_STAGES",
     "GraspPredictor",
-    "Prediction",
     "ScaleWarning",
     "choose_precision",
     "prepare_input",
@@ -96,28 +94,6 @@ NO_SCALE = (
 
 class ScaleWarning(UserWarning):
     """A prediction without intrinsics: no metric scale (see :data:`NO_SCALE`)."""
-
-
-@dataclass
-class Prediction:
-    """One frame's result.
-
-    ``grasps``: the best grasps in the frame's pixels (numpy; centres (row, col), angles rad,
-    openings and jaw sizes px, quality), best first, possibly none; ``input_grasps``: the same in
-    network-input pixels (torch); ``maps``: the raw network maps ``(1, 1, S, S)``;
-    ``quality``, ``angle`` (rad), ``opening_px`` (px): the post-processed maps ``(S, S)``;
-    ``crop``: how the frame became the input; ``timings``: seconds per stage
-    (:data:`PREDICTION_STAGES`).
-    """
-
-    grasps: Grasps
-    input_grasps: Grasps
-    maps: GraspMaps
-    quality: torch.Tensor
-    angle: torch.Tensor
-    opening_px: torch.Tensor
-    crop: InputCrop
-    timings: dict[str, float] = field(default_factory=dict)
 
 
 def _checks(checks: bool | Checks) -> Checks | None:
@@ -355,37 +331,6 @@ class GraspPredictor:
         """Raw network maps ``(B, 1, S, S)`` float32 (CPU) of inputs ``x`` ``(B, C, S, S)``."""
         return self.runtime(x)
 
-    @overload
-    def predict(
-        self,
-        rgb: np.ndarray | None = None,
-        depth: np.ndarray | None = None,
-        k: int | None = None,
-        intrinsics: None = None,
-        roi: None = None,
-        workspace_mask: None = None,
-        depth_input: str = "depth",
-        jaws: bool | JawCheck = True,
-        sanity: str = "off",
-        checks: bool | Checks = True,
-    ) -> Prediction: ...
-
-    @overload
-    def predict(
-        self,
-        rgb: np.ndarray | None = None,
-        depth: np.ndarray | None = None,
-        k: int | None = None,
-        *,
-        intrinsics: PinholeCamera,
-        roi: tuple[int, int, int, int] | None = None,
-        workspace_mask: np.ndarray | None = None,
-        depth_input: str = "depth",
-        jaws: bool | JawCheck = True,
-        sanity: str = "off",
-        checks: bool | Checks = True,
-    ) -> MetricPrediction: ...
-
     def predict(
         self,
         rgb: np.ndarray | None = None,
@@ -398,7 +343,8 @@ class GraspPredictor:
         jaws: bool | JawCheck = True,
         sanity: str = "off",
         checks: bool | Checks = True,
-    ) -> Prediction | MetricPrediction:
+        plane: Plane | None = None,
+    ) -> Prediction:
         """The best ``k`` (default: the predictor's) grasps of one frame.
 
         With ``intrinsics`` (the frame's camera): at the network's training scale, over the
@@ -407,15 +353,19 @@ class GraspPredictor:
         (:meth:`predict_metric`). Without: the centred crop (:meth:`prepare`), after a
         :class:`ScaleWarning` (once); ``jaws`` and ``checks`` are unused there (no metres, no
         plane). ``sanity``: the input sanity rules (:mod:`pegg.sanity`), ``off``, ``warn`` (a
-        :class:`~pegg.sanity.SanityWarning` per line) or ``strict`` (an error).
+        :class:`~pegg.sanity.SanityWarning` per line) or ``strict`` (an error). ``plane``: the
+        working plane (camera frame) where it is known or already fitted; the metric path fits
+        it to the depth when ``None``.
         """
         warn_frame(rgb, depth, intrinsics, sanity)
         if intrinsics is not None:
             return self.predict_metric(
-                rgb, depth, intrinsics, k, roi, workspace_mask, depth_input, jaws, checks
+                rgb, depth, intrinsics, k, roi, workspace_mask, depth_input, jaws, checks, plane
             )
-        if roi is not None or workspace_mask is not None:
-            raise InputError("roi= and workspace_mask= need intrinsics= (metric-scale prediction)")
+        if roi is not None or workspace_mask is not None or plane is not None:
+            raise InputError(
+                "roi=, workspace_mask= and plane= need intrinsics= (metric-scale prediction)"
+            )
         if not self._warned:
             warnings.warn(NO_SCALE, ScaleWarning, stacklevel=2)
             self._warned = True
@@ -432,7 +382,11 @@ class GraspPredictor:
         timings = dict(zip(PREDICTION_STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True))
         in_image = crop.grasps_to_camera(found) if len(found) else found
         quality, angle, opening_px = (m[0] for m in post)
-        return Prediction(in_image.numpy(), found, raw, quality, angle, opening_px, crop, timings)
+        return Prediction(
+            in_image.numpy(),
+            timings,
+            input=InputMaps(found, raw, quality, angle, opening_px, crop),
+        )
 
     def predict_metric(
         self,
@@ -446,7 +400,7 @@ class GraspPredictor:
         jaws: bool | JawCheck = True,
         checks: bool | Checks = True,
         plane: Plane | None = None,
-    ) -> MetricPrediction:
+    ) -> Prediction:
         """The best ``k`` grasps of a frame at the network's training scale, in frame pixels
         and metres (:func:`pegg.inference.metric.grasps.predict_metric`); ``jaws``: ``True`` for the
         default jaw clearance check (:class:`pegg.inference.metric.jaws.JawCheck`), a

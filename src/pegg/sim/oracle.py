@@ -19,10 +19,11 @@ from pegg.control.grasper import InputCrop, Observation
 from pegg.encoding import OPENING_SCALE, draw_grasp_maps
 from pegg.geometry import Grasps
 from pegg.gripper import Gripper
-from pegg.inference.metric.grasps import MetricPrediction, predict_metric
+from pegg.inference.metric.grasps import predict_metric
 from pegg.inference.metric.jaws import JawCheck
 from pegg.inference.metric.plane import Plane
 from pegg.inference.metric.tiling import Tiling
+from pegg.inference.result import Prediction
 from pegg.labeller import Sampling, sample_grasps
 from pegg.models import GraspMaps
 from pegg.scale import TrainingScale
@@ -136,7 +137,7 @@ class OraclePredictor:
         plane: Plane | None,
         k: int,
         roi: tuple[int, int, int, int] | None = None,
-    ) -> MetricPrediction:
+    ) -> Prediction:
         """The best ``k`` grasps of the frame (centred in ``roi`` ``(x, y, w, h)``, default the
         whole frame) on the metric path
         (:func:`pegg.inference.metric.grasps.predict_metric` at :attr:`scale` in tiles of

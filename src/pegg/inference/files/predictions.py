@@ -35,16 +35,16 @@ from pegg.inference.files.pictures import prediction_picture
 from pegg.inference.files.records import (
     GRASPS_CSV_FIELDS,
     MaxOpening,
-    grasp_rows,
     keep_fitting,
 )
 from pegg.inference.files.staging import staged_folder
-from pegg.inference.metric.grasps import MetricPrediction, check_intrinsics
+from pegg.inference.metric.grasps import check_intrinsics
 from pegg.inference.metric.jaws import JawCheck
-from pegg.inference.metric.plane import fit_plane
+from pegg.inference.metric.plane import Plane, fit_plane
 from pegg.inference.metric.shortfall import border_share, peak_census, shortfall_line
 from pegg.inference.metric.tiling import check_region
-from pegg.inference.predictor import NO_SCALE, GraspPredictor, Prediction, ScaleWarning
+from pegg.inference.predictor import NO_SCALE, GraspPredictor, ScaleWarning
+from pegg.inference.result import Prediction
 from pegg.sanity import check_frame as frame_sanity
 from pegg.viz import save_png
 
@@ -208,23 +208,34 @@ class FrameSearch:
     mask: np.ndarray | None
 
 
-def _check_frame(frame: Frame, search: FrameSearch) -> None:
-    """Refuse a frame the metric path cannot take before anything is written."""
+#: The checked frames kept in memory between the check of every input and the predictions
+#: (bytes of their arrays); the frames beyond it are read again when their turn comes (their
+#: fitted planes are kept, a few numbers each).
+KEPT_FRAME_BYTES = 512 * 2**20
+
+
+def _check_frame(frame: Frame, search: FrameSearch) -> Plane | None:
+    """Refuse a frame the metric path cannot take before anything is written; its fitted
+    table plane (``None`` on the centred crop), which its prediction then takes."""
     if frame.camera is None or frame.depth is None:
-        return
+        return None
     name = frame.pair.depth or frame.pair.name
     try:
         check_intrinsics(frame.camera, frame.depth.shape)
         check_region(frame.depth.shape, search.roi, search.mask)
-        fit_plane(frame.depth, frame.camera)
+        return fit_plane(frame.depth, frame.camera)
     except InputError as error:
         raise type(error)(f"{name}: {error}") from error
+
+
+def _frame_bytes(frame: Frame) -> int:
+    return sum(a.nbytes for a in (frame.rgb, frame.depth) if a is not None)
 
 
 def frame_record(
     frame: Frame,
     predictor: GraspPredictor,
-    result: Prediction | MetricPrediction,
+    result: Prediction,
     request: PredictionRequest,
     rows: list[dict[str, Any]],
 ) -> dict[str, Any]:
@@ -245,7 +256,7 @@ def frame_record(
             "scale": None if predictor.scale is None else predictor.scale.to_json(),
         },
     }
-    if isinstance(result, MetricPrediction):
+    if result.metric is not None:
         tiling, plane = result.tiling, result.plane
         record["metric"] = {
             "plane": {
@@ -277,19 +288,19 @@ def frame_record(
 def _shortfall(
     frame: Frame,
     predictor: GraspPredictor,
-    result: Prediction | MetricPrediction,
+    result: Prediction,
     request: PredictionRequest,
     found: int,
     kept: int,
 ) -> str | None:
     if kept >= request.top_k:
         return None
-    metric = isinstance(result, MetricPrediction)
+    metric = result.metric is not None
     md = request.min_distance
-    if isinstance(result, MetricPrediction):
-        assert result.quality is not None
+    if metric:
+        assert result.pass_quality is not None
         md = md if result.peak_distance_px is None else result.peak_distance_px
-        census = peak_census(result.quality, md, request.threshold)
+        census = peak_census(result.pass_quality, md, request.threshold)
         census |= {k: v for k, v in result.counts.items() if k != "tile_grasps"}
     else:
         quality = result.quality.detach().cpu().numpy()
@@ -313,8 +324,12 @@ def _shortfall(
 
 
 def _predict_frame(
-    frame: Frame, predictor: GraspPredictor, request: PredictionRequest, search: FrameSearch
-) -> Prediction | MetricPrediction:
+    frame: Frame,
+    predictor: GraspPredictor,
+    request: PredictionRequest,
+    search: FrameSearch,
+    plane: Plane | None = None,
+) -> Prediction:
     if request.sanity != "off":  # before the network: a strict refusal costs nothing more
         for line in frame_sanity(frame.rgb, frame.depth, frame.camera, request.sanity == "strict"):
             print(f"pegg: warning: {frame.pair.name}: {line}", file=sys.stderr)
@@ -332,6 +347,7 @@ def _predict_frame(
         depth_input=request.depth_input,
         jaws=_jaws(request),
         checks=request.checks,
+        plane=plane,
     )
 
 
@@ -351,13 +367,15 @@ def write_frame(
     search: FrameSearch,
     note: Callable[[str], None] | None,
     picture: bool = True,
-) -> tuple[list[dict[str, Any]], Prediction | MetricPrediction]:
+    plane: Plane | None = None,
+) -> tuple[list[dict[str, Any]], Prediction]:
     """Predict ``frame``, write its JSON and (with ``picture``) its picture into ``staging``;
     its kept records and the prediction. ``note`` is told why fewer than ``top_k`` grasps
-    came back (``None``: not worked out; a stream counts them instead)."""
-    result = _predict_frame(frame, predictor, request, search)
-    if isinstance(result, MetricPrediction):
-        found = result.records()
+    came back (``None``: not worked out; a stream counts them instead). ``plane``: the
+    frame's table plane where it was fitted already (fitted here when ``None``)."""
+    result = _predict_frame(frame, predictor, request, search, plane)
+    found = result.records()
+    if result.metric is not None:
         tiles, legend = (
             result.tiling.frame_boxes(),
             [
@@ -372,7 +390,6 @@ def write_frame(
             ],
         )
     else:
-        found = grasp_rows(result.grasps, frame.depth, frame.camera)
         tiles, legend = None, ["centred crop: no metric scale"]
     rows = keep_fitting(found, request.max_opening, request.top_k)
     if note is not None:
@@ -439,8 +456,16 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
     pairs = _frame_pairs(request, predictor.modality)
     if search.intrinsics is not None and not all(p.depth for p in pairs):
         raise InputError("--intrinsics: metric-scale prediction needs each frame's depth")
-    for pair in pairs:  # read and check every input before writing anything
-        _check_frame(read_frame(pair, request.depth_scale, search.intrinsics), search)
+    # read and check every input before writing anything; each frame is read once where the
+    # frames fit in KEPT_FRAME_BYTES, and its plane is fitted once
+    kept: list[Frame | None] = []
+    planes: list[Plane | None] = []
+    held = 0
+    for pair in pairs:
+        frame = read_frame(pair, request.depth_scale, search.intrinsics)
+        planes.append(_check_frame(frame, search))
+        held += _frame_bytes(frame)
+        kept.append(frame if held <= KEPT_FRAME_BYTES else None)
     summary = PredictionSummary(request.out, len(pairs), 0)
     if search.intrinsics is None:
         summary.notes.append("warning: " + NO_SCALE.replace("intrinsics=", "--intrinsics"))
@@ -448,9 +473,11 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
     outputs = [f"{p.name}{suffix}" for p in pairs for suffix in (".json", ".png")]
     table: list[dict[str, Any]] = []
     with staged_folder(request.out, [*outputs, "grasps.csv"], request.force) as staging:
-        for pair in tqdm(pairs, desc="predicting", unit="image", disable=not progress):
-            frame = read_frame(pair, request.depth_scale, search.intrinsics)
-            rows, _ = write_frame(staging, frame, predictor, request, search, summary.notes.append)
+        bar = tqdm(pairs, desc="predicting", unit="image", disable=not progress)
+        for pair, held_frame, plane in zip(bar, kept, planes, strict=True):
+            frame = held_frame or read_frame(pair, request.depth_scale, search.intrinsics)
+            note = summary.notes.append
+            rows, _ = write_frame(staging, frame, predictor, request, search, note, plane=plane)
             table += [
                 {"image": pair.name, **{k: r.get(k, "") for k in GRASPS_CSV_FIELDS[1:]}}
                 for r in rows

@@ -1,28 +1,23 @@
-"""Grasps as records for files: one dict per grasp in image pixels and, with a camera and
-depth, in metres; the gripper's opening limit that keeps the ones it can take.
+"""Grasp records in files: the CSV's columns, the gripper's opening limit that keeps the
+grasps it can take, and records back as grasps.
 
-A record: ``rank`` (1 = best), ``row``, ``col`` (pixels), ``angle_rad``, ``angle_deg``
-(anticlockwise on screen), ``opening_px``, ``jaw_px``, ``quality``; with a camera also
-``depth_m`` (the median depth of a 5 x 5 window at the centre, as the controller takes it),
-the camera-frame point ``x_m``, ``y_m``, ``z_m`` and ``opening_m``, ``jaw_m``.
+The records themselves come from :meth:`pegg.inference.result.Prediction.records`, the one
+place a prediction becomes records.
 """
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from pegg.camera import PinholeCamera, robust_depth
 from pegg.geometry import Grasps
 
 __all__ = [
     "GRASPS_CSV_FIELDS",
     "MaxOpening",
-    "grasp_rows",
     "keep_fitting",
     "parse_max_opening",
     "rows_grasps",
@@ -67,48 +62,6 @@ def parse_max_opening(text: str) -> MaxOpening:
         raise ValueError(f"{text!r}: give a length with its unit, e.g. 0.08m, 8cm, 80mm or 120px")
     value, unit = float(match[1]), match[2]
     return MaxOpening(value * _METRES[unit], True) if unit in _METRES else MaxOpening(value, False)
-
-
-def _metres(
-    depth: np.ndarray, camera: PinholeCamera, row: float, col: float, opening: float, jaw: float
-) -> dict[str, float]:
-    z = robust_depth(depth, row, col)
-    x, y, z = (float(v) for v in camera.back_project(row, col, z))
-    return {
-        "depth_m": z,
-        "x_m": x,
-        "y_m": y,
-        "z_m": z,
-        "opening_m": opening * z / camera.fx,
-        "jaw_m": jaw * z / camera.fx,
-    }
-
-
-def grasp_rows(
-    grasps: Grasps, depth: np.ndarray | None, camera: PinholeCamera | None
-) -> list[dict[str, Any]]:
-    """One record per grasp (module docstring), best first; metres where ``camera`` and
-    ``depth`` (metres) are given."""
-    if grasps.quality is None:
-        raise ValueError("grasp_rows: the grasps need their quality")
-    rows = []
-    for i in range(len(grasps)):
-        row, col = (float(v) for v in grasps.centres[i])
-        opening, jaw = float(grasps.openings[i]), float(grasps.jaws[i])
-        record: dict[str, Any] = {
-            "rank": i + 1,
-            "row": row,
-            "col": col,
-            "angle_rad": float(grasps.angles[i]),
-            "angle_deg": math.degrees(float(grasps.angles[i])),
-            "opening_px": opening,
-            "jaw_px": jaw,
-            "quality": float(grasps.quality[i]),
-        }
-        if camera is not None and depth is not None:
-            record |= _metres(depth, camera, row, col, opening, jaw)
-        rows.append(record)
-    return rows
 
 
 def keep_fitting(

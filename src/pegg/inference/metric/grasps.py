@@ -47,7 +47,7 @@ the places of ``k`` distinct grasps the network's peaks leave. The executable on
 by :func:`pegg.executability.ranking_score` (the network's quality, near ties ordered by the
 geometric margins, ``ranking_weight``). Each tile then gives ``max(4 k, k + 8)`` candidates
 instead of ``k``. The ranking without either check (the network's openings alone, from the
-same candidates) is kept beside it (:attr:`MetricPrediction.unchecked`).
+same candidates) is kept beside it (:attr:`~pegg.inference.result.Prediction.unchecked`).
 
 ``depth_input="height"`` gives the network, instead of the z-depth, each point's distance
 from the camera along the plane's normal (its height above the plane, up to a constant that
@@ -93,6 +93,7 @@ from pegg.inference.metric.tiling import (
     suppress,
 )
 from pegg.inference.options import DEPTH_INPUTS
+from pegg.inference.result import MetricFields, Prediction
 from pegg.models import GraspMaps
 from pegg.scale import TrainingScale
 
@@ -102,7 +103,6 @@ __all__ = [
     "SEPARATION_M",
     "SLIDE_M",
     "TURNS_DEG",
-    "MetricPrediction",
     "check_intrinsics",
     "predict_metric",
 ]
@@ -146,73 +146,6 @@ def check_intrinsics(camera: PinholeCamera, shape: tuple[int, int]) -> PinholeCa
             f"{width}x{height}"
         )
     return camera
-
-
-@dataclass
-class MetricPrediction:
-    """One frame's grasps at metric scale, best first.
-
-    ``grasps``: frame pixels (numpy; centres (row, col), angles rad, openings and jaw sizes
-    px, quality); ``centres_m`` ``(N, 3)``: camera-frame centres (metres; x right, y down, z
-    forward); ``depth_m``, ``openings_m``, ``jaws_m`` ``(N,)`` metres; ``plane``: the fitted
-    working plane; ``tiling``: how the frame became the tiles; ``frame_m_per_px``: metres per
-    frame pixel at the plane under the region's centre; ``scale``: the network's;
-    ``timings``: seconds per stage (:data:`METRIC_STAGES`); ``quality``: the passes'
-    post-processed quality maps ``(T, h, w)`` (``T = 1``: the whole canvas, unless tiled);
-    ``counts``: the passes' grasps (``tile_grasps``), those centred outside the region
-    (``outside_region``) and those closer than the suppression distance to a better one
-    (``duplicates``), and with the checks the rejections of each rule (``jaws_*``,
-    ``exec_*``); ``unchecked``: the same candidates ranked without the checks;
-    ``clearance_m`` and ``antipodal_deg``: each grasp's margins
-    (:class:`pegg.executability.Executability`) where the executability checks ran;
-    ``peak_distance_px``: the peaks' spacing and border band in input pixels.
-    """
-
-    grasps: Grasps
-    centres_m: np.ndarray
-    depth_m: np.ndarray
-    openings_m: np.ndarray
-    jaws_m: np.ndarray
-    plane: Plane
-    tiling: Tiling
-    frame_m_per_px: float
-    scale: TrainingScale
-    timings: dict[str, float] = field(default_factory=dict)
-    quality: np.ndarray | None = None
-    counts: dict[str, int] = field(default_factory=dict)
-    unchecked: Grasps | None = None
-    clearance_m: np.ndarray | None = None
-    antipodal_deg: np.ndarray | None = None
-    peak_distance_px: int | None = None
-
-    def records(self) -> list[dict[str, Any]]:
-        """One dict per grasp: rank, frame pixels, degrees and metres (``pegg-predict``'s)."""
-        g = self.grasps
-        margins = (
-            {}
-            if self.clearance_m is None or self.antipodal_deg is None
-            else {"clearance_m": self.clearance_m, "antipodal_deg": self.antipodal_deg}
-        )
-        return [
-            {
-                "rank": i + 1,
-                "row": float(g.centres[i, 0]),
-                "col": float(g.centres[i, 1]),
-                "angle_rad": float(g.angles[i]),
-                "angle_deg": math.degrees(float(g.angles[i])),
-                "opening_px": float(g.openings[i]),
-                "jaw_px": float(g.jaws[i]),
-                "quality": float(g.quality[i]) if g.quality is not None else math.nan,
-                "depth_m": float(self.depth_m[i]),
-                "x_m": float(self.centres_m[i, 0]),
-                "y_m": float(self.centres_m[i, 1]),
-                "z_m": float(self.centres_m[i, 2]),
-                "opening_m": float(self.openings_m[i]),
-                "jaw_m": float(self.jaws_m[i]),
-                **{name: float(values[i]) for name, values in margins.items()},
-            }
-            for i in range(len(g))
-        ]
 
 
 def _network_depth(depth: np.ndarray, camera: PinholeCamera, plane: Plane, kind: str) -> np.ndarray:
@@ -463,7 +396,7 @@ def predict_metric(
     slide_m: float = SLIDE_M,
     plane: Plane | None = None,
     on_tiling: Callable[[Tiling], None] | None = None,
-) -> MetricPrediction:
+) -> Prediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
     ``maps``: the network (inputs ``(B, C, S, S)`` -> raw maps) of ``modality`` and input side
@@ -590,21 +523,23 @@ def predict_metric(
     grasps = Grasps(*(getattr(cand, f)[index] for f in fields))
     t5 = time.perf_counter()
     z = z[index]
-    return MetricPrediction(
+    return Prediction(
         grasps,
-        centres[index],
-        z,
-        grasps.openings * z / camera.fx,
-        grasps.jaws * z / camera.fx,
-        plane,
-        tiling,
-        frame_m_per_px,
-        scale,
         dict(zip(METRIC_STAGES, np.diff([t0, t1, t2, t3, t4, t5]).tolist(), strict=True)),
-        detection.quality.detach().cpu().numpy(),
         counts,
-        unchecked,
-        None if margins is None else margins[0],
-        None if margins is None else margins[1],
-        peak_px,
+        metric=MetricFields(
+            centres[index],
+            z,
+            grasps.openings * z / camera.fx,
+            grasps.jaws * z / camera.fx,
+            plane,
+            tiling,
+            frame_m_per_px,
+            scale,
+            pass_quality=detection.quality.detach().cpu().numpy(),
+            unchecked=unchecked,
+            clearance_m=None if margins is None else margins[0],
+            antipodal_deg=None if margins is None else margins[1],
+            peak_distance_px=peak_px,
+        ),
     )
