@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pegg.camera import PinholeCamera
+from pegg.camera import WINDOW_RADIUS, PinholeCamera, robust_depth, window_depths
 
 K = PinholeCamera(100, 80, fx=500.0, fy=500.0, cx=49.5, cy=39.5)
 
@@ -47,3 +47,18 @@ def test_shifted_moves_only_the_principal_point():
 
 def test_half_extent_is_half_the_image_in_metres_at_a_depth():
     assert K.half_extent_m(1.0) == pytest.approx((0.1, 0.08))
+
+
+def test_a_centres_depth_is_the_median_of_its_window_cut_at_the_border_holes_skipped():
+    depth = np.arange(1, 7 * 9 + 1, dtype=np.float64).reshape(7, 9) / 100
+    depth[3, 4] = 0.0  # a hole at the centre of the inner window
+    depth[0, 1] = np.nan
+    assert WINDOW_RADIUS == 2
+    inner = np.delete(depth[1:6, 2:7].ravel(), 12)  # 24 valid values
+    corner = depth[0:3, 0:3].ravel()  # cut to 3 x 3 at the corner, not padded
+    corner = corner[np.isfinite(corner)]
+    got = window_depths(depth, [3.4, 0.0], [4.0, -0.2])
+    np.testing.assert_allclose(got, [np.median(inner), np.median(corner)])
+    assert robust_depth(depth, 3, 4) == pytest.approx(np.median(inner))
+    holes = np.zeros((7, 9))
+    assert np.isnan(window_depths(holes, [3], [4])).all()

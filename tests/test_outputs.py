@@ -63,7 +63,7 @@ def test_a_table_normal_approach_keeps_a_right_handed_frame_with_the_closing_axi
     assert rotation.T @ rotation == pytest.approx(np.eye(3), abs=1e-12)
     assert np.linalg.det(rotation) == pytest.approx(1.0)
     assert float(rotation[:, 0] @ normal) == pytest.approx(0.0, abs=1e-12)
-    with pytest.raises(ValueError, match="points toward the camera"):
+    with pytest.raises(ValueError, match="grasp_poses: approach .* away from the camera"):
         grasp_poses([record(0.7)], CAMERA, -normal)
 
 

@@ -19,7 +19,15 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["PinholeCamera", "robust_depth", "valid_depth"]
+__all__ = [
+    "WINDOW_RADIUS",
+    "PinholeCamera",
+    "robust_depth",
+    "row_medians",
+    "valid_depth",
+    "window_depths",
+    "window_pixels",
+]
 
 
 def valid_depth(depth: np.ndarray) -> np.ndarray:
@@ -85,14 +93,52 @@ class PinholeCamera:
         return asdict(self)
 
 
-def robust_depth(depth: np.ndarray, row: float, col: float, radius: int = 2) -> float:
-    """Median z-depth (metres) of the ``(2 radius + 1)``-square window around pixel
-    ``(row, col)``, ignoring holes (zero, negative or non-finite); ``nan`` if all are holes."""
+#: The half side of the window a grasp centre's depth is the median of: 2, a 5 x 5 window (the
+#: controller, the records, the jaw check and the executability checks all take it).
+WINDOW_RADIUS = 2
+
+
+def window_pixels(
+    shape: tuple[int, int], rows: npt.ArrayLike, cols: npt.ArrayLike, radius: int = WINDOW_RADIUS
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``(2 radius + 1)``-square windows around pixels ``(rows, cols)`` (rounded to the
+    nearest pixel) of an image of ``shape`` ``(H, W)``: row and column indices ``(N, K)``
+    clipped into the image and whether each lies inside it (a window at the border is cut,
+    not padded)."""
+    height, width = int(shape[0]), int(shape[1])
+    r0 = np.rint(np.asarray(rows, np.float64)).astype(np.int64).reshape(-1)
+    c0 = np.rint(np.asarray(cols, np.float64)).astype(np.int64).reshape(-1)
+    offsets = np.arange(-radius, radius + 1)
+    wr = (r0[:, None, None] + offsets[None, :, None]) + 0 * offsets[None, None, :]
+    wc = (c0[:, None, None] + offsets[None, None, :]) + 0 * offsets[None, :, None]
+    wr, wc = wr.reshape(len(r0), -1), wc.reshape(len(c0), -1)
+    inside = (wr >= 0) & (wr < height) & (wc >= 0) & (wc < width)
+    return np.clip(wr, 0, height - 1), np.clip(wc, 0, width - 1), inside
+
+
+def row_medians(values: np.ndarray) -> np.ndarray:
+    """The median of each row's finite values ``(N, K) -> (N,)``; ``nan`` where a row has none."""
+    ordered = np.sort(np.asarray(values, np.float64), axis=1)  # nan sorts last
+    count = np.isfinite(ordered).sum(axis=1)
+    low = np.take_along_axis(ordered, np.maximum(count - 1, 0)[:, None] // 2, axis=1)[:, 0]
+    high = np.take_along_axis(ordered, np.minimum(count // 2, ordered.shape[1] - 1)[:, None], 1)
+    return np.where(count > 0, (low + high[:, 0]) / 2, np.nan)
+
+
+def window_depths(
+    depth: np.ndarray, rows: npt.ArrayLike, cols: npt.ArrayLike, radius: int = WINDOW_RADIUS
+) -> np.ndarray:
+    """Median z-depth (metres) of the valid pixels (:func:`valid_depth`) of each window
+    (:func:`window_pixels`) around pixels ``(rows, cols)``: ``(N,)``, ``nan`` where all are
+    holes."""
     depth = np.asarray(depth)
-    r, c = int(round(float(row))), int(round(float(col)))
-    window = depth[
-        max(0, r - radius) : r + radius + 1,
-        max(0, c - radius) : c + radius + 1,
-    ]
-    valid = window[valid_depth(window)]
-    return float(np.median(valid)) if valid.size else math.nan
+    wr, wc, inside = window_pixels(depth.shape[:2], rows, cols, radius)
+    window = depth[wr, wc].astype(np.float64)
+    return row_medians(np.where(inside & valid_depth(window), window, np.nan))
+
+
+def robust_depth(depth: np.ndarray, row: float, col: float, radius: int = WINDOW_RADIUS) -> float:
+    """Median z-depth (metres) of the ``(2 radius + 1)``-square window around pixel
+    ``(row, col)``, ignoring holes (zero, negative or non-finite); ``nan`` if all are holes
+    (:func:`window_depths` of one pixel)."""
+    return float(window_depths(depth, [row], [col], radius)[0])

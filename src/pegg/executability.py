@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from pegg.camera import PinholeCamera, valid_depth
+from pegg.camera import PinholeCamera, valid_depth, window_depths
 from pegg.errors import ConfigError
 from pegg.geometry import Grasps
 from pegg.gripper import Gripper
@@ -72,6 +72,7 @@ if TYPE_CHECKING:  # pegg.inference imports this module (a stage before it)
     from pegg.inference.metric.plane import Plane
 
 __all__ = [
+    "FREE_FRACTION",
     "RANKING_WEIGHT",
     "REASONS",
     "Checks",
@@ -115,6 +116,11 @@ class GripperBody(Gripper):
         return self.full_opening_m + 2 * self.finger_m
 
 
+#: A point lower than this share of the object's top above the plane is free for a finger:
+#: table, a depth edge's smear or a low object the finger sits on (the jaw check's rule too).
+FREE_FRACTION = 0.5
+
+
 @dataclass(frozen=True)
 class Checks:
     """The executability rules' settings (module docstring), metres unless named otherwise:
@@ -126,7 +132,7 @@ class Checks:
     (``step_m``) and the samples of the closing walk (``contact_steps``)."""
 
     gripper: GripperBody = field(default_factory=GripperBody)
-    free_fraction: float = 0.5
+    free_fraction: float = FREE_FRACTION
     clearance_band_m: float = 0.01
     face_rise_m: float = 0.005
     step_m: float = 0.002
@@ -200,22 +206,11 @@ def sample_heights(
 
 
 def _centre_depth(depth: np.ndarray, plane: Plane, camera: PinholeCamera, r0, c0) -> np.ndarray:
-    """Median z-depth of the valid pixels of each centre's 5 x 5 window (the plane's where
-    all are holes)."""
-    height, width = depth.shape
-    offsets = np.arange(-2, 3)
-    wr = np.clip(r0[:, None, None] + offsets[None, :, None], 0, height - 1)
-    wc = np.clip(c0[:, None, None] + offsets[None, None, :], 0, width - 1)
-    window = depth[wr, wc].reshape(len(r0), -1).astype(np.float64)
-    window = np.where(valid_depth(window), window, np.nan)
-    valid = np.isfinite(window).any(axis=1)
-    z = np.asarray(plane.depth_at(camera, r0, c0), np.float64).reshape(-1)
-    if valid.any():  # the median of the valid values (holes sort last)
-        ordered = np.sort(window[valid], axis=1)
-        count = np.isfinite(ordered).sum(axis=1)
-        low = np.take_along_axis(ordered, ((count - 1) // 2)[:, None], axis=1)[:, 0]
-        high = np.take_along_axis(ordered, (count // 2)[:, None], axis=1)[:, 0]
-        z[valid] = (low + high) / 2
+    """Median z-depth of the valid pixels of each centre's window
+    (:func:`pegg.camera.window_depths`; the plane's where all are holes)."""
+    z = window_depths(depth, r0, c0)
+    holes = np.isnan(z)
+    z[holes] = np.asarray(plane.depth_at(camera, r0, c0), np.float64).reshape(-1)[holes]
     return z
 
 

@@ -20,7 +20,6 @@ the opening, ``height`` the jaw size, ``depth`` how far the fingers reach past t
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -28,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from pegg.camera import PinholeCamera
-from pegg.control.transforms import make_pose, matrix_to_quaternion
+from pegg.control.transforms import camera_grasp_rotation, make_pose, matrix_to_quaternion
 
 __all__ = [
     "APPROACHES",
@@ -65,16 +64,14 @@ def grasp_poses(
     need ``x_m, y_m, z_m`` (a frame with intrinsics and depth); ``ValueError`` otherwise."""
     if any("x_m" not in r for r in records):
         raise ValueError("grasp_poses: the records need their camera-frame centre (intrinsics)")
-    z_axis = _unit(np.asarray((0.0, 0.0, 1.0) if approach is None else approach, np.float64))
-    if z_axis[2] <= 0:
-        raise ValueError(f"grasp_poses: approach {z_axis.tolist()} points toward the camera")
+    try:
+        rotations = [
+            camera_grasp_rotation(float(r["angle_rad"]), camera, approach) for r in records
+        ]
+    except ValueError as error:
+        raise ValueError(f"grasp_poses: {error}") from error
     poses = np.zeros((len(records), 4, 4))
-    for i, record in enumerate(records):
-        theta = float(record["angle_rad"])
-        # the image direction (cos theta, -sin theta) in (col, row) at constant depth
-        closing = np.array([math.cos(theta) / camera.fx, -math.sin(theta) / camera.fy, 0.0])
-        x_axis = _unit(closing - (closing @ z_axis) * z_axis)
-        rotation = np.stack([x_axis, np.cross(z_axis, x_axis), z_axis], axis=1)
+    for i, (record, rotation) in enumerate(zip(records, rotations, strict=True)):
         poses[i] = make_pose(rotation, [record["x_m"], record["y_m"], record["z_m"]])
     return poses
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pegg.camera import PinholeCamera, robust_depth
+from pegg.camera import WINDOW_RADIUS, PinholeCamera, robust_depth
 from pegg.geometry import Grasps, wrap_angle
 from pegg.inference.metric.plane import Plane
 
@@ -34,6 +34,7 @@ __all__ = [
     "WorldGrasp",
     "axis_angle_to_matrix",
     "camera_to_world",
+    "camera_grasp_rotation",
     "grasp_rotation",
     "grasp_to_world",
     "image_grasp_to_world",
@@ -199,11 +200,31 @@ def world_to_pixel(
     return K.project(camera_to_world(points, invert_pose(T_world_camera)))
 
 
+def camera_grasp_rotation(
+    theta: float, camera: PinholeCamera | None = None, approach: np.ndarray | None = None
+) -> np.ndarray:
+    """Camera-frame rotation ``(3, 3)`` of the grasp frame (module docstring) of a grasp at
+    image angle ``theta`` (rad): ``z`` the approach, ``approach`` ``(3,)`` (e.g. the table
+    plane's normal, pointing away from the camera; default the optical axis); ``x`` the
+    closing axis, the image direction ``(cos theta, -sin theta)`` in ``(col, row)`` at constant
+    depth (through ``camera``'s ``1/fx, 1/fy`` where given, square pixels otherwise) made
+    orthogonal to ``z``; ``y = z x x``. With neither it is ``Rz(-theta)``."""
+    z_axis = np.asarray((0.0, 0.0, 1.0) if approach is None else approach, np.float64)
+    z_axis = z_axis / np.linalg.norm(z_axis)
+    if not z_axis[2] > 0:
+        raise ValueError(f"approach {z_axis.tolist()}: expected a direction away from the camera")
+    fx, fy = (1.0, 1.0) if camera is None else (camera.fx, camera.fy)
+    closing = np.array([math.cos(theta) / fx, -math.sin(theta) / fy, 0.0])
+    x_axis = closing - (closing @ z_axis) * z_axis
+    x_axis /= np.linalg.norm(x_axis)
+    return np.stack([x_axis, np.cross(z_axis, x_axis), z_axis], axis=1)
+
+
 def grasp_rotation(theta: float, R_world_camera: np.ndarray) -> np.ndarray:
     """World rotation of the grasp frame (module docstring) of a grasp at image angle ``theta``
-    (rad) seen by a camera with orientation ``R_world_camera``: ``R_world_camera @ Rz(-theta)``.
-    The approach direction (grasp ``z``) is the camera's optical axis."""
-    return np.asarray(R_world_camera, dtype=np.float64) @ rotation_z(-float(theta))
+    (rad) seen by a camera with orientation ``R_world_camera``:
+    ``R_world_camera @ camera_grasp_rotation(theta)``, the approach along the optical axis."""
+    return np.asarray(R_world_camera, dtype=np.float64) @ camera_grasp_rotation(float(theta))
 
 
 @dataclass(frozen=True)
@@ -240,7 +261,7 @@ def image_grasp_to_world(
     depth: np.ndarray,
     K: PinholeCamera,
     T_world_camera: np.ndarray,
-    window_radius: int = 2,
+    window_radius: int = WINDOW_RADIUS,
 ) -> WorldGrasp | None:
     """The world grasp of a single image grasp (a :class:`pegg.geometry.Grasps` of length 1,
     pixels of the camera image described by ``K``).

@@ -40,7 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pegg.camera import PinholeCamera, valid_depth
+from pegg.camera import PinholeCamera, row_medians, valid_depth, window_pixels
+from pegg.executability import FREE_FRACTION
 from pegg.geometry import Grasps
 from pegg.gripper import Gripper
 from pegg.inference.errors import InputError
@@ -57,7 +58,7 @@ class JawCheck:
 
     margin_m: float = _GRIPPER.margin_m
     max_opening_m: float = _GRIPPER.plausible_openings_m[1]
-    free_fraction: float = 0.5
+    free_fraction: float = FREE_FRACTION
     free_floor_m: float = 0.002
     min_centre_height_m: float = 0.004
     step_px: float = 0.5
@@ -119,17 +120,15 @@ def check_jaws(
     angles = np.asarray(grasps.angles, np.float64)
     r0 = np.clip(np.rint(centres[:, 0]).astype(np.int64), 0, height - 1)
     c0 = np.clip(np.rint(centres[:, 1]).astype(np.int64), 0, width - 1)
-    # 1. the centre: median z-depth and height of the valid pixels of its 5 x 5 window
-    offsets = np.arange(-2, 3)
-    wr = np.clip(r0[:, None, None] + offsets[None, :, None], 0, height - 1)
-    wc = np.clip(c0[:, None, None] + offsets[None, None, :], 0, width - 1)
-    wr, wc = (a.reshape(n, -1) for a in np.broadcast_arrays(wr, wc))
+    # 1. the centre: median z-depth and height of the valid pixels of its window
+    wr, wc, inside = window_pixels(depth.shape, r0, c0)
     window_z, window_h = _sample(depth, camera, plane, wr, wc)
+    window_z, window_h = (np.where(inside, w, np.nan) for w in (window_z, window_h))
     valid = np.isfinite(window_z).any(axis=1)
     centre_z = np.asarray(plane.depth_at(camera, r0, c0), np.float64)  # a hole: the plane's
     centre_h = np.zeros(n)
-    centre_z[valid] = np.nanmedian(window_z[valid], axis=1)
-    centre_h[valid] = np.nanmedian(window_h[valid], axis=1)
+    centre_z[valid] = row_medians(window_z[valid])
+    centre_h[valid] = row_medians(window_h[valid])
     raised = centre_h >= check.min_centre_height_m
     px_per_m = camera.fx / centre_z
     max_px = check.max_opening_m * px_per_m
