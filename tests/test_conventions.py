@@ -1,7 +1,8 @@
 """Each convention's number lives in one module: the gripper (``pegg.gripper``), the peak
-detection defaults (``pegg.detection``), the valid-depth test (``pegg.camera.valid_depth``) and
-the device check (``pegg.devices``). The sources under ``src/pegg`` are read with ``ast``, so a
-second copy of a number is found wherever it is written (a default, an assignment, a keyword)."""
+detection defaults (``pegg.detection``), the valid-depth test and the centre's depth window
+(``pegg.camera``), the free share of an object's top (``pegg.executability``) and the device
+check (``pegg.devices``). The sources under ``src/pegg`` are read with ``ast``, so a second copy
+of a number is found wherever it is written (a default, an assignment, a keyword)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,9 @@ from pathlib import Path
 
 import yaml
 
+from pegg.camera import WINDOW_RADIUS
 from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, TOP_K, PeakSettings
+from pegg.executability import FREE_FRACTION
 from pegg.gripper import Gripper
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,6 +34,10 @@ OWNED = {
     "finger_m": ("gripper.py", None),
     "MIN_OPENING_M": ("gripper.py", None),
     "MAX_OPENING_M": ("gripper.py", None),
+    "free_fraction": ("executability.py", {FREE_FRACTION}),
+    "FREE_FRACTION": ("executability.py", None),
+    "window_radius": ("camera.py", {WINDOW_RADIUS}),
+    "radius": ("camera.py", {WINDOW_RADIUS}),
 }
 """``None``: any number is the gripper's."""
 
@@ -107,6 +114,18 @@ def test_the_valid_depth_test_and_the_cuda_check_are_written_once():
         if name != "devices.py" and len(uses) > pinned:
             found.append(f"{name}: checks CUDA itself (use pegg.devices.device_problem)")
     assert not found, "\n".join(found)
+
+
+def test_the_centre_window_is_built_once():
+    """A centre's depth window (offsets ``np.arange(-2, 3)``) is built by
+    :func:`pegg.camera.window_pixels` alone."""
+    window = re.compile(r"arange\(\s*-\s*2\s*,\s*3\s*\)|\[r - 2 : r \+ 3")
+    found = [
+        _relative(path)
+        for path in SOURCES
+        if _relative(path) != "camera.py" and window.search(path.read_text())
+    ]
+    assert not found, f"build the centre window with pegg.camera.window_pixels: {found}"
 
 
 def test_the_training_configs_detection_settings_are_the_modules_defaults():
