@@ -23,7 +23,7 @@ def modules_after(module: str, args: list[str]) -> tuple[int, set[str]]:
         "import sys\n"
         f"sys.argv = ['x', *{args!r}]\n"
         f"from {module} import main\n"
-        "try:\n    main()\nexcept SystemExit as end:\n    status = end.code\n"
+        "status = 0\ntry:\n    main()\nexcept SystemExit as end:\n    status = end.code\n"
         "print(status)\nprint(' '.join(sorted({m.split('.')[0] for m in sys.modules})))\n"
     )
     env = {**os.environ, "PYTHONPATH": str(SRC)}
@@ -43,11 +43,27 @@ def test_help_and_argument_errors_load_neither_torch_nor_opencv(command, args):
     assert not loaded & {"torch", "cv2", "lightning", "onnxruntime", "openvino", "numpy"}
 
 
-@pytest.mark.parametrize("command", ["train", "prepare"])
-def test_hydra_help_loads_no_torch(command):
+@pytest.mark.parametrize("command", ["train", "eval", "prepare"])
+def test_the_hydra_commands_help_loads_neither_hydra_nor_torch(command):
     status, loaded = modules_after(f"pegg.cli.{command}", ["--help"])
     assert status == 0
-    assert not loaded & {"torch", "lightning"}
+    assert not loaded & {"torch", "lightning", "hydra", "omegaconf", "numpy"}
+
+
+def test_the_hydra_commands_help_lists_every_config_group_and_its_options(tmp_path):
+    from pegg.cli.config_help import config_groups, show_config_help
+
+    root = tmp_path / "conf"
+    for name in ("train.yaml", "model/pegg.yaml", "model/ggcnn.yaml", "experiment/sim/base.yaml"):
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text("{}\n")
+    (root / "hydra" / "launcher").mkdir(parents=True)
+    (root / "hydra" / "launcher" / "joblib.yaml").write_text("{}\n")
+    assert config_groups(root) == {"experiment/sim": ["base"], "model": ["ggcnn", "pegg"]}
+    shipped = config_groups(Path(__file__).resolve().parents[1] / "conf")
+    assert shipped["model"] == ["ggcnn", "ggcnn2", "grconvnet", "pegg"]
+    assert {"activation", "downsampling", "loss", "modality", "sweep"} <= set(shipped)
+    assert not show_config_help("python train.py", "train", "doc", ["--help", "model=pegg"])
 
 
 def test_package_names_load_on_first_use():

@@ -96,6 +96,12 @@ def test_eval_refuses_an_unknown_split_and_cuda_without_cuda(capsys, one_line):
     assert got.endswith("; use device=cpu")  # the one device check: pegg.devices
 
 
+def test_eval_without_a_checkpoint_is_one_line_naming_the_key(capsys, one_line):
+    got = refusal(capsys, "eval", check_eval_values)
+    assert got.startswith(f"{CONFIG}ckpt_path: not given; expected the network to score, e.g. ")
+    assert "ckpt_path=pretrained:<name>" in got
+
+
 def test_valid_overrides_and_sweeps_pass(capsys):
     check_command_line("train", check_train_values, ["p", "data=jacquard", "module.lr=0.01"])
     check_command_line("train", check_train_values, ["p", "-m", "data.batch_size=0,2"])

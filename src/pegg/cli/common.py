@@ -17,6 +17,7 @@ from hydra.errors import HydraException, MissingConfigException
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from pegg.cli.config_help import config_dir
 from pegg.errors import (
     ConfigError,
     UserError,
@@ -36,17 +37,6 @@ __all__ = [
     "report_user_errors",
     "take_debug_flag",
 ]
-
-
-def config_dir() -> Path:
-    """The Hydra config root: ``$PEGG_CONFIG_DIR`` if set; else the configs an installed wheel
-    ships as package data (``pegg/conf/``); else the source checkout's ``conf/``."""
-    if override := os.environ.get("PEGG_CONFIG_DIR"):
-        return Path(override).resolve()
-    installed = Path(__file__).parents[1] / "conf"
-    if installed.is_dir():
-        return installed.resolve()
-    return (Path(__file__).parents[3] / "conf").resolve()
 
 
 #: The folder holding ``train.yaml``, ``eval.yaml`` and one sub-folder per config group.

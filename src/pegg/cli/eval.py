@@ -12,17 +12,20 @@ and maps) to the run folder.
 
 from __future__ import annotations
 
-import hydra
-from omegaconf import DictConfig
+from typing import TYPE_CHECKING
 
-from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
+from pegg.cli.config_help import show_config_help
 from pegg.inference.options import BACKENDS, PRECISION_CHOICES
-from pegg.training.config_checks import check_choice, check_eval_values, check_number
+
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
 
 
 def check_eval_command(cfg: DictConfig) -> None:
     """:func:`~pegg.training.config_checks.check_eval_values` and how the network runs
     (``backend``, ``precision``, ``threads``) and ``num_pictures``, before any data is read."""
+    from pegg.training.config_checks import check_choice, check_eval_values, check_number
+
     check_eval_values(cfg)
     check_choice(cfg, "backend", BACKENDS)
     check_choice(cfg, "precision", PRECISION_CHOICES)
@@ -43,8 +46,6 @@ def check_eval_command(cfg: DictConfig) -> None:
     )
 
 
-@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="eval")
-@report_user_errors
 def run(cfg: DictConfig) -> float:
     from pegg.evaluation import evaluate
 
@@ -82,10 +83,18 @@ def run(cfg: DictConfig) -> float:
 
 
 def main() -> None:
-    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
+    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting");
+    ``--help`` alone is answered without Hydra (:mod:`pegg.cli.config_help`)."""
+    if show_config_help("python eval.py", "eval", __doc__):
+        return
+    import hydra
+
+    from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
+
     take_debug_flag()
     check_command_line("eval", check_eval_command)
-    run()
+    task = report_user_errors(run)
+    hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="eval")(task)()
 
 
 if __name__ == "__main__":

@@ -15,21 +15,20 @@ only its size and modification time (slower: it reads every file).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import hydra
-from hydra.errors import InstantiationException
-from hydra.utils import instantiate
-from omegaconf import DictConfig
-
-from pegg.cli.common import CONFIG_DIR, check_command_line, take_debug_flag
+from pegg.cli.config_help import show_config_help
 from pegg.errors import UserError, one_line_errors
-from pegg.training.config_checks import check_prepare_values
+
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
 
 
-@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="prepare")
-@one_line_errors
 def run(cfg: DictConfig) -> Path:
     """Build (or keep) the prepared form of ``cfg.data``; prints and returns its folder."""
+    from hydra.errors import InstantiationException
+    from hydra.utils import instantiate
+
     from pegg.data.datamodules import SyntheticDataModule
 
     try:
@@ -47,10 +46,19 @@ def run(cfg: DictConfig) -> Path:
 
 
 def main() -> None:
-    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
+    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting");
+    ``--help`` alone is answered without Hydra (:mod:`pegg.cli.config_help`)."""
+    if show_config_help("pegg-prepare", "prepare", __doc__):
+        return
+    import hydra
+
+    from pegg.cli.common import CONFIG_DIR, check_command_line, take_debug_flag
+    from pegg.training.config_checks import check_prepare_values
+
     take_debug_flag()
     check_command_line("prepare", check_prepare_values)
-    run()
+    task = one_line_errors(run)
+    hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="prepare")(task)()
 
 
 if __name__ == "__main__":

@@ -9,15 +9,14 @@ Examples::
 
 from __future__ import annotations
 
-import hydra
-from omegaconf import DictConfig
+from typing import TYPE_CHECKING
 
-from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
-from pegg.training.config_checks import check_train_values
+from pegg.cli.config_help import show_config_help
+
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
 
 
-@hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")
-@report_user_errors
 def run(cfg: DictConfig) -> float:
     """Fit, test, and return the objective (``val/acc`` by default) for sweepers."""
     from pegg.training.run import train
@@ -26,10 +25,19 @@ def run(cfg: DictConfig) -> float:
 
 
 def main() -> None:
-    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting")."""
+    """The console entry point (``--debug`` keeps tracebacks; see README "Troubleshooting");
+    ``--help`` alone is answered without Hydra (:mod:`pegg.cli.config_help`)."""
+    if show_config_help("python train.py", "train", __doc__):
+        return
+    import hydra
+
+    from pegg.cli.common import CONFIG_DIR, check_command_line, report_user_errors, take_debug_flag
+    from pegg.training.config_checks import check_train_values
+
     take_debug_flag()
     check_command_line("train", check_train_values)
-    run()
+    task = report_user_errors(run)
+    hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="train")(task)()
 
 
 if __name__ == "__main__":
