@@ -34,18 +34,23 @@ from pegg.inference.predictions import (
     FrameSearch,
     PredictionRequest,
     PredictionSummary,
+    predict_frame,
     read_workspace_mask,
     request_predictor,
     write_frame,
 )
-from pegg.inference.predictor import GraspPredictor
+from pegg.inference.predictor import GraspPredictor, Prediction
 from pegg.outputs import APPROACHES, grasp_poses, graspnet_array, pose_messages, save_graspnet
 from pegg.sources.frame import CameraFrame
+from pegg.threads import in_order, one_blas_thread
 
-__all__ = ["STREAM_FORMATS", "StreamSummary", "predict_stream", "stream_outputs"]
+__all__ = ["STREAM_FORMATS", "WORKERS", "StreamSummary", "predict_stream", "stream_outputs"]
 
 STREAM_FORMATS = ("graspnet", "poses")
 """Outputs besides each frame's JSON and picture and ``grasps.csv``."""
+WORKERS = 2
+"""Frames a stream predicts at once on threads by default: on two cores, one frame's network
+pass beside another's pre- and post-processing."""
 
 
 @dataclass
@@ -133,14 +138,20 @@ def predict_stream(
     total: int | None = None,
     predictor: GraspPredictor | None = None,
     pictures: bool = True,
+    workers: int = WORKERS,
 ) -> StreamSummary:
     """Predict and write every frame of ``source`` (module docstring) with the settings of
     ``request`` (its ``inputs``, ``depth`` and ``intrinsics`` are the source's business and
     unused); ``formats``: of :data:`STREAM_FORMATS`; ``total``: the number of frames for the
     progress bar, where known; ``predictor``: one already built for ``request``;
-    ``pictures``: write each frame's picture. Why a frame gave fewer than ``top_k`` grasps is
+    ``pictures``: write each frame's picture; ``workers``: frames predicted at once on
+    threads while the next ones are read (:func:`pegg.threads.in_order`; 0: all in this
+    thread, one frame after another). The outputs are the same whatever ``workers``: frames
+    are written in order, on this thread. Why a frame gave fewer than ``top_k`` grasps is
     worked out for the first such frame only (a note), the others are counted."""
     _check_settings(formats, approach)
+    if workers < 0:
+        raise InputError(f"--workers {workers}: expected 0 or more threads")
     request = replace(request, inputs=(), depth=())
     # the source gives each frame its camera: check the settings as if intrinsics were given
     replace(request, intrinsics=request.intrinsics or Path("the source's camera")).check()
@@ -151,34 +162,51 @@ def predict_stream(
     table: list[dict[str, Any]] = []
     poses: list[dict[str, Any]] = []
     short = 0
+
+    def search_of(frame: CameraFrame) -> FrameSearch:
+        mask = shared_mask if shared_mask is not None else frame.mask
+        return FrameSearch(None, request.roi, mask if frame.camera is not None else None)
+
+    def predicted(frame: CameraFrame) -> Prediction | MetricPrediction:
+        _check_frame(frame, formats, predictor, request)
+        return predict_frame(frame.as_frame(), predictor, request, search_of(frame))
+
     start = time.perf_counter()
-    frames = tqdm(source, total=total, desc="predicting", unit="frame", disable=not progress)
+    bar = tqdm(total=total, desc="predicting", unit="frame", disable=not progress)
+    results = in_order(source, predicted, workers)
     ended = False
     try:
-        for frame in frames:
-            _check_frame(frame, formats, predictor, request)
-            mask = shared_mask if shared_mask is not None else frame.mask
-            search = FrameSearch(None, request.roi, mask if frame.camera is not None else None)
-            as_frame = frame.as_frame()
-            explain = summary.notes.append if not short else None
-            rows, result = write_frame(
-                request.out, as_frame, predictor, request, search, explain, pictures
-            )
-            short += len(rows) < request.top_k
-            array, messages = stream_outputs(frame, rows, result, formats, approach)
-            if array is not None:
-                save_graspnet(request.out / f"{frame.name}.npy", array)
-            poses += messages
-            table += [
-                {"image": frame.name, **{k: r.get(k, "") for k in GRASPS_CSV_FIELDS[1:]}}
-                for r in rows
-            ]
-            summary.frames += 1
+        with one_blas_thread():
+            for frame, prediction in results:
+                explain = summary.notes.append if not short else None
+                rows, result = write_frame(
+                    request.out,
+                    frame.as_frame(),
+                    predictor,
+                    request,
+                    search_of(frame),
+                    explain,
+                    pictures,
+                    prediction,
+                )
+                short += len(rows) < request.top_k
+                array, messages = stream_outputs(frame, rows, result, formats, approach)
+                if array is not None:
+                    save_graspnet(request.out / f"{frame.name}.npy", array)
+                poses += messages
+                table += [
+                    {"image": frame.name, **{k: r.get(k, "") for k in GRASPS_CSV_FIELDS[1:]}}
+                    for r in rows
+                ]
+                summary.frames += 1
+                bar.update()
         ended = True
     except KeyboardInterrupt:  # how a live camera's stream ends
         summary.notes.append(f"note: stopped by Ctrl-C after {summary.frames} frame(s)")
         ended = True
     finally:
+        results.close()  # the reader and the workers stop; frames not written are dropped
+        bar.close()
         summary.seconds = time.perf_counter() - start
         if not ended and summary.frames == 0:  # refused at the first frame: nothing stays
             if made:

@@ -200,6 +200,13 @@ def build_parser() -> CommandParser:
         help="the RealSense streams' WIDTHxHEIGHT (default 640x480)",
     )
     source.add_argument("--frames", type=int, default=None, help="stop after N frames")
+    source.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="frames predicted at once on threads while the next ones are read (default 2; "
+        "0: one frame after another in one thread); the outputs are the same",
+    )
     parser.add_argument(
         "--format",
         dest="formats",
@@ -252,14 +259,17 @@ def _stream(settings: dict, progress: bool) -> int:
     from pegg.inference.errors import InputError
     from pegg.inference.frames import read_intrinsics
     from pegg.inference.predictions import PredictionRequest, request_predictor
-    from pegg.streaming import predict_stream
+    from pegg.streaming import WORKERS, predict_stream
 
     source_keys = ("bag", "colour_topic", "depth_topic", "info_topic", "sync_tolerance")
     options = {k: settings.pop(k) for k in (*source_keys, "realsense", "realsense_size")}
     formats, approach = tuple(dict.fromkeys(settings.pop("formats"))), settings.pop("approach")
     frames, pictures = settings.pop("frames"), settings.pop("pictures")
+    workers = settings.pop("workers")
     if frames is not None and frames < 1:
         raise InputError(f"--frames {frames}: expected at least 1")
+    if workers is not None and workers < 0:
+        raise InputError(f"--workers {workers}: expected 0 or more threads")
     request = PredictionRequest(**settings)
     if options["bag"] is not None and options["realsense"]:
         raise InputError("--bag and --realsense: give one source")
@@ -300,7 +310,15 @@ def _stream(settings: dict, progress: bool) -> int:
     total = source.count if frames is None or source.count is None else min(frames, source.count)
     try:
         summary = predict_stream(
-            source, request, formats, approach, progress, total, predictor, pictures
+            source,
+            request,
+            formats,
+            approach,
+            progress,
+            total,
+            predictor,
+            pictures,
+            WORKERS if workers is None else workers,
         )
     finally:
         if options["realsense"]:
@@ -358,6 +376,8 @@ def main(argv: list[str] | None = None) -> int:
         settings.pop(key)
     for key in ("realsense", "realsense_size", "formats", "approach", "frames"):
         settings.pop(key)
+    if settings.pop("workers") is not None:
+        raise InputError("--workers: applies to streamed sources (--bag, --realsense, --format)")
     if not settings.pop("pictures"):
         raise InputError(
             "--no-pictures: applies to streamed sources (--bag, --realsense, --format)"

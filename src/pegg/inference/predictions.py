@@ -56,6 +56,7 @@ __all__ = [
     "found_beside",
     "frame_record",
     "predict_files",
+    "predict_frame",
     "read_workspace_mask",
     "request_predictor",
     "write_frame",
@@ -312,9 +313,11 @@ def _shortfall(
     return shortfall_line(frame.pair.name, kept, request.top_k, census, settings)
 
 
-def _predict_frame(
+def predict_frame(
     frame: Frame, predictor: GraspPredictor, request: PredictionRequest, search: FrameSearch
 ) -> Prediction | MetricPrediction:
+    """The prediction of one frame with the settings of ``request`` (its sanity rules first,
+    then the metric path where the frame has a camera, else the centred crop)."""
     if request.sanity != "off":  # before the network: a strict refusal costs nothing more
         for line in frame_sanity(frame.rgb, frame.depth, frame.camera, request.sanity == "strict"):
             print(f"pegg: warning: {frame.pair.name}: {line}", file=sys.stderr)
@@ -351,11 +354,14 @@ def write_frame(
     search: FrameSearch,
     note: Callable[[str], None] | None,
     picture: bool = True,
+    result: Prediction | MetricPrediction | None = None,
 ) -> tuple[list[dict[str, Any]], Prediction | MetricPrediction]:
-    """Predict ``frame``, write its JSON and (with ``picture``) its picture into ``staging``;
-    its kept records and the prediction. ``note`` is told why fewer than ``top_k`` grasps
-    came back (``None``: not worked out; a stream counts them instead)."""
-    result = _predict_frame(frame, predictor, request, search)
+    """Predict ``frame`` (unless its ``result`` is given: :func:`predict_frame`, made ahead
+    on another thread by a stream), write its JSON and (with ``picture``) its picture into
+    ``staging``; its kept records and the prediction. ``note`` is told why fewer than
+    ``top_k`` grasps came back (``None``: not worked out; a stream counts them instead)."""
+    if result is None:
+        result = predict_frame(frame, predictor, request, search)
     if isinstance(result, MetricPrediction):
         found = result.records()
         tiles, legend = (

@@ -25,6 +25,7 @@ import contextlib
 import importlib
 import io
 import logging
+import threading
 import warnings
 from collections import OrderedDict
 from pathlib import Path
@@ -297,7 +298,8 @@ class OpenVINORuntime(Runtime):
 
     Each input shape ``(B, C, H, W)`` runs a copy of the model reshaped to it and compiled on
     its first use, through one infer request whose input tensor is reused; the last
-    :data:`COMPILED_SHAPES` shapes stay compiled. A model with a fixed side (an older export)
+    :data:`COMPILED_SHAPES` shapes stay compiled. Calls from several threads take turns (a
+    lock), as they share the requests. A model with a fixed side (an older export)
     is reshaped too: its convolutions take any multiple of ``multiple``.
     """
 
@@ -334,6 +336,7 @@ class OpenVINORuntime(Runtime):
         self.model = model
         self._compiled: OrderedDict[tuple[int, ...], tuple[Any, Any, np.ndarray, list[str]]]
         self._compiled = OrderedDict()
+        self._lock = threading.Lock()
         if all(d.is_static for d in shape[2:]):  # a fixed-side export: ready for batch 1
             self._request((1, channels, int(shape[2].get_length()), int(shape[3].get_length())))
 
@@ -376,8 +379,9 @@ class OpenVINORuntime(Runtime):
 
     def __call__(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
         x = self._checked(x)
-        _, request, data, names = self._request(tuple(int(n) for n in x.shape))
-        np.copyto(data, x)
-        request.infer()
-        by_name = {name: request.get_output_tensor(i).data for i, name in enumerate(names)}
-        return _maps([np.array(by_name[name]) for name in MAP_NAMES])
+        with self._lock:
+            _, request, data, names = self._request(tuple(int(n) for n in x.shape))
+            np.copyto(data, x)
+            request.infer()
+            by_name = {name: request.get_output_tensor(i).data for i, name in enumerate(names)}
+            return _maps([np.array(by_name[name]) for name in MAP_NAMES])
