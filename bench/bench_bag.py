@@ -1,24 +1,38 @@
 """A recorded ROS bag to grasp poses with one command, frames per second (issue 29's goal:
 >= 10 frames/s on a 2-core CPU with the fastest backend).
 
-    python bench/bench_bag.py --frames 60 --backend openvino
-    python bench/bench_bag.py --ros 1 --model pretrained:real_ggcnn2_rgbd --pictures
+    python bench/bench_bag.py --frames 40 --repeats 2
+    python bench/bench_bag.py --ros 1 --model pretrained:real_ggcnn2_rgbd --modes threaded
 
 The bag is written here with ``rosbags``: rendered tabletop scenes (pybullet, 640x480, a
 RealSense D435-like colour camera, vertical field of view 42.5 deg, 0.5 m above the table)
 with the ``active_stereo`` sensor's depth (holes included) as ``16UC1`` millimetres on an
 ``aligned_depth_to_color`` topic, ``bgr8`` colour and a ``CameraInfo`` per frame at 30 Hz.
 Then ``pegg-predict MODEL --bag BAG --format poses --format graspnet --no-pictures`` runs in
-this process (``pegg.cli.predict.main``), on one frame (twice) and on all: its own
-frames-per-second line is printed, with the wall time of the whole command (network loading
-included) and the CPU time per frame beyond the one-frame run's (on a machine others load, the
-CPU time says what a quiet one would reach better than the wall time).
+this process (``pegg.cli.predict.main``) once per mode and repeat, the modes taking turns so
+that a change in the machine's load touches each alike:
+
+- ``serial``: ``--workers 0`` with numpy's BLAS at its default thread count (the stream's
+  one-thread limit, ``pegg.threads.one_blas_thread``, swapped out): how streams ran before
+  the worker threads and the limit;
+- ``one-blas``: ``--workers 0`` with the limit;
+- ``threaded``: the default (``--workers 2``, the limit).
+
+Each run prints the stream's frames per second (its own line, from the first frame to the
+last, the network's compilation for the frame's size included), the CPU time (user + system,
+all threads) per frame of the stream, and the whole command's wall time and CPU (network
+loading and conversion included), with the load average: on a machine others load the CPU
+time says better than the wall time what a quiet one would reach. A first run imports what
+the command needs and is not counted.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -27,7 +41,9 @@ from pathlib import Path
 
 import numpy as np
 
+import pegg.streaming
 from pegg.cli.predict import main as predict
+from pegg.cpu import cpu_line
 from pegg.world import TabletopWorld
 from pegg.world.camera import RENDERER_AXIS_SHIFT, RenderCamera
 from pegg.world.sensor import sense
@@ -72,17 +88,70 @@ def write_scene_bag(path: Path, ros: int, frames: int, scenes: list) -> None:
     write_bag(path, ros, messages)
 
 
+MODES = {"serial": (0, False), "one-blas": (0, True), "threaded": (None, True)}
+"""Each mode's ``--workers`` (``None``: the default) and whether the BLAS limit is on."""
+
+
+def run_mode(command: list[str], mode: str, out: Path) -> dict[str, float]:
+    """One ``pegg-predict`` run in ``mode``: the stream's frames/s and CPU s per frame, the
+    command's wall and CPU seconds."""
+    workers, limit = MODES[mode]
+    stream = pegg.streaming.predict_stream
+    cpu_of_stream: list[float] = []
+
+    def timed_stream(*args, **kwargs):  # the CPU time of the stream alone
+        before = os.times()
+        try:
+            return stream(*args, **kwargs)
+        finally:
+            after = os.times()
+            cpu_of_stream.append(after.user + after.system - before.user - before.system)
+
+    pegg.streaming.predict_stream = timed_stream
+    limiter = pegg.streaming.one_blas_thread
+    if not limit:
+        pegg.streaming.one_blas_thread = contextlib.nullcontext
+    printed = io.StringIO()
+    start, before = time.perf_counter(), os.times()
+    try:
+        with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(io.StringIO()):
+            extra = [] if workers is None else ["--workers", str(workers)]
+            predict([*command, *extra, "--out", str(out)])
+    finally:
+        pegg.streaming.predict_stream = stream
+        pegg.streaming.one_blas_thread = limiter
+    after = os.times()
+    line = printed.getvalue().strip().splitlines()[-1]
+    found = re.search(r"^(\d+) frame\(s\).*\(([\d.]+) frames/s\)", line)
+    assert found, f"pegg-predict printed {line!r}"
+    frames = int(found.group(1))
+    return {
+        "fps": float(found.group(2)),
+        "cpu_per_frame": cpu_of_stream[0] / frames,
+        "wall": time.perf_counter() - start,
+        "cpu": after.user + after.system - before.user - before.system,
+    }
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default="pretrained:real_pegg_rgbd")
     parser.add_argument("--backend", default="openvino")
-    parser.add_argument("--frames", type=int, default=60)
+    parser.add_argument("--frames", type=int, default=40)
     parser.add_argument("--scenes", type=int, default=4)
     parser.add_argument("--ros", type=int, choices=(1, 2), default=2)
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument("--precision", default="fp32", help="fp32 or bf16")
     parser.add_argument("--pictures", action="store_true", help="also write NAME.png per frame")
+    parser.add_argument("--repeats", type=int, default=2, help="runs of each mode")
+    parser.add_argument(
+        "--modes", default=",".join(MODES), help=f"comma-separated, of {', '.join(MODES)}"
+    )
     args = parser.parse_args(argv)
+    modes = args.modes.split(",")
+    unknown = [m for m in modes if m not in MODES]
+    if unknown:
+        parser.error(f"--modes {unknown[0]}: expected one of {', '.join(MODES)}")
     folder = Path(tempfile.mkdtemp(prefix="bench_bag_"))
     try:
         bag = folder / ("run.bag" if args.ros == 1 else "run")
@@ -91,23 +160,28 @@ def main(argv: list[str] | None = None) -> None:
         command += ["--backend", args.backend, "--top-k", "5", "--max-opening", "8cm", "--quiet"]
         command += ["--precision", args.precision, *([] if args.pictures else ["--no-pictures"])]
         command += ["--threads", str(args.threads)] if args.threads else []
-        print(f"pegg-predict {' '.join(command)} --out OUT")
-        cpu = {}
-        # a first run imports what the command needs; then the one-frame run's CPU time is
-        # the fixed cost (loading the network) of the run on all frames
-        for run, frames in enumerate((1, 1, args.frames)):
-            start, before = time.perf_counter(), os.times()
-            out = folder / f"out{run}"
-            predict([*command, "--frames", str(frames), "--out", str(out)])
-            after = os.times()
-            cpu[frames] = after.user + after.system - before.user - before.system
-            wall = time.perf_counter() - start
-        per_frame = (cpu[args.frames] - cpu[1]) / (args.frames - 1)
-        print(
-            f"whole command {wall:.1f} s for {args.frames} frames; CPU {per_frame:.3f} s per "
-            f"frame beyond a fixed {cpu[1]:.1f} s (load average {os.getloadavg()[0]:.1f} on "
-            f"{os.cpu_count()} cores)"
-        )
+        print(cpu_line())
+        print(f"pegg-predict {' '.join(command)} [--workers 0] --out OUT")
+        run_mode([*command, "--frames", "2"], modes[0], folder / "warm-up")
+        results: dict[str, list[dict[str, float]]] = {mode: [] for mode in modes}
+        for repeat in range(args.repeats):
+            for mode in modes:
+                out = folder / f"{mode}-{repeat}"
+                result = run_mode([*command, "--frames", str(args.frames)], mode, out)
+                results[mode].append(result)
+                per_frame_ms = 1000 * result["cpu_per_frame"]
+                print(
+                    f"{mode:9s} {result['fps']:5.1f} frames/s, {per_frame_ms:5.1f} ms CPU per "
+                    f"frame; whole command {result['wall']:5.1f} s, "
+                    f"{result['cpu']:5.1f} s CPU (load average {os.getloadavg()[0]:.1f} on "
+                    f"{os.cpu_count()} cores)",
+                    flush=True,
+                )
+        print(f"medians over {args.repeats} run(s) of {args.frames} frames:")
+        for mode, runs in results.items():
+            fps = np.median([r["fps"] for r in runs])
+            cpu = np.median([r["cpu_per_frame"] for r in runs])
+            print(f"  {mode:9s} {fps:5.1f} frames/s, {1000 * cpu:5.1f} ms CPU per frame")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 

@@ -95,14 +95,15 @@ class _Reader(Generic[ItemT]):
             if close is not None:
                 close()  # a generator source (a bag's reader) is closed on its own thread
 
-    def __iter__(self) -> Iterator[ItemT]:
+    def __iter__(self) -> Iterator[ItemT | _Failed]:
+        """The items, then the iterator's error (a :class:`_Failed`) where it raised one."""
         while True:
             value = self._queue.get()
             if value is _END:
                 return
-            if isinstance(value, _Failed):
-                raise value.error
             yield value
+            if isinstance(value, _Failed):
+                return
 
     def stop(self) -> None:
         """Tell the thread to stop and wait for it (it ends after the item it is reading)."""
@@ -131,15 +132,21 @@ def in_order(
     reader = _Reader(items, ahead)
     pool = ThreadPoolExecutor(max_workers=int(workers), thread_name_prefix="pegg-work")
     pending: deque[tuple[ItemT, Future[ResultT]]] = deque()
+    failed: _Failed | None = None
     try:
-        for item in reader:
-            pending.append((item, pool.submit(work, item)))
+        for value in reader:
+            if isinstance(value, _Failed):
+                failed = value
+                break
+            pending.append((value, pool.submit(work, value)))
             if len(pending) > workers:  # one queued beyond the running ones, none idle
                 first, result = pending.popleft()
                 yield first, result.result()
         while pending:
             first, result = pending.popleft()
             yield first, result.result()
+        if failed is not None:
+            raise failed.error
     finally:
         for _, result in pending:
             result.cancel()

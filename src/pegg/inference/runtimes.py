@@ -226,12 +226,16 @@ def onnx_model(net: nn.Module, input_size: int) -> Any:
 
 def openvino_model(net: nn.Module, input_size: int) -> Any:
     """``net`` as an ``openvino.Model`` (traced at ``input_size``; input ``x`` ``(?, C, ?, ?)``,
-    outputs named after ``GraspMaps``' fields)."""
+    outputs named after ``GraspMaps``' fields). The trace is made here without
+    ``torch.jit.trace``'s check (two more runs of the network to compare, three quarters of the
+    conversion's time): the networks have no data-dependent control flow."""
     ov = require("openvino", "OpenVINO conversion")
     x = _example(net, input_size)
     with warnings.catch_warnings(), held_native_stderr():
         warnings.simplefilter("ignore")
-        model = ov.convert_model(net.eval(), example_input=x, input=[(-1, x.shape[1], -1, -1)])
+        with torch.no_grad():
+            traced = torch.jit.trace(net.eval(), x, check_trace=False)
+        model = ov.convert_model(traced, example_input=x, input=[(-1, x.shape[1], -1, -1)])
     model.inputs[0].get_tensor().set_names({INPUT_NAME})
     for output, name in zip(model.outputs, MAP_NAMES, strict=True):
         output.get_tensor().set_names({name})

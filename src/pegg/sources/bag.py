@@ -185,11 +185,12 @@ class BagSource:
         try:
             connections = [c for c in reader.connections if c.topic in wanted]
             for connection, _, raw in reader.messages(connections=connections):
-                message = reader.deserialize(raw, connection.msgtype)
-                if connection.topic == self.info_topic:
+                if connection.topic == self.info_topic:  # the first CameraInfo serves all
                     if info is None:
+                        message = reader.deserialize(raw, connection.msgtype)
                         info = intrinsics_from_message(message, f"--info-topic {self.info_topic}")
                     continue
+                message = reader.deserialize(raw, connection.msgtype)
                 stamp = stamp_ns(message)
                 if connection.topic == self.colour_topic:
                     colours.append((stamp, message))

@@ -118,7 +118,7 @@ def _compressed_depth(message: Any, depth_scale: float | None, where: str) -> np
         with np.errstate(divide="ignore"):
             depth = np.where(value > 0, quant_a / (value - quant_b), 0.0)
         return depth.astype(np.float32)
-    return image.astype(np.float32) * np.float32(depth_scale or MILLIMETRE)
+    return np.multiply(image, np.float32(depth_scale or MILLIMETRE), dtype=np.float32)
 
 
 def depth_metres(
@@ -143,8 +143,8 @@ def depth_metres(
         )
     dtype, unit = DEPTH_ENCODINGS[encoding]
     pixels = _pixels(message, dtype, 1, where)
-    if np.issubdtype(dtype, np.integer):
-        return pixels.astype(np.float32) * np.float32(depth_scale or unit)
+    if np.issubdtype(dtype, np.integer):  # converted and scaled in one pass
+        return np.multiply(pixels, np.float32(depth_scale or unit), dtype=np.float32)
     return pixels.astype(np.float32)
 
 
