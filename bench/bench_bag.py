@@ -88,13 +88,82 @@ def write_scene_bag(path: Path, ros: int, frames: int, scenes: list) -> None:
     write_bag(path, ros, messages)
 
 
+STAGES = {
+    "read and decode the bag": ("pegg.sources.bag", "BagSource", "_matched"),
+    "input sanity rules": ("pegg.inference.predictions", None, "frame_sanity"),
+    "plane fit": ("pegg.inference.metric", None, "fit_plane"),
+    "depth canvas (resample, holes)": ("pegg.inference.metric", None, "_depth_canvas"),
+    "resampling (colour; depth in canvas)": ("pegg.inference.metric", None, "resample"),
+    "normalise": ("pegg.inference.metric", None, "make_input"),
+    "network": ("pegg.inference.metric", None, "run_passes"),
+    "peaks (smoothing, detection)": ("pegg.inference.metric", None, "detect_outputs"),
+    "object labels": ("pegg.inference.metric", None, "object_labels"),
+    "jaw and executability checks": ("pegg.inference.metric", "_Pool", "check"),
+    "slid candidates": ("pegg.inference.metric", None, "_slid"),
+    "frame JSON": ("pegg.inference.predictions", None, "frame_record"),
+    "poses and graspnet rows": ("pegg.streaming", None, "stream_outputs"),
+    "graspnet NAME.npy": ("pegg.streaming", None, "save_graspnet"),
+}
+"""``--stages``: the functions timed (module, class or ``None``, name) per stage of a frame."""
+
+
+@contextlib.contextmanager
+def timed_stages(totals: dict[str, float]):
+    """Add each stage's process CPU seconds (all threads) into ``totals`` while inside; the
+    bag's generator is timed per ``next``. With worker threads the stages overlap and the
+    figures mix, so ``--stages`` times the runs without them."""
+    import importlib
+
+    saved = []
+
+    def timer(label, function):
+        def timed(*args, **kwargs):
+            start = time.process_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                totals[label] = totals.get(label, 0.0) + time.process_time() - start
+
+        return timed
+
+    def timed_generator(label, function):
+        def timed(*args, **kwargs):
+            frames = function(*args, **kwargs)
+            while True:
+                start = time.process_time()
+                try:
+                    frame = next(frames)
+                except StopIteration:
+                    return
+                finally:
+                    totals[label] = totals.get(label, 0.0) + time.process_time() - start
+                yield frame
+
+        return timed
+
+    for label, (module_name, owner_name, name) in STAGES.items():
+        module = importlib.import_module(module_name)
+        owner = getattr(module, owner_name) if owner_name else module
+        function = getattr(owner, name)
+        wrap = timed_generator if name == "_matched" else timer
+        saved.append((owner, name, function))
+        setattr(owner, name, wrap(label, function))
+    try:
+        yield
+    finally:
+        for owner, name, function in saved:
+            setattr(owner, name, function)
+
+
 MODES = {"serial": (0, False), "one-blas": (0, True), "threaded": (None, True)}
 """Each mode's ``--workers`` (``None``: the default) and whether the BLAS limit is on."""
 
 
-def run_mode(command: list[str], mode: str, out: Path) -> dict[str, float]:
+def run_mode(
+    command: list[str], mode: str, out: Path, stages: dict[str, float] | None = None
+) -> dict[str, float]:
     """One ``pegg-predict`` run in ``mode``: the stream's frames/s and CPU s per frame, the
-    command's wall and CPU seconds."""
+    command's wall and CPU seconds; ``stages``: CPU seconds per stage added into it."""
     workers, limit = MODES[mode]
     stream = pegg.streaming.predict_stream
     cpu_of_stream: list[float] = []
@@ -114,7 +183,8 @@ def run_mode(command: list[str], mode: str, out: Path) -> dict[str, float]:
     printed = io.StringIO()
     start, before = time.perf_counter(), os.times()
     try:
-        with contextlib.redirect_stdout(printed), contextlib.redirect_stderr(io.StringIO()):
+        timing = timed_stages(stages) if stages is not None else contextlib.nullcontext()
+        with timing, contextlib.redirect_stdout(printed), contextlib.redirect_stderr(io.StringIO()):
             extra = [] if workers is None else ["--workers", str(workers)]
             predict([*command, *extra, "--out", str(out)])
     finally:
@@ -147,6 +217,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--modes", default=",".join(MODES), help=f"comma-separated, of {', '.join(MODES)}"
     )
+    parser.add_argument(
+        "--stages",
+        action="store_true",
+        help="also the CPU time of each stage of a frame, in the modes without worker threads",
+    )
     args = parser.parse_args(argv)
     modes = args.modes.split(",")
     unknown = [m for m in modes if m not in MODES]
@@ -164,10 +239,12 @@ def main(argv: list[str] | None = None) -> None:
         print(f"pegg-predict {' '.join(command)} [--workers 0] --out OUT")
         run_mode([*command, "--frames", "2"], modes[0], folder / "warm-up")
         results: dict[str, list[dict[str, float]]] = {mode: [] for mode in modes}
+        stages: dict[str, dict[str, float]] = {}
         for repeat in range(args.repeats):
             for mode in modes:
                 out = folder / f"{mode}-{repeat}"
-                result = run_mode([*command, "--frames", str(args.frames)], mode, out)
+                timed = stages.setdefault(mode, {}) if args.stages and not MODES[mode][0] else None
+                result = run_mode([*command, "--frames", str(args.frames)], mode, out, timed)
                 results[mode].append(result)
                 per_frame_ms = 1000 * result["cpu_per_frame"]
                 print(
@@ -182,6 +259,15 @@ def main(argv: list[str] | None = None) -> None:
             fps = np.median([r["fps"] for r in runs])
             cpu = np.median([r["cpu_per_frame"] for r in runs])
             print(f"  {mode:9s} {fps:5.1f} frames/s, {1000 * cpu:5.1f} ms CPU per frame")
+        if stages:
+            print("CPU ms per frame by stage (all threads; the mean over the runs):")
+            print(f"  {'stage':32s}" + "".join(f"{mode:>10s}" for mode in stages))
+            count = args.repeats * args.frames
+            for label in STAGES:
+                cells = "".join(
+                    f"{1000 * t.get(label, 0.0) / count:10.1f}" for t in stages.values()
+                )
+                print(f"  {label:32s}{cells}")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 

@@ -107,3 +107,36 @@ def test_openvino_runtime_called_from_threads_gives_each_input_its_own_maps():
     for one, other in zip(alone, together, strict=True):
         np.testing.assert_array_equal(one, other)
     assert not np.allclose(alone[0], alone[1])  # the inputs differ, so must their maps
+
+
+class Built(Exception):
+    """Raised by the stand-in predictor builder: the request was seen."""
+
+
+@pytest.mark.parametrize(
+    ("flags", "threads"), [([], 1), (["--workers", "0"], None), (["--threads", "2"], 2)]
+)
+def test_a_streams_network_threads_leave_a_core_to_the_workers_unless_told(
+    model,  # noqa: F811
+    tmp_path,
+    monkeypatch,
+    flags,
+    threads,
+):
+    import os
+
+    import pegg.inference.predictions as predictions
+
+    seen = []
+
+    def builder(request):
+        seen.append(request.threads)
+        raise Built
+
+    monkeypatch.setattr(predictions, "request_predictor", builder)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    bag = tmp_path / "run"
+    write_bag(bag, 2, bag_messages(2, frames=1))
+    with pytest.raises(Built):
+        main([str(model), "--bag", str(bag), *ARGS, *flags, "--out", str(tmp_path / "o")])
+    assert seen == [threads]

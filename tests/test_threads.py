@@ -121,3 +121,13 @@ def test_a_blas_thread_count_set_by_the_user_is_kept(monkeypatch):
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
     with one_blas_thread():
         assert blas_threads() == before
+
+
+@pytest.mark.parametrize(("cores", "threads"), [({0}, 1), ({0, 1}, 1), ({0, 1, 2, 3}, 3)])
+def test_the_network_beside_workers_gets_every_core_but_one(monkeypatch, cores, threads):
+    import os
+
+    from pegg.threads import network_threads
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: cores, raising=False)
+    assert network_threads() == threads

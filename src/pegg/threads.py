@@ -24,7 +24,7 @@ from collections.abc import Callable, Generator, Iterable, Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any, Generic, TypeVar
 
-__all__ = ["BLAS_THREAD_VARIABLES", "in_order", "one_blas_thread"]
+__all__ = ["BLAS_THREAD_VARIABLES", "in_order", "network_threads", "one_blas_thread"]
 
 ItemT = TypeVar("ItemT")
 ResultT = TypeVar("ResultT")
@@ -32,6 +32,17 @@ ResultT = TypeVar("ResultT")
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
 """Environment variables that set the BLAS's thread count; one set by the user is kept."""
 _POLL_S = 0.1  # how often a blocked reader looks whether it was told to stop
+
+
+def network_threads() -> int:
+    """The runtime threads of a network run beside :func:`in_order`'s workers: every core this
+    process may use but one, which is left to the other frames' decoding and checks (at least
+    one)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # no affinity call (macOS, Windows)
+        cores = os.cpu_count() or 1
+    return max(cores - 1, 1)
 
 
 @contextlib.contextmanager

@@ -179,7 +179,13 @@ def build_parser() -> CommandParser:
         "export: int8)",
     )
     parser.add_argument("--device", default="cpu")
-    parser.add_argument("--threads", type=int, default=None, help="CPU threads of the runtime")
+    parser.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="CPU threads of the onnxruntime/openvino runtime (default: its own; streamed with "
+        "--workers, all cores but one)",
+    )
     source = parser.add_argument_group("camera sources (instead of INPUT files; streamed)")
     source.add_argument("--bag", type=Path, help="a ROS 1 .bag file or ROS 2 bag folder")
     source.add_argument("--colour-topic", help="the bag's colour Image/CompressedImage topic")
@@ -260,6 +266,7 @@ def _stream(settings: dict, progress: bool) -> int:
     from pegg.inference.frames import read_intrinsics
     from pegg.inference.predictions import PredictionRequest, request_predictor
     from pegg.streaming import WORKERS, predict_stream
+    from pegg.threads import network_threads
 
     source_keys = ("bag", "colour_topic", "depth_topic", "info_topic", "sync_tolerance")
     options = {k: settings.pop(k) for k in (*source_keys, "realsense", "realsense_size")}
@@ -270,6 +277,9 @@ def _stream(settings: dict, progress: bool) -> int:
         raise InputError(f"--frames {frames}: expected at least 1")
     if workers is not None and workers < 0:
         raise InputError(f"--workers {workers}: expected 0 or more threads")
+    workers = WORKERS if workers is None else workers
+    if settings["threads"] is None and workers > 0:  # one core for the frames around the network
+        settings["threads"] = network_threads()
     request = PredictionRequest(**settings)
     if options["bag"] is not None and options["realsense"]:
         raise InputError("--bag and --realsense: give one source")
@@ -318,7 +328,7 @@ def _stream(settings: dict, progress: bool) -> int:
             total,
             predictor,
             pictures,
-            WORKERS if workers is None else workers,
+            workers,
         )
     finally:
         if options["realsense"]:
