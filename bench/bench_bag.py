@@ -243,7 +243,7 @@ def main(argv: list[str] | None = None) -> None:
         for repeat in range(args.repeats):
             for mode in modes:
                 out = folder / f"{mode}-{repeat}"
-                timed = stages.setdefault(mode, {}) if args.stages and not MODES[mode][0] else None
+                timed = stages.setdefault(mode, {}) if args.stages and MODES[mode][0] == 0 else None
                 result = run_mode([*command, "--frames", str(args.frames)], mode, out, timed)
                 results[mode].append(result)
                 per_frame_ms = 1000 * result["cpu_per_frame"]
@@ -261,13 +261,13 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {mode:9s} {fps:5.1f} frames/s, {1000 * cpu:5.1f} ms CPU per frame")
         if stages:
             print("CPU ms per frame by stage (all threads; the mean over the runs):")
-            print(f"  {'stage':32s}" + "".join(f"{mode:>10s}" for mode in stages))
+            print(f"  {'stage':36s}" + "".join(f"{mode:>10s}" for mode in stages))
             count = args.repeats * args.frames
             for label in STAGES:
                 cells = "".join(
                     f"{1000 * t.get(label, 0.0) / count:10.1f}" for t in stages.values()
                 )
-                print(f"  {label:32s}{cells}")
+                print(f"  {label:36s}{cells}")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 

@@ -11,6 +11,12 @@ after Ctrl-C or an error) ``grasps.csv`` and, with ``poses``, ``poses.json`` (ev
 A stream is not staged: a live camera has no end to wait for, so what was written stays
 (an error at the first frame leaves nothing); Ctrl-C ends a stream as its last frame does
 (the files above are written, with a note).
+
+Frames are read ahead on a reader thread and predicted on worker threads
+(:func:`pegg.threads.in_order`), then written in their order on the calling thread, so the
+files are those of one frame after another; frames still being predicted when the stream
+stops are dropped. numpy's BLAS runs one thread meanwhile
+(:func:`pegg.threads.one_blas_thread`).
 """
 
 from __future__ import annotations
