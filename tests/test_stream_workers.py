@@ -140,3 +140,18 @@ def test_a_streams_network_threads_leave_a_core_to_the_workers_unless_told(
     with pytest.raises(Built):
         main([str(model), "--bag", str(bag), *ARGS, *flags, "--out", str(tmp_path / "o")])
     assert seen == [threads]
+
+
+def test_a_realsense_frame_owns_its_pixels_so_it_can_be_read_ahead():
+    from test_sources import FakeAlign, FakeFrame, FakeFrameSet, FakePipeline
+
+    from pegg.sources.realsense import RealSenseSource
+
+    rgb, millimetres = scene()
+    buffers = (rgb.copy(), millimetres.astype(np.uint16) * 10)
+    sets = [FakeFrameSet(FakeFrame(buffers[0], 7, 0.0, "rgb8"), FakeFrame(buffers[1]))]
+    (frame,) = RealSenseSource(FakePipeline(sets), FakeAlign(), max_frames=1)
+    buffers[0][:] = 0  # the SDK reuses the memory for a later frame
+    buffers[1][:] = 0
+    assert np.array_equal(frame.rgb, rgb)
+    assert np.allclose(frame.depth, millimetres / 1000.0, atol=1e-6)

@@ -105,9 +105,10 @@ class RealSenseSource:
             )
         pixels = np.asanyarray(colour.get_data())
         conversion = COLOUR_FORMATS[name]
-        rgb = np.ascontiguousarray(
-            pixels if conversion is None else cv2.cvtColor(pixels, conversion)
-        )
+        # a copy, never a view of the SDK's buffer: a stream reads frames ahead, and the SDK
+        # reuses a frame's memory (from a small pool) once the frame is let go
+        rgb = np.array(pixels) if conversion is None else cv2.cvtColor(pixels, conversion)
+        rgb = np.ascontiguousarray(rgb)
         raw = np.asanyarray(depth.get_data())
         if raw.dtype != np.uint16 or raw.shape != rgb.shape[:2]:
             raise InputError(
