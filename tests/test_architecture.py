@@ -27,6 +27,7 @@ STAGES: list[tuple[str, tuple[str, ...]]] = [
             "pegg.errors",
             "pegg.atomic",
             "pegg.native_stderr",
+            "pegg.threads",
             "pegg.provenance",
             "pegg.gripper",
             "pegg.devices",

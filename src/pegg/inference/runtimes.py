@@ -25,6 +25,7 @@ import contextlib
 import importlib
 import io
 import logging
+import threading
 import warnings
 from collections import OrderedDict
 from pathlib import Path
@@ -225,12 +226,16 @@ def onnx_model(net: nn.Module, input_size: int) -> Any:
 
 def openvino_model(net: nn.Module, input_size: int) -> Any:
     """``net`` as an ``openvino.Model`` (traced at ``input_size``; input ``x`` ``(?, C, ?, ?)``,
-    outputs named after ``GraspMaps``' fields)."""
+    outputs named after ``GraspMaps``' fields). The trace is made here without
+    ``torch.jit.trace``'s check (two more runs of the network to compare, three quarters of the
+    conversion's time): the networks have no data-dependent control flow."""
     ov = require("openvino", "OpenVINO conversion")
     x = _example(net, input_size)
     with warnings.catch_warnings(), held_native_stderr():
         warnings.simplefilter("ignore")
-        model = ov.convert_model(net.eval(), example_input=x, input=[(-1, x.shape[1], -1, -1)])
+        with torch.no_grad():
+            traced = torch.jit.trace(net.eval(), x, check_trace=False)
+        model = ov.convert_model(traced, example_input=x, input=[(-1, x.shape[1], -1, -1)])
     model.inputs[0].get_tensor().set_names({INPUT_NAME})
     for output, name in zip(model.outputs, MAP_NAMES, strict=True):
         output.get_tensor().set_names({name})
@@ -297,7 +302,8 @@ class OpenVINORuntime(Runtime):
 
     Each input shape ``(B, C, H, W)`` runs a copy of the model reshaped to it and compiled on
     its first use, through one infer request whose input tensor is reused; the last
-    :data:`COMPILED_SHAPES` shapes stay compiled. A model with a fixed side (an older export)
+    :data:`COMPILED_SHAPES` shapes stay compiled. Calls from several threads take turns (a
+    lock), as they share the requests. A model with a fixed side (an older export)
     is reshaped too: its convolutions take any multiple of ``multiple``.
     """
 
@@ -334,6 +340,7 @@ class OpenVINORuntime(Runtime):
         self.model = model
         self._compiled: OrderedDict[tuple[int, ...], tuple[Any, Any, np.ndarray, list[str]]]
         self._compiled = OrderedDict()
+        self._lock = threading.Lock()
         if all(d.is_static for d in shape[2:]):  # a fixed-side export: ready for batch 1
             self._request((1, channels, int(shape[2].get_length()), int(shape[3].get_length())))
 
@@ -376,8 +383,9 @@ class OpenVINORuntime(Runtime):
 
     def __call__(self, x: torch.Tensor | np.ndarray) -> GraspMaps:
         x = self._checked(x)
-        _, request, data, names = self._request(tuple(int(n) for n in x.shape))
-        np.copyto(data, x)
-        request.infer()
-        by_name = {name: request.get_output_tensor(i).data for i, name in enumerate(names)}
-        return _maps([np.array(by_name[name]) for name in MAP_NAMES])
+        with self._lock:
+            _, request, data, names = self._request(tuple(int(n) for n in x.shape))
+            np.copyto(data, x)
+            request.infer()
+            by_name = {name: request.get_output_tensor(i).data for i, name in enumerate(names)}
+            return _maps([np.array(by_name[name]) for name in MAP_NAMES])

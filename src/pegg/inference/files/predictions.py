@@ -46,6 +46,7 @@ from pegg.inference.metric.tiling import check_region
 from pegg.inference.predictor import NO_SCALE, GraspPredictor, ScaleWarning
 from pegg.inference.result import Prediction
 from pegg.sanity import check_frame as frame_sanity
+from pegg.threads import one_blas_thread
 from pegg.viz import save_png
 
 __all__ = [
@@ -56,6 +57,7 @@ __all__ = [
     "found_beside",
     "frame_record",
     "predict_files",
+    "predict_frame",
     "read_workspace_mask",
     "request_predictor",
     "write_frame",
@@ -323,13 +325,16 @@ def _shortfall(
     return shortfall_line(frame.pair.name, kept, request.top_k, census, settings)
 
 
-def _predict_frame(
+def predict_frame(
     frame: Frame,
     predictor: GraspPredictor,
     request: PredictionRequest,
     search: FrameSearch,
     plane: Plane | None = None,
 ) -> Prediction:
+    """The prediction of one frame with the settings of ``request`` (its sanity rules first,
+    then the metric path where the frame has a camera, else the centred crop); ``plane``: the
+    frame's table plane where it was fitted already (fitted here when ``None``)."""
     if request.sanity != "off":  # before the network: a strict refusal costs nothing more
         for line in frame_sanity(frame.rgb, frame.depth, frame.camera, request.sanity == "strict"):
             print(f"pegg: warning: {frame.pair.name}: {line}", file=sys.stderr)
@@ -368,12 +373,16 @@ def write_frame(
     note: Callable[[str], None] | None,
     picture: bool = True,
     plane: Plane | None = None,
+    result: Prediction | None = None,
 ) -> tuple[list[dict[str, Any]], Prediction]:
-    """Predict ``frame``, write its JSON and (with ``picture``) its picture into ``staging``;
-    its kept records and the prediction. ``note`` is told why fewer than ``top_k`` grasps
-    came back (``None``: not worked out; a stream counts them instead). ``plane``: the
-    frame's table plane where it was fitted already (fitted here when ``None``)."""
-    result = _predict_frame(frame, predictor, request, search, plane)
+    """Predict ``frame`` (unless its ``result`` is given: :func:`predict_frame`, made ahead
+    on another thread by a stream), write its JSON and (with ``picture``) its picture into
+    ``staging``; its kept records and the prediction. ``note`` is told why fewer than
+    ``top_k`` grasps came back (``None``: not worked out; a stream counts them instead).
+    ``plane``: the frame's table plane where it was fitted already (fitted here when
+    ``None``)."""
+    if result is None:
+        result = predict_frame(frame, predictor, request, search, plane)
     found = result.records()
     if result.metric is not None:
         tiles, legend = (
@@ -472,7 +481,10 @@ def predict_files(request: PredictionRequest, progress: bool = True) -> Predicti
     summary.notes += found_beside(pairs, search.intrinsics is None, request.workspace_mask is None)
     outputs = [f"{p.name}{suffix}" for p in pairs for suffix in (".json", ".png")]
     table: list[dict[str, Any]] = []
-    with staged_folder(request.out, [*outputs, "grasps.csv"], request.force) as staging:
+    with (
+        staged_folder(request.out, [*outputs, "grasps.csv"], request.force) as staging,
+        one_blas_thread(),  # numpy's small products on one thread: the network has the cores
+    ):
         bar = tqdm(pairs, desc="predicting", unit="image", disable=not progress)
         for pair, held_frame, plane in zip(bar, kept, planes, strict=True):
             frame = held_frame or read_frame(pair, request.depth_scale, search.intrinsics)
