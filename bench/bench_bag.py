@@ -1,4 +1,4 @@
-"""A recorded ROS bag to grasp poses with one command, frames per second (issue 29's goal:
+"""A recorded ROS bag to grasp poses with one command, frames per second (the goal:
 >= 10 frames/s on a 2-core CPU with the fastest backend).
 
     python bench/bench_bag.py --frames 40 --repeats 2

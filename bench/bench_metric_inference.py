@@ -1,5 +1,5 @@
 """Metric-scale tiled prediction on a 1280x720 RGB-D frame, stage by stage, beside the centred
-crop of the same frame, per backend and precision (issue 19's goal: >= 20 Hz with OpenVINO
+crop of the same frame, per backend and precision (the goal: >= 20 Hz with OpenVINO
 bf16).
 
     python bench/bench_metric_inference.py --repeats 30

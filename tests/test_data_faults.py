@@ -1,4 +1,4 @@
-"""Faults in dataset files (issue 13): NaN points, stale or corrupt derived depth, file modes,
+"""Faults in dataset files: NaN points, stale or corrupt derived depth, file modes,
 incomplete generated datasets, truncated and non-text files, empty label sets, NaN grasps.
 Every bad file is refused with one message naming the file (and line) and what was expected."""
 

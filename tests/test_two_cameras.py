@@ -62,7 +62,7 @@ def test_both_cameras_find_grasps_on_the_same_objects(grasps):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 19's goal is not met yet: seed 0 gives centres 3.7-12.4 mm and openings "
+    reason="the 5 mm two-camera goal is not met: seed 0 gives centres 3.7-12.4 mm and openings "
     "7.5-11.4 mm apart (docs/scale.md, 'Two cameras')",
 )
 def test_two_cameras_agree_within_5_mm(grasps):

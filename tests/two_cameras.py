@@ -1,6 +1,6 @@
 """One tabletop scene seen by two top-down cameras at different heights and focal lengths, written
 as a user's files (``color.png``, 16-bit millimetre ``depth.png``, ``intrinsics.json``), and the
-grasps of ``pegg-predict`` on them in world metres (issue 19's two-camera goal)."""
+grasps of ``pegg-predict`` on them in world metres (the two-camera goal: within 5 mm)."""
 
 from __future__ import annotations
 
