@@ -1,6 +1,6 @@
-"""``eval.py`` on a set with object masks and a ``camera.json``: the plausibility score per
-image (``results.csv``) and per network (``summary.json``), with hand-checkable values; sets
-without masks keep the outputs they had."""
+"""``eval.py`` on a set with object masks and a ``camera.json``: the plausibility score with
+the depth rules per image (``results.csv``) and per network (``summary.json``), with
+hand-checkable values; sets without masks keep the outputs they had."""
 
 from __future__ import annotations
 
@@ -34,21 +34,29 @@ def blob_model(monkeypatch):
     monkeypatch.setitem(registry._REGISTRY, "blob", BlobNet)
 
 
-@pytest.fixture(scope="module")
-def masked_root(tmp_path_factory):
-    """20 samples; the held-out two get masks: ``3_obj3`` a small box under the grasp centre
-    (plausible), ``4_obj3`` the same box and a neighbour under the jaw end at (30, 58)."""
-    root = tmp_path_factory.mktemp("masked")
+def _masked_set(root, raised_m: float):
+    """20 samples, each with a mask and a true depth that holds its objects ``raised_m``
+    above the table: ``3_obj3`` a round object of radius 5 px (13 mm) under the grasp centre
+    (plausible when raised: the fingers come down beside it and its contact normals lie along
+    the axis), ``4_obj3`` the same and a box under the jaw end at (30, 58)."""
     make_jacquard(root, count=20, size=SIDE, objects=4)
     for label in sorted(root.glob("*/*/*_grasps.txt")):
         mask = np.zeros((SIDE, SIDE), np.uint8)
-        _box(mask, 32, 41, 44, 53)
+        cv2.circle(mask, (48, 36), 5, 255, -1)
         if label.name.startswith("4_obj3"):
             _box(mask, 26, 34, 55, 62)
         cv2.imwrite(str(mask_path(label)), mask)
+        depth_file = label.with_name(label.name.replace("_grasps.txt", "_perfect_depth.tiff"))
+        depth = cv2.imread(str(depth_file), cv2.IMREAD_UNCHANGED)
+        cv2.imwrite(str(depth_file), np.where(mask > 0, depth - raised_m, depth).astype(np.float32))
     camera = {"width": SIDE, "height": SIDE, "fx": FX, "fy": FX, "cx": 47.5, "cy": 47.5}
     (root / "camera.json").write_text(json.dumps(camera))
     return root
+
+
+@pytest.fixture(scope="module")
+def masked_root(tmp_path_factory):
+    return _masked_set(tmp_path_factory.mktemp("masked"), 0.03)
 
 
 def run_eval(tmp_path, root, input_size: int) -> tuple[dict, list[dict]]:
@@ -71,11 +79,23 @@ def test_eval_reports_the_plausibility_of_each_image_and_the_set(input_size, mas
     )  # the existing columns stay first
 
 
+def test_the_score_judges_the_contacts_on_the_true_depth(tmp_path_factory, tmp_path):
+    # the masks of masked_root, but a depth without the objects: the best grasp's centre is
+    # on the mask and its jaw ends off it, but the closing fingers meet nothing
+    root = _masked_set(tmp_path_factory.mktemp("flat"), 0.0)
+    summary, rows = run_eval(tmp_path, root, 96)
+    assert [r["top1_plausible"] for r in rows] == ["False", "False"]
+    assert summary["top1_plausible"] == 0.0
+
+
 def test_scene_truth_scales_fx_with_the_resize(masked_root):
     label = next(masked_root.glob("*/obj3/3_obj3_grasps.txt"))
     camera = json.loads((masked_root / "camera.json").read_text())
     full, half = scene_truth(label, camera), scene_truth(label, camera, 48)
     assert (full.fx, half.fx) == (FX, FX / 2)
+    assert half.camera is not None and full.camera is not None
+    assert (half.camera.fy, half.camera.cx, half.camera.cy) == (FX / 2, 23.5, 23.5)
+    assert (full.camera.cx, full.camera.width) == (47.5, SIDE)
     assert half.mask.shape == (48, 48) and half.mask[18, 24] and not half.mask[0, 0]
     assert half.depth[18, 24] == pytest.approx(full.depth[36, 48], abs=0.003)
 

@@ -256,6 +256,7 @@ class _Plausibility:
             np.stack([t.mask for t in truths]),
             np.stack([t.depth for t in truths]),
             np.array([t.fx for t in truths]),
+            cameras=[t.camera for t in truths if t.camera is not None] or None,
         )
         self.plausible += list(plausible)
 

@@ -106,12 +106,14 @@ def scene_camera(record: dict[str, Any], index: int | None) -> PinholeCamera:
 
 @dataclass
 class SceneTruth:
-    """A frame's object ``mask`` ``(S, S)`` bool, true z-depth ``depth`` ``(S, S)`` metres and
-    focal length ``fx`` in the same pixels."""
+    """A frame's object ``mask`` ``(S, S)`` bool, true z-depth ``depth`` ``(S, S)`` metres,
+    focal length ``fx`` and intrinsics ``camera`` in the same pixels (``camera``: what the
+    plausibility score's depth rules need; ``None`` where unknown)."""
 
     mask: np.ndarray
     depth: np.ndarray
     fx: float
+    camera: PinholeCamera | None = None
 
 
 def scene_truth(
@@ -131,12 +133,27 @@ def scene_truth(
         raise DataError(
             f"{mask_file} is {mask.shape[::-1]} but {depth_file} is {depth.shape[::-1]}"
         )
-    fx = scene_camera(record, scene_index(_prefix(label_path))).fx
+    camera = scene_camera(record, scene_index(_prefix(label_path)))
     if size is not None and mask.shape != (size, size):
-        fx *= size / mask.shape[1]
+        camera = _resized_camera(camera, mask.shape, size)
         mask = cv2.resize(mask.astype(np.uint8), (size, size), interpolation=cv2.INTER_NEAREST) > 0
         depth = cv2.resize(depth, (size, size), interpolation=cv2.INTER_NEAREST)
-    return SceneTruth(mask, depth, float(fx))
+    return SceneTruth(mask, depth, float(camera.fx), camera)
+
+
+def _resized_camera(camera: PinholeCamera, shape: tuple[int, ...], size: int) -> PinholeCamera:
+    """The intrinsics of a frame of ``shape`` (H, W) resized whole to ``size x size``: focal
+    lengths scaled by each side's factor, the principal point moved with the pixel centres
+    (``(p + 0.5) * factor - 0.5``)."""
+    sr, sc = size / shape[0], size / shape[1]
+    return PinholeCamera(
+        size,
+        size,
+        camera.fx * sc,
+        camera.fy * sr,
+        (camera.cx + 0.5) * sc - 0.5,
+        (camera.cy + 0.5) * sr - 0.5,
+    )
 
 
 @dataclass
