@@ -34,9 +34,15 @@ from pegg.transfer.sets import SETS, ensure_set
 VARIANTS = {
     "jaws": {"checks": None, "separation_m": None},
     "jaws_jaw_spacing": {"checks": None},
-    "checks_w0": {"ranking_weight": 0.0},
-    "checks_w0.1": {"ranking_weight": 0.1},
-    "checks_w0.5": {"ranking_weight": 0.5},
+    "checks_w0": {"ranking_weight": 0.0, "fill": 0},
+    "checks_w0.1": {"ranking_weight": 0.1, "fill": 0},
+    "checks_w0.5": {"ranking_weight": 0.5, "fill": 0},
+    "fill20": {"fill": 20},
+    "fill40": {"fill": 40},
+    "fill80": {"fill": 80},
+    "fill40_t0.2": {"fill": 40, "fill_threshold": 0.2},
+    "tiles_fill0": {"pass_pixels": 1, "fill": 0},
+    "tiles_fill40": {"pass_pixels": 1, "fill": 40},
 }
 """The rows (``predict_metric`` settings beside both checks at their defaults)."""
 DEFAULT_VARIANTS = ("jaws", "jaws_jaw_spacing", "checks_w0", "checks_w0.1")
@@ -72,8 +78,15 @@ def main() -> None:
         for variant in args.variants:
             settings = VARIANTS[variant]
             slots = {"mask": [], "depth": []}
+            merge = []
             for frame in frames:
-                run = {"jaws": JawCheck(), "checks": Checks(), **settings}
+                run = {
+                    "jaws": JawCheck(),
+                    "checks": Checks(),
+                    "multiple": predictor.input_multiple,
+                    "pass_pixels": predictor.pass_pixels,
+                    **settings,
+                }
                 found = predict_metric(
                     maps,
                     predictor.modality,
@@ -86,7 +99,9 @@ def main() -> None:
                     holes=predictor.holes,
                     **options,
                     **run,
-                ).grasps
+                )
+                merge.append(found.timings["merge"])
+                found = found.grasps
                 truth = frame.truth
                 for rule, cameras in (("mask", None), ("depth", [frame.camera])):
                     slots[rule].append(
@@ -104,7 +119,10 @@ def main() -> None:
                 f"{100 * v[f'top{TOP}_plausible_share']:.1f} %"
                 for rule, v in scores.items()
             )
-            print(f"{network:22s} {variant:18s} {cells}", flush=True)
+            print(
+                f"{network:22s} {variant:18s} {cells}  merge {1e3 * np.median(merge):.0f} ms",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import torch
 from scipy import ndimage as ndi
 from skimage.feature import peak_local_max
 
-from pegg.detection import detect_grasps, max_filter, predict_grasps
+from pegg.detection import detect_grasps, max_filter, predict_grasps, spread_grasps
 from pegg.encoding import postprocess
 
 
@@ -120,3 +120,48 @@ def test_batched_peak_detection_for_gpus_equals_the_per_image_path():
             limit = torch.full((1,), threshold)
             _, peaks, counts = _batch_peaks(t, limit, k, min_distance, math.inf)
             assert counts == [len(g)] and torch.equal(g.centres.long(), peaks)
+
+
+def test_spread_grasps_cover_a_ridge_that_has_one_peak():
+    """Every pixel is a candidate, not only the local maxima: along the ridge's slopes too."""
+    # a ridge along row 40 (quality 0.5 at its ends, 0.9 at col 48) has one local maximum
+    rr, cc = np.mgrid[0:96, 0:96]
+    q = (
+        (0.9 - 0.4 * np.abs(cc - 48) / 40)
+        * np.exp(-((rr - 40) ** 2) / 8.0)
+        * (np.abs(cc - 48) <= 40)
+    )
+    q = q.astype(np.float32)[None]
+    angle = (cc / 100.0).astype(np.float32)[None]
+    opening = np.full((1, 96, 96), 12.0, np.float32)
+    (peaks,) = detect_grasps(
+        *(torch.from_numpy(m) for m in (q, angle, opening)), k=10, min_distance=6
+    )
+    assert peaks.centres.tolist() == [[40.0, 48.0]]
+    (g,) = spread_grasps(q, angle, opening, k=10, spacing=6, threshold=0.6)
+    assert g.centres[0].tolist() == [40.0, 48.0]  # the peak first
+    # the best pixel of each 6 px cell (cells from col 6 on: 6-11, 12-17, ...), then spaced
+    assert sorted(g.centres[:, 1].tolist()) == [
+        23.0,
+        29.0,
+        35.0,
+        41.0,
+        48.0,
+        54.0,
+        60.0,
+        66.0,
+        72.0,
+    ]
+    assert np.all(g.centres[:, 0] == 40.0) and np.all(g.quality > 0.6)
+    assert np.all(np.diff(g.quality) <= 0)
+    np.testing.assert_allclose(g.angles, g.centres[:, 1] / 100.0, rtol=1e-6)
+    assert np.all(g.openings == 12.0) and np.all(g.jaws == 6.0)
+    (few,) = spread_grasps(q, angle, opening, k=3, spacing=6, threshold=0.6)
+    assert len(few) == 3
+
+
+def test_spread_grasps_keep_off_the_border_band():
+    q = np.zeros((1, 32, 32), np.float32)
+    q[0, 2, 16], q[0, 16, 16] = 0.9, 0.5  # the better one within the 4 px border band
+    (g,) = spread_grasps(q, q, q, k=5, spacing=4, threshold=0.2)
+    assert g.centres.tolist() == [[16.0, 16.0]]

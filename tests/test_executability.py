@@ -304,3 +304,46 @@ def test_the_shortfall_note_names_each_executability_rejection() -> None:
     assert "2 with a contact's surface normal outside the friction cone" in line
     assert "clearance margin" not in line  # a rule that removed none is not named
     assert set(EXECUTABILITY_NOTES) == set(REASONS) - {"ok"}
+
+
+def one_peak(x):
+    """A stand-in network with one quality peak per pass: the raised pixels' quality falling
+    off with the distance from the pass's centre (sigma 15 input pixels), angle 0, an opening
+    of 10 input pixels."""
+    x = torch.as_tensor(x)
+    raised = (-x[:, :1] * 20).clamp(0, 1)
+    h, w = raised.shape[-2:]
+    r, c = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    q = raised * torch.exp(-((r - (h - 1) / 2) ** 2 + (c - (w - 1) / 2) ** 2) / (2 * 15.0**2))
+    zero = torch.zeros_like(q)
+    return GraspMaps(q, torch.cos(zero), torch.sin(zero), torch.full_like(q, 10 / 150))
+
+
+def long_bar() -> np.ndarray:
+    """A 30 mm tall bar, 20 mm (10 px) along the grasp axis (columns) and 120 mm (60 px)
+    along the rows, across the middle of the frame."""
+    h = np.zeros((SIDE, SIDE))
+    box(h, (34, 94), (59, 69), 30.0)
+    return h
+
+
+def test_a_long_object_with_one_peak_gets_k_grasps_along_it_its_peak_first() -> None:
+    scale = TrainingScale.given(0.004)
+    depth = frame(long_bar())
+
+    def run(**options) -> MetricPrediction:
+        settings = {"k": 5, "jaws": JawCheck(), "checks": Checks(), **options}
+        return predict_metric(one_peak, "d", 32, scale, None, depth, CAMERA, **settings)
+
+    peak_only = run(fill=0, slide_m=0.0)
+    assert peak_only.grasps.centres.tolist() == [[62.0, 64.0]]
+    filled = run(slide_m=0.0)  # the fill alone: grasps at the quality map's best pixels
+    rows = filled.grasps.centres[:, 0]
+    assert len(filled.grasps) == 5 and filled.grasps.centres[0].tolist() == [62.0, 64.0]
+    assert np.all((rows >= 34) & (rows < 94))  # on the bar, 6 canvas px (12 px) apart or more
+    assert np.diff(np.sort(rows)).min() >= 12 and np.ptp(rows) >= 48
+    assert np.all(filled.grasps.centres[:, 1] == 64.0)
+    assert np.all(np.diff(filled.grasps.quality) <= 0)  # best first
+    # 12 px on the bar's top (0.47 m away) is 22.6 mm: every grasp stays distinct
+    assert np.diff(np.sort(rows)).min() * 0.47 / CAMERA.fx > 0.02
+    assert run(fill=0).grasps.centres.shape[0] == 3  # the peak and its two slides

@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["PinholeCamera", "robust_depth", "valid_depth"]
+__all__ = ["PinholeCamera", "robust_depth", "robust_depths", "valid_depth"]
 
 
 def valid_depth(depth: np.ndarray) -> np.ndarray:
@@ -87,12 +87,27 @@ class PinholeCamera:
 
 def robust_depth(depth: np.ndarray, row: float, col: float, radius: int = 2) -> float:
     """Median z-depth (metres) of the ``(2 radius + 1)``-square window around pixel
-    ``(row, col)``, ignoring holes (zero, negative or non-finite); ``nan`` if all are holes."""
+    ``(row, col)``, ignoring holes (zero, negative or non-finite) and the window's part
+    outside the frame; ``nan`` if all are holes (:func:`robust_depths` for many pixels)."""
+    return float(robust_depths(depth, np.array([row]), np.array([col]), radius)[0])
+
+
+def robust_depths(
+    depth: np.ndarray, rows: npt.ArrayLike, cols: npt.ArrayLike, radius: int = 2
+) -> np.ndarray:
+    """:func:`robust_depth` of each pixel ``(rows[i], cols[i])`` at once: ``(N,)`` float64."""
     depth = np.asarray(depth)
-    r, c = int(round(float(row))), int(round(float(col)))
-    window = depth[
-        max(0, r - radius) : r + radius + 1,
-        max(0, c - radius) : c + radius + 1,
-    ]
-    valid = window[valid_depth(window)]
-    return float(np.median(valid)) if valid.size else math.nan
+    r = np.rint(np.asarray(rows, np.float64)).astype(np.int64).reshape(-1)
+    c = np.rint(np.asarray(cols, np.float64)).astype(np.int64).reshape(-1)
+    offsets = np.arange(-radius, radius + 1)
+    wr = r[:, None, None] + offsets[None, :, None]
+    wc = c[:, None, None] + offsets[None, None, :]
+    height, width = depth.shape[:2]
+    inside = (wr >= 0) & (wr < height) & (wc >= 0) & (wc < width)
+    values = depth[np.clip(wr, 0, height - 1), np.clip(wc, 0, width - 1)].astype(np.float64)
+    window = np.where(inside & valid_depth(values), values, np.nan).reshape(len(r), -1)
+    ordered = np.sort(window, axis=1)  # holes (nan) sort last
+    count = np.isfinite(ordered).sum(axis=1)
+    low = np.take_along_axis(ordered, np.maximum(count - 1, 0)[:, None] // 2, axis=1)[:, 0]
+    high = np.take_along_axis(ordered, (count // 2)[:, None], axis=1)[:, 0]
+    return np.where(count > 0, (low + high) / 2, np.nan)

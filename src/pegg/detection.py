@@ -34,6 +34,7 @@ __all__ = [
     "detect_outputs",
     "max_filter",
     "predict_grasps",
+    "spread_grasps",
 ]
 
 
@@ -162,6 +163,21 @@ def _image_peaks(
         inner = (slice(min_distance, -min_distance),) * 2
         rows, cols = np.nonzero((q[inner] == window[inner]) & (q[inner] > threshold))
         rows, cols = rows + min_distance, cols + min_distance
+    return _spaced_pixels(q, rows, cols, k, min_distance, p_norm, tie_tolerance)
+
+
+def _spaced_pixels(
+    q: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    k: int,
+    min_distance: int,
+    p_norm: float,
+    tie_tolerance: float = 0.0,
+) -> np.ndarray:
+    """The first ``k`` of the candidate pixels ``rows, cols`` of map ``q``, highest first
+    (ties in row-major order), each skipping the later ones closer than ``min_distance``
+    (Minkowski ``p_norm``): ``(n, 2)`` int64 (row, col)."""
     order = np.argsort(-q[rows, cols], kind="stable")  # highest first, ties in row-major order
     pos = np.stack([rows[order], cols[order]], axis=1).astype(np.int64)
     posf = pos.astype(np.float64)
@@ -182,6 +198,61 @@ def _image_peaks(
         alive &= dist >= min_distance
         alive[best] = False
     return pos[accepted].reshape(-1, 2)
+
+
+def _cell_maxima(q: np.ndarray, spacing: int) -> tuple[np.ndarray, np.ndarray]:
+    """The best pixel (row, col) of each ``spacing``-square cell of ``q``'s part at least
+    ``spacing`` from its border (the first in row-major order of a tie): two pixels of one
+    cell lie closer than ``spacing``, so the spacing keeps at most one of them, the best."""
+    inner = q[spacing:-spacing, spacing:-spacing]
+    h, w = inner.shape
+    if h <= 0 or w <= 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    ch, cw = -(-h // spacing), -(-w // spacing)
+    padded = np.full((ch * spacing, cw * spacing), -np.inf, np.float32)
+    padded[:h, :w] = inner
+    cells = padded.reshape(ch, spacing, cw, spacing).transpose(0, 2, 1, 3).reshape(ch, cw, -1)
+    best = cells.argmax(axis=2)
+    rows = np.arange(ch)[:, None] * spacing + best // spacing + spacing
+    cols = np.arange(cw)[None, :] * spacing + best % spacing + spacing
+    return rows.reshape(-1), cols.reshape(-1)
+
+
+def spread_grasps(
+    quality: np.ndarray,
+    angle: np.ndarray,
+    opening_px: np.ndarray,
+    k: int,
+    spacing: int,
+    threshold: float,
+) -> list[Grasps]:
+    """Up to ``k`` grasps of each post-processed map ``(B, H, W)`` (numpy) at its best pixels
+    rather than only its peaks: every pixel above ``threshold`` and at least ``spacing`` from
+    the border is a candidate, highest first, each skipping the later ones within ``spacing``
+    (Chebyshev, as :func:`detect_grasps`). A quality ridge along a long object or a broad
+    plateau gives several grasps ``spacing`` apart where it has one peak; the first is its
+    best peak. Grasps as :func:`detect_grasps`'s (numpy): angle and opening at the pixel, jaw
+    size half the opening."""
+    if k < 1 or spacing < 1:
+        raise ValueError(f"spread_grasps: need k >= 1 and spacing >= 1; got {k}, {spacing}")
+    found = []
+    for q, a, o in zip(quality, angle, opening_px, strict=True):
+        q = np.ascontiguousarray(q, dtype=np.float32)
+        rows, cols = _cell_maxima(q, spacing)
+        keep = q[rows, cols] > threshold
+        peaks = _spaced_pixels(q, rows[keep], cols[keep], k, spacing, math.inf)
+        r, c = peaks[:, 0], peaks[:, 1]
+        length = np.asarray(o)[r, c].astype(np.float64)
+        found.append(
+            Grasps(
+                peaks.astype(np.float64),
+                np.asarray(a)[r, c].astype(np.float64),
+                length,
+                length / 2,
+                q[r, c].astype(np.float64),
+            )
+        )
+    return found
 
 
 def detect_grasps(

@@ -16,7 +16,7 @@ Given the frame's intrinsics, :func:`predict_metric`
    ``min_distance`` pixels inside some tile, where peaks are allowed), run in batches;
 4. decodes them with :func:`pegg.detection.predict_grasps`, maps them back to frame pixels
    (the exact inverse of step 2), keeps those centred in the region, gives each its camera-frame
-   centre (the median depth of the 5 x 5 window, :func:`pegg.camera.robust_depth`) and its
+   centre (the median depth of the 5 x 5 window, :func:`pegg.camera.robust_depths`) and its
    opening and jaw size in metres (``px * depth / fx``), and suppresses grasps closer than
    ``separation_m`` on the same object (greedily, best first; objects are the connected
    components of the height map, :func:`pegg.executability.object_labels`, so grasps on two
@@ -43,7 +43,13 @@ it a little further round), a turned one ranked :data:`TURN_PENALTY` lower per 1
 that the network's own angle wins where both are executable; and slid by ``slide_m`` (25 mm)
 either way along its jaw direction (a parallel grasp beside it on a long object), ranked after
 every executable candidate at a centre the network proposed (:data:`SLIDE_PENALTY`), to fill
-the places of ``k`` distinct grasps the network's peaks leave. The executable ones are ranked
+the places of ``k`` distinct grasps the network's peaks leave. Before the slides, while fewer
+than ``k`` distinct grasps are executable, up to ``fill`` more candidates per pass come from
+the quality map's best pixels rather than only its peaks (:func:`pegg.detection.spread_grasps`:
+above ``fill_threshold``, spaced by :data:`FILL_SPACING` times the peaks' spacing; a quality
+ridge along a long object or a broad plateau has one peak but room for several grasps), those
+within the spacing of a grasp already kept on the same object left out, each tried at its own
+angle and the turns and ranked by its quality like the network's own candidates. The executable ones are ranked
 by :func:`pegg.executability.ranking_score` (the network's quality, near ties ordered by the
 geometric margins, ``ranking_weight``). Each tile then gives ``max(4 k, k + 8)`` candidates
 instead of ``k``. The ranking without either check (the network's openings alone, from the
@@ -67,9 +73,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from pegg.camera import PinholeCamera, robust_depth, valid_depth
+from pegg.camera import PinholeCamera, robust_depths, valid_depth
 from pegg.data.normalise import make_input, needs_depth, needs_rgb
-from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, detect_outputs
+from pegg.detection import MIN_DISTANCE_PX, THRESHOLD, detect_outputs, spread_grasps
 from pegg.executability import (
     RANKING_WEIGHT,
     Checks,
@@ -98,6 +104,8 @@ from pegg.scale import TrainingScale
 
 __all__ = [
     "DEPTH_INPUTS",
+    "FILL",
+    "FILL_THRESHOLD",
     "METRIC_STAGES",
     "SEPARATION_M",
     "SLIDE_M",
@@ -122,6 +130,16 @@ SLIDE_STEPS = (1.0, -1.0)
 SLIDE_PENALTY = 1.0
 """Quality taken off a slid candidate's ranking: slid candidates only fill the places left
 after every executable candidate at a centre the network proposed."""
+FILL = 40
+"""With the executability checks, while fewer than ``k`` distinct grasps are executable, the
+most candidates of a pass also taken at its quality map's best pixels rather than only its
+peaks (:func:`pegg.detection.spread_grasps`, spaced as the peaks)."""
+FILL_SPACING = 1.25
+"""Their spacing, in multiples of the peaks': the peaks' spacing holds at the table's depth,
+and an object's top is nearer the camera (fewer metres per pixel), so candidates spaced by it
+would lie closer than ``separation_m`` there and every other one be suppressed."""
+FILL_THRESHOLD = 0.1
+"""The lowest quality of those candidates (half the peaks' :data:`pegg.detection.THRESHOLD`)."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")
 """The timed stages of :func:`predict_metric`: hole filling and plane fit, resampling to the
 network's scale, normalising the canvas and cutting its passes (one, or tiles), the network,
@@ -320,7 +338,7 @@ def _slid(
     for side in SLIDE_STEPS:
         moved = cand.centres + side * slide_m * (camera.fx / z0)[:, None] * across
         rows, cols = moved[:, 0], moved[:, 1]
-        z = np.array([robust_depth(depth, r, c) for r, c in moved], dtype=np.float64)
+        z = robust_depths(depth, rows, cols)
         hole = ~np.isfinite(z)
         z[hole] = plane.depth_at(camera, rows[hole], cols[hole])
         r = np.clip(np.rint(rows).astype(int), 0, height - 1)
@@ -410,6 +428,17 @@ class _Pool:
         """The depths, centres and object labels of the candidates ``which``."""
         return self.z[which], self.centres[which], self.groups[which]
 
+    def subset(self, which: np.ndarray) -> _Pool:
+        """The unchecked candidates ``which`` (a boolean mask)."""
+        return _Pool(self.select(which), self.prior[which], *self.rest(which))
+
+    def near(self, other: _Pool, chosen: np.ndarray, radius: float) -> np.ndarray:
+        """Which candidates lie within ``radius`` (metres) of a grasp ``chosen`` of ``other``
+        on the same object (the suppression would keep only one of the two)."""
+        gap = np.linalg.norm(self.centres[:, None] - other.centres[chosen][None], axis=2)
+        same = self.groups[:, None] == other.groups[chosen][None]
+        return ((gap < radius) & same).any(axis=1)
+
     def join(self, other: _Pool) -> _Pool:
         """This pool and ``other``'s checked candidates, in that order."""
         fields = self.grasps.__dataclass_fields__
@@ -434,6 +463,38 @@ def _concat(found: list[Grasps]) -> Grasps:
         np.concatenate([g.jaws for g in found]),
         np.concatenate([g.quality for g in found]),
     )
+
+
+def _in_region(
+    found: Grasps,
+    region: np.ndarray,
+    depth: np.ndarray,
+    camera: PinholeCamera,
+    plane: Plane,
+    labels: np.ndarray,
+) -> tuple[Grasps, np.ndarray, np.ndarray, np.ndarray]:
+    """The grasps ``found`` (frame pixels) centred in the region, with their depths (the
+    centre's robust depth, the plane's in a hole), camera-frame centres and object labels."""
+    rows, cols = found.centres[:, 0], found.centres[:, 1]
+    r, c = np.rint(rows).astype(int), np.rint(cols).astype(int)
+    inside = (r >= 0) & (r < depth.shape[0]) & (c >= 0) & (c < depth.shape[1])
+    inside[inside] = region[r[inside], c[inside]]
+    keep = np.flatnonzero(inside)
+    z = robust_depths(depth, rows[keep], cols[keep])
+    in_hole = ~np.isfinite(z)  # a centre in a hole: the depth of the plane there
+    z[in_hole] = plane.depth_at(camera, rows[keep][in_hole], cols[keep][in_hole])
+    centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
+    fields = found.__dataclass_fields__
+    cand = Grasps(*(np.array(getattr(found, f)[keep]) for f in fields))
+    return cand, z, centres, labels[r[keep], c[keep]]
+
+
+def _with_prior(
+    found: tuple[Grasps, np.ndarray, np.ndarray, np.ndarray],
+) -> tuple[Grasps, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_in_region`'s candidates with their ranking prior (their quality) second."""
+    grasps, z, centres, groups = found
+    return grasps, np.asarray(grasps.quality, np.float64), z, centres, groups
 
 
 def predict_metric(
@@ -463,6 +524,8 @@ def predict_metric(
     slide_m: float = SLIDE_M,
     plane: Plane | None = None,
     on_tiling: Callable[[Tiling], None] | None = None,
+    fill: int = FILL,
+    fill_threshold: float = FILL_THRESHOLD,
 ) -> MetricPrediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -481,7 +544,9 @@ def predict_metric(
     weight in the checked ranking; ``turns_deg``: with the checks, each candidate is also
     tried turned by these angles about its centre, and ``slide_m`` slid either way along its
     jaw direction (0: not; module docstring);
-    ``plane``: the working
+    ``fill``: with the checks, the most candidates per pass taken at the quality map's best
+    pixels above ``fill_threshold`` while fewer than ``k`` are found (module docstring; 0:
+    none); ``plane``: the working
     plane when it is known (camera frame, e.g. from a robot's camera pose), fitted to the depth
     when ``None``; ``on_tiling``: called with the tiling before the network runs (a simulated
     network that labels each tile from the scene needs it).
@@ -539,26 +604,16 @@ def predict_metric(
     per_tile = detection.grasps
     found = _concat([tiling.grasps_to_frame(g.numpy(), i) for i, g in enumerate(per_tile)])
     assert found.quality is not None, "predict_grasps scores every grasp"
-    rows, cols = found.centres[:, 0], found.centres[:, 1]
-    r, c = np.rint(rows).astype(int), np.rint(cols).astype(int)
-    inside = (r >= 0) & (r < depth.shape[0]) & (c >= 0) & (c < depth.shape[1])
-    inside[inside] = region[r[inside], c[inside]]
-    keep = np.flatnonzero(inside)
-    z = np.array([robust_depth(depth, rows[i], cols[i]) for i in keep], dtype=np.float64)
-    in_hole = ~np.isfinite(z)  # a centre in a hole: the depth of the plane there
-    z[in_hole] = plane.depth_at(camera, rows[keep][in_hole], cols[keep][in_hole])
-    centres = camera.back_project(rows[keep], cols[keep], z).reshape(-1, 3)
-    quality = found.quality[keep]
-    fields = found.__dataclass_fields__
-    cand = Grasps(*(np.array(getattr(found, f)[keep]) for f in fields))
     labels = object_labels(depth, camera, plane)
-    groups = labels[r[keep], c[keep]]
-    counts = {"tile_grasps": len(found), "outside_region": len(found) - len(keep)}
+    cand, z, centres, groups = _in_region(found, region, depth, camera, plane, labels)
+    quality = np.asarray(cand.quality)
+    fields = found.__dataclass_fields__
+    counts = {"tile_grasps": len(found), "outside_region": len(found) - len(cand)}
     unchecked = None
     margins: tuple[np.ndarray, np.ndarray] | None = None
     if jaws is None and checks is None:
         chosen = suppress(centres, quality, radius, groups)
-        counts["duplicates"] = len(keep) - len(chosen)
+        counts["duplicates"] = len(cand) - len(chosen)
     else:
         first = suppress(centres, quality, radius, groups)[:k]
         unchecked = Grasps(*(getattr(cand, f)[first] for f in fields))
@@ -572,6 +627,22 @@ def predict_metric(
             extra.check(depth, camera, plane, jaws, checks, ranking_weight)
             pool = pool.join(extra)
         chosen = pool.best(radius)
+        if checks is not None and fill > 0 and len(chosen) < k:
+            q, a, o = (m.detach().cpu().numpy() for m in detection[:3])
+            spacing = max(1, round(FILL_SPACING * peak_px))
+            spread = spread_grasps(q, a, o, k=fill, spacing=spacing, threshold=fill_threshold)
+            more = _concat([tiling.grasps_to_frame(g, i) for i, g in enumerate(spread)])
+            extra = _Pool(*_with_prior(_in_region(more, region, depth, camera, plane, labels)))
+            extra = extra.subset(~extra.near(pool, chosen, radius))
+            extra.check(depth, camera, plane, jaws, checks, ranking_weight)
+            if turns and len(extra.grasps) and not extra.ok.all():
+                again = ~extra.ok
+                turned = _turned(extra.select(again), extra.prior[again], *extra.rest(again), turns)
+                rest = _Pool(*turned)
+                rest.check(depth, camera, plane, jaws, checks, ranking_weight)
+                extra = extra.join(rest)
+            pool = pool.join(extra)
+            chosen = pool.best(radius)
         if checks is not None and slide_m > 0 and len(chosen) < k:
             every = np.ones(len(pool.grasps), bool)  # at the network's angle and turned
             slid = _slid(
