@@ -105,7 +105,7 @@ def robust_depths(
     height, width = depth.shape[:2]
     inside = (wr >= 0) & (wr < height) & (wc >= 0) & (wc < width)
     values = depth[np.clip(wr, 0, height - 1), np.clip(wc, 0, width - 1)].astype(np.float64)
-    window = np.where(inside & valid_depth(values), values, np.nan).reshape(len(r), -1)
+    window = np.where(inside & valid_depth(values), values, np.nan).reshape(len(r), offsets.size**2)
     ordered = np.sort(window, axis=1)  # holes (nan) sort last
     count = np.isfinite(ordered).sum(axis=1)
     low = np.take_along_axis(ordered, np.maximum(count - 1, 0)[:, None] // 2, axis=1)[:, 0]
