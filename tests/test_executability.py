@@ -231,7 +231,9 @@ def test_two_objects_40_mm_apart_give_two_grasps() -> None:
     # spaced by 20 input pixels (80 mm) as the centred crop spaces them, they merge into one
     wide = metric_grasps(two_boxes_40_mm_apart(), size=64)
     assert len(wide.grasps) == 2
-    merged = metric_grasps(two_boxes_40_mm_apart(), size=64, separation_m=None, min_distance=20)
+    merged = metric_grasps(
+        two_boxes_40_mm_apart(), size=64, separation_m=None, min_distance=20, fill=0
+    )  # (the fill would find the other box at the quality map's next best pixels)
     assert len(merged.grasps) == 1
 
 
@@ -257,7 +259,7 @@ def test_a_rejected_grasp_is_counted_and_stays_in_the_unchecked_ranking() -> Non
     def on_box(grasps: Grasps) -> bool:
         return any(56 <= r < 71 and 59 <= c < 69 for r, c in np.rint(grasps.centres))
 
-    result = metric_grasps(h)
+    result = metric_grasps(h, fill=0)  # (the fill finds a grasp at the box's far edge)
     assert result.counts["exec_finger_blocked"] >= 1 and not on_box(result.grasps)
     assert result.unchecked is not None and on_box(result.unchecked)
     unchecked = metric_grasps(h, checks=None)
@@ -340,10 +342,9 @@ def test_a_long_object_with_one_peak_gets_k_grasps_along_it_its_peak_first() -> 
     filled = run(slide_m=0.0)  # the fill alone: grasps at the quality map's best pixels
     rows = filled.grasps.centres[:, 0]
     assert len(filled.grasps) == 5 and filled.grasps.centres[0].tolist() == [62.0, 64.0]
-    assert np.all((rows >= 34) & (rows < 94))  # on the bar, 6 canvas px (12 px) apart or more
-    assert np.diff(np.sort(rows)).min() >= 12 and np.ptp(rows) >= 48
+    assert np.all((rows >= 34) & (rows < 94)) and np.ptp(rows) >= 48  # along the bar
     assert np.all(filled.grasps.centres[:, 1] == 64.0)
     assert np.all(np.diff(filled.grasps.quality) <= 0)  # best first
-    # 12 px on the bar's top (0.47 m away) is 22.6 mm: every grasp stays distinct
-    assert np.diff(np.sort(rows)).min() * 0.47 / CAMERA.fx > 0.02
+    # distinct: more than the 20 mm spacing apart on the bar's top (0.47 m from the camera)
+    assert np.diff(np.sort(rows)).min() * 0.47 / CAMERA.fx >= 0.02
     assert run(fill=0).grasps.centres.shape[0] == 3  # the peak and its two slides

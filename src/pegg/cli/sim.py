@@ -111,6 +111,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="metric: the network at its training scale with the jaw check (default); crop: "
         "the paper's centred crop",
     )
+    parser.add_argument(
+        "--checks",
+        action="store_true",
+        help="metric pipeline with a network: also the executability checks (finger "
+        "footprints, palm, antipodal contacts, clearance) on each frame's candidates",
+    )
     parser.add_argument("--seed", type=int, default=0)
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
@@ -228,7 +234,8 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig) -> tuple[G
             f"--ckpt {args.ckpt}: records no training scale (metres per input pixel), which "
             "--pipeline metric needs; use --pipeline crop"
         )
-    return grasper_factory(config, predictor, args.pipeline), f"{predictor} from {args.ckpt}"
+    grasper = grasper_factory(config, predictor, args.pipeline, checks=args.checks)
+    return grasper, f"{predictor} from {args.ckpt}"
 
 
 @one_line_errors
@@ -251,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     out = out or fresh_run_folder(Path("logs/sim") / args.scenario)
     print(
         f"{args.scenario}: {args.trials} trial(s), seed {args.seed}, {source}, {args.size} px, "
-        f"{args.pipeline} pipeline"
+        f"{args.pipeline} pipeline{', executability checks' if args.checks else ''}"
     )
     estimate = estimate_seconds(args.scenario, args.trials, args.objects, args.size)
     print(f"estimate: at most about {duration(estimate)} on one CPU thread", flush=True)

@@ -49,10 +49,10 @@ the quality map's best pixels rather than only its peaks (:func:`pegg.detection.
 above ``fill_threshold``, spaced by :data:`FILL_SPACING` times the peaks' spacing; a quality
 ridge along a long object or a broad plateau has one peak but room for several grasps), those
 within the spacing of a grasp already kept on the same object left out, each tried at its own
-angle and the turns and ranked by its quality like the network's own candidates. The executable ones are ranked
-by :func:`pegg.executability.ranking_score` (the network's quality, near ties ordered by the
-geometric margins, ``ranking_weight``). Each tile then gives ``max(4 k, k + 8)`` candidates
-instead of ``k``. The ranking without either check (the network's openings alone, from the
+angle and the turns and ranked by its quality like the network's own candidates. The
+executable ones are ranked by :func:`pegg.executability.ranking_score` (the network's quality,
+near ties ordered by the geometric margins, ``ranking_weight``). Each tile then gives
+``max(4 k, k + 8)`` candidates instead of ``k``. The ranking without either check (the network's openings alone, from the
 same candidates) is kept beside it (:attr:`MetricPrediction.unchecked`).
 
 ``depth_input="height"`` gives the network, instead of the z-depth, each point's distance
@@ -134,10 +134,10 @@ FILL = 40
 """With the executability checks, while fewer than ``k`` distinct grasps are executable, the
 most candidates of a pass also taken at its quality map's best pixels rather than only its
 peaks (:func:`pegg.detection.spread_grasps`, spaced as the peaks)."""
-FILL_SPACING = 1.25
-"""Their spacing, in multiples of the peaks': the peaks' spacing holds at the table's depth,
-and an object's top is nearer the camera (fewer metres per pixel), so candidates spaced by it
-would lie closer than ``separation_m`` there and every other one be suppressed."""
+FILL_SPACING = 0.5
+"""Their spacing, in multiples of the peaks': denser than the grasps kept, so that the checks
+and the suppression in metres choose among them (on the transfer sets 0.5 found more
+plausible grasps than 0.75, 1 or 1.25, ``docs/scale.md``)."""
 FILL_THRESHOLD = 0.1
 """The lowest quality of those candidates (half the peaks' :data:`pegg.detection.THRESHOLD`)."""
 METRIC_STAGES = ("plane", "resample", "tiles", "network", "merge")

@@ -36,13 +36,17 @@ def network_depth(choice: str, source: str | Path | None) -> str:
 
 
 def grasper_factory(
-    config: SimConfig, predictor: GraspPredictor | None = None, pipeline: str = "metric"
+    config: SimConfig,
+    predictor: GraspPredictor | None = None,
+    pipeline: str = "metric",
+    checks: bool = False,
 ) -> GrasperFactory:
     """``make_grasper(intrinsics, rng)`` for ``run_trial``: a fresh :class:`ClosedLoopGrasper`
     per trial on ``pipeline`` (:data:`~pegg.control.grasper.PIPELINES`) around ``predictor``
     (loaded once by the caller), or around a new :class:`OraclePredictor` (drawing from the
     trial's ``rng``; on the metric path at the camera's metres per pixel at the start
-    height) when it is ``None``."""
+    height) when it is ``None``; ``checks``: the network's grasper also runs the
+    executability checks (:class:`~pegg.control.ClosedLoopGrasper`'s ``checks``)."""
     if pipeline not in PIPELINES:
         raise ValueError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}")
     if predictor is None:
@@ -62,7 +66,11 @@ def grasper_factory(
 
     def network(intrinsics: PinholeCamera, rng: np.random.Generator) -> ClosedLoopGrasper:
         return ClosedLoopGrasper(
-            predictor, intrinsics=intrinsics, approach_m=config.approach_m, pipeline=pipeline
+            predictor,
+            intrinsics=intrinsics,
+            approach_m=config.approach_m,
+            pipeline=pipeline,
+            checks=checks,
         )
 
     return network
