@@ -52,8 +52,9 @@ within the spacing of a grasp already kept on the same object left out, each tri
 angle and the turns and ranked by its quality like the network's own candidates. The
 executable ones are ranked by :func:`pegg.executability.ranking_score` (the network's quality,
 near ties ordered by the geometric margins, ``ranking_weight``). Each tile then gives
-``max(4 k, k + 8)`` candidates instead of ``k``. The ranking without either check (the network's openings alone, from the
-same candidates) is kept beside it (:attr:`MetricPrediction.unchecked`).
+``max(4 k, k + 8)`` candidates instead of ``k``. The ranking without either check (the
+network's openings alone, from the same candidates) is kept beside it
+(:attr:`MetricPrediction.unchecked`).
 
 ``depth_input="height"`` gives the network, instead of the z-depth, each point's distance
 from the camera along the plane's normal (its height above the plane, up to a constant that
