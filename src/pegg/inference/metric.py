@@ -106,6 +106,7 @@ from pegg.scale import TrainingScale
 __all__ = [
     "DEPTH_INPUTS",
     "FILL",
+    "FILL_SPACING",
     "FILL_THRESHOLD",
     "METRIC_STAGES",
     "SEPARATION_M",
@@ -134,7 +135,7 @@ after every executable candidate at a centre the network proposed."""
 FILL = 40
 """With the executability checks, while fewer than ``k`` distinct grasps are executable, the
 most candidates of a pass also taken at its quality map's best pixels rather than only its
-peaks (:func:`pegg.detection.spread_grasps`, spaced as the peaks)."""
+peaks (:func:`pegg.detection.spread_grasps`, spaced by :data:`FILL_SPACING`)."""
 FILL_SPACING = 0.5
 """Their spacing, in multiples of the peaks': denser than the grasps kept, so that the checks
 and the suppression in metres choose among them (on the transfer sets 0.5 found more
