@@ -1,9 +1,9 @@
 """Each shipped ``real_*`` network's transfer score on freshly generated scenes (slow): the top-1
-plausible rate through the metric-scale path, with the jaw check (``metric``, what
-``pegg-predict`` gives) and without it (``metric_unchecked``: the network's own openings), on 12
-new scenes of every held-out transfer set, stays within 20 points of what was measured when the
-network was shipped (docs/results.md, "Transfer benchmark"), and so does the best ``sim_*``
-network beside them."""
+plausible rate (the score with the depth rules, :mod:`pegg.plausibility`) through the
+metric-scale path, with the jaw and executability checks (``metric``, what ``pegg-predict``
+gives) and without them (``metric_unchecked``: the network's own openings), on 12 new scenes
+of every held-out transfer set, stays within 20 points of what was measured on the code that
+ships it, and so does the best ``sim_*`` network beside them."""
 
 from __future__ import annotations
 
@@ -19,11 +19,11 @@ HELD_OUT = ("transfer_sensor", "transfer_distance", "transfer_table", "transfer_
 SCENES, SEED = 12, 101  # not the benchmark's seed 20: scenes no number was tuned on
 PATHS = ("metric", "metric_unchecked")
 MEASURED = {  # top-1 plausible (metric, metric_unchecked), mean of the held-out sets
-    "real_pegg_rgbd": (0.938, 0.792),
-    "real_grconvnet_rgbd": (0.917, 0.667),
-    "real_ggcnn2_rgbd": (0.812, 0.500),
-    "real_pegg_d": (0.917, 0.500),
-    "sim_pegg_rgbd": (0.812, 0.667),  # the best sim_* network, beside them
+    "real_pegg_rgbd": (0.750, 0.292),
+    "real_grconvnet_rgbd": (0.938, 0.417),
+    "real_ggcnn2_rgbd": (0.771, 0.250),
+    "real_pegg_d": (0.854, 0.167),
+    "sim_pegg_rgbd": (0.625, 0.354),  # the best sim_* network, beside them
 }
 
 
