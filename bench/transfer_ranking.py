@@ -7,7 +7,11 @@ mask-only and the depth-rule plausibility (``pegg.plausibility``), side by side.
 Rows: ``jaws``: the jaw check only, grasps spaced by ``min_distance`` input pixels (the path
 before the executability checks); ``jaws_jaw_spacing``: the same spaced by the jaw width per
 object; ``checks_w<W>``: the executability checks with ranking weight ``W``
-(:func:`pegg.executability.ranking_score`; 0: the network's order among the executable).
+(:func:`pegg.executability.ranking_score`; 0: the network's order among the executable),
+without the fill; ``fill<N>``: the checks with up to ``N`` fill candidates a pass
+(:data:`pegg.inference.metric.FILL`; ``_t<T>``: above quality ``T``); ``tiles_*``: the canvas
+cut into tiles of the input size instead of one pass. The predictor's pass size and input
+multiple apply, as in ``pegg-predict``; each row also prints the median merge stage a frame.
 Each network runs once per frame and tiling (its maps are reused across the rows that share
 them). The sets are ``pegg-transfer``'s (:func:`pegg.transfer.sets.ensure_set`).
 """
