@@ -60,5 +60,6 @@ def test_a_centres_depth_is_the_median_of_its_window_cut_at_the_border_holes_ski
     got = window_depths(depth, [3.4, 0.0], [4.0, -0.2])
     np.testing.assert_allclose(got, [np.median(inner), np.median(corner)])
     assert robust_depth(depth, 3, 4) == pytest.approx(np.median(inner))
+    assert window_depths(depth, [], []).shape == (0,)  # no centres, no depths
     holes = np.zeros((7, 9))
     assert np.isnan(window_depths(holes, [3], [4])).all()

@@ -232,7 +232,9 @@ def test_two_objects_40_mm_apart_give_two_grasps() -> None:
     # spaced by 20 input pixels (80 mm) as the centred crop spaces them, they merge into one
     wide = metric_grasps(two_boxes_40_mm_apart(), size=64)
     assert len(wide.grasps) == 2
-    merged = metric_grasps(two_boxes_40_mm_apart(), size=64, separation_m=None, min_distance=20)
+    merged = metric_grasps(
+        two_boxes_40_mm_apart(), size=64, separation_m=None, min_distance=20, fill=0
+    )  # (the fill would find the other box at the quality map's next best pixels)
     assert len(merged.grasps) == 1
 
 
@@ -258,7 +260,7 @@ def test_a_rejected_grasp_is_counted_and_stays_in_the_unchecked_ranking() -> Non
     def on_box(grasps: Grasps) -> bool:
         return any(56 <= r < 71 and 59 <= c < 69 for r, c in np.rint(grasps.centres))
 
-    result = metric_grasps(h)
+    result = metric_grasps(h, fill=0)  # (the fill finds a grasp at the box's far edge)
     assert result.counts["exec_finger_blocked"] >= 1 and not on_box(result.grasps)
     assert result.unchecked is not None and on_box(result.unchecked)
     unchecked = metric_grasps(h, checks=None)
@@ -305,3 +307,45 @@ def test_the_shortfall_note_names_each_executability_rejection() -> None:
     assert "2 with a contact's surface normal outside the friction cone" in line
     assert "clearance margin" not in line  # a rule that removed none is not named
     assert set(EXECUTABILITY_NOTES) == set(REASONS) - {"ok"}
+
+
+def one_peak(x):
+    """A stand-in network with one quality peak per pass: the raised pixels' quality falling
+    off with the distance from the pass's centre (sigma 15 input pixels), angle 0, an opening
+    of 10 input pixels."""
+    x = torch.as_tensor(x)
+    raised = (-x[:, :1] * 20).clamp(0, 1)
+    h, w = raised.shape[-2:]
+    r, c = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    q = raised * torch.exp(-((r - (h - 1) / 2) ** 2 + (c - (w - 1) / 2) ** 2) / (2 * 15.0**2))
+    zero = torch.zeros_like(q)
+    return GraspMaps(q, torch.cos(zero), torch.sin(zero), torch.full_like(q, 10 / 150))
+
+
+def long_bar() -> np.ndarray:
+    """A 30 mm tall bar, 20 mm (10 px) along the grasp axis (columns) and 120 mm (60 px)
+    along the rows, across the middle of the frame."""
+    h = np.zeros((SIDE, SIDE))
+    box(h, (34, 94), (59, 69), 30.0)
+    return h
+
+
+def test_a_long_object_with_one_peak_gets_k_grasps_along_it_its_peak_first() -> None:
+    scale = TrainingScale.given(0.004)
+    depth = frame(long_bar())
+
+    def run(**options) -> Prediction:
+        settings = {"k": 5, "jaws": JawCheck(), "checks": Checks(), **options}
+        return predict_metric(one_peak, "d", 32, scale, None, depth, CAMERA, **settings)
+
+    peak_only = run(fill=0, slide_m=0.0)
+    assert peak_only.grasps.centres.tolist() == [[62.0, 64.0]]
+    filled = run(slide_m=0.0)  # the fill alone: grasps at the quality map's best pixels
+    rows = filled.grasps.centres[:, 0]
+    assert len(filled.grasps) == 5 and filled.grasps.centres[0].tolist() == [62.0, 64.0]
+    assert np.all((rows >= 34) & (rows < 94)) and np.ptp(rows) >= 48  # along the bar
+    assert np.all(filled.grasps.centres[:, 1] == 64.0)
+    assert np.all(np.diff(filled.grasps.quality) <= 0)  # best first
+    # distinct: more than the 20 mm spacing apart on the bar's top (0.47 m from the camera)
+    assert np.diff(np.sort(rows)).min() * 0.47 / CAMERA.fx >= 0.02
+    assert run(fill=0).grasps.centres.shape[0] == 3  # the peak and its two slides

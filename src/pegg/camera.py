@@ -111,7 +111,8 @@ def window_pixels(
     offsets = np.arange(-radius, radius + 1)
     wr = (r0[:, None, None] + offsets[None, :, None]) + 0 * offsets[None, None, :]
     wc = (c0[:, None, None] + offsets[None, None, :]) + 0 * offsets[None, :, None]
-    wr, wc = wr.reshape(len(r0), -1), wc.reshape(len(c0), -1)
+    side = offsets.size * offsets.size
+    wr, wc = wr.reshape(len(r0), side), wc.reshape(len(c0), side)
     inside = (wr >= 0) & (wr < height) & (wc >= 0) & (wc < width)
     return np.clip(wr, 0, height - 1), np.clip(wc, 0, width - 1), inside
 
