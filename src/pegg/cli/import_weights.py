@@ -17,9 +17,9 @@ import sys
 from pathlib import Path
 
 from pegg.cli.arguments import CommandParser
-from pegg.data.normalise import MODALITIES
+from pegg.data.modalities import MODALITIES
 from pegg.errors import EXIT_USER_ERROR, ConfigError, UserError, full_tracebacks
-from pegg.models.released import RELEASED_MODELS
+from pegg.models.names import RELEASED_NETWORKS
 
 PROG = "pegg-import"
 
@@ -35,7 +35,7 @@ def _parser() -> CommandParser:
     parser.add_argument("--out", required=True, help="the checkpoint to write (e.g. net.ckpt)")
     parser.add_argument(
         "--model",
-        choices=list(RELEASED_MODELS),
+        choices=list(RELEASED_NETWORKS),
         help="the network (default: detected from the file)",
     )
     parser.add_argument(

@@ -26,9 +26,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
-import torch
+from typing import TYPE_CHECKING
 
 from pegg.cli.arguments import (
     CommandParser,
@@ -36,24 +34,16 @@ from pegg.cli.arguments import (
     check_output_folder,
     make_output_folder,
 )
-from pegg.devices import device_problem
+from pegg.control.options import PIPELINES
 from pegg.errors import ConfigError, one_line_errors
-from pegg.inference import BACKENDS, PRECISIONS, GraspPredictor
-from pegg.inference.cards import DEPTH_CHOICES, read_network_card
-from pegg.inference.export.writer import is_exported
+from pegg.inference.options import BACKENDS, DEPTH_CHOICES, PRECISIONS
 from pegg.models.shipped import PretrainedError, resolve_checkpoint
 from pegg.sim.config import MIN_CAMERA_SIZE, SimConfig
-from pegg.sim.graspers import (
-    ORACLE_SOURCE,
-    PIPELINES,
-    GrasperFactory,
-    grasper_factory,
-    network_depth,
-)
-from pegg.sim.pictures import episode_strip
-from pegg.sim.trials import SCENARIOS, run_trial, success_rate, write_trials
-from pegg.viz import save_png
-from pegg.world import OBJECT_SETS
+from pegg.sim.options import SCENARIOS
+from pegg.world.options import OBJECT_SETS
+
+if TYPE_CHECKING:
+    from pegg.sim.graspers import GrasperFactory
 
 #: Wall-clock seconds of one attempt at the default 160 px camera on one CPU thread (the metric
 #: pipeline with PEGG-Net, tiles of 128 px, on a loaded 2-core machine; the oracle and GG-CNN2
@@ -171,6 +161,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     check_trial_budget(
         "--trials", args.trials, args.max_trials, args.scenario, args.objects, args.size
     )
+    from pegg.devices import device_problem
+    from pegg.inference.export.writer import is_exported
+
     problem = device_problem(args.device)
     if problem:
         raise ConfigError(problem)
@@ -213,6 +206,9 @@ def fresh_run_folder(base: Path) -> Path:
 def make_grasper_factory(args: argparse.Namespace, config: SimConfig) -> tuple[GrasperFactory, str]:
     """The graspers of the trials and what they run: the oracle, or the network of ``--ckpt``
     (loaded once, run by ``--backend`` in ``--precision``)."""
+    from pegg.inference import GraspPredictor
+    from pegg.sim.graspers import ORACLE_SOURCE, grasper_factory
+
     if args.ckpt is None:
         return grasper_factory(config, pipeline=args.pipeline), ORACLE_SOURCE
     shipped = str(args.source).startswith("pretrained:")
@@ -234,6 +230,15 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig) -> tuple[G
 @one_line_errors
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    import numpy as np
+    import torch
+
+    from pegg.inference.cards import read_network_card
+    from pegg.sim.graspers import network_depth
+    from pegg.sim.pictures import episode_strip
+    from pegg.sim.trials import run_trial, success_rate, write_trials
+    from pegg.viz import save_png
+
     # the card is read before any work: a bad file is one line, not a traceback
     if args.ckpt is not None:
         read_network_card(args.ckpt)

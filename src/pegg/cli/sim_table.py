@@ -22,8 +22,7 @@ import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
-
-import torch
+from typing import TYPE_CHECKING
 
 from pegg import atomic
 from pegg.cli.arguments import (
@@ -33,22 +32,14 @@ from pegg.cli.arguments import (
     make_output_folder,
 )
 from pegg.cli.sim import MAX_TRIALS, check_trial_budget
-from pegg.devices import device_problem
+from pegg.control.options import PIPELINES
 from pegg.errors import ConfigError, one_line_errors
 from pegg.models.shipped import available_pretrained
 from pegg.sim.config import MIN_CAMERA_SIZE
-from pegg.sim.graspers import PIPELINES
-from pegg.sim.table import (
-    NOISE,
-    ORACLE,
-    cell_text,
-    finished_cell,
-    read_cells,
-    run_cell,
-    trained_noise,
-    write_report,
-)
-from pegg.sim.trials import SCENARIOS, TrialResult
+from pegg.sim.options import ORACLE, SCENARIOS
+
+if TYPE_CHECKING:
+    from pegg.sim.trials import TrialResult
 
 #: The exit status after Ctrl-C (128 + SIGINT, the shell's).
 EXIT_INTERRUPTED = 130
@@ -126,6 +117,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     check_trial_budget(
         "--clutter-trials", args.clutter_trials, args.max_trials, "clutter", args.objects, args.size
     )
+    from pegg.devices import device_problem
+    from pegg.sim.table import read_cells
+
     if problem := device_problem(args.device):
         raise ConfigError(problem)
     check_output_folder("--out", args.out)
@@ -185,6 +179,8 @@ def trial_printer(network: str, noise: str, scenario: str) -> Callable[[TrialRes
 
 def noises_of(choice: str, network: str) -> list[str]:
     """The noise settings ``--noise choice`` runs ``network`` with."""
+    from pegg.sim.table import NOISE, trained_noise
+
     if choice == "auto":
         return [trained_noise(network)]
     return list(NOISE) if choice == "both" else [choice]
@@ -192,7 +188,10 @@ def noises_of(choice: str, network: str) -> list[str]:
 
 def run_cells(args: argparse.Namespace) -> None:
     """Every cell of ``--networks`` x ``--noise`` x ``--scenarios``, each trial and cell
-    printed; a cell already complete in ``--out`` (:func:`finished_cell`) is kept."""
+    printed; a cell already complete in ``--out`` (:func:`~pegg.sim.table.finished_cell`) is
+    kept."""
+    from pegg.sim.table import cell_text, finished_cell, run_cell
+
     for network in args.networks:
         for noise in noises_of(args.noise, network):
             for scenario in args.scenarios:
@@ -218,6 +217,8 @@ def run_cells(args: argparse.Namespace) -> None:
 
 
 def report(args: argparse.Namespace) -> tuple[Path, Path]:
+    from pegg.sim.table import write_report
+
     settings = (
         f"Seed {args.seed}; camera {args.size} px; clutter scenes of {args.objects} objects; "
         f"the {args.pipeline} pipeline; networks from `pegg.models.pretrained(name)` (their "
@@ -232,6 +233,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.report_only:
         make_output_folder("--out", args.out)
         atomic.write_text(args.out / SETTINGS_FILE, json.dumps(settings_of(args), indent=1) + "\n")
+        import torch
+
         torch.set_num_threads(max(1, args.threads))
         try:
             run_cells(args)
@@ -245,6 +248,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def interrupted(args: argparse.Namespace) -> int:
     """After Ctrl-C: the report of the finished cells, one line, :data:`EXIT_INTERRUPTED`."""
+    from pegg.sim.table import read_cells
+
     done = len(read_cells(args.out))
     where = "no cell finished"
     if done:

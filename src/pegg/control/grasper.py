@@ -64,6 +64,7 @@ import torch
 from torch import nn
 
 from pegg.camera import PinholeCamera
+from pegg.control.options import PIPELINES
 from pegg.control.pbvs import PBVSController
 from pegg.control.tracking import GraspTracker, MetricTracker, grasp_row
 from pegg.control.transforms import (
@@ -100,9 +101,6 @@ __all__ = [
 
 STAGES = ("input", "network", "postprocess", "track", "control")
 """The timed stages of one :meth:`ClosedLoopGrasper.step` (see the module docstring)."""
-PIPELINES = ("metric", "crop")
-"""How a frame becomes grasps (module docstring): at the network's metric scale with the
-candidate checks (``pegg-predict``'s path), or the paper's centred crop."""
 _METRIC_INPUT = ("plane", "resample", "tiles")  # the metric path's stages of this "input"
 
 

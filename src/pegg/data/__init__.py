@@ -22,12 +22,13 @@ if TYPE_CHECKING:
     )
     from pegg.data.dataset import EpochSampler, GraspDataset, collate_grasps
     from pegg.data.jacquard import JacquardDataset, read_jacquard_grasps
-    from pegg.data.normalise import MODALITIES, channels_for, make_input
+    from pegg.data.modalities import MODALITIES
+    from pegg.data.normalise import channels_for, make_input
     from pegg.data.splits import image_wise_split, object_wise_split, split_indices
 
 #: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
 _EXPORTS = {
-    "MODALITIES": "pegg.data.normalise",
+    "MODALITIES": "pegg.data.modalities",
     "Augmentation": "pegg.data.augment",
     "CornellDataset": "pegg.data.cornell",
     "EpochSampler": "pegg.data.dataset",

@@ -31,6 +31,7 @@ from pegg.data.dataset import (
 from pegg.data.files import read_text
 from pegg.data.holes import check_hole_rule
 from pegg.data.manifest import check_complete
+from pegg.data.modalities import DEPTH_KINDS
 from pegg.data.normalise import needs_depth, needs_rgb
 from pegg.errors import ConfigError, DataError
 from pegg.geometry import grasps_to_rectangles, scale_rectangles
@@ -51,7 +52,6 @@ __all__ = [
     "two_decimals",
 ]
 
-DEPTH_KINDS = ("perfect", "stereo")
 
 JACQUARD_LAYOUT = """\
   ROOT/

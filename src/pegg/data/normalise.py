@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pegg.data.modalities import MODALITIES
+
 __all__ = [
     "MODALITIES",
     "channel_names",
@@ -22,8 +24,6 @@ __all__ = [
     "normalise_depth",
     "normalise_rgb",
 ]
-
-MODALITIES: dict[str, int] = {"d": 1, "rgb": 3, "rgbd": 4}
 
 
 def check_modality(modality: str) -> str:

@@ -10,14 +10,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from pegg.card import NetworkCard
-from pegg.data.jacquard import DEPTH_KINDS
+from pegg.data.modalities import DEPTH_KINDS
 from pegg.inference.errors import InputError
 from pegg.inference.export.writer import exported_card, find_exported, is_exported, read_metadata
+from pegg.inference.options import DEPTH_CHOICES
 
 __all__ = ["DEPTH_CHOICES", "choose_depth", "read_network_card"]
-
-DEPTH_CHOICES = ("auto", *DEPTH_KINDS)
-"""A command's ``--depth`` values: the card's depth (``auto``) or one of the depth kinds."""
 
 
 def read_network_card(source: str | Path, key: str = "--ckpt") -> NetworkCard:

@@ -1,12 +1,15 @@
 """The names of the choices inference offers: backends, precisions, export formats and depth
-inputs. Plain data without imports, so a command can list them in its ``--help`` and check its
+inputs. Plain data, so a command can list them in its ``--help`` and check its
 arguments before it loads torch or a runtime."""
 
 from __future__ import annotations
 
+from pegg.data.modalities import DEPTH_KINDS
+
 __all__ = [
     "BACKENDS",
     "CALIBRATION_FRAMES",
+    "DEPTH_CHOICES",
     "DEPTH_INPUTS",
     "EXPORT_FORMATS",
     "PRECISIONS",
@@ -25,3 +28,5 @@ EXPORT_FORMATS = {"onnx": (".onnx",), "openvino": (".xml", ".bin")}
 """Export formats and the files each writes (besides the ``.json`` metadata)."""
 DEPTH_INPUTS = ("depth", "height")
 """What the depth channel holds: the z-depth (as in training) or the height above the plane."""
+DEPTH_CHOICES = ("auto", *DEPTH_KINDS)
+"""A command's ``--depth`` values: the card's depth (``auto``) or one of the depth kinds."""

@@ -8,6 +8,7 @@ network's inputs live here, once: :func:`check_input_size` (from ``input_multipl
 
 from __future__ import annotations
 
+import importlib
 import inspect
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -15,6 +16,7 @@ from typing import Any, TypeVar
 from torch import nn
 
 from pegg.data.normalise import channels_for
+from pegg.models.names import NETWORK_MODULES
 
 __all__ = [
     "ModelInputError",
@@ -46,13 +48,23 @@ def register_model(name: str) -> Callable[[ModelClass], ModelClass]:
     return decorator
 
 
+def _register_networks() -> None:
+    """Import the built-in networks (:data:`pegg.models.names.NETWORK_MODULES`), whose class
+    decorators register them: importing :mod:`pegg.models` does not, so that its light modules
+    load without torch."""
+    for module in NETWORK_MODULES.values():
+        importlib.import_module(f"pegg.models.{module}")
+
+
 def available_models() -> list[str]:
     """Registered model names, sorted."""
+    _register_networks()
     return sorted(_REGISTRY)
 
 
 def get_model_class(name: str) -> type[nn.Module]:
     """The class registered as `name` (to read `input_multiple` before building)."""
+    _register_networks()
     if name not in _REGISTRY:
         raise ValueError(f"unknown model {name!r}; available: {', '.join(available_models())}")
     return _REGISTRY[name]

@@ -47,6 +47,7 @@ from pegg.errors import UserError
 from pegg.provenance import sha256_of
 
 from . import ggcnn, ggcnn2, grconvnet, pegg_net
+from .names import RELEASED_NETWORKS
 from .original import Original
 from .registry import build_model
 
@@ -448,12 +449,13 @@ def _read_bytes(path: Path) -> bytes:
 # --- the released networks ------------------------------------------------------------------
 
 #: The released networks by pegg model name, each declared in its network's file.
-RELEASED_MODELS: dict[str, Original] = {
-    "pegg": pegg_net.ORIGINAL,
-    "grconvnet": grconvnet.ORIGINAL,
-    "ggcnn": ggcnn.ORIGINAL,
-    "ggcnn2": ggcnn2.ORIGINAL,
-}
+RELEASED_MODELS: dict[str, Original] = dict(
+    zip(
+        RELEASED_NETWORKS,
+        (pegg_net.ORIGINAL, grconvnet.ORIGINAL, ggcnn.ORIGINAL, ggcnn2.ORIGINAL),
+        strict=True,
+    )
+)
 
 #: Original layer prefix -> pegg module prefix, per released model (layer order of both).
 ORIGINAL_LAYERS: dict[str, list[tuple[str, str]]] = {

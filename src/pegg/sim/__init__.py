@@ -12,13 +12,37 @@ static, dynamic and clutter protocols (``python -m pegg.sim``; see ``docs/closed
 - :mod:`pegg.sim.oracle`: :class:`OraclePredictor`, the labeller playing a perfect network.
 """
 
-from pegg.sim.attempt import AttemptResult, run_attempt
-from pegg.sim.config import SimConfig
-from pegg.sim.oracle import OraclePredictor
-from pegg.sim.pictures import episode_strip
-from pegg.sim.robot import EyeInHandCamera, FloatingGripper
-from pegg.sim.trials import SCENARIOS, TrialResult, run_trial, success_rate
-from pegg.sim.world import Disturbance, GraspWorld
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pegg.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from pegg.sim.attempt import AttemptResult, run_attempt
+    from pegg.sim.config import SimConfig
+    from pegg.sim.oracle import OraclePredictor
+    from pegg.sim.pictures import episode_strip
+    from pegg.sim.robot import EyeInHandCamera, FloatingGripper
+    from pegg.sim.trials import SCENARIOS, TrialResult, run_trial, success_rate
+    from pegg.sim.world import Disturbance, GraspWorld
+
+#: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
+_EXPORTS = {
+    "SCENARIOS": "pegg.sim.trials",
+    "AttemptResult": "pegg.sim.attempt",
+    "Disturbance": "pegg.sim.world",
+    "EyeInHandCamera": "pegg.sim.robot",
+    "FloatingGripper": "pegg.sim.robot",
+    "GraspWorld": "pegg.sim.world",
+    "OraclePredictor": "pegg.sim.oracle",
+    "SimConfig": "pegg.sim.config",
+    "TrialResult": "pegg.sim.trials",
+    "episode_strip": "pegg.sim.pictures",
+    "run_attempt": "pegg.sim.attempt",
+    "run_trial": "pegg.sim.trials",
+    "success_rate": "pegg.sim.trials",
+}
 
 __all__ = [
     "SCENARIOS",
@@ -35,3 +59,6 @@ __all__ = [
     "run_trial",
     "success_rate",
 ]
+
+
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from pegg.world import OBJECT_SETS
+from pegg.world.options import OBJECT_SETS
 
 __all__ = ["MIN_CAMERA_SIZE", "SimConfig"]
 

@@ -23,12 +23,12 @@ from pegg.camera import PinholeCamera
 from pegg.control.grasper import ClosedLoopGrasper
 from pegg.sim.attempt import AttemptResult, run_attempt
 from pegg.sim.config import SimConfig
+from pegg.sim.options import SCENARIOS
 from pegg.sim.world import Disturbance, GraspWorld
 
 __all__ = ["SCENARIOS", "TrialResult", "run_trial", "success_rate", "write_trials"]
 
 #: The paper's closed-loop scenarios, in its table's order.
-SCENARIOS = ("static", "dynamic", "clutter")
 
 
 @dataclass

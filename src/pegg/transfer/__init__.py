@@ -9,10 +9,43 @@ outside the realistic training ranges (``pegg-transfer``; ``docs/results.md``).
 - :mod:`pegg.transfer.report`: ``results.csv``, ``summary.csv``, ``results.md``, ``results.png``.
 """
 
-from pegg.transfer.benchmark import FrameRecord, Summary, estimate_seconds, run_benchmark, summarise
-from pegg.transfer.report import summary_table, write_report
-from pegg.transfer.scoring import ORACLE, PATHS, NetworkEntry, benchmark_networks
-from pegg.transfer.sets import BENCHMARK_SEED, DEFAULT_SCENES, SETS, BenchmarkSet, ensure_set
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pegg.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from pegg.transfer.benchmark import (
+        FrameRecord,
+        Summary,
+        estimate_seconds,
+        run_benchmark,
+        summarise,
+    )
+    from pegg.transfer.report import summary_table, write_report
+    from pegg.transfer.scoring import ORACLE, PATHS, NetworkEntry, benchmark_networks
+    from pegg.transfer.sets import BENCHMARK_SEED, DEFAULT_SCENES, SETS, BenchmarkSet, ensure_set
+
+#: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
+_EXPORTS = {
+    "BENCHMARK_SEED": "pegg.transfer.sets",
+    "DEFAULT_SCENES": "pegg.transfer.sets",
+    "ORACLE": "pegg.transfer.scoring",
+    "PATHS": "pegg.transfer.scoring",
+    "SETS": "pegg.transfer.sets",
+    "BenchmarkSet": "pegg.transfer.sets",
+    "FrameRecord": "pegg.transfer.benchmark",
+    "NetworkEntry": "pegg.transfer.scoring",
+    "Summary": "pegg.transfer.benchmark",
+    "benchmark_networks": "pegg.transfer.scoring",
+    "ensure_set": "pegg.transfer.sets",
+    "estimate_seconds": "pegg.transfer.benchmark",
+    "run_benchmark": "pegg.transfer.benchmark",
+    "summarise": "pegg.transfer.benchmark",
+    "summary_table": "pegg.transfer.report",
+    "write_report": "pegg.transfer.report",
+}
 
 __all__ = [
     "BENCHMARK_SEED",
@@ -32,3 +65,6 @@ __all__ = [
     "summary_table",
     "write_report",
 ]
+
+
+__getattr__ = lazy_exports(__name__, _EXPORTS)

@@ -15,21 +15,53 @@
 Both users hold a :class:`TabletopWorld` (composition) and use only its public methods.
 """
 
-from pegg.world.camera import (
-    RENDERER_AXIS_SHIFT,
-    Light,
-    RenderCamera,
-    RenderedFrame,
-    look_at_view_matrix,
-    random_light,
-    render,
-    tilted_view_matrix,
-)
-from pegg.world.objects import OBJECT_SETS, ObjectModel, choose_objects
-from pegg.world.scene import BACKGROUNDS, RenderedScene, SceneObject, TabletopWorld
-from pegg.world.sensor import SENSORS, sense, stereo_depth
-from pegg.world.style import SceneStyle
-from pegg.world.textures import TABLE_STYLES
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pegg.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from pegg.world.camera import (
+        RENDERER_AXIS_SHIFT,
+        Light,
+        RenderCamera,
+        RenderedFrame,
+        look_at_view_matrix,
+        random_light,
+        render,
+        tilted_view_matrix,
+    )
+    from pegg.world.objects import ObjectModel, choose_objects
+    from pegg.world.options import BACKGROUNDS, OBJECT_SETS
+    from pegg.world.scene import RenderedScene, SceneObject, TabletopWorld
+    from pegg.world.sensor import SENSORS, sense, stereo_depth
+    from pegg.world.style import SceneStyle
+    from pegg.world.textures import TABLE_STYLES
+
+#: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
+_EXPORTS = {
+    "BACKGROUNDS": "pegg.world.options",
+    "OBJECT_SETS": "pegg.world.options",
+    "RENDERER_AXIS_SHIFT": "pegg.world.camera",
+    "SENSORS": "pegg.world.sensor",
+    "TABLE_STYLES": "pegg.world.textures",
+    "Light": "pegg.world.camera",
+    "ObjectModel": "pegg.world.objects",
+    "RenderCamera": "pegg.world.camera",
+    "RenderedFrame": "pegg.world.camera",
+    "RenderedScene": "pegg.world.scene",
+    "SceneObject": "pegg.world.scene",
+    "SceneStyle": "pegg.world.style",
+    "TabletopWorld": "pegg.world.scene",
+    "choose_objects": "pegg.world.objects",
+    "look_at_view_matrix": "pegg.world.camera",
+    "random_light": "pegg.world.camera",
+    "render": "pegg.world.camera",
+    "sense": "pegg.world.sensor",
+    "stereo_depth": "pegg.world.sensor",
+    "tilted_view_matrix": "pegg.world.camera",
+}
 
 __all__ = [
     "BACKGROUNDS",
@@ -53,3 +85,6 @@ __all__ = [
     "stereo_depth",
     "tilted_view_matrix",
 ]
+
+
+__getattr__ = lazy_exports(__name__, _EXPORTS)

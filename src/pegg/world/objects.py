@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pegg.world.options import OBJECT_SETS
+
 __all__ = [
     "EVERYDAY_OBJECTS",
     "HOUSEHOLD_OBJECTS",
@@ -16,8 +18,6 @@ __all__ = [
     "ObjectModel",
     "choose_objects",
 ]
-
-OBJECT_SETS = ("random", "everyday", "mixed", "tools", "household", "realistic")
 
 
 @dataclass(frozen=True)

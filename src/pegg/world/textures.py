@@ -12,11 +12,9 @@ import math
 import cv2
 import numpy as np
 
-TEXTURE_KINDS = ("noise", "stripes", "checkers", "blobs")
+from pegg.world.options import BACKGROUNDS
 
-BACKGROUNDS = ("plain", "textured", "cluttered", "light")
-"""Table backgrounds: a uniform colour, a procedural texture, a texture with flat distractor
-patches, or a uniform pale table (Cornell's)."""
+TEXTURE_KINDS = ("noise", "stripes", "checkers", "blobs")
 
 
 def random_colour(

@@ -12,18 +12,43 @@ laid out like the paper's table, the paper's real-robot figures beside ours.
   runs with different trial counts (stated in each cell) add up in one folder.
 """
 
-from pegg.sim.table.cells import (
-    NOISE,
-    ORACLE,
-    Cell,
-    cell_path,
-    finished_cell,
-    read_cell,
-    read_cells,
-    run_cell,
-    trained_noise,
-)
-from pegg.sim.table.report import PAPER, cell_text, table_markdown, write_chart, write_report
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pegg.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from pegg.sim.table.cells import (
+        NOISE,
+        ORACLE,
+        Cell,
+        cell_path,
+        finished_cell,
+        read_cell,
+        read_cells,
+        run_cell,
+        trained_noise,
+    )
+    from pegg.sim.table.report import PAPER, cell_text, table_markdown, write_chart, write_report
+
+#: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
+_EXPORTS = {
+    "NOISE": "pegg.sim.table.cells",
+    "ORACLE": "pegg.sim.table.cells",
+    "PAPER": "pegg.sim.table.report",
+    "Cell": "pegg.sim.table.cells",
+    "cell_path": "pegg.sim.table.cells",
+    "cell_text": "pegg.sim.table.report",
+    "finished_cell": "pegg.sim.table.cells",
+    "read_cell": "pegg.sim.table.cells",
+    "read_cells": "pegg.sim.table.cells",
+    "run_cell": "pegg.sim.table.cells",
+    "table_markdown": "pegg.sim.table.report",
+    "trained_noise": "pegg.sim.table.cells",
+    "write_chart": "pegg.sim.table.report",
+    "write_report": "pegg.sim.table.report",
+}
 
 __all__ = [
     "NOISE",
@@ -41,3 +66,6 @@ __all__ = [
     "write_chart",
     "write_report",
 ]
+
+
+__getattr__ = lazy_exports(__name__, _EXPORTS)

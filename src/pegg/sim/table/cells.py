@@ -14,6 +14,7 @@ from pegg.inference import GraspPredictor
 from pegg.models.shipped import pretrained
 from pegg.sim.config import SimConfig
 from pegg.sim.graspers import GrasperFactory, grasper_factory, network_depth
+from pegg.sim.options import ORACLE
 from pegg.sim.trials import TrialResult, run_trial, write_trials
 
 __all__ = [
@@ -28,8 +29,6 @@ __all__ = [
     "trained_noise",
 ]
 
-#: The network name of the oracle (the simulated labeller), beside the shipped networks.
-ORACLE = "oracle"
 NOISE = {"off": False, "on": True}
 """``--noise`` settings: the simulator's ``SimConfig.stereo``."""
 
