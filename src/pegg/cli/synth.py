@@ -14,22 +14,14 @@ import argparse
 import sys
 
 from pegg.cli.arguments import CommandParser
-from pegg.data.synthetic.generator import (
-    MAX_OBJECTS,
-    PRESETS,
-    Views,
-    check_objects,
-    generate_dataset,
-)
-from pegg.data.synthetic.preview import write_preview
+from pegg.data.synthetic.options import FORMATS, MAX_OBJECTS, PRESET_NAMES, check_objects
 from pegg.data.synthetic.style_options import (
     add_style_arguments,
     preset_defaults,
     style_from_arguments,
 )
-from pegg.data.synthetic.writers import FORMATS
 from pegg.errors import one_line_errors
-from pegg.world import BACKGROUNDS, OBJECT_SETS
+from pegg.world.options import BACKGROUNDS, OBJECT_SETS
 
 DEFAULT_PREVIEW = "synthetic_preview.png"
 PREVIEW_SCENES = 6
@@ -47,7 +39,10 @@ def parse_objects(text: str) -> tuple[int, int]:
 
 
 def parse_heights(text: str) -> tuple[float, float]:
-    """``"0.5"`` -> ``(0.5, 0.5)``, ``"0.25-0.55"`` -> ``(0.25, 0.55)`` metres."""
+    """``"0.5"`` -> ``(0.5, 0.5)``, ``"0.25-0.55"`` -> ``(0.25, 0.55)`` metres (checked by
+    :class:`~pegg.data.synthetic.generator.Views`, which loads the renderer)."""
+    from pegg.data.synthetic.generator import Views
+
     try:
         lo, _, hi = text.partition("-")
         heights = (float(lo), float(hi or lo))
@@ -70,7 +65,7 @@ def build_parser() -> CommandParser:
     )
     parser.add_argument(
         "--preset",
-        choices=sorted(PRESETS),
+        choices=sorted(PRESET_NAMES),
         help="named settings: cornell = one everyday object on a plain pale table in the Cornell "
         "layout, at most 5 positive and 3 negative rectangles per image, Cornell-long openings; "
         "cornell_sl = cornell through the structured-light sensor from 0.6-0.7 m; realistic = "
@@ -136,6 +131,9 @@ def build_parser() -> CommandParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from pegg.data.synthetic.generator import PRESETS, Views, generate_dataset
+    from pegg.data.synthetic.preview import write_preview
+
     labelling: dict = {}
     if args.preset is not None:
         preset = dict(PRESETS[args.preset])

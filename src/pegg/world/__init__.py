@@ -45,7 +45,7 @@ _EXPORTS = {
     "OBJECT_SETS": "pegg.world.options",
     "RENDERER_AXIS_SHIFT": "pegg.world.camera",
     "SENSORS": "pegg.world.sensor",
-    "TABLE_STYLES": "pegg.world.textures",
+    "TABLE_STYLES": "pegg.world.options",
     "Light": "pegg.world.camera",
     "ObjectModel": "pegg.world.objects",
     "RenderCamera": "pegg.world.camera",

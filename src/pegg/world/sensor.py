@@ -26,6 +26,8 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
+from pegg.world.options import SENSOR_NAMES
+
 __all__ = [
     "SENSORS",
     "active_stereo_depth",
@@ -225,15 +227,21 @@ def industrial_depth(
 
 SensorModel = Callable[..., np.ndarray]
 
-SENSORS: dict[str, SensorModel] = {
-    "perfect": lambda depth, fx, rng, rgb, shiny: perfect_depth(depth),
-    "stereo": lambda depth, fx, rng, rgb, shiny: stereo_depth(depth, fx, rng),
-    "structured_light": lambda depth, fx, rng, rgb, shiny: structured_light_depth(depth, fx, rng),
-    "active_stereo": lambda depth, fx, rng, rgb, shiny: active_stereo_depth(depth, fx, rng),
-    "industrial": lambda depth, fx, rng, rgb, shiny: industrial_depth(depth, fx, rng, rgb, shiny),
-}
-"""The sensor models by name, each called as ``model(depth, fx, rng, rgb, shiny)`` with its
-default parameters (:func:`sense`)."""
+SENSORS: dict[str, SensorModel] = dict(
+    zip(
+        SENSOR_NAMES,
+        (
+            lambda depth, fx, rng, rgb, shiny: perfect_depth(depth),
+            lambda depth, fx, rng, rgb, shiny: stereo_depth(depth, fx, rng),
+            lambda depth, fx, rng, rgb, shiny: structured_light_depth(depth, fx, rng),
+            lambda depth, fx, rng, rgb, shiny: active_stereo_depth(depth, fx, rng),
+            lambda depth, fx, rng, rgb, shiny: industrial_depth(depth, fx, rng, rgb, shiny),
+        ),
+        strict=True,
+    )
+)
+"""The sensor models by name (:data:`pegg.world.options.SENSOR_NAMES`, in order), each called
+as ``model(depth, fx, rng, rgb, shiny)`` with its default parameters (:func:`sense`)."""
 
 
 def sense(

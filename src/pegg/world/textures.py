@@ -12,7 +12,7 @@ import math
 import cv2
 import numpy as np
 
-from pegg.world.options import BACKGROUNDS
+from pegg.world.options import STYLED_TABLE_NAMES
 
 TEXTURE_KINDS = ("noise", "stripes", "checkers", "blobs")
 
@@ -232,17 +232,12 @@ def _metal(rng: np.random.Generator, size: int) -> np.ndarray:
     return _blend(weight, np.full(3, grey * 0.85), np.full(3, min(grey * 1.15, 255.0)))
 
 
-STYLED_TABLES = {
-    "saturated": _saturated,
-    "dark": _dark,
-    "wood": _wood,
-    "foam": _foam,
-    "metal": _metal,
-}
-"""Table textures of realistic scenes (:class:`pegg.world.SceneStyle`), by name."""
-
-TABLE_STYLES = BACKGROUNDS + tuple(STYLED_TABLES)
-"""Every table a scene may have: the :data:`BACKGROUNDS` and the :data:`STYLED_TABLES`."""
+STYLED_TABLES = dict(
+    zip(STYLED_TABLE_NAMES, (_saturated, _dark, _wood, _foam, _metal), strict=True)
+)
+"""Table textures of realistic scenes (:class:`pegg.world.SceneStyle`), by name
+(:data:`pegg.world.options.STYLED_TABLE_NAMES`); :data:`TABLE_STYLES` adds the
+:data:`BACKGROUNDS`."""
 
 
 def styled_texture(rng: np.random.Generator, size: int, style: str) -> np.ndarray:

@@ -21,6 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from pegg import atomic
+from pegg.data.synthetic.options import MAX_OBJECTS, PRESET_NAMES, check_objects
 from pegg.data.synthetic.writers import (
     CAMERA_FILE,
     FORMATS,
@@ -47,8 +48,6 @@ from pegg.world import (
 )
 
 MAX_ATTEMPTS = 20
-MAX_OBJECTS = 8
-"""The most objects a scene may ask for."""
 
 
 def format_camera(fmt: str, size: int) -> RenderCamera:
@@ -136,20 +135,27 @@ def _held_out(**changes: Any) -> dict:
     return {**preset, **changes}
 
 
-PRESETS: dict[str, dict] = {
-    "cornell": _CORNELL,
-    "cornell_sl": {
-        **_CORNELL,
-        "views": Views(heights_m=(0.6, 0.7)),
-        "style": SceneStyle(sensors=("structured_light",), fov_y_deg=(45.0, 45.0)),
-    },
-    "realistic": _REALISTIC,
-    "transfer_sensor": _held_out(sensors=("active_stereo",)),
-    "transfer_distance": _held_out(heights_m=(0.85, 1.0)),
-    "transfer_table": _held_out(tables=("metal", "light")),
-    "transfer_objects": _held_out(object_set="random"),
-}
-"""Named settings of :func:`generate_dataset` (``pegg-synth --preset NAME``).
+PRESETS: dict[str, dict] = dict(
+    zip(
+        PRESET_NAMES,
+        (
+            _CORNELL,
+            {
+                **_CORNELL,
+                "views": Views(heights_m=(0.6, 0.7)),
+                "style": SceneStyle(sensors=("structured_light",), fov_y_deg=(45.0, 45.0)),
+            },
+            _REALISTIC,
+            _held_out(sensors=("active_stereo",)),
+            _held_out(heights_m=(0.85, 1.0)),
+            _held_out(tables=("metal", "light")),
+            _held_out(object_set="random"),
+        ),
+        strict=True,
+    )
+)
+"""Named settings of :func:`generate_dataset` (``pegg-synth --preset NAME``; the names, in
+order: :data:`pegg.data.synthetic.options.PRESET_NAMES`).
 
 - ``cornell``: one everyday object on a plain pale table seen from Cornell's camera (the Cornell
   layout's 0.5 m, 640x480), labelled like Cornell's human rectangles: at most 5 positives and 3
@@ -228,16 +234,6 @@ def scene_rng(seed: int, index: int, attempt: int) -> np.random.Generator:
 def check_generator_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
     if value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
-
-
-def check_objects(objects: tuple[int, int]) -> tuple[int, int]:
-    """Validate an object-count range ``(min, max)`` with ``1 <= min <= max <= MAX_OBJECTS``."""
-    lo, hi = (int(v) for v in objects)
-    if not 1 <= lo <= hi <= MAX_OBJECTS:
-        raise ValueError(
-            f"objects must be a range MIN-MAX with 1 <= MIN <= MAX <= {MAX_OBJECTS}; got {objects}"
-        )
-    return lo, hi
 
 
 def make_scene(

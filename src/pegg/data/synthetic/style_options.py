@@ -6,8 +6,12 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
-from pegg.world import SENSORS, TABLE_STYLES, SceneStyle
+from pegg.world.options import SENSOR_NAMES, TABLE_STYLES
+
+if TYPE_CHECKING:
+    from pegg.world.style import SceneStyle
 
 __all__ = ["add_style_arguments", "preset_defaults", "style_from_arguments"]
 
@@ -51,9 +55,9 @@ def add_style_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("realistic scenes (any of these styles the scenes)")
     group.add_argument(
         "--sensor",
-        type=_names(tuple(SENSORS)),
+        type=_names(SENSOR_NAMES),
         metavar="NAME[,NAME...]",
-        help=f"depth sensor models, one per scene: {', '.join(SENSORS)}",
+        help=f"depth sensor models, one per scene: {', '.join(SENSOR_NAMES)}",
     )
     group.add_argument(
         "--fov", type=_range, metavar="DEG|MIN-MAX", help="vertical field of view, degrees 20-90"
@@ -84,5 +88,7 @@ def preset_defaults(preset: dict) -> dict:
 
 def style_from_arguments(args: argparse.Namespace) -> SceneStyle | None:
     """The scene style the flags ask for (``None``: no flag given and no preset style)."""
+    from pegg.world.style import SceneStyle
+
     given = {f: getattr(args, d) for d, f in _STYLE_FLAGS.items() if getattr(args, d) is not None}
     return replace(SceneStyle(), **given) if given else None

@@ -27,12 +27,12 @@ from pegg import atomic
 from pegg.data.jacquard import format_jacquard_grasps
 from pegg.data.manifest import CAMERA_FILE, SYNTH_MANIFEST
 from pegg.data.manifest import read_manifest as read_manifest  # re-exported for the generator
+from pegg.data.synthetic.options import FORMATS
 from pegg.geometry import Grasps
 from pegg.gripper import Gripper
 from pegg.labeller import GraspLabels
 from pegg.world import RenderCamera, RenderedScene
 
-FORMATS = ("jacquard", "cornell")
 CORNELL_FIRST = 100
 CORNELL_LAST = 9999
 JACQUARD_PART = 1000  # scenes per part folder
