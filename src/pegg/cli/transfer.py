@@ -19,26 +19,12 @@ import sys
 import time
 from pathlib import Path
 
-import torch
-
 from pegg.cli.arguments import CommandParser
 from pegg.cli.sim import fresh_run_folder
 from pegg.errors import one_line_errors
 from pegg.inference.errors import InputError
 from pegg.models.shipped import available_pretrained
-from pegg.transfer import (
-    BENCHMARK_SEED,
-    DEFAULT_SCENES,
-    PATHS,
-    SETS,
-    benchmark_networks,
-    ensure_set,
-    estimate_seconds,
-    run_benchmark,
-    summarise,
-    write_report,
-)
-from pegg.transfer.sets import set_arguments, set_folder
+from pegg.transfer.options import BENCHMARK_SEED, DEFAULT_SCENES, PATHS, SETS
 
 
 def _names(text: str, choices: list[str] | tuple[str, ...], flag: str) -> list[str]:
@@ -100,6 +86,18 @@ def main(argv: list[str] | None = None) -> int:
     for flag, folder in (("--out", args.out), ("--data-dir", args.data_dir)):
         if folder.exists() and not folder.is_dir():  # before any scene is generated
             raise InputError(f"{flag} {folder}: is a file, expected a folder")
+    import torch
+
+    from pegg.transfer import (
+        benchmark_networks,
+        ensure_set,
+        estimate_seconds,
+        run_benchmark,
+        summarise,
+        write_report,
+    )
+    from pegg.transfer.sets import set_arguments, set_folder
+
     torch.set_num_threads(args.threads)
     networks = benchmark_networks(args.ckpt, args.networks)
     missing = sum(

@@ -21,15 +21,16 @@ from pegg.lazy import lazy_exports
 if TYPE_CHECKING:
     from pegg.sim.attempt import AttemptResult, run_attempt
     from pegg.sim.config import SimConfig
+    from pegg.sim.options import SCENARIOS
     from pegg.sim.oracle import OraclePredictor
     from pegg.sim.pictures import episode_strip
     from pegg.sim.robot import EyeInHandCamera, FloatingGripper
-    from pegg.sim.trials import SCENARIOS, TrialResult, run_trial, success_rate
+    from pegg.sim.trials import TrialResult, run_trial, success_rate
     from pegg.sim.world import Disturbance, GraspWorld
 
 #: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
 _EXPORTS = {
-    "SCENARIOS": "pegg.sim.trials",
+    "SCENARIOS": "pegg.sim.options",
     "AttemptResult": "pegg.sim.attempt",
     "Disturbance": "pegg.sim.world",
     "EyeInHandCamera": "pegg.sim.robot",

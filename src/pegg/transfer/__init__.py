@@ -23,17 +23,18 @@ if TYPE_CHECKING:
         run_benchmark,
         summarise,
     )
+    from pegg.transfer.options import BENCHMARK_SEED, DEFAULT_SCENES, PATHS, SETS
     from pegg.transfer.report import summary_table, write_report
-    from pegg.transfer.scoring import ORACLE, PATHS, NetworkEntry, benchmark_networks
-    from pegg.transfer.sets import BENCHMARK_SEED, DEFAULT_SCENES, SETS, BenchmarkSet, ensure_set
+    from pegg.transfer.scoring import ORACLE, NetworkEntry, benchmark_networks
+    from pegg.transfer.sets import BenchmarkSet, ensure_set
 
 #: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
 _EXPORTS = {
-    "BENCHMARK_SEED": "pegg.transfer.sets",
-    "DEFAULT_SCENES": "pegg.transfer.sets",
+    "BENCHMARK_SEED": "pegg.transfer.options",
+    "DEFAULT_SCENES": "pegg.transfer.options",
     "ORACLE": "pegg.transfer.scoring",
-    "PATHS": "pegg.transfer.scoring",
-    "SETS": "pegg.transfer.sets",
+    "PATHS": "pegg.transfer.options",
+    "SETS": "pegg.transfer.options",
     "BenchmarkSet": "pegg.transfer.sets",
     "FrameRecord": "pegg.transfer.benchmark",
     "NetworkEntry": "pegg.transfer.scoring",

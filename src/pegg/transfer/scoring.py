@@ -34,6 +34,7 @@ from pegg.labeller import sample_grasps
 from pegg.metrics import score_grasps
 from pegg.models.shipped import PREFIX, available_pretrained
 from pegg.plausibility import grasp_slots, plausible_grasps
+from pegg.transfer.options import PATHS
 
 __all__ = [
     "ORACLE",
@@ -50,10 +51,6 @@ __all__ = [
 
 TOP = TOP_K
 """How many of a frame's best grasps the plausible share judges (:data:`pegg.detection.TOP_K`)."""
-PATHS = ("metric", "metric_unchecked", "crop")
-"""The ways a frame reaches a network: at its training scale (intrinsics) with the jaw
-clearance check (:mod:`pegg.inference.metric.jaws`, what ``pegg-predict`` gives), the same without
-it (the network's openings alone, from the same call), or centre-cropped."""
 ORACLE = "oracle"
 """The row of the antipodal labeller given the masks."""
 ORACLE_PATH = "masks"

@@ -19,6 +19,7 @@ from pegg.data.manifest import IncompleteDatasetError, check_complete, read_mani
 from pegg.data.synthetic import generate_dataset, generation_arguments
 from pegg.data.synthetic.generator import PRESETS
 from pegg.errors import UserError
+from pegg.transfer.options import BENCHMARK_SEED, DEFAULT_SCENES, SETS
 
 __all__ = [
     "BENCHMARK_SEED",
@@ -29,15 +30,6 @@ __all__ = [
     "ensure_set",
     "set_arguments",
 ]
-
-SETS = ("realistic", "transfer_sensor", "transfer_distance", "transfer_table", "transfer_objects")
-"""The benchmark's sets: the training ranges (in distribution), then the held-out presets."""
-BENCHMARK_SEED = 20
-"""The scenes' seed: not the training sets' (``pegg-synth``'s default 0), so ``realistic`` here
-is a held-out draw of the training ranges."""
-DEFAULT_SCENES = 30
-"""Scenes per set by default: with 8 networks about 12 minutes on 2 cores (the estimate
-that `pegg-transfer` prints, :func:`pegg.transfer.benchmark.estimate_seconds`)."""
 
 
 class SetError(UserError):

@@ -35,7 +35,7 @@ if TYPE_CHECKING:
 #: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`).
 _EXPORTS = {
     "NOISE": "pegg.sim.table.cells",
-    "ORACLE": "pegg.sim.table.cells",
+    "ORACLE": "pegg.sim.options",
     "PAPER": "pegg.sim.table.report",
     "Cell": "pegg.sim.table.cells",
     "cell_path": "pegg.sim.table.cells",
