@@ -43,6 +43,50 @@ def test_help_and_argument_errors_load_neither_torch_nor_opencv(command, args):
     assert not loaded & {"torch", "cv2", "lightning", "onnxruntime", "openvino", "numpy"}
 
 
+@pytest.mark.parametrize("command", ["import_weights", "synth", "transfer", "sim", "sim_table"])
+@pytest.mark.parametrize("args", [["--help"], ["--no-such-flag"]])
+def test_help_and_argument_errors_load_neither_torch_nor_pybullet(command, args):
+    status, loaded = modules_after(f"pegg.cli.{command}", args)
+    assert status == (0 if args == ["--help"] else 2)
+    assert not loaded & {"torch", "cv2", "pybullet", "lightning", "numpy", "scipy"}
+
+
+def test_the_light_option_lists_are_those_of_the_modules_that_use_them():
+    from pegg.data.synthetic.generator import PRESETS
+    from pegg.data.synthetic.options import PRESET_NAMES
+    from pegg.models.names import NETWORK_MODULES, RELEASED_NETWORKS
+    from pegg.models.registry import available_models
+    from pegg.models.released import RELEASED_MODELS
+    from pegg.world.options import SENSOR_NAMES, TABLE_STYLES
+    from pegg.world.sensor import SENSORS
+    from pegg.world.textures import STYLED_TABLES
+
+    assert tuple(PRESETS) == PRESET_NAMES
+    assert PRESETS["cornell"]["fmt"] == "cornell"
+    assert PRESETS["transfer_objects"]["object_set"] == "random"
+    assert tuple(RELEASED_MODELS) == RELEASED_NETWORKS
+    assert RELEASED_MODELS["pegg"].title != RELEASED_MODELS["ggcnn2"].title
+    assert available_models() == sorted(NETWORK_MODULES)
+    assert tuple(SENSORS) == SENSOR_NAMES
+    assert TABLE_STYLES[-len(STYLED_TABLES) :] == tuple(STYLED_TABLES)
+
+
+def test_the_registry_registers_the_networks_when_first_asked():
+    code = (
+        "import sys\nfrom pegg.models.registry import get_model_class\n"
+        "assert 'pegg.models.ggcnn2' not in sys.modules\n"
+        "print(get_model_class('ggcnn2').__name__)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(SRC)},
+        check=True,
+    )
+    assert done.stdout.strip() == "GGCNN2"
+
+
 @pytest.mark.parametrize("command", ["train", "eval", "prepare"])
 def test_the_hydra_commands_help_loads_neither_hydra_nor_torch(command):
     status, loaded = modules_after(f"pegg.cli.{command}", ["--help"])
@@ -68,8 +112,9 @@ def test_the_hydra_commands_help_lists_every_config_group_and_its_options(tmp_pa
 
 def test_package_names_load_on_first_use():
     code = (
-        "import sys\nimport pegg.inference, pegg.control, pegg.data\n"
-        "assert 'torch' not in sys.modules\n"
+        "import sys\nimport pegg.inference, pegg.control, pegg.data, pegg.models, pegg.world\n"
+        "import pegg.sim, pegg.sim.table, pegg.transfer, pegg.data.synthetic\n"
+        "assert not {'torch', 'numpy', 'pybullet'} & set(sys.modules)\n"
         "from pegg.inference import BACKENDS, GraspPredictor\n"
         "assert 'torch' in sys.modules and GraspPredictor.__name__ == 'GraspPredictor'\n"
         "assert pegg.inference.__dict__['GraspPredictor'] is GraspPredictor\n"

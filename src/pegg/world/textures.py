@@ -12,7 +12,9 @@ import math
 import cv2
 import numpy as np
 
+from pegg.world.options import BACKGROUNDS as BACKGROUNDS  # re-exported for the scene
 from pegg.world.options import STYLED_TABLE_NAMES
+from pegg.world.options import TABLE_STYLES as TABLE_STYLES  # re-exported for the style
 
 TEXTURE_KINDS = ("noise", "stripes", "checkers", "blobs")
 
