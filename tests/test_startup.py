@@ -17,13 +17,13 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 
 
 def modules_after(module: str, args: list[str]) -> tuple[int, set[str]]:
-    """The exit status of ``module``'s ``main`` on ``args`` and the top-level packages then
-    imported."""
+    """The exit status of ``module``'s ``main`` on ``args`` (raised or returned) and the
+    top-level packages then imported."""
     code = (
         "import sys\n"
         f"sys.argv = ['x', *{args!r}]\n"
         f"from {module} import main\n"
-        "status = 0\ntry:\n    main()\nexcept SystemExit as end:\n    status = end.code\n"
+        "try:\n    status = main() or 0\nexcept SystemExit as end:\n    status = end.code\n"
         "print(status)\nprint(' '.join(sorted({m.split('.')[0] for m in sys.modules})))\n"
     )
     env = {**os.environ, "PYTHONPATH": str(SRC)}
