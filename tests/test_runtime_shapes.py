@@ -10,7 +10,7 @@ import torch
 from pegg.inference import GraspPredictor, InputError, export_model, read_metadata, runtimes
 from pegg.inference.folding import deploy_copy
 from pegg.inference.predictor import ScaleWarning
-from pegg.inference.quantise import synthetic_frames
+from pegg.inference.quantise import DEFAULT_SETTINGS, synthetic_frames
 from pegg.models import build_model
 
 pytestmark = pytest.mark.runtimes  # OpenVINO / ONNX Runtime: a pytest process of their own
@@ -72,6 +72,7 @@ def int8_export(tmp_path_factory):
 def test_an_int8_export_records_its_precision_and_calibration(int8_export):
     meta = read_metadata(int8_export)
     assert meta["precision"] == "int8" and meta["calibration"]["frames"] == 8
+    assert meta["calibration"]["settings"] == DEFAULT_SETTINGS.describe()
     assert 0 < meta["max_abs_error_int8"] < 1.0  # measured on a random input, recorded
     assert meta["input_shape"] == ["batch", 4, "height", "width"]
 

@@ -55,6 +55,7 @@ from pegg.inference.options import EXPORT_FORMATS
 from pegg.inference.quantise import (
     CALIBRATION_FRAMES,
     CALIBRATION_SEED,
+    DEFAULT_SETTINGS,
     calibration_inputs,
     quantise_openvino,
 )
@@ -241,6 +242,7 @@ def export_network(
                     "seed": CALIBRATION_SEED,
                     "source": "pegg.inference.quantise.calibration_inputs (synthetic scenes at "
                     "the network's training scale, normalised by make_input)",
+                    "settings": DEFAULT_SETTINGS.describe(),
                 }
             meta = make_metadata(network, fmt, precision, error, bf16, int8, calibration)
             model.set_rt_info(json.dumps(meta), [METADATA_KEY])

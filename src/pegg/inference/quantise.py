@@ -5,15 +5,14 @@
 with a top-down camera whose pixels at the table cover the network's training metres per pixel
 (:class:`pegg.scale.TrainingScale`; 0.5 m high without a recorded scale), each normalised as a
 training input by :func:`pegg.data.normalise.make_input`. :func:`quantise_openvino` hands them
-to ``nncf.quantize`` with the ``MIXED`` preset (symmetric int8 weights, asymmetric
-activations: Mish's and the normalised inputs' ranges are lopsided), leaving in fp32 the
-convolutions of :data:`FLOAT_LAYERS`: the stem, which reads the normalised image, and the
-heads, which write the maps the peaks are read from. On held-out frames of
-``real_pegg_rgbd`` the best grasp moved on 7 of 60 with only the heads kept and 4 of 60 with
-both, and on 41 % of 200 with NNCF's defaults (everything quantised, symmetric) against
-17.5 % so (docs/benchmarks.md). The result is an OpenVINO model whose other convolutions
-run in int8 on any x86 CPU (VNNI / AMX where present, AVX2 otherwise); the float parts run in
-fp32.
+to ``nncf.quantize`` as :class:`QuantisationSettings` say; the default
+(:data:`DEFAULT_SETTINGS`) is the best of the variants measured in docs/benchmarks.md: the
+``MIXED`` preset (symmetric int8 weights, asymmetric activations: Mish's and the normalised
+inputs' ranges are lopsided), activation ranges from the calibration frames' extremes
+(``minmax``), and the convolutions of :data:`FLOAT_LAYERS` left in fp32: the stem, which reads
+the normalised image, and the heads, which write the maps the peaks are read from. The result
+is an OpenVINO model whose other convolutions run in int8 on any x86 CPU (VNNI / AMX where
+present, AVX2 otherwise); the float parts run in fp32.
 
 NNCF is optional (``pip install 'pegg[deploy]'``).
 """
@@ -24,6 +23,7 @@ import io
 import logging
 import warnings
 from contextlib import redirect_stdout
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,9 +37,14 @@ from pegg.scale import TrainingScale
 
 __all__ = [
     "CALIBRATION_FRAMES",
-    "FLOAT_LAYERS",
     "CALIBRATION_SEED",
+    "DEFAULT_SETTINGS",
+    "FLOAT_LAYERS",
+    "PRESETS",
+    "RANGES",
+    "QuantisationSettings",
     "calibration_inputs",
+    "float_convolutions",
     "quantise_openvino",
     "synthetic_frames",
 ]
@@ -48,7 +53,49 @@ CALIBRATION_SEED = 31_000
 """The generator seed of the calibration scenes (the training sets use small seeds)."""
 _DEFAULT_HEIGHT_M = 0.5
 FLOAT_LAYERS = ("stem", "heads")
-"""Convolutions whose OpenVINO name holds one of these module names stay fp32."""
+"""Modules whose convolutions stay fp32 by default (matched in their OpenVINO names)."""
+PRESETS = ("mixed", "performance")
+"""NNCF presets: ``mixed`` (asymmetric activations) or ``performance`` (all symmetric)."""
+RANGES = ("minmax", "nncf")
+"""Activation ranges: the calibration frames' extremes, or NNCF's default estimator."""
+
+
+@dataclass(frozen=True)
+class QuantisationSettings:
+    """How :func:`quantise_openvino` calls NNCF.
+
+    ``float_layers``: module names (``stem``, ``dec4``, ``heads``, ...) whose convolutions stay
+    fp32; ``preset``: one of :data:`PRESETS`; ``ranges``: one of :data:`RANGES`;
+    ``fast_bias_correction``: NNCF's fast bias correction (``False``: its full one);
+    ``overflow_fix``: NNCF's 7-bit weights for every layer (``True``), against saturation of
+    16-bit sums on CPUs without VNNI, or only for the first one (``False``, NNCF's default).
+    """
+
+    float_layers: tuple[str, ...] = FLOAT_LAYERS
+    preset: str = "mixed"
+    ranges: str = "minmax"
+    fast_bias_correction: bool = True
+    overflow_fix: bool = False
+
+    def __post_init__(self) -> None:
+        if self.preset not in PRESETS:
+            raise ValueError(f"preset {self.preset!r}: expected one of {', '.join(PRESETS)}")
+        if self.ranges not in RANGES:
+            raise ValueError(f"ranges {self.ranges!r}: expected one of {', '.join(RANGES)}")
+
+    def describe(self) -> dict[str, Any]:
+        """The settings as plain values (an export's ``model.json`` records them)."""
+        return {
+            "float_layers": list(self.float_layers),
+            "preset": self.preset,
+            "ranges": self.ranges,
+            "fast_bias_correction": self.fast_bias_correction,
+            "overflow_fix": self.overflow_fix,
+        }
+
+
+DEFAULT_SETTINGS = QuantisationSettings()
+"""The export's quantisation (module docstring)."""
 
 
 def synthetic_frames(
@@ -91,18 +138,31 @@ def calibration_inputs(
     ]
 
 
-def quantise_openvino(model: Any, inputs: list[np.ndarray]) -> Any:
-    """``model`` (an ``openvino.Model`` of :func:`~pegg.inference.runtimes.openvino_model`)
-    quantised to int8 by NNCF on the calibration ``inputs`` (each ``(1, C, H, W)``; module
-    docstring)."""
-    nncf = require("nncf", "INT8 quantisation")
-    dataset = nncf.Dataset(inputs)
-    kept = [
+def float_convolutions(model: Any, layers: tuple[str, ...]) -> list[str]:
+    """The OpenVINO names of ``model``'s convolutions inside the modules ``layers``."""
+    return [
         op.get_friendly_name()
         for op in model.get_ops()
         if op.get_type_name() == "Convolution"
-        and any(f"__module.{name}." in op.get_friendly_name() for name in FLOAT_LAYERS)
+        and any(f"__module.{name}." in op.get_friendly_name() for name in layers)
     ]
+
+
+def quantise_openvino(
+    model: Any, inputs: list[np.ndarray], settings: QuantisationSettings = DEFAULT_SETTINGS
+) -> Any:
+    """``model`` (an ``openvino.Model`` of :func:`~pegg.inference.runtimes.openvino_model`)
+    quantised to int8 by NNCF on the calibration ``inputs`` (each ``(1, C, H, W)``) as
+    ``settings`` say (module docstring)."""
+    nncf = require("nncf", "INT8 quantisation")
+    from nncf.quantization.range_estimator import RangeEstimatorParametersSet
+
+    advanced: dict[str, Any] = {}
+    if settings.ranges == "minmax":
+        advanced["activations_range_estimator_params"] = RangeEstimatorParametersSet.MINMAX
+    if settings.overflow_fix:
+        advanced["overflow_fix"] = nncf.OverflowFix.ENABLE
+    kept = float_convolutions(model, settings.float_layers)
     nncf_log = logging.getLogger("nncf")
     level = nncf_log.level
     nncf_log.setLevel(logging.ERROR)
@@ -111,10 +171,12 @@ def quantise_openvino(model: Any, inputs: list[np.ndarray]) -> Any:
             warnings.simplefilter("ignore")
             return nncf.quantize(
                 model,
-                dataset,
-                preset=nncf.QuantizationPreset.MIXED,
+                nncf.Dataset(inputs),
+                preset=getattr(nncf.QuantizationPreset, settings.preset.upper()),
                 subset_size=len(inputs),
-                ignored_scope=nncf.IgnoredScope(names=kept, validate=False),
+                fast_bias_correction=settings.fast_bias_correction,
+                ignored_scope=nncf.IgnoredScope(names=kept, validate=False) if kept else None,
+                advanced_parameters=nncf.AdvancedQuantizationParameters(**advanced),
             )
     finally:
         nncf_log.setLevel(level)
