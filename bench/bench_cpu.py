@@ -22,7 +22,9 @@ slows them alike; medians are printed with each run's rate over eager fp32's. Ea
 metric-path grasp is compared with eager fp32's on the frame (``same``: within 2 px and 5
 degrees). ``--agreement-frames N`` adds the INT8 agreement: the best grasp of the int8 and fp32
 OpenVINO runs against eager fp32's on N held-out synthetic frames at the network's input
-(the protocol's peak rule; scenes of another seed than the calibration's).
+(the protocol's peak rule; scenes of another seed than the calibration's), and, labelled as not
+the rule, the share of frames where int8's best peak is fp32's whatever its angle
+(``bench_int8.py`` measures the quantisation variants and why they differ).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ import numpy as np
 import torch
 from bench_closed_loop import time_cycles
 from bench_inference import same_grasp
+from bench_int8 import HELD_OUT_SEED, peak_moved
 from bench_metric_inference import rendered_frame
 
 from pegg.control import GraspTracker
@@ -50,11 +53,10 @@ from pegg.inference import GraspPredictor
 from pegg.inference.export import export_network
 from pegg.inference.network import load_network
 from pegg.inference.predictor import ScaleWarning
-from pegg.inference.quantise import CALIBRATION_SEED, synthetic_frames
+from pegg.inference.quantise import synthetic_frames
 from pegg.sim import GraspWorld, SimConfig
 
 BASELINE = "torch:fp32"
-HELD_OUT_SEED = CALIBRATION_SEED + 1
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -178,13 +180,16 @@ def agreement(args, predictors: dict) -> dict[str, float]:
         run: sum(map(same_grasp, got, best[BASELINE])) / len(frames) for run, got in best.items()
     }
     int8_fp32 = sum(map(same_grasp, best["openvino:int8"], best["openvino:fp32"])) / len(frames)
+    int8, fp32 = best["openvino:int8"], best["openvino:fp32"]
+    same_peak = sum(not peak_moved(a, b) for a, b in zip(int8, fp32, strict=True)) / len(frames)
     print(
         f"\nINT8 agreement on {len(frames)} held-out synthetic frames (seed {HELD_OUT_SEED}, "
         f"{network.input_size} px; eager fp32 finds a grasp on {found}): best grasp as eager "
         f"fp32's: openvino fp32 {100 * shares['openvino:fp32']:.1f} %, openvino int8 "
-        f"{100 * shares['openvino:int8']:.1f} %; int8 as openvino fp32's {100 * int8_fp32:.1f} %"
+        f"{100 * shares['openvino:int8']:.1f} %; int8 as openvino fp32's {100 * int8_fp32:.1f} % "
+        f"(not the rule: the same peak, any angle, {100 * same_peak:.1f} %)"
     )
-    return shares | {"int8_vs_openvino_fp32": int8_fp32}
+    return shares | {"int8_vs_openvino_fp32": int8_fp32, "int8_same_peak": same_peak}
 
 
 def main(argv: list[str] | None = None) -> None:

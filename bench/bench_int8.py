@@ -22,8 +22,8 @@ variant it prints:
 - the network's speed over fp32's on the metric path's canvas (``--canvas``, one pass of a
   1280x720 frame at 0.46 m for ``real_pegg_rgbd``), all runs interleaved call by call.
 
-First, fp32 against itself under the same depth noise: the floor that small perturbations
-set on the rule's agreement.
+First, fp32 against itself under the same depth noise (and one draw of each ``--floor-mm``):
+the floor that small perturbations set on the rule's agreement.
 """
 
 from __future__ import annotations
@@ -81,6 +81,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--agreement-frames", type=int, default=200)
     parser.add_argument("--noise-mm", type=float, default=1.0, help="depth noise, mm (sd)")
     parser.add_argument("--noise-draws", type=int, default=3)
+    parser.add_argument(
+        "--floor-mm", type=float, nargs="*", default=[0.1, 0.3], help="more noise levels, mm"
+    )
     parser.add_argument("--repeats", type=int, default=15, help="timed network calls per run")
     parser.add_argument("--canvas", type=int, nargs=2, default=(128, 176), help="rows cols")
     parser.add_argument("--out", type=Path, help="also write the results as JSON")
@@ -160,6 +163,10 @@ def main(argv: list[str] | None = None) -> None:
         + ", ".join(f"{share(d):.1f} %" for d in draws)
         + f" ({args.noise_draws} draws); {sum(stable)} frames agree in every draw (well-posed)"
     )
+    for level in args.floor_mm:
+        found = best_grasps(fp32, noisy(frames, level / 1000, 100))
+        agree = share(list(map(same_grasp, found, reference)))
+        print(f"fp32 under {level} mm depth noise: the rule's agreement {agree:.1f} %")
     inputs = calibration_inputs(
         network.modality, size, network.scale, args.calibration_frames, holes=fp32.holes
     )
