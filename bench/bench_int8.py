@@ -58,17 +58,29 @@ from pegg.inference.runtimes import OpenVINORuntime, openvino_model
 
 HELD_OUT_SEED = CALIBRATION_SEED + 1
 WRAP_REACH_PX = 4  # the angle smoothing's sigma 2, two sigmas
+STEM_HEADS = ("stem", "heads")
+DEC2_4 = ("stem", "dec2", "dec3", "dec4", "heads")
+
+
+def variant(float_layers=STEM_HEADS, ranges="nncf", **options) -> QuantisationSettings:
+    """Settings from NNCF's own defaults (not the export's) but for ``options``."""
+    return QuantisationSettings(float_layers, ranges=ranges, **{"overflow_fix": False, **options})
+
+
 VARIANTS = {
-    "nncf-defaults": QuantisationSettings(float_layers=(), preset="performance", ranges="nncf"),
-    "performance": QuantisationSettings(preset="performance", ranges="nncf"),
-    "mixed": QuantisationSettings(ranges="nncf"),
-    "mixed-full-bias": QuantisationSettings(ranges="nncf", fast_bias_correction=False),
-    "mixed-overflow-fix": QuantisationSettings(ranges="nncf", overflow_fix=True),
-    "mixed+dec4": QuantisationSettings(("stem", "dec4", "heads"), ranges="nncf"),
-    "mixed+dec2-4": QuantisationSettings(("stem", "dec2", "dec3", "dec4", "heads"), ranges="nncf"),
+    "nncf-defaults": variant((), preset="performance"),
+    "performance": variant(preset="performance"),
+    "mixed": variant(),
+    "mixed-full-bias": variant(fast_bias_correction=False),
+    "mixed-overflow-fix": variant(overflow_fix=True),
+    "mixed+dec4": variant(("stem", "dec4", "heads")),
+    "mixed+dec2-4": variant(DEC2_4),
+    "minmax": variant(ranges="minmax"),
+    "minmax-overflow-fix": variant(ranges="minmax", overflow_fix=True),
+    "minmax+dec4": variant(("stem", "dec4", "heads"), ranges="minmax"),
+    "minmax+dec4-overflow-fix": variant(("stem", "dec4", "heads"), "minmax", overflow_fix=True),
+    "minmax+dec2-4": variant(DEC2_4, ranges="minmax"),
     "export": DEFAULT_SETTINGS,
-    "minmax+dec2-4": QuantisationSettings(("stem", "dec2", "dec3", "dec4", "heads")),
-    "minmax-overflow-fix": QuantisationSettings(overflow_fix=True),
 }
 """Variant names and their settings; ``export`` is the export's default."""
 

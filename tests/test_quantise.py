@@ -12,6 +12,7 @@ from pegg.inference.quantise import (
     QuantisationSettings,
     float_convolutions,
     quantise_openvino,
+    synthetic_frames,
 )
 from pegg.models import build_model
 
@@ -52,14 +53,14 @@ def test_settings_refuse_an_unknown_preset_and_an_unknown_range_rule():
         QuantisationSettings(ranges="max")
 
 
-def test_the_default_keeps_the_stem_and_heads_in_fp32_with_minmax_ranges():
-    assert DEFAULT_SETTINGS.float_layers == FLOAT_LAYERS == ("stem", "heads")
+def test_the_default_keeps_stem_last_decoder_blocks_and_heads_in_fp32_with_minmax_ranges():
+    assert DEFAULT_SETTINGS.float_layers == FLOAT_LAYERS
     assert DEFAULT_SETTINGS.describe() == {
-        "float_layers": ["stem", "heads"],
+        "float_layers": ["stem", "dec2", "dec3", "dec4", "heads"],
         "preset": "mixed",
         "ranges": "minmax",
         "fast_bias_correction": True,
-        "overflow_fix": False,
+        "overflow_fix": True,
     }
 
 
@@ -94,3 +95,63 @@ def test_the_int8_graph_computes_the_maps_of_the_network_within_a_few_hundredths
     errors = [float((a - b).abs().max()) for a, b in zip(want, got, strict=True)]
     scale = max(float(a.abs().max()) for a in want)
     assert 0 < max(errors) < 0.1 * scale  # quantised (not identical), yet close
+
+
+def test_int8_float_layers_without_int8_is_refused_in_one_line(tmp_path, capsys, monkeypatch):
+    from pegg.cli.export import main as export_main
+
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    argv = ["any.ckpt", "--format", "openvino", "--int8-float-layers", "stem"]
+    with pytest.raises(SystemExit) as exit_info:
+        export_main([*argv, "--out", str(tmp_path / "o")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        "pegg: input error: --int8-float-layers with --precision fp32: it sets an int8 "
+        "export's fp32 layers (give --precision int8)"
+    )
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.runtimes
+def test_a_float_layer_that_holds_no_convolution_is_named_with_the_modules_that_do(quantised):
+    from pegg.inference import InputError
+
+    _, graph, _, _ = quantised
+    with pytest.raises(
+        InputError,
+        match=r"int8 float layers dec9: no convolution .*; expected "
+        r"modules of dec1, dec2, dec3, dec4, enc1, enc2, enc3, heads, neck, stem$",
+    ):
+        float_convolutions(graph, ("stem", "dec9"))
+
+
+@pytest.mark.runtimes
+def test_a_tiny_int8_export_records_its_settings_and_runs_in_int8(tmp_path):
+    pytest.importorskip("nncf")
+    from pegg.inference import GraspPredictor, export_model, read_metadata
+
+    torch.manual_seed(0)
+    net = build_model("pegg", in_channels=1).eval()
+    settings = QuantisationSettings(float_layers=("stem", "heads"))
+    export_model(
+        net,
+        tmp_path,
+        "openvino",
+        "int8",
+        input_size=SIDE,
+        modality="d",
+        calibration_frames=2,
+        quantisation=settings,
+    )
+    meta = read_metadata(tmp_path)
+    assert meta["calibration"]["frames"] == 2
+    assert meta["calibration"]["settings"]["float_layers"] == ["stem", "heads"]
+    predictor = GraspPredictor(tmp_path)
+    assert predictor.precision == "int8"
+    ((rgb, depth),) = synthetic_frames(SIDE, None, 1, seed=7)  # not a calibration scene
+    x, _ = predictor.prepare(rgb, depth)
+    with torch.no_grad():
+        want = net(x)
+    errors = [float((a - b).abs().max()) for a, b in zip(want, predictor.maps(x), strict=True)]
+    assert 0 < max(errors) < 0.1 * max(float(a.abs().max()) for a in want)

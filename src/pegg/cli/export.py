@@ -6,6 +6,8 @@ Example::
         --out exports/demo_ov
     pegg-export pretrained:real_pegg_rgbd --format openvino --precision int8 \\
         --calibration-frames 128 --out exports/real_int8
+    pegg-export pretrained:real_pegg_rgbd --format openvino --precision int8 \\
+        --int8-float-layers stem,heads --out exports/real_int8_fast
 
 Writes ``model.onnx`` (or ``model.xml`` + ``model.bin``) and ``model.json`` (the metadata, also
 embedded in the model file) into ``--out``; run it with ``GraspPredictor("exports/demo_ov")``.
@@ -14,10 +16,12 @@ embedded in the model file) into ``--out``; run it with ``GraspPredictor("export
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 from pegg.cli.arguments import CommandParser
 from pegg.errors import one_line_errors
-from pegg.inference.options import CALIBRATION_FRAMES, EXPORT_FORMATS, PRECISIONS
+from pegg.inference.errors import InputError
+from pegg.inference.options import CALIBRATION_FRAMES, EXPORT_FORMATS, FLOAT_LAYERS, PRECISIONS
 
 
 def build_parser() -> CommandParser:
@@ -41,6 +45,13 @@ def build_parser() -> CommandParser:
         help=f"synthetic frames that calibrate an int8 export (default {CALIBRATION_FRAMES})",
     )
     parser.add_argument(
+        "--int8-float-layers",
+        default=None,
+        help="comma-separated modules whose convolutions an int8 export keeps in fp32 (default "
+        f"{','.join(FLOAT_LAYERS)}; fewer: faster, less often fp32's best grasp; "
+        "docs/benchmarks.md)",
+    )
+    parser.add_argument(
         "--input-size",
         type=int,
         default=None,
@@ -58,6 +69,17 @@ def main(argv: list[str] | None = None) -> int:
     way, a backend not installed) ends with one line, ``pegg: <kind>: ...``, and status 2."""
     args = build_parser().parse_args(argv)
     from pegg.inference.export import export_model
+    from pegg.inference.quantise import DEFAULT_SETTINGS
+
+    quantisation = DEFAULT_SETTINGS
+    if args.int8_float_layers is not None:
+        if args.precision != "int8":
+            raise InputError(
+                f"--int8-float-layers with --precision {args.precision}: it sets an int8 "
+                "export's fp32 layers (give --precision int8)"
+            )
+        layers = tuple(name.strip() for name in args.int8_float_layers.split(",") if name.strip())
+        quantisation = replace(DEFAULT_SETTINGS, float_layers=layers)
 
     result = export_model(
         args.checkpoint,
@@ -67,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         input_size=args.input_size,
         force=args.force,
         calibration_frames=args.calibration_frames,
+        quantisation=quantisation,
     )
     meta = result.metadata
     low = next((p for p in ("bf16", "int8") if meta.get(f"max_abs_error_{p}") is not None), None)

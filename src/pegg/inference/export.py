@@ -56,7 +56,9 @@ from pegg.inference.quantise import (
     CALIBRATION_FRAMES,
     CALIBRATION_SEED,
     DEFAULT_SETTINGS,
+    QuantisationSettings,
     calibration_inputs,
+    float_convolutions,
     quantise_openvino,
 )
 from pegg.inference.runtimes import (
@@ -189,9 +191,11 @@ def export_network(
     precision: str = "fp32",
     force: bool = False,
     calibration_frames: int = CALIBRATION_FRAMES,
+    quantisation: QuantisationSettings = DEFAULT_SETTINGS,
 ) -> Export:
     """Export ``network`` at its ``input_size`` into folder ``out`` (module docstring); an
-    int8 export is calibrated on ``calibration_frames`` synthetic frames."""
+    int8 export is calibrated on ``calibration_frames`` synthetic frames and quantised as
+    ``quantisation`` says."""
     out = Path(out).expanduser()
     names = _file_names(fmt)
     check_free(out, names, force)
@@ -229,12 +233,13 @@ def export_network(
                 in_bf16 = OpenVINORuntime(model, "bf16")
                 bf16 = _check_export(network.net, in_bf16, size, channels, atol=None)
             if precision == "int8":
+                float_convolutions(model, quantisation.float_layers)  # a wrong name: now
                 frames = int(calibration_frames)
                 holes = network.card.holes
                 inputs = calibration_inputs(
                     network.modality, size, network.scale, frames, holes=holes
                 )
-                model = quantise_openvino(model, inputs)
+                model = quantise_openvino(model, inputs, quantisation)
                 in_int8 = OpenVINORuntime(model, "int8")
                 int8 = _check_export(network.net, in_int8, size, channels, atol=None)
                 calibration = {
@@ -242,7 +247,7 @@ def export_network(
                     "seed": CALIBRATION_SEED,
                     "source": "pegg.inference.quantise.calibration_inputs (synthetic scenes at "
                     "the network's training scale, normalised by make_input)",
-                    "settings": DEFAULT_SETTINGS.describe(),
+                    "settings": quantisation.describe(),
                 }
             meta = make_metadata(network, fmt, precision, error, bf16, int8, calibration)
             model.set_rt_info(json.dumps(meta), [METADATA_KEY])
@@ -260,15 +265,16 @@ def export_model(
     modality: str | None = None,
     force: bool = False,
     calibration_frames: int = CALIBRATION_FRAMES,
+    quantisation: QuantisationSettings = DEFAULT_SETTINGS,
 ) -> Export:
     """Export a checkpoint, ``GraspModule`` or registered network (``load_network``'s sources)
     to folder ``out`` in ``fmt`` (``onnx`` or ``openvino``) traced at a square input of side
     ``input_size`` (default: the checkpoint's), meant to run in ``precision`` (``int8``:
-    quantised on ``calibration_frames`` synthetic frames)."""
+    quantised on ``calibration_frames`` synthetic frames as ``quantisation`` says)."""
     out = Path(out).expanduser()
     check_free(out, _file_names(fmt), force)  # refuse before loading anything
     network = load_network(source, modality, input_size)
-    return export_network(network, out, fmt, precision, force, calibration_frames)
+    return export_network(network, out, fmt, precision, force, calibration_frames, quantisation)
 
 
 def find_exported(path: str | Path) -> Path:

@@ -9,6 +9,7 @@ __all__ = [
     "CALIBRATION_FRAMES",
     "DEPTH_INPUTS",
     "EXPORT_FORMATS",
+    "FLOAT_LAYERS",
     "PRECISIONS",
     "PRECISION_CHOICES",
 ]
@@ -21,6 +22,9 @@ PRECISION_CHOICES = ("auto", *PRECISIONS)
 """What a user may ask for: ``auto`` (:func:`pegg.cpu.resolve_precision`) or one precision."""
 CALIBRATION_FRAMES = 128
 """The synthetic frames that calibrate an int8 export by default."""
+FLOAT_LAYERS = ("stem", "dec2", "dec3", "dec4", "heads")
+"""Modules whose convolutions an int8 export keeps in fp32 by default
+(:mod:`pegg.inference.quantise`)."""
 EXPORT_FORMATS = {"onnx": (".onnx",), "openvino": (".xml", ".bin")}
 """Export formats and the files each writes (besides the ``.json`` metadata)."""
 DEPTH_INPUTS = ("depth", "height")

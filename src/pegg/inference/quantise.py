@@ -5,14 +5,17 @@
 with a top-down camera whose pixels at the table cover the network's training metres per pixel
 (:class:`pegg.scale.TrainingScale`; 0.5 m high without a recorded scale), each normalised as a
 training input by :func:`pegg.data.normalise.make_input`. :func:`quantise_openvino` hands them
-to ``nncf.quantize`` as :class:`QuantisationSettings` say; the default
-(:data:`DEFAULT_SETTINGS`) is the best of the variants measured in docs/benchmarks.md: the
-``MIXED`` preset (symmetric int8 weights, asymmetric activations: Mish's and the normalised
-inputs' ranges are lopsided), activation ranges from the calibration frames' extremes
-(``minmax``), and the convolutions of :data:`FLOAT_LAYERS` left in fp32: the stem, which reads
-the normalised image, and the heads, which write the maps the peaks are read from. The result
-is an OpenVINO model whose other convolutions run in int8 on any x86 CPU (VNNI / AMX where
-present, AVX2 otherwise); the float parts run in fp32.
+to ``nncf.quantize`` as :class:`QuantisationSettings` say. The default
+(:data:`DEFAULT_SETTINGS`) is the variant of best agreement with fp32 among those measured in
+docs/benchmarks.md: the ``MIXED`` preset (symmetric int8 weights, asymmetric activations:
+Mish's and the normalised inputs' ranges are lopsided), activation ranges from the extremes
+over all calibration frames (``minmax``; NNCF's default averages each frame's extremes, so it
+clips the frames beyond the average), 7-bit weights against the 16-bit saturation of CPUs
+without VNNI, and the convolutions of :data:`FLOAT_LAYERS` left in fp32: the stem, which reads
+the normalised image, the decoder's last three blocks (1x1 convolutions, a small share of the
+time), and the heads, which write the maps the peaks are read from. The result is an OpenVINO
+model whose other convolutions run in int8 on any x86 CPU (VNNI / AMX where present, AVX2
+otherwise); the float parts run in fp32.
 
 NNCF is optional (``pip install 'pegg[deploy]'``).
 """
@@ -30,7 +33,8 @@ import numpy as np
 
 from pegg.data.holes import apply_hole_rule
 from pegg.data.normalise import make_input
-from pegg.inference.options import CALIBRATION_FRAMES
+from pegg.inference.errors import InputError
+from pegg.inference.options import CALIBRATION_FRAMES, FLOAT_LAYERS
 from pegg.inference.runtimes import require
 from pegg.native_stderr import held_native_stderr
 from pegg.scale import TrainingScale
@@ -52,12 +56,11 @@ __all__ = [
 CALIBRATION_SEED = 31_000
 """The generator seed of the calibration scenes (the training sets use small seeds)."""
 _DEFAULT_HEIGHT_M = 0.5
-FLOAT_LAYERS = ("stem", "heads")
-"""Modules whose convolutions stay fp32 by default (matched in their OpenVINO names)."""
 PRESETS = ("mixed", "performance")
 """NNCF presets: ``mixed`` (asymmetric activations) or ``performance`` (all symmetric)."""
 RANGES = ("minmax", "nncf")
-"""Activation ranges: the calibration frames' extremes, or NNCF's default estimator."""
+"""Activation ranges: the extremes over all calibration frames (``minmax``), or NNCF's default
+(``nncf``: the mean over the frames of each frame's extremes)."""
 
 
 @dataclass(frozen=True)
@@ -69,13 +72,14 @@ class QuantisationSettings:
     ``fast_bias_correction``: NNCF's fast bias correction (``False``: its full one);
     ``overflow_fix``: NNCF's 7-bit weights for every layer (``True``), against saturation of
     16-bit sums on CPUs without VNNI, or only for the first one (``False``, NNCF's default).
+    The defaults are the export's (module docstring).
     """
 
     float_layers: tuple[str, ...] = FLOAT_LAYERS
     preset: str = "mixed"
     ranges: str = "minmax"
     fast_bias_correction: bool = True
-    overflow_fix: bool = False
+    overflow_fix: bool = True
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -139,13 +143,19 @@ def calibration_inputs(
 
 
 def float_convolutions(model: Any, layers: tuple[str, ...]) -> list[str]:
-    """The OpenVINO names of ``model``'s convolutions inside the modules ``layers``."""
-    return [
-        op.get_friendly_name()
-        for op in model.get_ops()
-        if op.get_type_name() == "Convolution"
-        and any(f"__module.{name}." in op.get_friendly_name() for name in layers)
+    """The OpenVINO names of ``model``'s convolutions inside the modules ``layers``; a name of
+    ``layers`` that holds no convolution is an ``InputError`` listing those that do."""
+    names = [
+        op.get_friendly_name() for op in model.get_ops() if op.get_type_name() == "Convolution"
     ]
+    missing = [layer for layer in layers if not any(f"__module.{layer}." in n for n in names)]
+    if missing:
+        found = sorted({n.split("__module.", 1)[1].split(".", 1)[0] for n in names})
+        raise InputError(
+            f"int8 float layers {', '.join(missing)}: no convolution of the network there; "
+            f"expected modules of {', '.join(found)}"
+        )
+    return [n for n in names if any(f"__module.{layer}." in n for layer in layers)]
 
 
 def quantise_openvino(
