@@ -11,8 +11,9 @@ ratios to eager PyTorch fp32 measured in the same run (``make bench``'s first ta
    vertical field of view, ``--camera-m`` metres above the table, active-stereo depth with its
    holes): one pass of the network over the resampled frame; ``--tiled`` adds the same runs
    in tiles of the network's input (``pass_pixels=0``).
-3. The closed loop without rendering (``bench_closed_loop.time_cycles``: input, network,
-   post-processing, tracking in the tracker's 32 px window, control), one inference thread.
+3. The closed loop without rendering on the crop pipeline (``bench_closed_loop.time_cycles``:
+   input, network, post-processing, tracking in the tracker's 32 px window, control), one
+   inference thread.
 
 Runs: eager ``torch`` fp32, ``onnxruntime`` fp32, ``openvino`` fp32 and int8 (the network
 quantised by NNCF on ``--calibration-frames`` synthetic frames, :mod:`pegg.inference.quantise`,
@@ -151,7 +152,9 @@ def closed_loop(args, runs: list[str], int8: Path) -> list[dict]:
         world.build(np.random.default_rng(0), 1)
         predictors = make_predictors(args, runs, int8, 1)
         graspers = {
-            run: ClosedLoopGrasper(p, intrinsics=world.intrinsics, tracker=GraspTracker(window=32))
+            run: ClosedLoopGrasper(
+                p, intrinsics=world.intrinsics, tracker=GraspTracker(window=32), pipeline="crop"
+            )
             for run, p in predictors.items()
         }
         times = time_cycles(world, graspers, args.cycles)
