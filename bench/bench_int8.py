@@ -20,7 +20,8 @@ variant it prints:
   and the rule's agreement on the frames whose fp32 best grasp survives ``--noise-mm`` of
   Gaussian depth noise in each of ``--noise-draws`` draws (the well-posed frames);
 - the network's speed over fp32's on the metric path's canvas (``--canvas``, one pass of a
-  1280x720 frame at 0.46 m for ``real_pegg_rgbd``), all runs interleaved call by call.
+  1280x720 frame at 0.46 m for ``real_pegg_rgbd``), and the metric path's on that frame, all
+  runs interleaved call by call.
 
 First, fp32 against itself under the same depth noise (and one draw of each ``--floor-mm``):
 the floor that small perturbations set on the rule's agreement.
@@ -41,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from bench_inference import same_grasp
+from bench_metric_inference import rendered_frame
 
 from pegg.inference import GraspPredictor
 from pegg.inference.folding import deploy_copy
@@ -97,7 +99,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--floor-mm", type=float, nargs="*", default=[0.1, 0.3], help="more noise levels, mm"
     )
     parser.add_argument("--repeats", type=int, default=15, help="timed network calls per run")
-    parser.add_argument("--canvas", type=int, nargs=2, default=(128, 176), help="rows cols")
+    parser.add_argument("--canvas", type=int, nargs=2, default=(128, 184), help="rows cols")
     parser.add_argument("--out", type=Path, help="also write the results as JSON")
     return parser.parse_args(argv)
 
@@ -140,17 +142,24 @@ def share(flags: list[bool]) -> float:
 
 
 def timed(runs: dict[str, GraspPredictor], shape: tuple[int, ...], repeats: int) -> dict:
-    """Median seconds of one network call per run on a random input of ``shape``,
-    interleaved call by call."""
+    """Median seconds per run of one network call on a random input of ``shape`` and of the
+    metric path on the rendered 1280x720 frame (``bench_metric_inference.rendered_frame``,
+    the table 0.46 m away), interleaved run by run."""
     x = np.random.default_rng(0).uniform(-1, 1, shape).astype(np.float32)
-    seconds: dict[str, list[float]] = {name: [] for name in runs}
+    rgb, depth, camera = rendered_frame(camera_m=0.46)
+    seconds: dict[tuple[str, str], list[float]] = {
+        (name, part): [] for name in runs for part in ("network", "metric")
+    }
     for repeat in range(repeats + 2):
         for name, predictor in runs.items():
             t0 = time.perf_counter()
             predictor.maps(x)
+            t1 = time.perf_counter()
+            predictor.predict(rgb, depth, intrinsics=camera)
             if repeat >= 2:
-                seconds[name].append(time.perf_counter() - t0)
-    return {name: statistics.median(values) for name, values in seconds.items()}
+                seconds[(name, "network")].append(t1 - t0)
+                seconds[(name, "metric")].append(time.perf_counter() - t1)
+    return {key: statistics.median(values) for key, values in seconds.items()}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -217,14 +226,20 @@ def main(argv: list[str] | None = None) -> None:
         )
     shape = (1, channels, *args.canvas)
     medians = timed(runs, shape, args.repeats)
+    base, base_metric = medians[("fp32", "network")], medians[("fp32", "metric")]
     print(
-        f"network on a {args.canvas[1]}x{args.canvas[0]} canvas, {args.repeats} calls each, "
-        f"interleaved; load average {os.getloadavg()[0]:.1f}: fp32 {1000 * medians['fp32']:.1f} ms"
+        f"network on a {args.canvas[1]}x{args.canvas[0]} canvas and the metric path, "
+        f"{args.repeats} calls each, interleaved; load average {os.getloadavg()[0]:.1f}: fp32 "
+        f"{1000 * base:.1f} ms, metric path {1000 * base_metric:.1f} ms"
     )
     for row in rows:
-        row["ms"] = 1000 * medians[row["variant"]]
-        row["speed_up"] = medians["fp32"] / medians[row["variant"]]
-        print(f"  {row['variant']:20s} {row['ms']:7.1f} ms  x{row['speed_up']:.2f} over fp32")
+        network, metric = medians[(row["variant"], "network")], medians[(row["variant"], "metric")]
+        row |= {"ms": 1000 * network, "speed_up": base / network}
+        row |= {"metric_ms": 1000 * metric, "metric_speed_up": base_metric / metric}
+        print(
+            f"  {row['variant']:20s} network {row['ms']:7.1f} ms  x{row['speed_up']:.2f}, "
+            f"metric path {row['metric_ms']:7.1f} ms  x{row['metric_speed_up']:.2f} over fp32"
+        )
     if args.out:
         results = {"ckpt": args.ckpt, "frames": len(frames), "well_posed": sum(stable)}
         args.out.write_text(json.dumps(results | {"variants": rows}, indent=2) + "\n")
