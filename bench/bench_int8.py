@@ -82,6 +82,12 @@ VARIANTS = {
     "minmax+dec4": variant(("stem", "dec4", "heads"), ranges="minmax"),
     "minmax+dec4-overflow-fix": variant(("stem", "dec4", "heads"), "minmax", overflow_fix=True),
     "minmax+dec2-4": variant(DEC2_4, ranges="minmax"),
+    "minmax+dec1-4-overflow-fix": variant(
+        ("stem", "dec1", "dec2", "dec3", "dec4", "heads"), "minmax", overflow_fix=True
+    ),
+    "minmax+neck.1,dec1-4-overflow-fix": variant(
+        ("stem", "neck.1", "dec1", "dec2", "dec3", "dec4", "heads"), "minmax", overflow_fix=True
+    ),
     "export": DEFAULT_SETTINGS,
 }
 """Variant names and their settings; ``export`` is the export's default."""
