@@ -51,6 +51,13 @@ def test_help_and_argument_errors_load_neither_torch_nor_pybullet(command, args)
     assert not loaded & {"torch", "cv2", "pybullet", "lightning", "numpy", "scipy"}
 
 
+@pytest.mark.parametrize("args", [["--help"], ["--no-such-flag"]])
+def test_the_sweeps_commands_help_loads_neither_hydra_nor_matplotlib(args):
+    status, loaded = modules_after("pegg.cli.sweeps", args)
+    assert status == (0 if args == ["--help"] else 2)
+    assert not loaded & {"torch", "hydra", "matplotlib", "omegaconf", "numpy"}
+
+
 def test_the_light_option_lists_are_those_of_the_modules_that_use_them():
     from pegg.data.synthetic.generator import PRESETS
     from pegg.data.synthetic.options import PRESET_NAMES

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pegg.cli.arguments import CommandParser
 from pegg.errors import ConfigError, one_line_errors
-from pegg.sweeps.rebuild import OVERRIDABLE, rebuild_results
+from pegg.sweeps.options import OVERRIDABLE
 
 __all__ = ["main"]
 
@@ -26,6 +26,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--metric", help="metric of result.json to show (default test/acc)")
     parser.add_argument("--title")
     args = parser.parse_args(argv)
+    from pegg.sweeps.rebuild import rebuild_results  # Hydra's callback and matplotlib
+
     try:
         rebuild_results(args.sweep_dir, **{k: getattr(args, k) for k in OVERRIDABLE})
     except (FileNotFoundError, ValueError) as error:

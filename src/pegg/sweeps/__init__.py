@@ -15,10 +15,30 @@ sweep's files again; the command is :mod:`pegg.cli.sweeps`).
 Scores in ``result.json`` are fractions in [0, 1]; the table and the chart show percent.
 """
 
-from pegg.sweeps.callback import OUTPUT_FILES, SweepResults, write_results
-from pegg.sweeps.collect import NO_RESULT, collect_results, parse_overrides
-from pegg.sweeps.rebuild import rebuild_results
-from pegg.sweeps.table import results_table
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from pegg.lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from pegg.sweeps.callback import OUTPUT_FILES, SweepResults, write_results
+    from pegg.sweeps.collect import NO_RESULT, collect_results, parse_overrides
+    from pegg.sweeps.rebuild import rebuild_results
+    from pegg.sweeps.table import results_table
+
+#: Each public name and the module it is imported from on first use (:mod:`pegg.lazy`): the
+#: command's ``--help`` loads neither Hydra nor matplotlib.
+_EXPORTS = {
+    "NO_RESULT": "pegg.sweeps.collect",
+    "OUTPUT_FILES": "pegg.sweeps.callback",
+    "SweepResults": "pegg.sweeps.callback",
+    "collect_results": "pegg.sweeps.collect",
+    "parse_overrides": "pegg.sweeps.collect",
+    "rebuild_results": "pegg.sweeps.rebuild",
+    "results_table": "pegg.sweeps.table",
+    "write_results": "pegg.sweeps.callback",
+}
 
 __all__ = [
     "NO_RESULT",
@@ -30,3 +50,5 @@ __all__ = [
     "results_table",
     "write_results",
 ]
+
+__getattr__ = lazy_exports(__name__, _EXPORTS)

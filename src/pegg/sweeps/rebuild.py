@@ -12,13 +12,12 @@ from typing import Any
 import yaml
 
 from pegg.sweeps.callback import SweepResults
+from pegg.sweeps.options import OVERRIDABLE
 
 __all__ = ["CALLBACK_TARGET", "rebuild_results", "saved_settings"]
 
 #: How sweep configs name the callback (its public path, re-exported by ``pegg.sweeps``).
 CALLBACK_TARGET = "pegg.sweeps.SweepResults"
-#: The settings a rebuild may override.
-OVERRIDABLE = ("rows", "columns", "metric", "title")
 
 
 def saved_settings(sweep_dir: Path) -> dict[str, Any]:
