@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import sys
 import types
 
@@ -239,11 +240,18 @@ def test_synthetic_arguments_are_checked_before_generation(tmp_path, fake_genera
 
 def test_a_preset_generates_exactly_what_pegg_synth_generates_with_it(tmp_path, monkeypatch):
     from pegg.cli import synth
-    from pegg.data.synthetic import generation_arguments
+    from pegg.data.synthetic import generation_arguments, generator
 
     calls = []
     report = types.SimpleNamespace(summary=str)
-    monkeypatch.setattr(synth, "generate_dataset", lambda **kw: calls.append(kw) or report)
+
+    @functools.wraps(generator.generate_dataset)  # generation_arguments reads its signature
+    def recorded(**arguments):
+        calls.append(arguments)
+        return report
+
+    # the command imports the generator when it runs (its --help loads no torch)
+    monkeypatch.setattr(generator, "generate_dataset", recorded)
     synth.main(["--preset", "realistic", "--out", str(tmp_path), "--scenes", "30", "--size", "256"])
     dm = SyntheticDataModule(tmp_path, preset="realistic", scenes=30, size=256, input_size=128)
     assert generation_arguments(**dm.generation_arguments()) == generation_arguments(**calls[0])

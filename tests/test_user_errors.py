@@ -97,7 +97,9 @@ def test_eval_refuses_an_unknown_split_and_cuda_without_cuda(capsys, one_line):
 
 
 def test_eval_without_a_checkpoint_is_one_line_naming_the_key(capsys, one_line):
-    got = refusal(capsys, "eval", check_eval_values)
+    from pegg.cli.eval import check_eval_command
+
+    got = refusal(capsys, "eval", check_eval_command)
     assert got.startswith(f"{CONFIG}ckpt_path: not given; expected the network to score, e.g. ")
     assert "ckpt_path=pretrained:<name>" in got
 

@@ -22,8 +22,12 @@ if TYPE_CHECKING:
 
 
 def check_eval_command(cfg: DictConfig) -> None:
-    """:func:`~pegg.training.config_checks.check_eval_values` and how the network runs
-    (``backend``, ``precision``, ``threads``) and ``num_pictures``, before any data is read."""
+    """:func:`~pegg.training.config_checks.check_eval_values`, how the network runs
+    (``backend``, ``precision``, ``threads``), ``num_pictures`` and that ``ckpt_path`` is given,
+    before any data is read."""
+    from omegaconf import OmegaConf
+
+    from pegg.errors import ConfigError
     from pegg.training.config_checks import check_choice, check_eval_values, check_number
 
     check_eval_values(cfg)
@@ -44,6 +48,11 @@ def check_eval_command(cfg: DictConfig) -> None:
         integer=True,
         low=0,
     )
+    if OmegaConf.is_missing(cfg, "ckpt_path"):
+        raise ConfigError(
+            "ckpt_path: not given; expected the network to score, e.g. "
+            "ckpt_path=logs/train/runs/<run>/checkpoints/best.ckpt or ckpt_path=pretrained:<name>"
+        )
 
 
 def run(cfg: DictConfig) -> float:

@@ -136,13 +136,7 @@ def check_train_values(cfg: DictConfig) -> None:
 
 
 def check_eval_values(cfg: DictConfig) -> None:
-    """``ckpt_path`` given, the data values, ``split`` and ``device`` (``cuda`` only where CUDA
-    is available)."""
-    if "ckpt_path" in cfg.keys() and OmegaConf.is_missing(cfg, "ckpt_path"):
-        raise ConfigError(
-            "ckpt_path: not given; expected the network to score, e.g. "
-            "ckpt_path=logs/train/runs/<run>/checkpoints/best.ckpt or ckpt_path=pretrained:<name>"
-        )
+    """The data values, ``split`` and ``device`` (``cuda`` only where CUDA is available)."""
     check_data_values(cfg)
     check_choice(cfg, "split", ("test", "val"))
     device = check_choice(cfg, "device", ("auto", "cpu", "cuda"))
