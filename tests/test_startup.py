@@ -16,6 +16,14 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 
+def run_python(code: str) -> subprocess.CompletedProcess[str]:
+    """``code`` in a fresh interpreter with this checkout's ``src`` first on the path."""
+    env = {**os.environ, "PYTHONPATH": str(SRC)}
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    )
+
+
 def modules_after(module: str, args: list[str]) -> tuple[int, set[str]]:
     """The exit status of ``module``'s ``main`` on ``args`` (raised or returned) and the
     top-level packages then imported."""
@@ -84,13 +92,7 @@ def test_the_registry_registers_the_networks_when_first_asked():
         "assert 'pegg.models.ggcnn2' not in sys.modules\n"
         "print(get_model_class('ggcnn2').__name__)\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONPATH": str(SRC)},
-        check=True,
-    )
+    done = run_python(code)
     assert done.stdout.strip() == "GGCNN2"
 
 
@@ -127,11 +129,5 @@ def test_package_names_load_on_first_use():
         "assert pegg.inference.__dict__['GraspPredictor'] is GraspPredictor\n"
         "try:\n    pegg.inference.NoSuchName\nexcept AttributeError as e:\n    print(e)\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONPATH": str(SRC)},
-        check=True,
-    )
+    done = run_python(code)
     assert "module 'pegg.inference' has no attribute 'NoSuchName'" in done.stdout
