@@ -39,6 +39,13 @@ def frames(tmp_path_factory):
     return model, folder
 
 
+def default_sigint() -> None:
+    """In the child before it starts: SIGINT as at a terminal. A suite started in the background
+    (``cmd &``, nohup) ignores SIGINT, the child would inherit that, and Python then installs no
+    Ctrl-C handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_predict(model, folder, out):
     return subprocess.Popen(
         [sys.executable, "-c", PREDICT, str(model), str(folder), "--out", str(out), "--quiet"],
@@ -46,6 +53,7 @@ def start_predict(model, folder, out):
         stderr=subprocess.PIPE,
         text=True,
         env=ENV,
+        preexec_fn=default_sigint,
     )
 
 

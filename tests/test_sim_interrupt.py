@@ -54,6 +54,8 @@ def _table(out: Path, scenarios: str, **popen) -> subprocess.Popen:
     argv += ["--trials", "1", "--clutter-trials", "1", "--objects", "3", "--size", "64"]
     argv += ["--scenarios", scenarios, "--out", str(out)]
     env = {**os.environ, "PYTHONPATH": SRC, "PYTHONUNBUFFERED": "1"}
+    # SIGINT as at a terminal, even when the suite runs in the background (which ignores it)
+    popen.setdefault("preexec_fn", lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     return subprocess.Popen(
         argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen
     )
