@@ -109,8 +109,9 @@ def window_pixels(
     r0 = np.rint(np.asarray(rows, np.float64)).astype(np.int64).reshape(-1)
     c0 = np.rint(np.asarray(cols, np.float64)).astype(np.int64).reshape(-1)
     offsets = np.arange(-radius, radius + 1)
-    wr = (r0[:, None, None] + offsets[None, :, None]) + 0 * offsets[None, None, :]
-    wc = (c0[:, None, None] + offsets[None, None, :]) + 0 * offsets[None, :, None]
+    wr, wc = np.broadcast_arrays(
+        r0[:, None, None] + offsets[None, :, None], c0[:, None, None] + offsets[None, None, :]
+    )
     side = offsets.size * offsets.size
     wr, wc = wr.reshape(len(r0), side), wc.reshape(len(c0), side)
     inside = (wr >= 0) & (wr < height) & (wc >= 0) & (wc < width)
