@@ -22,10 +22,11 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e ".[dev,deploy]"
 	touch $(STAMP)
 
-# The embedded default dataset: complex synthetic scenes in Jacquard's layout (a few minutes).
+# The embedded default dataset: complex synthetic scenes in Jacquard's layout (about 1 min on 2
+# cores; the files do not depend on --workers).
 data: install
 	test -f $(DATA_DIR)/synthetic_jacquard_480/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_jacquard_480 \
-		--scenes $(DEMO_SCENES) --size 480 --seed 0 --background cluttered --objects 1-4
+		--scenes $(DEMO_SCENES) --size 480 --seed 0 --background cluttered --objects 1-4 --workers 2
 
 # The simulator's training set (data=synthetic_sim, experiment=sim/*): 2,400 scenes at 256 px seen
 # from approach heights and tilts, 2 processes (about 15 min on 2 loaded cores).

@@ -100,10 +100,10 @@ def test_a_budget_sets_the_schedule_and_never_the_input_size(budget):
     assert compose_train(["experiment=demo", f"budget={budget}"]).data.input_size == 128
 
 
-def test_the_demo_experiment_trains_pegg_net_at_128_px_for_15_epochs():
+def test_the_demo_experiment_trains_pegg_net_at_128_px_for_9_epochs():
     cfg = compose_train(["experiment=demo"])
     assert (cfg.model.name, cfg.data.modality, cfg.data.input_size) == ("pegg", "rgbd", 128)
-    assert (cfg.trainer.max_epochs, cfg.data.batches_per_epoch, cfg.data.batch_size) == (15, 30, 8)
+    assert (cfg.trainer.max_epochs, cfg.data.batches_per_epoch, cfg.data.batch_size) == (9, 30, 8)
     assert cfg.trainer.precision == "auto" and cfg.task_name == "demo"  # pegg.cpu decides
 
 

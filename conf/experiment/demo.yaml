@@ -13,5 +13,7 @@ data:
   num_workers: 1
   batches_per_epoch: 30
 trainer:
-  max_epochs: 15
+  # 9 epochs of 30 batches fit `make demo` in 10 minutes on 2 AVX2 cores (about 34 s an epoch in
+  # fp32); the 15-epoch run's best held-out epoch was its 9th (docs/results.md, "make demo")
+  max_epochs: 9
   num_sanity_val_steps: 0
