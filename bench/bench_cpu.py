@@ -91,7 +91,12 @@ def make_predictors(args, runs: list[str], int8: Path, threads: int | None) -> d
         backend, precision = run.split(":")
         source = int8 if precision == "int8" else args.ckpt
         predictors[run] = GraspPredictor(
-            source, backend=backend, precision=precision, threads=threads, k=5
+            source,
+            backend=backend,
+            precision=precision,
+            threads=threads,
+            k=5,
+            colour_order="rgb",
         )
     return predictors
 

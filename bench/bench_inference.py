@@ -123,6 +123,7 @@ def make_predictors(source, size: int, runs: list[str], args) -> dict[str, Grasp
                 threads=args.threads,
                 modality="rgbd",
                 input_size=size,
+                colour_order="rgb",
             )
         except InputError as error:
             print(f"    {run}: skipped ({error})")

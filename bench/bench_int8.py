@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
     warnings.simplefilter("ignore", ScaleWarning)
     network = load_network(args.ckpt)
-    fp32 = GraspPredictor(args.ckpt, backend="openvino", precision="fp32")
+    fp32 = GraspPredictor(args.ckpt, backend="openvino", precision="fp32", colour_order="rgb")
     size, channels = network.input_size, fp32.runtime.input_shape[0]
     frames = synthetic_frames(size, network.scale, args.agreement_frames, HELD_OUT_SEED)
     reference = best_grasps(fp32, frames)

@@ -79,7 +79,12 @@ def main(argv: list[str] | None = None) -> None:
     for run in args.runs:
         backend, precision = run.split(":")
         predictors[run] = GraspPredictor(
-            args.ckpt, backend=backend, precision=precision, threads=args.threads, k=args.top_k
+            args.ckpt,
+            backend=backend,
+            precision=precision,
+            threads=args.threads,
+            k=args.top_k,
+            colour_order="rgb",
         )
     paths = {("tiled", r): p for r, p in predictors.items()}
     paths |= {("tiled_nojaw", r): p for r, p in predictors.items()}

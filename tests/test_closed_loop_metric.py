@@ -119,6 +119,49 @@ def test_the_windowed_search_follows_a_bar_that_moved_out_of_the_window():
     assert not frames[5].lost and frames[5].target.position[0] > first[0] + 0.07
 
 
+def block_scene(*columns: int, size: int = 96):
+    """A top-down frame 0.5 m above a table with a block 3 cm tall, 10 x 10 px (about 4 cm),
+    centred on row 48 at each of ``columns``."""
+    camera, pose, depth, labels = bar_scene(size)
+    depth[:], labels[:] = 0.5, 0
+    for label, c in enumerate(columns, 1):
+        depth[43:53, c - 5 : c + 5] = 0.47
+        labels[43:53, c - 5 : c + 5] = label
+    return camera, pose, depth, labels
+
+
+def test_a_missed_grasp_is_passed_over_until_a_lift_and_retried_when_alone():
+    camera, pose, depth, labels = block_scene(26, 66)  # 40 px apart, about 15 cm
+    oracle = OraclePredictor(camera, np.random.default_rng(0), m_per_px=0.5 / camera.fx)
+    grasper = ClosedLoopGrasper(oracle, intrinsics=camera, smoothing=0.0, avoid_m=0.03)
+
+    def block() -> int:
+        """The block (1 left, 2 right) of a new attempt's first target."""
+        grasper.reset()
+        x = grasper.step(None, depth, pose, pose, labels).target.position[0]
+        return 1 if x < 0 else 2
+
+    first = block()
+    assert block() == first  # no outcome noted: the same block
+    grasper.note_outcome(False)  # missed
+    assert block() == 3 - first  # the other block
+    grasper.note_outcome(False)  # missed too: both tried, so the best again
+    assert block() == first and len(grasper.missed_m) == 2
+    grasper.note_outcome(True)  # a lift forgets the misses
+    assert grasper.missed_m == [] and block() == first
+    camera, pose, depth, labels = block_scene(66)
+    assert block() == 2
+    grasper.note_outcome(False)
+    assert block() == 2  # nothing else to try: retried
+    with pytest.raises(ValueError, match="avoid_m must be >= 0"):
+        ClosedLoopGrasper(oracle, intrinsics=camera, avoid_m=-0.01)
+    camera, pose, depth, labels = block_scene(26, 66)
+    grasper = ClosedLoopGrasper(oracle, intrinsics=camera, smoothing=0.0)
+    first = block()
+    grasper.note_outcome(False)
+    assert block() == first  # the default avoid_m=0: retried unchanged
+
+
 def test_a_short_static_oracle_trial_on_the_metric_path_lifts_the_object():
     config = SimConfig(camera_size=96)
     result, attempts = run_trial("static", 0, 0, config, grasper_factory(config), record=True)

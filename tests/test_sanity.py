@@ -178,4 +178,78 @@ def test_the_predictor_checks_its_inputs_when_asked(scene):
     with warnings.catch_warnings():
         warnings.simplefilter("error", category=UserWarning)
         warnings.filterwarnings("ignore", message="no intrinsics")
-        assert predictor.predict(rgb, depth, sanity="strict").grasps is not None
+        found = predictor.predict(rgb, depth, sanity="strict", colour_order="rgb")
+        assert found.grasps is not None
+
+
+def test_the_predictor_warns_by_default_and_stays_quiet_when_off(scene):
+    import warnings
+
+    from pegg.inference import GraspPredictor
+    from pegg.models import build_model
+    from pegg.sanity import SanityWarning
+
+    rgb, depth, _, _ = scene
+    predictor = GraspPredictor(build_model("ggcnn2", in_channels=1), "torch", input_size=64)
+    with pytest.warns(SanityWarning, match="10x too large"):
+        predictor.predict(rgb, depth * 10)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", category=SanityWarning)
+        warnings.filterwarnings("ignore", message="no intrinsics")
+        predictor.predict(rgb, depth * 10, sanity="off")
+        predictor.predict(rgb, depth)
+
+
+def test_colour_without_its_order_is_warned_once_and_refused_when_strict(scene):
+    import warnings
+
+    from pegg.inference import GraspPredictor
+    from pegg.models import build_model
+    from pegg.sanity import ColourOrderWarning
+
+    rgb, depth, _, _ = scene
+    predictor = GraspPredictor(build_model("ggcnn2", in_channels=4), input_size=64)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        predictor.predict(rgb, depth)
+        predictor.predict(rgb, depth)
+    lines = [str(w.message) for w in caught if w.category is ColourOrderWarning]
+    assert len(lines) == 1 and "colour_order='bgr' for an image from cv2.imread" in lines[0]
+    with pytest.raises(SanityError, match="colour_order not given"):
+        predictor.predict(rgb, depth, sanity="strict")
+    with pytest.raises(Exception, match="colour_order='brg': expected one of rgb, bgr"):
+        predictor.predict(rgb, depth, colour_order="brg")
+    with pytest.raises(Exception, match="colour_order='RGB': expected one of rgb, bgr"):
+        GraspPredictor(build_model("ggcnn2", in_channels=4), input_size=64, colour_order="RGB")
+    depth_only = GraspPredictor(build_model("ggcnn2", in_channels=1), input_size=64)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", category=ColourOrderWarning)
+        warnings.filterwarnings("ignore", message="no intrinsics")
+        depth_only.predict(rgb, depth, sanity="strict")  # a depth network reads no colour
+
+
+def test_bgr_colour_stated_gives_the_grasps_of_its_rgb_frame(scene):
+    import warnings
+
+    import torch
+
+    from pegg.inference import GraspPredictor
+    from pegg.models import build_model
+
+    rgb, depth, _, _ = scene
+    torch.manual_seed(0)
+    network = build_model("ggcnn2", in_channels=3).eval()
+    stated = GraspPredictor(network, input_size=64, modality="rgb", k=3)
+    given = GraspPredictor(network, input_size=64, modality="rgb", k=3, colour_order="bgr")
+    bgr = np.ascontiguousarray(rgb[..., ::-1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        want = stated.predict(rgb, depth, colour_order="rgb")
+        for got in (
+            stated.predict(bgr, depth, colour_order="bgr"),
+            given.predict(bgr, depth),  # the predictor's stated order
+        ):
+            assert torch.equal(got.maps[0], want.maps[0])
+            assert np.array_equal(got.grasps.centres, want.grasps.centres)
+        assert not torch.equal(stated.predict(bgr, depth, colour_order="rgb").maps[0], want.maps[0])
+    assert bgr[0, 0, 0] == rgb[0, 0, 2]  # the caller's array is left as it was

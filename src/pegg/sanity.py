@@ -22,11 +22,14 @@ says what looks wrong and what to change, or ``None``:
   not at all, the colour and depth are not registered images of one camera (depth not aligned
   to colour, or two cameras' images).
 
-The colour order cannot be checked from a frame: what is red in one scene is blue in another,
-and neither the synthetic worlds nor real tables give a hue statistic that holds. The API
-states it instead: every ``rgb`` argument is ``(H, W, 3)`` uint8 in R, G, B order
-(``cv2.imread`` gives B, G, R: convert with ``cv2.cvtColor(image, cv2.COLOR_BGR2RGB)``);
-``pegg-predict`` reads files itself and converts.
+The colour order cannot be checked from a frame's pixels: what is red in one scene is blue in
+another, and neither the synthetic worlds nor real tables give a hue statistic that holds. The
+caller states it instead (``colour_order``, :data:`COLOUR_ORDERS`): ``rgb``, or ``bgr`` for an
+image from ``cv2.imread`` / ``cv2.VideoCapture``, which is then reversed to R, G, B
+(:func:`colour_as_rgb`). Colour given without an order is read as R, G, B after one
+:class:`ColourOrderWarning` (:data:`COLOUR_ORDER_UNSTATED`), or refused in strict mode
+(:func:`check_colour_order`). ``pegg-predict`` and the camera sources read files and messages
+themselves, know their order and convert.
 
 :func:`check_frame` runs the rules and returns their lines; ``strict=True`` raises
 :class:`SanityError` (an :class:`~pegg.inference.errors.InputError`) with all of them instead.
@@ -47,13 +50,18 @@ from pegg.inference.errors import InputError
 
 __all__ = [
     "CENTRE_TOLERANCE",
+    "COLOUR_ORDERS",
+    "COLOUR_ORDER_UNSTATED",
     "DEPTH_RANGE_M",
     "FIELD_OF_VIEW_DEG",
     "MODES",
     "RULES",
+    "ColourOrderWarning",
     "SanityError",
     "SanityWarning",
+    "check_colour_order",
     "check_depth_distance",
+    "colour_as_rgb",
     "check_edge_alignment",
     "check_field_of_view",
     "check_focal_aspect",
@@ -93,8 +101,42 @@ class SanityWarning(UserWarning):
     """A line of a sanity rule, as a warning (:func:`warn_frame`)."""
 
 
+class ColourOrderWarning(SanityWarning):
+    """Colour given without its channel order (:data:`COLOUR_ORDER_UNSTATED`)."""
+
+
 MODES = ("off", "warn", "strict")
 """What :func:`warn_frame` does with the rules' lines: nothing, warnings, an error."""
+COLOUR_ORDERS = ("rgb", "bgr")
+"""The channel orders a caller can state for a colour image (``colour_order``)."""
+COLOUR_ORDER_UNSTATED = (
+    "colour_order not given: the colour image is read as R, G, B; pass colour_order='rgb' to "
+    "say so, or colour_order='bgr' for an image from cv2.imread or cv2.VideoCapture"
+)
+"""The line of colour given without ``colour_order`` (once per predictor in ``warn`` mode)."""
+
+
+def check_colour_order(order: str | None, mode: str = "warn") -> str | None:
+    """``order`` checked against :data:`COLOUR_ORDERS` (an :class:`InputError` naming them
+    otherwise); ``None`` (not stated) gives :data:`COLOUR_ORDER_UNSTATED` unless ``mode`` is
+    ``off``; a stated order gives ``None``."""
+    if mode not in MODES:
+        raise InputError(f"sanity={mode!r}: expected one of {', '.join(MODES)}")
+    if order is not None and order not in COLOUR_ORDERS:
+        raise InputError(f"colour_order={order!r}: expected one of {', '.join(COLOUR_ORDERS)}")
+    return None if order is not None or mode == "off" else COLOUR_ORDER_UNSTATED
+
+
+def colour_as_rgb(image: np.ndarray, order: str | None) -> np.ndarray:
+    """``image`` ``(H, W, 3)`` in R, G, B order: reversed (a contiguous copy) for ``bgr``, as
+    given for ``rgb`` or ``None``."""
+    if order == "bgr":
+        if image.ndim != 3 or image.shape[2] != 3:
+            raise InputError(
+                f"colour_order='bgr': expected an (H, W, 3) colour image, got shape {image.shape}"
+            )
+        return np.ascontiguousarray(image[..., ::-1])
+    return image
 
 
 def _valid_sample(depth: np.ndarray, points: int = 4000) -> np.ndarray:

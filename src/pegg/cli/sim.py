@@ -107,6 +107,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="metric pipeline with a network: also the executability checks (finger "
         "footprints, palm, antipodal contacts, clearance) on each frame's candidates",
     )
+    parser.add_argument(
+        "--avoid-m",
+        type=float,
+        default=SimConfig.avoid_m,
+        metavar="M",
+        help="clutter: after a missed grasp, try candidates farther than M metres from it "
+        "first (default 0: retry it unchanged; 0.03 was no better, docs/closed_loop.md)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
@@ -164,6 +172,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         ("--max-trials", args.max_trials, 1, "the most trials a run may have"),
     ):
         check_at_least(flag, value, least, what)
+    if not args.avoid_m >= 0:  # NaN too
+        raise ConfigError(f"--avoid-m {args.avoid_m}: expected metres >= 0 (0: retry unchanged)")
     check_trial_budget(
         "--trials", args.trials, args.max_trials, args.scenario, args.objects, args.size
     )
@@ -255,6 +265,7 @@ def main(argv: list[str] | None = None) -> int:
         object_set=args.object_set,
         clutter_objects=args.objects,
         stereo=network_depth(args.depth, args.source) == "stereo",
+        avoid_m=args.avoid_m,
     )
     print(f"depth: {'stereo' if config.stereo else 'perfect'} (--depth {args.depth})")
     # the network loads before any trial: a bad file or backend is one line, not a traceback

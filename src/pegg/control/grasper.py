@@ -196,6 +196,12 @@ class ClosedLoopGrasper:
             half-side ``window_m`` metres (at the target's depth) around it in the image, one
             tile instead of the frame's; a frame whose window has no grasp is searched whole
             in the same cycle. ``None``: always the whole frame.
+        avoid_m: after an attempt reported missed (:meth:`note_outcome`), the metric
+            pipeline passes over candidates within ``avoid_m`` metres (world frame) of that
+            attempt's target while any other candidate is left, so a grasp that just failed
+            on an unmoved object is not retried unchanged; a lift forgets the misses (the
+            scene has changed). ``0`` (the default): retry unchanged; 0.03 m measured no
+            better in the oracle's clutter scenes (docs/closed_loop.md).
     """
 
     def __init__(
@@ -216,6 +222,7 @@ class ClosedLoopGrasper:
         jaws: bool | JawCheck = True,
         checks: bool = False,
         window_m: float | None = 0.1,
+        avoid_m: float = 0.0,
     ) -> None:
         if pipeline not in PIPELINES:
             raise ValueError(
@@ -274,6 +281,11 @@ class ClosedLoopGrasper:
         if window_m is not None and not window_m > 0:
             raise ValueError(f"ClosedLoopGrasper: window_m must be > 0 or None; got {window_m}")
         self.window_m = None if window_m is None else float(window_m)
+        if not avoid_m >= 0:
+            raise ValueError(f"ClosedLoopGrasper: avoid_m must be >= 0; got {avoid_m}")
+        self.avoid_m = float(avoid_m)
+        #: World positions (metres) of the targets of missed attempts since the last lift.
+        self.missed_m: list[np.ndarray] = []
         self.controller = controller or PBVSController()
         self.approach_m = float(approach_m)
         self.depth_window = int(depth_window)
@@ -303,10 +315,30 @@ class ClosedLoopGrasper:
         return cls(predictor, intrinsics=intrinsics, **kwargs)
 
     def reset(self) -> None:
-        """Start a new attempt: forget the tracked grasp and target."""
+        """Start a new attempt: forget the tracked grasp and target (the misses are kept)."""
         self.tracker.reset()
         self.target = None
         self.committed = False
+
+    def note_outcome(self, lifted: bool) -> None:
+        """Report how the attempt on the current target ended (call it before :meth:`reset`):
+        a miss keeps the target's position, so that the next attempts of the metric pipeline
+        try another grasp first (``avoid_m``); a lift forgets every miss."""
+        if lifted:
+            self.missed_m.clear()
+        elif self.target is not None:
+            self.missed_m.append(np.asarray(self.target.position, dtype=np.float64).copy())
+
+    def _untried(self, positions: np.ndarray) -> np.ndarray:
+        """The indices of the candidates (world positions ``(N, 3)``, best first) farther than
+        ``avoid_m`` from every missed target; all of them when none is (nothing else to try)."""
+        everything = np.arange(len(positions))
+        if not self.missed_m or self.avoid_m <= 0 or not len(positions):
+            return everything
+        missed = np.stack(self.missed_m)
+        gaps = np.linalg.norm(positions[:, None, :] - missed[None, :, :], axis=2).min(axis=1)
+        kept = everything[gaps > self.avoid_m]
+        return kept if len(kept) else everything
 
     def pregrasp_pose(self, target: WorldGrasp) -> np.ndarray:
         """``T_world_ee`` of the pre-grasp: the grasp frame moved back ``approach_m`` along its
@@ -415,9 +447,11 @@ class ClosedLoopGrasper:
         positions = camera_to_world(prediction.centres_m, T_world_camera).reshape(-1, 3)
         reference = None if self.target is None else self.target.position
         assert isinstance(self.tracker, MetricTracker)
-        index, track_m = self.tracker.update(positions, reference)
+        untried = self._untried(positions)
+        index, track_m = self.tracker.update(positions[untried], reference)
         if index < 0:
             return None, None, (*spans, time.perf_counter() - t0), track_m
+        index = int(untried[index])
         found = prediction.grasps
         quality = math.nan if found.quality is None else float(found.quality[index])
         seen = grasp_to_world(

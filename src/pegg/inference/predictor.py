@@ -71,7 +71,14 @@ from pegg.inference.runtimes import (
     openvino_model,
 )
 from pegg.models import GraspMaps, get_model_class
-from pegg.sanity import warn_frame
+from pegg.sanity import (
+    ColourOrderWarning,
+    SanityError,
+    check_colour_order,
+    check_frame,
+    colour_as_rgb,
+    warn_frame,
+)
 from pegg.scale import TrainingScale
 
 __all__ = [
@@ -188,6 +195,10 @@ class GraspPredictor:
             the card's (:attr:`holes`).
         pass_pixels: the most input pixels of one run of the network in the metric path
             (:data:`pegg.inference.metric.tiling.MAX_PASS_PIXELS`; a larger canvas is tiled).
+        colour_order: the channel order of the colour images this predictor is given, ``rgb``
+            or ``bgr`` (``cv2.imread``'s; reversed before use), unless a call of
+            :meth:`predict` states its own; ``None``: not stated, so colour is read as R, G, B
+            after one :class:`~pegg.sanity.ColourOrderWarning` (:mod:`pegg.sanity`).
     """
 
     def __init__(
@@ -206,8 +217,13 @@ class GraspPredictor:
         tie_tolerance: float = 0.0,
         holes: str | None = None,
         pass_pixels: int = MAX_PASS_PIXELS,
+        colour_order: str | None = None,
     ) -> None:
         self._warned = False
+        self._colour_warned = False
+        check_colour_order(colour_order, "off")
+        #: The stated channel order of colour images (``None``: not stated).
+        self.colour_order = colour_order
         self.pass_pixels = int(pass_pixels)
         #: How the network was trained and must be run (:mod:`pegg.card`).
         self.card: NetworkCard
@@ -341,9 +357,10 @@ class GraspPredictor:
         workspace_mask: np.ndarray | None = None,
         depth_input: str = "depth",
         jaws: bool | JawCheck = True,
-        sanity: str = "off",
+        sanity: str = "warn",
         checks: bool | Checks = True,
         plane: Plane | None = None,
+        colour_order: str | None = None,
     ) -> Prediction:
         """The best ``k`` (default: the predictor's) grasps of one frame.
 
@@ -352,11 +369,17 @@ class GraspPredictor:
         check unless ``jaws=False`` and the executability checks unless ``checks=False``
         (:meth:`predict_metric`). Without: the centred crop (:meth:`prepare`), after a
         :class:`ScaleWarning` (once); ``jaws`` and ``checks`` are unused there (no metres, no
-        plane). ``sanity``: the input sanity rules (:mod:`pegg.sanity`), ``off``, ``warn`` (a
-        :class:`~pegg.sanity.SanityWarning` per line) or ``strict`` (an error). ``plane``: the
-        working plane (camera frame) where it is known or already fitted; the metric path fits
-        it to the depth when ``None``.
+        plane). ``sanity``: the input sanity rules (:mod:`pegg.sanity`), ``warn`` (the
+        default: a :class:`~pegg.sanity.SanityWarning` per line), ``strict`` (an error) or
+        ``off``. ``plane``: the working plane (camera frame) where it is known or already
+        fitted; the metric path fits it to the depth when ``None``. ``colour_order``: ``rgb``
+        or ``bgr`` (``cv2.imread``'s order, reversed here), else the predictor's
+        (:attr:`colour_order`); colour with neither is read as R, G, B after one
+        :class:`~pegg.sanity.ColourOrderWarning`, or refused when ``sanity="strict"``.
         """
+        rgb, unstated = self._colour(rgb, colour_order, sanity)
+        if sanity == "strict" and unstated is not None:
+            raise SanityError("; ".join([unstated, *check_frame(rgb, depth, intrinsics)]))
         warn_frame(rgb, depth, intrinsics, sanity)
         if intrinsics is not None:
             return self.predict_metric(
@@ -387,6 +410,23 @@ class GraspPredictor:
             timings,
             input=InputMaps(found, raw, quality, angle, opening_px, crop),
         )
+
+    def _colour(
+        self, rgb: np.ndarray | None, order: str | None, sanity: str
+    ) -> tuple[np.ndarray | None, str | None]:
+        """``rgb`` in R, G, B order for the network, by the stated ``order`` (else the
+        predictor's), and the line of an unstated order where the network reads the colour
+        (warned about here once in ``warn`` mode; ``strict`` mode refuses it)."""
+        if order is None:
+            order = self.colour_order
+        check_colour_order(order, "off")
+        if rgb is None or not needs_rgb(self.modality):
+            return rgb, None
+        line = check_colour_order(order, sanity)
+        if line is not None and sanity == "warn" and not self._colour_warned:
+            warnings.warn(line, ColourOrderWarning, stacklevel=3)
+            self._colour_warned = True
+        return colour_as_rgb(rgb, order), line
 
     def predict_metric(
         self,

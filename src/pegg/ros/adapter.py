@@ -121,7 +121,13 @@ class GraspAdapter:
         camera = image_camera(self.intrinsics, rgb.shape, Path("colour image"))
         k = DETECT_MANY if self.max_opening is not None else self.top_k  # room to skip wide ones
         result = self.predictor.predict(
-            rgb, metres, k=k, intrinsics=camera, jaws=self.jaws, checks=self.checks
+            rgb,
+            metres,
+            k=k,
+            intrinsics=camera,
+            jaws=self.jaws,
+            checks=self.checks,
+            colour_order="rgb",  # colour_rgb converted it from the message's encoding
         )
         records = keep_fitting(result.records(), self.max_opening, self.top_k)
         normal = np.asarray(result.plane.normal) if self.approach == "normal" else None

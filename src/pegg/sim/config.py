@@ -14,7 +14,9 @@ MIN_CAMERA_SIZE = 32
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Settings of the grasping simulation (metres, seconds, degrees, pixels)."""
+    """Settings of the grasping simulation (metres, seconds, degrees, pixels); ``avoid_m``:
+    the grasper's memory of missed clutter attempts (:class:`~pegg.control.ClosedLoopGrasper`'s
+    ``avoid_m``; 0 retries a missed grasp unchanged)."""
 
     camera_size: int = 160
     fov_y_deg: float = 40.0
@@ -39,6 +41,7 @@ class SimConfig:
     disturbance_start_s: float = 0.3
     disturbance_duration_s: float = 1.2
     stereo: bool = False
+    avoid_m: float = 0.0
 
     def __post_init__(self) -> None:
         if self.object_set not in OBJECT_SETS:
@@ -49,3 +52,5 @@ class SimConfig:
                 "clutter_objects >= 1; got "
                 f"{self.camera_size}, {self.control_hz}, {self.clutter_objects}"
             )
+        if not self.avoid_m >= 0:
+            raise ValueError(f"SimConfig.avoid_m must be >= 0; got {self.avoid_m}")

@@ -60,6 +60,7 @@ def grasper_factory(
                 intrinsics,
                 approach_m=config.approach_m,
                 pipeline=pipeline,
+                avoid_m=config.avoid_m,
             )
 
         return oracle
@@ -71,6 +72,7 @@ def grasper_factory(
             approach_m=config.approach_m,
             pipeline=pipeline,
             checks=checks,
+            avoid_m=config.avoid_m,
         )
 
     return network

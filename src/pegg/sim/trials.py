@@ -87,6 +87,8 @@ def run_trial(
                 )
             attempt = run_attempt(world, grasper, rng, disturbance, record and not attempts)
             attempts.append(attempt)
+            if attempt.outcome in ("lifted", "missed"):  # a grasp was executed
+                grasper.note_outcome(attempt.success)
             if attempt.success:
                 for obj in list(world.objects):
                     if world.lowest_point(obj) > config.success_height_m:

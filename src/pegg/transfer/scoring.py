@@ -84,7 +84,9 @@ def network_grasps(
     paths: dict[str, tuple[Grasps, float]] = {}
     if predictor.scale is not None:
         start = time.perf_counter()
-        found = predictor.predict(frame.rgb, frame.depth, k=k, intrinsics=frame.camera)
+        found = predictor.predict(
+            frame.rgb, frame.depth, k=k, intrinsics=frame.camera, sanity="off", colour_order="rgb"
+        )
         seconds = time.perf_counter() - start
         assert found.unchecked is not None, "the jaw check is on by default"
         paths["metric"] = found.grasps.numpy(), seconds
@@ -92,7 +94,9 @@ def network_grasps(
     start = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ScaleWarning)
-        cropped = predictor.predict(frame.rgb, frame.depth, k=k).grasps
+        cropped = predictor.predict(
+            frame.rgb, frame.depth, k=k, sanity="off", colour_order="rgb"
+        ).grasps
     paths["crop"] = cropped.numpy(), time.perf_counter() - start
     return paths
 

@@ -341,7 +341,7 @@ def predict_frame(
     if frame.camera is None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ScaleWarning)  # said once by predict_files
-            return predictor.predict(frame.rgb, frame.depth)
+            return predictor.predict(frame.rgb, frame.depth, sanity="off", colour_order="rgb")
     assert frame.depth is not None
     return predictor.predict(
         frame.rgb,
@@ -353,6 +353,8 @@ def predict_frame(
         jaws=_jaws(request),
         checks=request.checks,
         plane=plane,
+        sanity="off",  # run above, as the request says
+        colour_order="rgb",  # read by pegg.inference.files.images, which converts
     )
 
 
