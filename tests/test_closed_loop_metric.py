@@ -162,6 +162,35 @@ def test_a_missed_grasp_is_passed_over_until_a_lift_and_retried_when_alone():
     assert block() == first  # the default avoid_m=0: retried unchanged
 
 
+def test_the_rescue_finds_a_grasp_where_no_candidate_passes_the_jaw_check():
+    """The simulator's cube of static trial 10 (seed 0) seen by ``real_ggcnn2_rgbd`` from the
+    start pose: the network's one candidate there is too wide for the jaws."""
+    import warnings
+
+    from pegg.control.transforms import table_plane
+    from pegg.inference import GraspPredictor
+    from pegg.sim.world import GraspWorld
+
+    predictor = GraspPredictor("pretrained:real_ggcnn2_rgbd")
+    rng = np.random.default_rng(np.random.SeedSequence([0, 10]))
+    with GraspWorld(SimConfig(stereo=True)) as world:
+        world.build(rng, 1)
+        world.gripper.teleport(world.start_pose(), world.gripper.full_opening_m)
+        seen = world.observe(rng)
+        camera = world.intrinsics
+    plane = table_plane(seen["T_world_camera"], 0.0)
+    frame = (seen["rgb"], seen["depth"], camera, 5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = predictor.predict_metric(*frame, plane=plane, checks=False)
+        rescued = predictor.predict_metric(*frame, plane=plane, checks=False, rescue=True)
+        checked = predictor.predict_metric(*frame, plane=plane, checks=True)
+    assert len(plain.grasps) == 0 and plain.counts["jaws_blocked"] >= 1
+    assert rescued.counts.get("rescued") == 1 and len(rescued.grasps) >= 1
+    assert np.array_equal(rescued.grasps.centres, checked.grasps.centres)  # the checks' search
+    assert rescued.clearance_m is not None and np.all(rescued.clearance_m >= 0)
+
+
 def test_a_short_static_oracle_trial_on_the_metric_path_lifts_the_object():
     config = SimConfig(camera_size=96)
     result, attempts = run_trial("static", 0, 0, config, grasper_factory(config), record=True)

@@ -253,3 +253,11 @@ def test_bgr_colour_stated_gives_the_grasps_of_its_rgb_frame(scene):
             assert np.array_equal(got.grasps.centres, want.grasps.centres)
         assert not torch.equal(stated.predict(bgr, depth, colour_order="rgb").maps[0], want.maps[0])
     assert bgr[0, 0, 0] == rgb[0, 0, 2]  # the caller's array is left as it was
+
+
+@pytest.mark.parametrize(
+    "change", [{"fx": 0.0}, {"fy": -5.0}, {"cx": float("nan")}, {"fx": float("inf")}]
+)
+def test_intrinsics_that_are_no_camera_are_left_to_the_intrinsics_check(scene, change):
+    rgb, depth, camera, _ = scene
+    assert check_frame(rgb, depth, replace(camera, **change)) == []

@@ -319,6 +319,20 @@ _NEEDS = {
 }
 
 
+def _is_camera(camera: PinholeCamera) -> bool:
+    """Whether ``camera`` can be judged: positive finite focal lengths, a finite principal
+    point and a frame of at least one pixel (anything else is refused by the intrinsics check,
+    :class:`~pegg.inference.errors.IntrinsicsError`, which says what is wrong)."""
+    values = (camera.fx, camera.fy, camera.cx, camera.cy)
+    return (
+        all(math.isfinite(float(v)) for v in values)
+        and float(camera.fx) > 0
+        and float(camera.fy) > 0
+        and camera.width > 0
+        and camera.height > 0
+    )
+
+
 def check_frame(
     rgb: np.ndarray | None,
     depth: np.ndarray | None,
@@ -336,6 +350,8 @@ def check_frame(
         raise InputError(
             f"skip: unknown rule(s) {', '.join(sorted(unknown))}; rules: {', '.join(RULES)}"
         )
+    if camera is not None and not _is_camera(camera):
+        camera = None  # not a camera at all: the intrinsics check names what is wrong
     given = {"rgb": rgb, "depth": depth, "camera": camera}
     lines = []
     for name, rule in RULES.items():

@@ -108,6 +108,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "footprints, palm, antipodal contacts, clearance) on each frame's candidates",
     )
     parser.add_argument(
+        "--no-rescue",
+        dest="rescue",
+        action="store_false",
+        help="metric pipeline with a network, without --checks: a frame none of whose "
+        "candidates passes the jaw check counts as a frame without a grasp, instead of being "
+        "searched again with the checks",
+    )
+    parser.add_argument(
         "--avoid-m",
         type=float,
         default=SimConfig.avoid_m,
@@ -240,7 +248,9 @@ def make_grasper_factory(args: argparse.Namespace, config: SimConfig) -> tuple[G
             f"--ckpt {args.ckpt}: records no training scale (metres per input pixel), which "
             "--pipeline metric needs; use --pipeline crop"
         )
-    grasper = grasper_factory(config, predictor, args.pipeline, checks=args.checks)
+    grasper = grasper_factory(
+        config, predictor, args.pipeline, checks=args.checks, rescue=args.rescue
+    )
     return grasper, f"{predictor} from {args.ckpt}"
 
 
@@ -275,6 +285,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{args.scenario}: {args.trials} trial(s), seed {args.seed}, {source}, {args.size} px, "
         f"{args.pipeline} pipeline{', executability checks' if args.checks else ''}"
+        f"{', no rescue' if args.ckpt is not None and not args.rescue else ''}"
     )
     estimate = estimate_seconds(args.scenario, args.trials, args.objects, args.size)
     print(f"estimate: at most about {duration(estimate)} on one CPU thread", flush=True)

@@ -192,6 +192,10 @@ class ClosedLoopGrasper:
         checks: the metric pipeline's executability checks (:mod:`pegg.executability`) for a
             network; off by default in the loop, where the closed-loop table was measured
             without them (docs/closed_loop.md).
+        rescue: with the checks off, a frame none of whose candidates passes the jaw check is
+            searched again on the same maps with the checks' turns, fill and slides
+            (``predict_metric``'s ``rescue``), instead of counting as a frame without a grasp
+            (default on; docs/closed_loop.md has the measurement).
         window_m: once a target is tracked, the metric pipeline searches only the square of
             half-side ``window_m`` metres (at the target's depth) around it in the image, one
             tile instead of the frame's; a frame whose window has no grasp is searched whole
@@ -221,6 +225,7 @@ class ClosedLoopGrasper:
         table_z: float | None = 0.0,
         jaws: bool | JawCheck = True,
         checks: bool = False,
+        rescue: bool = True,
         window_m: float | None = 0.1,
         avoid_m: float = 0.0,
     ) -> None:
@@ -278,6 +283,7 @@ class ClosedLoopGrasper:
         self.table_z = None if table_z is None else float(table_z)
         self.jaws = jaws
         self.checks = bool(checks)
+        self.rescue = bool(rescue)
         if window_m is not None and not window_m > 0:
             raise ValueError(f"ClosedLoopGrasper: window_m must be > 0 or None; got {window_m}")
         self.window_m = None if window_m is None else float(window_m)
@@ -485,6 +491,7 @@ class ClosedLoopGrasper:
                 jaws=self.jaws,
                 plane=plane,
                 checks=self.checks,
+                rescue=self.rescue and not self.checks,
             )
         metric: MetricNetwork = getattr(self.predictor, "metric")  # noqa: B009 (a protocol)
         return metric(observation, self.intrinsics, plane, k, roi)

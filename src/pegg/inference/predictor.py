@@ -440,6 +440,7 @@ class GraspPredictor:
         jaws: bool | JawCheck = True,
         checks: bool | Checks = True,
         plane: Plane | None = None,
+        rescue: bool | Checks = False,
     ) -> Prediction:
         """The best ``k`` grasps of a frame at the network's training scale, in frame pixels
         and metres (:func:`pegg.inference.metric.grasps.predict_metric`); ``jaws``: ``True`` for the
@@ -449,7 +450,10 @@ class GraspPredictor:
         (:class:`pegg.executability.Checks`: finger footprints, palm, antipodal contacts,
         clearance, and the ranking by their margins), a :class:`Checks` of other settings, or
         ``False`` for the ranking without them.
-        ``plane``: the known working plane (camera frame), fitted to the depth when ``None``."""
+        ``plane``: the known working plane (camera frame), fitted to the depth when ``None``.
+        ``rescue``: with ``checks=False``, a frame none of whose candidates passes the jaw
+        check is searched again with the checks (``True``: the default :class:`Checks`), on
+        the same maps."""
         if self.scale is None:
             raise InputError(
                 f"{self.source}: records no training scale (metres per input pixel); give "
@@ -474,6 +478,7 @@ class GraspPredictor:
             # a graph of one fixed side (an older ONNX export) is run in tiles of that side
             pass_pixels=self.pass_pixels if self.runtime.fixed_size is None else 0,
             plane=plane,
+            rescue=_checks(rescue),
             **options,
         )
 

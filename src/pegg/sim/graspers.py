@@ -40,13 +40,16 @@ def grasper_factory(
     predictor: GraspPredictor | None = None,
     pipeline: str = "metric",
     checks: bool = False,
+    rescue: bool = True,
 ) -> GrasperFactory:
     """``make_grasper(intrinsics, rng)`` for ``run_trial``: a fresh :class:`ClosedLoopGrasper`
     per trial on ``pipeline`` (:data:`~pegg.control.grasper.PIPELINES`) around ``predictor``
     (loaded once by the caller), or around a new :class:`OraclePredictor` (drawing from the
     trial's ``rng``; on the metric path at the camera's metres per pixel at the start
     height) when it is ``None``; ``checks``: the network's grasper also runs the
-    executability checks (:class:`~pegg.control.ClosedLoopGrasper`'s ``checks``)."""
+    executability checks (:class:`~pegg.control.ClosedLoopGrasper`'s ``checks``); ``rescue``:
+    without them, a frame with no executable candidate is searched again with them (its
+    ``rescue``)."""
     if pipeline not in PIPELINES:
         raise ValueError(f"pipeline must be one of {', '.join(PIPELINES)}; got {pipeline!r}")
     if predictor is None:
@@ -72,6 +75,7 @@ def grasper_factory(
             approach_m=config.approach_m,
             pipeline=pipeline,
             checks=checks,
+            rescue=rescue,
             avoid_m=config.avoid_m,
         )
 

@@ -461,6 +461,7 @@ def predict_metric(
     on_tiling: Callable[[Tiling], None] | None = None,
     fill: int = FILL,
     fill_threshold: float = FILL_THRESHOLD,
+    rescue: Checks | None = None,
 ) -> Prediction:
     """The best ``k`` grasps of a frame at the network's ``scale`` (module docstring).
 
@@ -484,7 +485,10 @@ def predict_metric(
     none); ``plane``: the working
     plane when it is known (camera frame, e.g. from a robot's camera pose), fitted to the depth
     when ``None``; ``on_tiling``: called with the tiling before the network runs (a simulated
-    network that labels each tile from the scene needs it).
+    network that labels each tile from the scene needs it); ``rescue``: without ``checks``,
+    a frame none of whose candidates passes the jaw check is searched again on the same maps
+    with these checks, their turns, fill and slides (``None``: not; the closed loop's default,
+    where the checks are off).
     """
     if separation_m is not None and not (math.isfinite(separation_m) and separation_m > 0):
         raise InputError(f"separation_m={separation_m!r}: expected metres > 0 (or None)")
@@ -555,6 +559,10 @@ def predict_metric(
         pool = _Pool(cand, quality, z, centres, groups)
         checked = pool.check(depth, camera, plane, jaws, checks, ranking_weight)
         counts.update(checked)  # the rejections of the network's own candidates
+        if checks is None and rescue is not None and not pool.ok.any():
+            checks = rescue  # nothing executable: the checks' search on the same maps
+            pool.check(depth, camera, plane, jaws, checks, ranking_weight)
+            counts["rescued"] = 1
         turns = tuple(t for t in turns_deg if t != 0)
         if checks is not None and turns and not pool.ok.all():
             again = ~pool.ok
