@@ -54,7 +54,7 @@ from pegg.inference.export.writer import (
 )
 from pegg.inference.files.images import apply_depth_holes, check_frame_size
 from pegg.inference.files.limits import check_frame_pixels
-from pegg.inference.metric.grasps import predict_metric
+from pegg.inference.metric.grasps import check_intrinsics, predict_metric
 from pegg.inference.metric.jaws import JawCheck
 from pegg.inference.metric.plane import Plane
 from pegg.inference.metric.tiling import MAX_PASS_PIXELS
@@ -377,6 +377,9 @@ class GraspPredictor:
         (:attr:`colour_order`); colour with neither is read as R, G, B after one
         :class:`~pegg.sanity.ColourOrderWarning`, or refused when ``sanity="strict"``.
         """
+        if intrinsics is not None and depth is not None:  # refusals first, then the warnings
+            check_frame_size(rgb, depth)
+            check_intrinsics(intrinsics, depth.shape[:2])
         rgb, unstated = self._colour(rgb, colour_order, sanity)
         if sanity == "strict" and unstated is not None:
             raise SanityError("; ".join([unstated, *check_frame(rgb, depth, intrinsics)]))
