@@ -422,10 +422,9 @@ class GraspPredictor:
         (warned about here once in ``warn`` mode; ``strict`` mode refuses it)."""
         if order is None:
             order = self.colour_order
-        check_colour_order(order, "off")
+        line = check_colour_order(order, sanity)  # a misspelt order is refused in any case
         if rgb is None or not needs_rgb(self.modality):
             return rgb, None
-        line = check_colour_order(order, sanity)
         if line is not None and sanity == "warn" and not self._colour_warned:
             warnings.warn(line, ColourOrderWarning, stacklevel=3)
             self._colour_warned = True

@@ -384,6 +384,27 @@ class _Pool:
         parts = [np.concatenate([getattr(self, a), getattr(other, a)]) for a in names]
         return _Pool(both, *parts)
 
+    def with_turns(
+        self,
+        turns_deg: tuple[float, ...],
+        depth: np.ndarray,
+        camera: PinholeCamera,
+        plane: Plane,
+        jaws: JawCheck | None,
+        checks: Checks | None,
+        weight: float,
+    ) -> _Pool:
+        """This checked pool and its rejected candidates turned by ``turns_deg`` (:func:`_turned`),
+        checked, in that order (this pool itself when none is rejected or there is no turn)."""
+        if not turns_deg or self.ok.all():
+            return self
+        again = ~self.ok
+        turned = _Pool(
+            *_turned(self.select(again), self.prior[again], *self.rest(again), turns_deg)
+        )
+        turned.check(depth, camera, plane, jaws, checks, weight)
+        return self.join(turned)
+
     def best(self, radius: float) -> np.ndarray:
         """Positions of the executable candidates kept by the suppression, best first."""
         alive = np.flatnonzero(self.ok)
@@ -564,11 +585,8 @@ def predict_metric(
             pool.check(depth, camera, plane, jaws, checks, ranking_weight)
             counts["rescued"] = 1
         turns = tuple(t for t in turns_deg if t != 0)
-        if checks is not None and turns and not pool.ok.all():
-            again = ~pool.ok
-            extra = _Pool(*_turned(pool.select(again), quality[again], *pool.rest(again), turns))
-            extra.check(depth, camera, plane, jaws, checks, ranking_weight)
-            pool = pool.join(extra)
+        if checks is not None:
+            pool = pool.with_turns(turns, depth, camera, plane, jaws, checks, ranking_weight)
         chosen = pool.best(radius)
         if checks is not None and fill > 0 and len(chosen) < k:
             q, a, o = (m.detach().cpu().numpy() for m in detection[:3])
@@ -578,12 +596,7 @@ def predict_metric(
             extra = _Pool(*_with_prior(_in_region(more, region, depth, camera, plane, labels)))
             extra = extra.subset(~extra.near(pool, chosen, radius))
             extra.check(depth, camera, plane, jaws, checks, ranking_weight)
-            if turns and len(extra.grasps) and not extra.ok.all():
-                again = ~extra.ok
-                turned = _turned(extra.select(again), extra.prior[again], *extra.rest(again), turns)
-                rest = _Pool(*turned)
-                rest.check(depth, camera, plane, jaws, checks, ranking_weight)
-                extra = extra.join(rest)
+            extra = extra.with_turns(turns, depth, camera, plane, jaws, checks, ranking_weight)
             pool = pool.join(extra)
             chosen = pool.best(radius)
         if checks is not None and slide_m > 0 and len(chosen) < k:
