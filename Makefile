@@ -23,23 +23,25 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The embedded default dataset: complex synthetic scenes in Jacquard's layout (about 1 min on 2
-# cores; the files do not depend on --workers).
+# cores; the files do not depend on --workers). In the data targets camera.json marks a finished
+# set; a set an interrupted run left unfinished is generated again (--overwrite deletes only
+# pegg-synth's own files; a folder holding anything else is still refused).
 data: install
 	test -f $(DATA_DIR)/synthetic_jacquard_480/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_jacquard_480 \
-		--scenes $(DEMO_SCENES) --size 480 --seed 0 --background cluttered --objects 1-4 --workers 2
+		--scenes $(DEMO_SCENES) --size 480 --seed 0 --background cluttered --objects 1-4 --workers 2 --overwrite
 
 # The simulator's training set (data=synthetic_sim, experiment=sim/*): 2,400 scenes at 256 px seen
 # from approach heights and tilts, 2 processes (about 15 min on 2 loaded cores).
 data-sim: install
 	test -f $(DATA_DIR)/synthetic_sim_256/camera.json || $(VENV)/bin/pegg-synth --format jacquard --out $(DATA_DIR)/synthetic_sim_256 \
 		--scenes 2400 --size 256 --seed 0 --objects 1-4 --background cluttered --object-set mixed \
-		--camera-heights 0.25-0.55 --tilt 10 --workers 2
+		--camera-heights 0.25-0.55 --tilt 10 --workers 2 --overwrite
 
 # The realistic training set of the real_* networks (conf/data/synthetic_real.yaml; about 7 min
 # on 2 cores): the realistic preset's sensors, tables, bins and objects (docs/synthetic.md).
 data-real: install
 	test -f $(DATA_DIR)/synthetic_real_256/camera.json || $(VENV)/bin/pegg-synth --preset realistic \
-		--out $(DATA_DIR)/synthetic_real_256 --scenes 1500 --size 256 --seed 0 --workers 2
+		--out $(DATA_DIR)/synthetic_real_256 --scenes 1500 --size 256 --seed 0 --workers 2 --overwrite
 
 # Train PEGG-Net briefly on the synthetic data, evaluate the best checkpoint, write pictures; then
 # score the shipped PEGG-Net (pretrained:sim_pegg_rgbd) on the same held-out scenes, reading the
